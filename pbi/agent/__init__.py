@@ -1,0 +1,1 @@
+"""The agent loop: perceive, abstract, plan, act, perceive again, replan."""

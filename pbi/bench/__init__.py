@@ -1,0 +1,3 @@
+"""Benchmarks behind ``pbi bench NAME --json``: one module per name, each with ``run(args) ->
+dict``.
+"""

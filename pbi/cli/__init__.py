@@ -1,0 +1,1 @@
+"""The ``pbi`` command line: one entry point, a subcommand per job."""

@@ -1,0 +1,1 @@
+"""Tactile-feedback grasping and releasing, and the grab/puton motor routines."""
