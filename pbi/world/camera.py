@@ -1,0 +1,68 @@
+"""The simulated stereo camera: calibration from the model, headless rendering with EGL.
+
+MuJoCo's camera looks along its local -z with y up; OpenCV's along +z with y down. The
+calibration is given in OpenCV conventions: x_cam = R x_world + t, pixel = K x_cam / z_cam,
+with pixel (0, 0) the centre of the top-left pixel, so c_x = (W - 1) / 2, c_y = (H - 1) / 2 and
+f_x = f_y = (H / 2) / tan(fovy / 2).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import mujoco
+import numpy as np
+
+from pbi.robot.interface import CameraCalibration, StereoCalibration
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def camera_calibration(model: mujoco.MjModel, data: mujoco.MjData, camera: str,
+                       width: int, height: int) -> CameraCalibration:
+    cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    if cid < 0:
+        raise KeyError(f"no camera {camera!r} in the model")
+    fovy = math.radians(float(model.cam_fovy[cid]))
+    f = (height / 2) / math.tan(fovy / 2)
+    K = np.array([[f, 0.0, (width - 1) / 2], [0.0, f, (height - 1) / 2], [0.0, 0.0, 1.0]])
+    xmat = data.cam_xmat[cid].reshape(3, 3)  # columns: camera axes in world
+    R = np.stack([xmat[:, 0], -xmat[:, 1], -xmat[:, 2]])
+    t = -R @ data.cam_xpos[cid]
+    return CameraCalibration(width, height, K, R, t)
+
+
+def stereo_calibration(model: mujoco.MjModel, data: mujoco.MjData, width: int,
+                       height: int) -> StereoCalibration:
+    left = camera_calibration(model, data, "stereo_left", width, height)
+    right = camera_calibration(model, data, "stereo_right", width, height)
+    return StereoCalibration(left, right, float(np.linalg.norm(left.position - right.position)))
+
+
+class StereoRenderer:
+    """Renders the left and right eyes (and the overview camera) of a model offscreen."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int):
+        self.model = model
+        self.width, self.height = width, height
+        self._renderer = mujoco.Renderer(model, height, width)
+
+    def render(self, data: mujoco.MjData, camera: str) -> np.ndarray:
+        """(H, W, 3) uint8 RGB image from a named camera."""
+        self._renderer.update_scene(data, camera=camera)
+        return self._renderer.render().copy()
+
+    def render_pair(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        return self.render(data, "stereo_left"), self.render(data, "stereo_right")
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __del__(self):  # the EGL context must go before the interpreter tears down
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - nothing useful to do at interpreter exit
+            pass
