@@ -48,13 +48,28 @@ class StereoRenderer:
         self.width, self.height = width, height
         self._renderer = mujoco.Renderer(model, height, width)
 
-    def render(self, data: mujoco.MjData, camera: str) -> np.ndarray:
-        """(H, W, 3) uint8 RGB image from a named camera."""
+    def render(self, data: mujoco.MjData, camera: str, markers=()) -> np.ndarray:
+        """(H, W, 3) uint8 RGB image from a named camera.
+
+        ``markers``: spheres drawn into the image, each ``(position (3,), radius_m, rgba)``;
+        for figures and tests (perception never draws into what it sees).
+        """
         self._renderer.update_scene(data, camera=camera)
+        scn = self._renderer.scene
+        for pos, radius, rgba in markers:
+            if scn.ngeom >= scn.maxgeom:
+                break
+            g = scn.geoms[scn.ngeom]
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
+                                np.asarray(pos, float), np.eye(3).ravel(),
+                                np.asarray(rgba, np.float32))
+            g.emission = 1.0
+            scn.ngeom += 1
         return self._renderer.render().copy()
 
-    def render_pair(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        return self.render(data, "stereo_left"), self.render(data, "stereo_right")
+    def render_pair(self, data: mujoco.MjData, markers=()) -> tuple[np.ndarray, np.ndarray]:
+        return (self.render(data, "stereo_left", markers),
+                self.render(data, "stereo_right", markers))
 
     def close(self) -> None:
         if self._renderer is not None:

@@ -48,13 +48,25 @@ class StereoRig:
         return c - x * self.baseline_m / 2, c + x * self.baseline_m / 2
 
 
+@dataclass(frozen=True)
+class Fixture:
+    """A static cylinder fixed in the world (an obstacle or a test probe), not a scene object."""
+
+    name: str
+    radius_m: float
+    height_m: float
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+
 def _fmt(v) -> str:
-    return " ".join(f"{x:.6g}" for x in np.atleast_1d(v))
+    return " ".join(f"{x:.9g}" for x in np.atleast_1d(v))
 
 
 def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
                options: rm.RobotModelOptions | None = None,
-               overview_camera: bool = True) -> tuple[str, dict[str, bytes]]:
+               overview_camera: bool = True,
+               fixtures: tuple[Fixture, ...] = ()) -> tuple[str, dict[str, bytes]]:
     """The MJCF text and its assets for ``scene`` (``None``: the robot and table only)."""
     rig = rig or StereoRig()
     options = options or rm.RobotModelOptions()
@@ -133,6 +145,13 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
                       material=f"mat_{o.id}", contype="0", conaffinity="0", group="2",
                       density="0")
 
+    for fx in fixtures:
+        b = ET.SubElement(world, "body", name=f"fixture_{fx.name}", pos=_fmt(fx.pos),
+                          quat=_fmt(fx.quat))
+        ET.SubElement(b, "geom", name=f"fixture_{fx.name}", type="cylinder",
+                      size=_fmt([fx.radius_m, fx.height_m / 2]), rgba="0.6 0.6 0.65 1",
+                      group="0", **{"class": "object"})
+
     right, up, fwd = rig.axes()
     for name, pos in zip(("stereo_left", "stereo_right"), rig.eye_positions(), strict=True):
         ET.SubElement(world, "camera", name=name, pos=_fmt(pos),
@@ -151,11 +170,12 @@ class WorldModel:
     """A compiled world model with the indices of robot joints, actuators, sensors, objects."""
 
     def __init__(self, scene: Scene | None, rig: StereoRig | None = None,
-                 options: rm.RobotModelOptions | None = None):
+                 options: rm.RobotModelOptions | None = None,
+                 fixtures: tuple[Fixture, ...] = ()):
         self.scene = scene
         self.rig = rig or StereoRig()
         self.options = options or rm.RobotModelOptions()
-        xml, assets = world_mjcf(scene, self.rig, self.options)
+        xml, assets = world_mjcf(scene, self.rig, self.options, fixtures=fixtures)
         self.xml = xml
         self.model = mujoco.MjModel.from_xml_string(xml, assets)
         m = self.model
@@ -179,7 +199,8 @@ class WorldModel:
             for seg in rm.SEGMENTS:
                 for i in range(rm.TACTILE_SHAPE[0]):
                     for j in range(rm.TACTILE_SHAPE[1]):
-                        s = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, rm.cell_name(seg, i, j))
+                        s = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR,
+                                              rm.cell_name(seg, i, j))
                         adr.append(int(m.sensor_adr[s]))
             #: (6, 6, 14) sensordata addresses of the tactile cells
             self.tactile_adr = np.array(adr).reshape((len(rm.SEGMENTS),) + rm.TACTILE_SHAPE)

@@ -19,11 +19,12 @@ proximal and a distal joint (positive closes). Robot joint vector q (n = 14)::
 In MuJoCo the knuckle is two hinges (one per finger) that always receive the same command;
 :data:`JOINT_MAP` says which MuJoCo joints make up each robot joint.
 
-Tactile arrays. Each of the six finger segments carries a pad of 6 x 14 cells (6 across the
-finger, 14 along it, 3.4 mm pitch as on the SDH) on its inner face. A cell is a MuJoCo ``touch``
-sensor on a thin box site covering that cell's patch of the pad: it sums the normal force of the
-contacts whose contact point lies inside the site. pbi reports a cell as its mean normal
-pressure in MPa (force / cell area); the segment's scalar is y_i = (sum of its cells)^0.7.
+Tactile arrays. Each of the six finger segments carries an array of 6 x 14 cells (6 across the
+finger, 14 along it) tiling its inner face (about 3.7 x 6.2 mm on a proximal, 3.7 x 4.9 mm on a
+distal segment). A cell is a MuJoCo ``touch`` sensor on a thin box site covering that cell's
+patch of the face: it sums the normal force of the contacts whose contact point lies inside the
+site. pbi reports a cell as its mean normal pressure in MPa (force / cell area); the segment's
+scalar is y_i = (sum of its cells)^0.7.
 """
 
 from __future__ import annotations
@@ -73,7 +74,6 @@ class RobotParameters:
     distal_m: float = 0.0685
     finger_half_width_m: float = 0.011  # across the finger (the tactile pad's 6 cells)
     finger_half_thickness_m: float = 0.009
-    cell_pitch_m: float = 0.0034
     knuckle_limit_rad: tuple[float, float] = (0.0, math.pi / 2)
     finger_limit_rad: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     link_mass_kg: tuple[float, ...] = (3.0, 3.0, 2.5, 2.0, 1.6, 1.2, 0.8)
@@ -82,10 +82,6 @@ class RobotParameters:
     hand_centre_m: float = 0.11  # palm face to the hand centre (EFF), along the hand axis
     arm_armature: float = 0.3  # reflected rotor inertia of the arm joints (kg m^2)
     hand_armature: float = 0.005
-
-    @property
-    def cell_area_m2(self) -> float:
-        return self.cell_pitch_m**2
 
     def limits(self) -> np.ndarray:
         """Joint limits, shape (14, 2), in the order of :data:`JOINTS`."""
@@ -249,16 +245,40 @@ def _build_hand(flange: ET.Element, options: RobotModelOptions) -> None:
 
 
 def _add_cells(body: ET.Element, segment: str, length: float, p: RobotParameters) -> None:
+    """6 x 14 touch cells tiling the segment's inner face.
+
+    The cells tile the whole face, so that a contact anywhere on it is felt; the outermost
+    cells reach a few millimetres past the face's edges, where MuJoCo places the contact points
+    of a line contact.
+    """
     ni, nj = TACTILE_SHAPE
-    pitch = p.cell_pitch_m
-    z0 = length / 2 - pitch * (nj - 1) / 2
-    y0 = -pitch * (ni - 1) / 2
+    pw, pl = cell_size_m(segment, p)
+    edge = 0.003
     for i in range(ni):
         for j in range(nj):
-            # thin box straddling the pad face: contact points lie between the surfaces
+            y0, y1 = -p.finger_half_width_m + i * pw, -p.finger_half_width_m + (i + 1) * pw
+            z0, z1 = j * pl, (j + 1) * pl
+            y0 -= edge if i == 0 else 0.0
+            y1 += edge if i == ni - 1 else 0.0
+            z0 -= edge if j == 0 else 0.0
+            z1 += edge if j == nj - 1 else 0.0
+            # thin box straddling the face: contact points lie between the surfaces
             _sub(body, "site", name=cell_name(segment, i, j), type="box",
-                 pos=(p.finger_half_thickness_m, y0 + i * pitch, z0 + j * pitch),
-                 size=(0.006, pitch / 2, pitch / 2), rgba="0.9 0.6 0.1 0.25", group=5)
+                 pos=(p.finger_half_thickness_m, (y0 + y1) / 2, (z0 + z1) / 2),
+                 size=(0.006, (y1 - y0) / 2, (z1 - z0) / 2), rgba="0.9 0.6 0.1 0.25",
+                 group=5)
+
+
+def cell_size_m(segment: str, p: RobotParameters) -> tuple[float, float]:
+    """(across, along) size of one tactile cell of a segment, m."""
+    length = p.distal_m if segment.endswith("dist") else p.proximal_m
+    return 2 * p.finger_half_width_m / TACTILE_SHAPE[0], length / TACTILE_SHAPE[1]
+
+
+def cell_area_m2(segment: str, p: RobotParameters | None = None) -> float:
+    """Area of one tactile cell of a segment (the unit of its pressure), m^2."""
+    w, l = cell_size_m(segment, p or RobotParameters())
+    return w * l
 
 
 def robot_defaults(default: ET.Element) -> None:

@@ -305,7 +305,7 @@ def random_scene(n_objects: int, seed: int, max_height: int = 3) -> Scene:
     rng = np.random.default_rng(seed)
     objects = []
     counts = {"red": 0, "green": 0}
-    for k in range(n_objects):
+    for _ in range(n_objects):
         colour = "red" if rng.random() < 0.5 else "green"
         size = "big" if rng.random() < 0.6 else "small"
         counts[colour] += 1

@@ -37,7 +37,7 @@ from pbi.robot.interface import (
 )
 from pbi.world import robot_model as rm
 from pbi.world.camera import StereoRenderer, stereo_calibration
-from pbi.world.model import WorldModel
+from pbi.world.model import Fixture, WorldModel
 from pbi.world.scene import Scene
 
 log = logging.getLogger(__name__)
@@ -85,16 +85,17 @@ class CommandStats:
 class SimRobot:
     """The simulated robot, world and camera. Implements :class:`pbi.robot.interface.Robot`."""
 
-    def __init__(self, scene: Scene | None, config: SimConfig | None = None, seed: int = 0):
+    def __init__(self, scene: Scene | None, config: SimConfig | None = None, seed: int = 0,
+                 fixtures: tuple[Fixture, ...] = ()):
         self.config = config or SimConfig()
-        self.world = WorldModel(scene)
+        self.world = WorldModel(scene, fixtures=fixtures)
         self.model = self.world.model
         self.data = mujoco.MjData(self.model)
         self._rng = np.random.default_rng(seed)
         self.stats = CommandStats()
         self.limits = self.world.limits.copy()
         p = self.world.options.params
-        self._cell_area = p.cell_area_m2
+        self._cell_area = np.array([rm.cell_area_m2(seg, p) for seg in rm.SEGMENTS])[:, None, None]
         q0 = np.array(self.config.initial_q, float)
         if q0.shape != (rm.DOF,):
             raise ValueError("initial_q: expected 14 joint angles")

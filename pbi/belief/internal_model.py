@@ -1,0 +1,306 @@
+"""The robot's internal model: its own kinematics and collision geometry, plus perceived objects.
+
+This is the paper's "internal simulator": a MuJoCo model of the robot (the same generated MJCF
+as the simulated hardware, without actuators and tactile cells) and the table, into which the
+objects that perception reports are inserted as cylinders and moved. It has its own ``MjData``
+and is never stepped: only kinematics, shortest distances and Jacobians.
+
+Kinematics. ``set_q(q)`` (q the robot's 14 joints) runs forward kinematics. MuJoCo Jacobians are
+over its 15 hinge dofs (the knuckle is two hinges); ``E`` (15 x 14) maps robot joint velocities
+to hinge velocities, so a robot Jacobian is ``J_mj E``.
+
+Collision pairs. :meth:`InternalModel.collision_pairs` lists the pairs the collision cost counts:
+robot-table, robot-object, the robot self-pairs that can meet (fingers of different fingers,
+hand against the base and the arm's first links, arm links at least four bodies apart), and, when
+an object is held, held object-table and held object-other objects. For each pair,
+:meth:`proximities` gives the shortest distance d (``mj_geomDistance``; negative when
+penetrating) with its witness points p1, p2, and the Jacobian of d,
+``dd/dq = n^T (J(p2) - J(p1))``, n the unit vector from p1 to p2 (flipped when d < 0).
+A bounding-sphere test, vectorised over all pairs, skips pairs farther apart than the query's
+margin before the exact distance is computed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from xml.etree import ElementTree as ET
+
+import mujoco
+import numpy as np
+
+from pbi.errors import InputError
+from pbi.world import robot_model as rm
+from pbi.world.model import world_mjcf
+
+MAX_OBJECTS = 12
+
+
+@dataclass(frozen=True)
+class ObjectShape:
+    """A cylinder the robot believes is there: id, radius and height (m)."""
+
+    id: str
+    radius_m: float
+    height_m: float
+
+
+@dataclass(frozen=True)
+class Proximity:
+    """A collision pair closer than the queried margin.
+
+    ``d`` distance (m, negative when penetrating); ``p1``, ``p2`` (3,) witness points on the two
+    shapes; ``J`` (14,) the gradient of d with respect to q; ``names`` the two geoms.
+    """
+
+    d: float
+    p1: np.ndarray
+    p2: np.ndarray
+    J: np.ndarray
+    names: tuple[str, str]
+
+
+class InternalModel:
+    """Kinematics, distances and Jacobians of the robot and the objects it believes in."""
+
+    def __init__(self, objects: list[ObjectShape] | tuple[ObjectShape, ...] = ()):
+        if len(objects) > MAX_OBJECTS:
+            raise InputError("objects", f"at most {MAX_OBJECTS} objects, got {len(objects)}")
+        self.objects = tuple(objects)
+        xml, assets = world_mjcf(None, options=rm.RobotModelOptions(tactile_sites=False,
+                                                                    actuators=False),
+                                 overview_camera=False)
+        root = ET.fromstring(xml)
+        world = root.find("worldbody")
+        for o in self.objects:
+            b = ET.SubElement(world, "body", name=f"obj_{o.id}", mocap="true", pos="0 0 -5")
+            ET.SubElement(b, "geom", name=f"obj_{o.id}_col", type="cylinder",
+                          size=f"{o.radius_m:.6g} {o.height_m / 2:.6g}", contype="0",
+                          conaffinity="0", group="3")
+        self.model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"),
+                                                    assets)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.nq = rm.DOF
+        jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
+        self._qpos = [[int(m.jnt_qposadr[jid(j)]) for j in rm.JOINT_MAP[n]] for n in rm.JOINTS]
+        self.E = np.zeros((m.nv, rm.DOF))
+        for k, n in enumerate(rm.JOINTS):
+            for j in rm.JOINT_MAP[n]:
+                self.E[int(m.jnt_dofadr[jid(j)]), k] = 1.0
+        self.limits = rm.RobotParameters().limits()
+        self.q = np.array(rm.HOME_Q, float)
+        self._geom_name = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+                           for g in range(m.ngeom)]
+        self._object_geom = {o.id: self.geom_id(f"obj_{o.id}_col") for o in self.objects}
+        self._object_body = {o.id: self.body_id(f"obj_{o.id}") for o in self.objects}
+        self._object_mocap = {o.id: int(m.body_mocapid[self._object_body[o.id]])
+                              for o in self.objects}
+        self.palm_body = self.body_id("palm")
+        self._held: tuple[str, np.ndarray, np.ndarray] | None = None  # id, pos and mat in palm
+        self._jacp = np.zeros((3, m.nv))
+        self._build_pairs()
+        self.set_q(self.q)
+
+    # ------------------------------------------------------------------ names
+    def geom_id(self, name: str) -> int:
+        g = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if g < 0:
+            raise InputError("geom", f"no geom named {name!r} in the internal model")
+        return g
+
+    def body_id(self, name: str) -> int:
+        b = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if b < 0:
+            raise InputError("body", f"no body named {name!r} in the internal model")
+        return b
+
+    def geom_name(self, g: int) -> str:
+        return self._geom_name[g]
+
+    def object_geom(self, object_id: str) -> int:
+        if object_id not in self._object_geom:
+            known = ", ".join(self._object_geom) or "none"
+            raise InputError("object", f"unknown object id {object_id!r} (known: {known})")
+        return self._object_geom[object_id]
+
+    # ------------------------------------------------------------------ pairs
+    def _build_pairs(self) -> None:
+        m = self.model
+        robot_geoms = [g for g in range(m.ngeom)
+                       if m.geom_bodyid[g] != 0 and not self._geom_name[g].startswith("obj_")]
+        body_name = lambda g: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY,  # noqa: E731
+                                                int(m.geom_bodyid[g]))
+        excluded = {frozenset(p) for p in rm.SELF_COLLISION_EXCLUDES}
+        chain = ["robot_base"] + [f"link_{k}" for k in range(1, 8)] + ["palm"]
+        hand = {"palm"} | {f"{f}_{s}" for f in rm.FINGERS for s in ("base", "prox", "dist")}
+        pairs: list[tuple[int, int]] = []
+        table = [self.geom_id("table")]
+        for g in robot_geoms:
+            if body_name(g) == "robot_base":
+                continue  # the base column stands on the pedestal
+            pairs += [(g, t) for t in table]
+        for i, a in enumerate(robot_geoms):
+            for b in robot_geoms[i + 1:]:
+                ba, bb = body_name(a), body_name(b)
+                if ba == bb or frozenset((ba, bb)) in excluded:
+                    continue
+                if ba in hand and bb in hand:
+                    if ba[:2] != bb[:2] and ba != "palm" and bb != "palm":
+                        pairs.append((a, b))  # segments of different fingers
+                    continue
+                if ba in chain and bb in chain:
+                    pairs.append((a, b))  # arm links the excludes leave: >= 4 apart
+                    continue
+                arm = ba if ba not in hand else bb
+                if arm in chain[:6]:
+                    pairs.append((a, b))  # fingers against the base and the first links
+        self._robot_pairs = pairs
+        self._robot_geoms = robot_geoms
+        self._robot_geom_set = set(robot_geoms)
+
+    def collision_pairs(self, exclude_objects: tuple[str, ...] = ()) -> list[tuple[int, int]]:
+        """Geom pairs counted by the collision cost, given the current belief.
+
+        ``exclude_objects``: objects whose pairs with the robot are left out (e.g. the object a
+        reach is meant to touch at its end). The held object's pairs with the robot are never
+        counted; its pairs with the table and the other objects are.
+        """
+        pairs = list(self._robot_pairs)
+        held = self._held[0] if self._held else None
+        for o in self.objects:
+            g = self._object_geom[o.id]
+            if o.id == held:
+                pairs.append((g, self.geom_id("table")))
+                pairs += [(g, self._object_geom[p.id]) for p in self.objects if p.id != held]
+                continue
+            if o.id in exclude_objects:
+                continue
+            pairs += [(r, g) for r in self._robot_geoms
+                      if self._geom_name[r] not in ("base_column",)]
+        return pairs
+
+    # ------------------------------------------------------------------ state
+    def set_q(self, q: np.ndarray) -> None:
+        """Forward kinematics at robot joints q (14,)."""
+        q = np.asarray(q, float)
+        self.q = q.copy()
+        d = self.data
+        for k, adrs in enumerate(self._qpos):
+            for a in adrs:
+                d.qpos[a] = q[k]
+        mujoco.mj_kinematics(self.model, d)
+        if self._held is not None:
+            self._update_held_pose()
+            mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+
+    def set_object_pose(self, object_id: str, pos, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
+        """Place an object (its centre, world frame) as perception reported it."""
+        self.object_geom(object_id)
+        mid = self._object_mocap[object_id]
+        self.data.mocap_pos[mid] = pos
+        self.data.mocap_quat[mid] = quat
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+
+    def object_pose(self, object_id: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation matrix (3, 3)) of an object in the model."""
+        b = self._object_body[object_id]
+        return self.data.xpos[b].copy(), self.data.xmat[b].reshape(3, 3).copy()
+
+    def grasp_object(self, object_id: str) -> None:
+        """The object is now held: it moves rigidly with the palm from its current pose."""
+        self.object_geom(object_id)
+        pos, mat = self.object_pose(object_id)
+        pp = self.data.xpos[self.palm_body]
+        pm = self.data.xmat[self.palm_body].reshape(3, 3)
+        self._held = (object_id, pm.T @ (pos - pp), pm.T @ mat)
+
+    def release_object(self) -> None:
+        self._held = None
+
+    @property
+    def held_object(self) -> str | None:
+        return self._held[0] if self._held else None
+
+    def _update_held_pose(self) -> None:
+        oid, rel_p, rel_m = self._held
+        pp = self.data.xpos[self.palm_body]
+        pm = self.data.xmat[self.palm_body].reshape(3, 3)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, (pm @ rel_m).ravel())
+        mid = self._object_mocap[oid]
+        self.data.mocap_pos[mid] = pp + pm @ rel_p
+        self.data.mocap_quat[mid] = quat
+
+    # ------------------------------------------------------------------ kinematics
+    def site_pos(self, name: str) -> np.ndarray:
+        return self.data.site(name).xpos.copy()
+
+    def site_xmat(self, name: str) -> np.ndarray:
+        return self.data.site(name).xmat.reshape(3, 3).copy()
+
+    def point_jacobian(self, body: int, point: np.ndarray) -> np.ndarray:
+        """(3, 14) Jacobian of a world point fixed to ``body``."""
+        mujoco.mj_jac(self.model, self.data, self._jacp, None, point, body)
+        return self._jacp @ self.E
+
+    def site_jacobian(self, name: str) -> np.ndarray:
+        """(3, 14) position Jacobian of a site."""
+        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, sid)
+        return self._jacp @ self.E
+
+    def body_rot_jacobian(self, body: int) -> np.ndarray:
+        """(3, 14) angular-velocity Jacobian of a body."""
+        jr = np.zeros((3, self.model.nv))
+        mujoco.mj_jacBody(self.model, self.data, None, jr, body)
+        return jr @ self.E
+
+    def _jac_body(self, g: int) -> int:
+        """The body whose motion moves geom g (a held object moves with the palm)."""
+        if self._held is not None and g == self._object_geom[self._held[0]]:
+            return self.palm_body
+        return int(self.model.geom_bodyid[g])
+
+    # ------------------------------------------------------------------ distances
+    def proximities(self, pairs: list[tuple[int, int]], margin_m: float,
+                    with_jacobians: bool = True) -> list[Proximity]:
+        """Pairs closer than ``margin_m``, with witness points and Jacobians of the distance."""
+        m, d = self.model, self.data
+        if not pairs:
+            return []
+        idx = np.asarray(pairs)
+        centres = d.geom_xpos
+        rb = m.geom_rbound
+        gap = (np.linalg.norm(centres[idx[:, 0]] - centres[idx[:, 1]], axis=1)
+               - rb[idx[:, 0]] - rb[idx[:, 1]])
+        out: list[Proximity] = []
+        fromto = np.zeros(6)
+        for k in np.flatnonzero(gap < margin_m):
+            g1, g2 = int(idx[k, 0]), int(idx[k, 1])
+            dist = mujoco.mj_geomDistance(m, d, g1, g2, margin_m, fromto)
+            if dist >= margin_m:
+                continue
+            p1, p2 = fromto[:3].copy(), fromto[3:].copy()
+            J = np.zeros(rm.DOF)
+            if with_jacobians:
+                v = p2 - p1
+                nv = np.linalg.norm(v)
+                if nv > 1e-12:
+                    n = v / nv * (1.0 if dist >= 0 else -1.0)
+                    b1, b2 = self._jac_body(g1), self._jac_body(g2)
+                    J = n @ (self._point_jac_or_zero(b2, p2) - self._point_jac_or_zero(b1, p1))
+            out.append(Proximity(float(dist), p1, p2, J, (self._geom_name[g1],
+                                                          self._geom_name[g2])))
+        return out
+
+    def _point_jac_or_zero(self, body: int, point: np.ndarray) -> np.ndarray:
+        if body == 0 or self.model.body_mocapid[body] >= 0:
+            return np.zeros((3, rm.DOF))  # the world and free-standing objects do not move
+        return self.point_jacobian(body, point)
+
+    def min_distance(self, pairs: list[tuple[int, int]], horizon_m: float = 1.0) -> float:
+        """Smallest distance over ``pairs`` (capped at ``horizon_m``)."""
+        prox = self.proximities(pairs, horizon_m, with_jacobians=False)
+        return min((p.d for p in prox), default=horizon_m)
