@@ -102,6 +102,7 @@ class SimRobot:
         self.world.set_robot_q(self.data, q0)
         mujoco.mj_forward(self.model, self.data)
         self._set_servo_gains()
+        self._index_actuators()
         self._arm_ref = q0[:7].copy()  # the last accepted arm reference
         self._arm_filtered = q0[:7].copy()  # the on-board smoothing's state
         self._hand_vref = np.zeros(7)  # the last accepted hand velocity reference
@@ -137,12 +138,17 @@ class SimRobot:
                 m.actuator_gainprm[a, 0] = kp
                 m.actuator_biasprm[a, :3] = (0.0, -kp, -kv)
 
+    def _index_actuators(self) -> None:
+        acts = self.world.actuators
+        self._arm_act = np.array([acts[k][0] for k in range(7)])
+        self._hand_act = np.array([a for k in range(7, 14) for a in acts[k]])
+        self._hand_act_joint = np.array([k - 7 for k in range(7, 14) for _ in acts[k]])
+        self._hand_qpos = np.array([self.world.joint_qpos[k][0] for k in range(7, 14)])
+
     def _apply_ctrl(self) -> None:
-        for k in range(7):
-            self.data.ctrl[self.world.actuators[k][0]] = self._arm_filtered[k]
-        for k in range(7):
-            for a in self.world.actuators[7 + k]:
-                self.data.ctrl[a] = self._hand_pos_ref[k]
+        ctrl = self.data.ctrl
+        ctrl[self._arm_act] = self._arm_filtered
+        ctrl[self._hand_act] = self._hand_pos_ref[self._hand_act_joint]
 
     def _physics_period(self) -> None:
         m, d = self.model, self.data
@@ -150,11 +156,11 @@ class SimRobot:
         decay = 0.5 ** (dt / self.config.pid_half_decay_s)
         amax = self.config.hand_acceleration_rad_s2 * dt
         lo, hi = self.limits[7:, 0], self.limits[7:, 1]
+        lag = self.config.hand_max_lag_rad
         for _ in range(self._substeps):
             self._arm_filtered = self._arm_ref + (self._arm_filtered - self._arm_ref) * decay
             self._hand_v += np.clip(self._hand_vref - self._hand_v, -amax, amax)
-            q_hand = self.world.robot_q(d)[7:]
-            lag = self.config.hand_max_lag_rad
+            q_hand = d.qpos[self._hand_qpos]
             self._hand_pos_ref = np.clip(self._hand_pos_ref + self._hand_v * dt,
                                          np.maximum(lo, q_hand - lag),
                                          np.minimum(hi, q_hand + lag))
