@@ -4,7 +4,8 @@ It loads the paper's scene, renders what the stereo camera sees, and drives the 
 through the robot interface: the arm follows a joint-space path sent at 100 Hz, the hand opens
 and closes by velocity commands at 10 Hz. It writes under the output folder:
 
-- ``video.mp4`` (overview camera), ``left.png``, ``right.png``, ``overview.png``;
+- ``video.mp4`` (overview camera), ``left.png``, ``right.png``, ``overview.png``, and
+  ``scene.png`` (the left eye and the overview side by side);
 - ``joints.png``: commanded and measured joint angles over time;
 - ``summary.json``: what ran, with timings and command statistics.
 """
@@ -71,7 +72,9 @@ def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None)
         frame = robot.capture_stereo()
         iio.imwrite(out / "left.png", frame.left)
         iio.imwrite(out / "right.png", frame.right)
-        iio.imwrite(out / "overview.png", robot.render("overview"))
+        overview = robot.render("overview")
+        iio.imwrite(out / "overview.png", overview)
+        iio.imwrite(out / "scene.png", np.hstack([frame.left, overview]))
 
         times, q_ref_log, q_log = [], [], []
         q = robot.read_joints().q[:7]

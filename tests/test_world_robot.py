@@ -69,7 +69,7 @@ def _half_decay_s(robot: SimRobot, joint: int, delta: float) -> float:
     return float(np.interp(0.5, frac, ts))
 
 
-@pytest.mark.parametrize("joint", [0, 1, 3, 5, 6])
+@pytest.mark.parametrize("joint", range(7))
 def test_pid_half_decay_about_20ms(joint):
     robot = SimRobot(None)
     h = _half_decay_s(robot, joint, 0.05)
