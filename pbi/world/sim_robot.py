@@ -8,9 +8,11 @@ Hardware behaviour that the simulation reproduces (see :mod:`pbi.robot.interface
   gains scaled by each joint's inertia). ``pid_half_decay_s`` is chosen so that the whole chain's
   step response halves its error in about 20 ms.
 - **Hand.** Every ~100 ms a velocity reference arrives; each joint's velocity moves toward it with
-  constant acceleration ``hand_acceleration_rad_s2`` and the integrated position is the servo's
-  reference. Like a current-limited motor, the reference never runs more than
-  ``hand_max_lag_rad`` ahead of a blocked finger, and the torque is limited.
+  constant acceleration ``hand_acceleration_rad_s2`` and the integrated position is the
+  reference of a compliant servo (bandwidth ``hand_servo_bandwidth_rad_s``: a finger pressed
+  against an object builds its force gradually, as the SDH's fingers do). Like a
+  current-limited motor, the reference never runs more than ``hand_max_lag_rad`` ahead of a
+  blocked finger, and the torque is limited.
 - **Sensors.** Joint and tactile readings with optional Gaussian noise and a latency of whole
   control periods; stereo frames at ``camera_rate_hz`` (a new frame at most that often).
 
@@ -49,6 +51,7 @@ class SimConfig:
 
     pid_half_decay_s: float = 0.016
     servo_bandwidth_rad_s: float = 320.0
+    hand_servo_bandwidth_rad_s: float = 40.0  # compliant fingers: pressure is controllable
     hand_acceleration_rad_s2: float = 6.0
     hand_max_velocity_rad_s: float = 1.2
     hand_max_lag_rad: float = 0.12
@@ -130,8 +133,9 @@ class SimRobot:
         m, d = self.model, self.data
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
-        w = self.config.servo_bandwidth_rad_s
         for k, acts in enumerate(self.world.actuators):
+            w = (self.config.servo_bandwidth_rad_s if k < rm.ARM_DOF
+                 else self.config.hand_servo_bandwidth_rad_s)
             for a, dof in zip(acts, self.world.joint_dof[k], strict=True):
                 inertia = M[dof, dof]
                 kp, kv = inertia * w * w, 2.0 * inertia * w
