@@ -12,9 +12,9 @@ from pbi.world.sim_robot import SimRobot
 
 @pytest.fixture(scope="module")
 def model():
-    im = InternalModel([ObjectShape("a", 0.034, 0.10), ObjectShape("b", 0.026, 0.075)])
+    im = InternalModel([ObjectShape("a", 0.034, 0.10), ObjectShape("b", 0.026, 0.085)])
     im.set_object_pose("a", [0.5, 0.0, 0.05])
-    im.set_object_pose("b", [0.5, 0.2, 0.0375])
+    im.set_object_pose("b", [0.5, 0.2, 0.0425])
     return im
 
 
@@ -89,7 +89,7 @@ def test_penetration_is_negative_distance(model):
     model.set_object_pose("b", model.site_pos("palm_face"))  # an object inside the palm
     pen = [p for p in model.proximities(model.collision_pairs(), 0.03) if "obj_b_col" in p.names]
     assert pen and min(p.d for p in pen) < 0
-    model.set_object_pose("b", [0.5, 0.2, 0.0375])
+    model.set_object_pose("b", [0.5, 0.2, 0.0425])
 
 
 def test_held_object_moves_with_the_palm():

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 #: size classes: name -> (size id in the relational state, radius m, height m)
-SIZES = {"small": (1, 0.026, 0.075), "big": (2, 0.034, 0.10)}
+SIZES = {"small": (1, 0.026, 0.085), "big": (2, 0.034, 0.10)}
 #: label colours: name -> (colour id in the relational state, RGB 0..255)
 COLOURS = {"red": (1, (200, 30, 30)), "green": (2, (30, 160, 50))}
 OBJECT_MASS_KG = {"small": 0.06, "big": 0.12}
