@@ -20,45 +20,71 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from functools import lru_cache
 
 from pbi.symbols.experience import Experience
-from pbi.symbols.literal import Atom, Comparison, Literal, is_variable
+from pbi.symbols.literal import COMPARISON_OPS, Atom, Comparison, Literal, is_variable
 from pbi.symbols.rules import Outcome, Rule, RuleSet
 from pbi.symbols.state import State
+
+_EMPTY: frozenset = frozenset()
+# a compiled context check: (is_comparison, name, ((variable or None, constant), ...),
+#                            positive, comparison function, comparison value)
+_Check = tuple
+
+
+def _compile_check(lit: Literal | Comparison) -> _Check:
+    atom = lit.term if isinstance(lit, Comparison) else lit.atom
+    spec = tuple((a, "") if is_variable(a) else (None, a) for a in atom.args)
+    if isinstance(lit, Comparison):
+        return (True, atom.name, spec, True, COMPARISON_OPS[lit.op], lit.value)
+    return (False, atom.name, spec, lit.positive, None, 0)
+
+
+def _holds(check: _Check, state: State, binding: Mapping[str, str]) -> bool:
+    is_comp, name, spec, positive, fn, value = check
+    args = tuple(binding[v] if v is not None else c for v, c in spec)
+    if is_comp:
+        v = state.value_table.get((name, args))
+        return v is not None and fn(v, value)
+    return (args in state.relations.get(name, _EMPTY)) == positive
 
 
 @dataclass(frozen=True)
 class _Compiled:
     """A rule's deictic references in binding order, with the checks that become decidable
-    (all of their variables bound) after each of them; ``ground`` before any is bound."""
+    (all of their variables bound) after each of them (``ground``: before any is bound), and for
+    each reference a positive literal that generates its candidates, if there is one."""
 
     refs: tuple[str, ...]
-    ground: tuple[Literal | Comparison, ...]
-    checks: tuple[tuple[Literal | Comparison, ...], ...]
+    ground: tuple[_Check, ...]
+    checks: tuple[tuple[_Check, ...], ...]
     generators: tuple[tuple[str, int, int, tuple[tuple[int, str], ...]] | None, ...]
 
 
-@lru_cache(maxsize=65536)
 def _compile(rule: Rule) -> _Compiled:
+    got = rule.__dict__.get("_compiled")
+    if got is None:
+        got = _compile_rule(rule)
+        object.__setattr__(rule, "_compiled", got)
+    return got
+
+
+def _compile_rule(rule: Rule) -> _Compiled:
     args = set(rule.action.variables())
     refs = rule.deictic_references()
     order = {v: i for i, v in enumerate(refs)}
-    ground: list[Literal | Comparison] = []
-    checks: list[list[Literal | Comparison]] = [[] for _ in refs]
+    ground: list[_Check] = []
+    checks: list[list[_Check]] = [[] for _ in refs]
+    generators: list[tuple[str, int, int, tuple[tuple[int, str], ...]] | None] = [None] * len(refs)
     for lit in rule.context:
         level = max((order[v] for v in lit.variables() if v not in args), default=-1)
-        (ground if level < 0 else checks[level]).append(lit)
-    generators: list[tuple[str, int, int, tuple[tuple[int, str], ...]] | None] = []
-    for k, v in enumerate(refs):
-        gen = None
-        for lit in checks[k]:
-            if isinstance(lit, Literal) and lit.positive and lit.atom.name != "inhandNil":
-                pos = [j for j, a in enumerate(lit.atom.args) if a == v]
-                others = tuple((j, a) for j, a in enumerate(lit.atom.args) if a != v)
-                gen = (lit.atom.name, len(lit.atom.args), pos[0], others)
-                break
-        generators.append(gen)
+        (ground if level < 0 else checks[level]).append(_compile_check(lit))
+        if level >= 0 and generators[level] is None and isinstance(lit, Literal) and \
+                lit.positive:
+            v = refs[level]
+            pos = [j for j, a in enumerate(lit.atom.args) if a == v]
+            others = tuple((j, a) for j, a in enumerate(lit.atom.args) if a != v)
+            generators[level] = (lit.atom.name, len(lit.atom.args), pos[0], others)
     return _Compiled(refs, tuple(ground), tuple(tuple(c) for c in checks), tuple(generators))
 
 
@@ -86,50 +112,62 @@ def covering_bindings(
     base = unify_action(rule.action, action)
     if base is None:
         return []
+    return extend_bindings(rule, state, base, limit)
+
+
+def extend_bindings(
+    rule: Rule, state: State, base: Mapping[str, str], limit: int | None = None
+) -> list[dict[str, str]]:
+    """The covering bindings of ``rule`` that extend ``base``, a binding of its action variables
+    to distinct objects (see :func:`covering_bindings`)."""
     comp = _compile(rule)
-    for lit in comp.ground:
-        if not state.holds(lit.substitute(base)):
+    for check in comp.ground:
+        if not _holds(check, state, base):
             return []
     out: list[dict[str, str]] = []
+    if not comp.refs:
+        return [dict(base)]
     used = set(base.values())
     binding = dict(base)
     rel = state.relations
+    n_refs = len(comp.refs)
 
     def candidates(k: int) -> Iterable[str]:
         gen = comp.generators[k]
         if gen is None:
             return state.objects
         name, arity, j, others = gen
-        tuples = rel.get(name, ())
-        cands = []
-        for t in tuples:
+        cands = set()
+        for t in rel.get(name, _EMPTY):
             if len(t) != arity:
                 continue
-            ok = True
             for i, a in others:
                 if t[i] != binding.get(a, a):
-                    ok = False
                     break
-            if ok:
-                cands.append(t[j])
-        return sorted(set(cands))
+            else:
+                cands.add(t[j])
+        return sorted(cands)
 
     def extend(k: int) -> bool:
-        if k == len(comp.refs):
-            out.append(dict(binding))
-            return limit is not None and len(out) >= limit
         v = comp.refs[k]
+        last = k + 1 == n_refs
         for obj in candidates(k):
             if obj in used:
                 continue
             binding[v] = obj
-            if all(state.holds(lit.substitute(binding)) for lit in comp.checks[k]):
-                used.add(obj)
-                stop = extend(k + 1)
-                used.discard(obj)
-                if stop:
-                    del binding[v]
-                    return True
+            if all(_holds(c, state, binding) for c in comp.checks[k]):
+                if last:
+                    out.append(dict(binding))
+                    if limit is not None and len(out) >= limit:
+                        del binding[v]
+                        return True
+                else:
+                    used.add(obj)
+                    stop = extend(k + 1)
+                    used.discard(obj)
+                    if stop:
+                        del binding[v]
+                        return True
             del binding[v]
         return False
 

@@ -49,6 +49,18 @@ class Atom:
     name: str
     args: tuple[str, ...] = ()
 
+    def __hash__(self) -> int:
+        # atoms are hashed very often (states are sets of atoms); the hash is cached, and left
+        # out of pickles because string hashes differ between processes
+        h = self.__dict__.get("_hash")
+        if h is None:
+            h = hash((self.name, self.args))
+            object.__setattr__(self, "_hash", h)
+        return h
+
+    def __getstate__(self) -> dict:
+        return {"name": self.name, "args": self.args}
+
     def substitute(self, binding: Mapping[str, str]) -> Atom:
         """The atom with every variable found in ``binding`` replaced by its object."""
         return Atom(self.name, tuple(binding.get(a, a) for a in self.args))

@@ -58,6 +58,10 @@ class Rule:
     outcomes: tuple[Outcome, ...]
     p_noise: float
 
+    def __getstate__(self) -> dict:
+        # leave out what pbi.symbols.likelihood caches on the instance
+        return {k: getattr(self, k) for k in ("action", "context", "outcomes", "p_noise")}
+
     def variables(self) -> tuple[str, ...]:
         """Action argument variables first, then the deictic references in context order."""
         seen = dict.fromkeys(self.action.variables())

@@ -140,6 +140,11 @@ class State:
             vals[Atom("height", (o,))] = n
         return vals
 
+    @cached_property
+    def value_table(self) -> dict[tuple[str, tuple[str, ...]], int]:
+        """:attr:`all_values` keyed by (function name, arguments)."""
+        return {(t.name, t.args): v for t, v in self.all_values.items()}
+
     def holds(self, lit: Literal | Comparison) -> bool:
         """Whether a ground literal or comparison holds (derived symbols computed)."""
         if isinstance(lit, Comparison):

@@ -1,0 +1,187 @@
+"""The learner's objective for the rules of one action, with the caches that make search fast.
+
+For a rule set R and training examples E (those of one action name),
+
+    S(R) = Σ_{e ∈ E} log P(s'_e | s_e, a_e) − α · Σ_{r ∈ R} (|context_r| + Σ_o |o|).
+
+An example is explained by rule r when r is the only rule of R that covers it (a unique binding
+of r's deictic references); its outcome probabilities are learned from exactly those examples
+(:mod:`pbi.learning.outcomes`). Every other example falls to the default rule. Hence
+
+    S(R) = D(E) + Σ_r [ L*_r(E_r) − D(E_r) − α·|r| ],
+
+with E_r the examples r explains, D(·) their log-likelihood under the default rule and L*_r the
+maximised outcome likelihood. Bindings are cached per rule skeleton (action and context, the
+outcomes being derived) and fits per explained set, so a search step only pays for what it
+changes. A specialised skeleton (one literal more, over existing variables) filters its parent's
+bindings instead of matching afresh.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from pbi.learning.data import Example, default_log_likelihood
+from pbi.learning.outcomes import FittedOutcomes, induce_outcomes
+from pbi.symbols.likelihood import extend_bindings, unify_action
+from pbi.symbols.literal import Atom, Comparison, Literal
+from pbi.symbols.rules import Rule
+
+Binding = Mapping[str, str]
+SHORTFALL_PENALTY = 1000.0
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """A rule without outcomes: its action and context (the outcomes are induced)."""
+
+    action: Atom
+    context: tuple[Literal | Comparison, ...]
+
+    def __hash__(self) -> int:
+        h = self.__dict__.get("_hash")
+        if h is None:
+            h = hash((self.action, self.context))
+            object.__setattr__(self, "_hash", h)
+        return h
+
+    def rule(self) -> Rule:
+        r = self.__dict__.get("_rule")
+        if r is None:
+            r = Rule(self.action, self.context, (), 1.0)
+            object.__setattr__(self, "_rule", r)
+        return r
+
+    def variables(self) -> tuple[str, ...]:
+        return self.rule().variables()
+
+    def __str__(self) -> str:
+        return f"{self.action} : {', '.join(map(str, self.context)) or 'true'}"
+
+
+@dataclass(frozen=True)
+class RuleScore:
+    """A skeleton's explained examples and its fitted outcomes within a rule set."""
+
+    skeleton: Skeleton
+    explained: tuple[int, ...]
+    fit: FittedOutcomes
+    gain: float
+
+
+class ActionScorer:
+    """Scores rule sets for the examples of one action."""
+
+    def __init__(self, examples: Sequence[Example], alpha: float, p_min: float,
+                 noise_floor: float, q: float, min_support: int = 1):
+        self.examples = list(examples)
+        self.alpha = alpha
+        self.p_min = p_min
+        self.noise_floor = noise_floor
+        self.min_support = min_support
+        self._bindings: dict[Skeleton, dict[int, tuple[dict[str, str], ...]]] = {}
+        self._covers: dict[Skeleton, dict[int, dict[str, str]]] = {}
+        self._fits: dict[frozenset, FittedOutcomes] = {}
+        self._full: dict[Skeleton, RuleScore] = {}
+        self._bases: dict[tuple[Atom, int], dict[str, str] | None | bool] = {}
+        self.set_q(q)
+
+    def set_q(self, q: float) -> None:
+        """Set the default rule's noise probability q (fits stay cached)."""
+        self.q = q
+        self._full = {}
+        self.default_ll = [default_log_likelihood(e.changed, q, self.p_min)
+                           for e in self.examples]
+        self.default_total = sum(self.default_ll)
+
+    # -- coverage -------------------------------------------------------------------------
+    def bindings(self, sk: Skeleton, parent: Skeleton | None = None,
+                 ) -> dict[int, tuple[dict[str, str], ...]]:
+        """All bindings of ``sk`` per example position (only examples with at least one).
+
+        When ``parent`` is given, ``sk`` must be ``parent`` with extra context literals over
+        the parent's variables; its bindings are the parent's that satisfy them."""
+        got = self._bindings.get(sk)
+        if got is not None:
+            return got
+        out: dict[int, tuple[dict[str, str], ...]] = {}
+        if parent is not None and parent in self._bindings:
+            extra = [lit for lit in sk.context if lit not in set(parent.context)]
+            for i, bs in self._bindings[parent].items():
+                state = self.examples[i].exp.state
+                keep = tuple(b for b in bs if all(state.holds(lit.substitute(b))
+                                                  for lit in extra))
+                if keep:
+                    out[i] = keep
+        else:
+            rule = sk.rule()
+            for i, ex in enumerate(self.examples):
+                base = self._bases.get((sk.action, i), False)
+                if base is False:
+                    base = unify_action(sk.action, ex.exp.action)
+                    self._bases[(sk.action, i)] = base
+                if base is None:
+                    continue
+                bs = extend_bindings(rule, ex.exp.state, base)
+                if bs:
+                    out[i] = tuple(bs)
+        self._bindings[sk] = out
+        return out
+
+    def cover(self, sk: Skeleton, parent: Skeleton | None = None) -> dict[int, dict[str, str]]:
+        """The examples ``sk`` covers (exactly one binding), with that binding."""
+        got = self._covers.get(sk)
+        if got is None:
+            got = {i: bs[0] for i, bs in self.bindings(sk, parent).items() if len(bs) == 1}
+            self._covers[sk] = got
+        return got
+
+    # -- fits and scores ------------------------------------------------------------------
+    def fit(self, items: Sequence[tuple[int, Binding]]) -> FittedOutcomes:
+        key = frozenset((i, tuple(sorted(b.items()))) for i, b in items)
+        got = self._fits.get(key)
+        if got is None:
+            got = induce_outcomes([(self.examples[i], b) for i, b in sorted(
+                items, key=lambda t: t[0])], self.alpha, self.p_min, self.noise_floor,
+                self.min_support)
+            self._fits[key] = got
+        return got
+
+    def rule_score(self, sk: Skeleton, explained: Mapping[int, Binding]) -> RuleScore:
+        fit = self.fit(list(explained.items()))
+        # a rule must explain at least min_support examples by its outcomes (not only by noise);
+        # the shortfall is penalised steeply but finitely, so that trimming can climb out of it
+        shortfall = max(0, self.min_support - fit.n_explained)
+        gain = (fit.log_likelihood - sum(self.default_ll[i] for i in explained)
+                - self.alpha * (len(sk.context) + fit.n_literals)
+                - SHORTFALL_PENALTY * shortfall)
+        return RuleScore(sk, tuple(sorted(explained)), fit, gain)
+
+    def score(self, rules: Sequence[Skeleton]) -> tuple[float, list[RuleScore]]:
+        """S(R) and the per-rule scores."""
+        covers = [self.cover(sk) for sk in rules]
+        counts: dict[int, int] = {}
+        for c in covers:
+            for i in c:
+                counts[i] = counts.get(i, 0) + 1
+        total = self.default_total
+        parts = []
+        for sk, c in zip(rules, covers, strict=True):
+            rs = self._full.get(sk)
+            if rs is None or any(counts[i] > 1 for i in rs.explained):
+                explained = {i: b for i, b in c.items() if counts[i] == 1}
+                rs = self.rule_score(sk, explained)
+                if len(explained) == len(c):
+                    self._full[sk] = rs
+            parts.append(rs)
+            total += rs.gain
+        return total, parts
+
+    def standalone_gain(self, sk: Skeleton, parent: Skeleton | None = None) -> float:
+        """The gain of ``sk`` explaining everything it covers."""
+        rs = self._full.get(sk)
+        if rs is None:
+            rs = self.rule_score(sk, self.cover(sk, parent))
+            self._full[sk] = rs
+        return rs.gain
