@@ -17,6 +17,8 @@ from pbi import __version__
 from pbi.errors import PbiError
 
 COMMAND_MODULES = [
+    "pbi.cli.learn",
+    "pbi.cli.rules",
     "pbi.cli.bench",
 ]
 
