@@ -156,7 +156,8 @@ def induce_outcomes(
 ) -> FittedOutcomes:
     """InduceOuts followed by LearnParameters for the examples ``items`` (example, binding).
 
-    Only change sets seen in at least ``min_support`` examples become candidate outcomes."""
+    Only change sets seen in at least ``min_support`` examples become candidate outcomes, and
+    "no change", which costs no literals."""
     if not items:
         return FittedOutcomes((), 1.0, 0.0, 0)
     prob = _Problem(items)
@@ -169,7 +170,7 @@ def induce_outcomes(
         p, p_noise, ll = learn_parameters(rows, counts, p_min, noise_floor)
         return ll - alpha * sum(len(o) for o in outs), p, p_noise, ll
 
-    candidates = [d for d, idx in prob.groups.items() if len(idx) >= min_support]
+    candidates = [d for d, idx in prob.groups.items() if len(idx) >= min_support or not d]
     current = tuple(sorted(candidates, key=lambda d: (-len(prob.groups[d]),
                                                         _sorted_changes(d).__repr__())))
     best = evaluate(current)

@@ -19,7 +19,7 @@ bindings instead of matching afresh.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from pbi.learning.data import Example, default_log_likelihood
@@ -68,6 +68,17 @@ class RuleScore:
     explained: tuple[int, ...]
     fit: FittedOutcomes
     gain: float
+
+
+@dataclass
+class ScoredSet:
+    """A rule set with its score, per-rule scores, covers, and which rules cover each example."""
+
+    rules: tuple[Skeleton, ...]
+    total: float
+    parts: list[RuleScore]
+    covers: list[dict[int, dict[str, str]]]
+    owners: dict[int, list[int]]
 
 
 class ActionScorer:
@@ -158,25 +169,68 @@ class ActionScorer:
                 - SHORTFALL_PENALTY * shortfall)
         return RuleScore(sk, tuple(sorted(explained)), fit, gain)
 
-    def score(self, rules: Sequence[Skeleton]) -> tuple[float, list[RuleScore]]:
-        """S(R) and the per-rule scores."""
+    def _score_rule(self, sk: Skeleton, cover: Mapping[int, Binding],
+                    count: Callable[[int], int]) -> RuleScore:
+        rs = self._full.get(sk)
+        if rs is not None and all(count(i) == 1 for i in rs.explained):
+            return rs
+        explained = {i: b for i, b in cover.items() if count(i) == 1}
+        rs = self.rule_score(sk, explained)
+        if len(explained) == len(cover):
+            self._full[sk] = rs
+        return rs
+
+    def scored(self, rules: Sequence[Skeleton]) -> ScoredSet:
+        """S(R) with what :meth:`change` needs to score neighbours of R incrementally."""
         covers = [self.cover(sk) for sk in rules]
-        counts: dict[int, int] = {}
-        for c in covers:
+        owners: dict[int, list[int]] = {}
+        for j, c in enumerate(covers):
             for i in c:
-                counts[i] = counts.get(i, 0) + 1
+                owners.setdefault(i, []).append(j)
         total = self.default_total
         parts = []
         for sk, c in zip(rules, covers, strict=True):
-            rs = self._full.get(sk)
-            if rs is None or any(counts[i] > 1 for i in rs.explained):
-                explained = {i: b for i, b in c.items() if counts[i] == 1}
-                rs = self.rule_score(sk, explained)
-                if len(explained) == len(c):
-                    self._full[sk] = rs
+            rs = self._score_rule(sk, c, lambda i: len(owners[i]))
             parts.append(rs)
             total += rs.gain
-        return total, parts
+        return ScoredSet(tuple(rules), total, parts, covers, owners)
+
+    def score(self, rules: Sequence[Skeleton]) -> tuple[float, list[RuleScore]]:
+        """S(R) and the per-rule scores."""
+        sc = self.scored(rules)
+        return sc.total, sc.parts
+
+    def change(self, base: ScoredSet, remove: frozenset[int], add: Sequence[Skeleton]) -> float:
+        """S of ``base`` without the rules at indices ``remove`` and with ``add``, computed
+        from what changes: only rules sharing covered examples with the removed or added ones
+        are re-scored."""
+        new_covers = [self.cover(sk) for sk in add]
+        delta: dict[int, int] = {}
+        for k in remove:
+            for i in base.covers[k]:
+                delta[i] = delta.get(i, 0) - 1
+        for c in new_covers:
+            for i in c:
+                delta[i] = delta.get(i, 0) + 1
+        owners = base.owners
+        affected: set[int] = set()
+        for i in delta:
+            for j in owners.get(i, ()):
+                if j not in remove:
+                    affected.add(j)
+
+        def count(i: int) -> int:
+            return len(owners.get(i, ())) + delta.get(i, 0)
+
+        total = base.total
+        for k in remove:
+            total -= base.parts[k].gain
+        for j in sorted(affected):
+            total -= base.parts[j].gain
+            total += self._score_rule(base.rules[j], base.covers[j], count).gain
+        for sk, c in zip(add, new_covers, strict=True):
+            total += self._score_rule(sk, c, count).gain
+        return total
 
     def standalone_gain(self, sk: Skeleton, parent: Skeleton | None = None) -> float:
         """The gain of ``sk`` explaining everything it covers."""

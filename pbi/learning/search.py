@@ -35,11 +35,13 @@ from pbi.learning.operators import (
     specific_skeleton,
     split_on_lits,
 )
-from pbi.learning.score import ActionScorer, RuleScore, Skeleton
+from pbi.learning.score import ActionScorer, RuleScore, ScoredSet, Skeleton
 from pbi.symbols.experience import Experience
 from pbi.symbols.rules import Rule, RuleSet
 
 log = logging.getLogger(__name__)
+# the first search assumes the default rule explains a tenth of the changes as noise
+INITIAL_Q_FACTOR = 0.1
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,7 @@ def learn_rules(
     vocab = vocabulary(examples)
     groups = by_action(examples)
     n_changed = sum(e.changed for e in examples)
-    q = _clip(n_changed / len(examples), cfg.noise_floor)
+    q = _clip(INITIAL_Q_FACTOR * n_changed / len(examples), cfg.noise_floor)
     t0 = time.perf_counter()
     searches = {key: _ActionSearch(key, exs, vocab, cfg, q, t0, progress)
                 for key, exs in groups.items()}
@@ -140,20 +142,22 @@ class _ActionSearch:
         self._trimmed: dict[int, Skeleton | None] = {}
 
     def run(self) -> list[RuleScore]:
-        score, parts = self.scorer.score(self.rules)
-        self._report(0, score, "start")
+        sc = self.scorer
+        current = sc.scored(self.rules)
+        self._report(0, current.total, "start")
         for step in range(1, self.cfg.max_steps + 1):
-            best: tuple[float, tuple[Skeleton, ...], str] | None = None
-            for cand, op in self._candidates(parts):
-                s, _ = self.scorer.score(cand)
-                if s > score + 1e-9 and (best is None or s > best[0] + 1e-12):
-                    best = (s, cand, op)
+            best: tuple[float, frozenset[int], tuple[Skeleton, ...], str] | None = None
+            for remove, add, op in self._candidates(current):
+                s = sc.change(current, remove, add)
+                if s > current.total + 1e-9 and (best is None or s > best[0] + 1e-12):
+                    best = (s, remove, add, op)
             if best is None:
                 break
-            score, self.rules, op = best
-            score, parts = self.scorer.score(self.rules)
-            self._report(step, score, op)
-        return parts
+            _, remove, add, op = best
+            self.rules = tuple(r for j, r in enumerate(self.rules) if j not in remove) + add
+            current = sc.scored(self.rules)
+            self._report(step, current.total, op)
+        return current.parts
 
     def _report(self, step: int, score: float, op: str) -> None:
         p = Progress(self.name, step, score, len(self.rules), time.perf_counter() - self.t0, op)
@@ -163,41 +167,44 @@ class _ActionSearch:
             self.progress(p)
 
     # -- candidate rule sets --------------------------------------------------------------
-    def _candidates(self, parts: list[RuleScore]) -> Iterable[tuple[tuple[Skeleton, ...], str]]:
+    def _candidates(self, current: ScoredSet,
+                    ) -> Iterable[tuple[frozenset[int], tuple[Skeleton, ...], str]]:
+        """Neighbours of the current rule set as (indices to remove, rules to add, operator)."""
         rules = self.rules
-        for new in self._explain(parts):
-            yield rules + (new,), "ExplainExamples"
-            yield self._replace(rules, None, (new,)), "ExplainExamples"
+        sc = self.scorer
+        none: frozenset[int] = frozenset()
+        for new in self._explain(current.parts):
+            yield none, (new,), "ExplainExamples"
+            yield self._overlapping(current, None, (new,)), (new,), "ExplainExamples"
         for k in range(len(rules)):
-            yield rules[:k] + rules[k + 1:], "DropRules"
+            yield frozenset((k,)), (), "DropRules"
         for k, sk in enumerate(rules):
-            sc = self.scorer
+            only = frozenset((k,))
             for new in drop_lits(sk):
-                yield rules[:k] + (new,) + rules[k + 1:], "DropLits"
-                yield self._replace(rules, k, (new,)), "DropLits"
+                yield only, (new,), "DropLits"
+                yield self._overlapping(current, k, (new,)), (new,), "DropLits"
             for new in drop_refs(sk):
-                yield self._replace(rules, k, (new,)), "DropRefs"
+                yield self._overlapping(current, k, (new,)), (new,), "DropRefs"
             for new in change_ranges(sk, self.vocab):
-                yield self._replace(rules, k, (new,)), "ChangeRanges"
+                yield self._overlapping(current, k, (new,)), (new,), "ChangeRanges"
             for new in add_lits(sk, self.vocab):
                 sc.bindings(new, parent=sk)
-                yield rules[:k] + (new,) + rules[k + 1:], "AddLits"
+                yield only, (new,), "AddLits"
             for new in add_refs(sk, self.vocab):
-                yield rules[:k] + (new,) + rules[k + 1:], "AddRefs"
+                yield only, (new,), "AddRefs"
             for a, b in split_on_lits(sk, self.vocab):
                 sc.bindings(a, parent=sk)
                 sc.bindings(b, parent=sk)
-                yield rules[:k] + (a, b) + rules[k + 1:], "SplitOnLits"
+                yield only, (a, b), "SplitOnLits"
 
-    def _replace(self, rules: tuple[Skeleton, ...], k: int | None,
-                 new: tuple[Skeleton, ...]) -> tuple[Skeleton, ...]:
-        """``rules`` without rule ``k`` and without the rules overlapping ``new``, plus ``new``."""
-        covered: set[int] = set()
+    def _overlapping(self, current: ScoredSet, k: int | None,
+                     new: tuple[Skeleton, ...]) -> frozenset[int]:
+        """Rule ``k`` and the rules of the set whose coverage overlaps that of ``new``."""
+        out = set() if k is None else {k}
         for sk in new:
-            covered.update(self.scorer.cover(sk))
-        keep = tuple(sk for j, sk in enumerate(rules)
-                     if j != k and not covered.intersection(self.scorer.cover(sk)))
-        return keep + new
+            for i in self.scorer.cover(sk):
+                out.update(current.owners.get(i, ()))
+        return frozenset(out)
 
     def _explain(self, parts: list[RuleScore]) -> list[Skeleton]:
         """Trimmed most-specific rules for a few examples the rule set leaves to the default."""
