@@ -39,6 +39,31 @@ def test_overlapping_outcomes_maximise_the_concave_likelihood():
     assert ll == pytest.approx(2 * math.log(2 / 3) + math.log(1 / 3), abs=1e-6)
 
 
+def test_noise_prior_counts_as_extra_noise_examples():
+    cover = np.array([[1, 0], [1, 0], [1, 0], [0, 1]], dtype=bool)
+    p, p_noise, ll = learn_parameters(cover, np.ones(4), 1e-10, 0.0, noise_prior=1.0)
+    assert p == pytest.approx([3 / 5, 1 / 5]) and p_noise == pytest.approx(1 / 5)
+    assert ll == pytest.approx(3 * math.log(3 / 5 + 0.2e-10) + math.log(1 / 5 + 0.2e-10))
+
+
+def test_em_with_noise_prior_matches_a_direct_solve():
+    from scipy.optimize import minimize
+
+    cover = np.array([[1, 0], [0, 1], [1, 1], [0, 0]], dtype=bool)
+    w = np.array([3.0, 1.0, 2.0, 1.0])
+    p_min, lam = 1e-3, 0.5
+
+    def neg(x):
+        a, b, n = x
+        lik = cover.astype(float) @ np.array([a, b]) + n * p_min
+        return -(w @ np.log(lik) + lam * np.log(n))
+
+    ref = minimize(neg, [0.4, 0.3, 0.3], method="SLSQP", bounds=[(1e-9, 1)] * 3,
+                   constraints=[{"type": "eq", "fun": lambda x: x.sum() - 1}], tol=1e-12)
+    p, p_noise, _ = learn_parameters(cover, w, p_min, 0.0, noise_prior=lam)
+    assert np.concatenate([p, [p_noise]]) == pytest.approx(ref.x, abs=1e-4)
+
+
 OBJS = ("a", "b", "c")
 
 

@@ -31,11 +31,14 @@ def test_held_out_likelihood_close_to_the_true_rules(name, n, max_gap):
 
 
 def test_without_rules_only_the_default_is_learned():
-    # nothing ever changes: the default rule explains everything and no rule pays its literals
+    # nothing ever changes: the default rule explains everything and no rule pays its literals;
+    # its noise is the MAP estimate with one prior noise count, (0 + 1) / (20 + 1)
     s = State(("a", "b"), frozenset({Atom("block", ("a",)), Atom("on", ("a", "b"))}))
     exps = [Experience(s, Atom("poke", ("a",)), s)] * 20
     rules = learn_rules(exps)
-    assert rules.rules == () and rules.default_p_noise == pytest.approx(1e-3)
+    assert rules.rules == () and rules.default_p_noise == pytest.approx(1 / 21)
+    rules = learn_rules(exps, LearnerConfig(noise_prior=0.0))
+    assert rules.default_p_noise == pytest.approx(1e-3)  # the floor
 
 
 def test_learning_is_deterministic_for_a_seed():

@@ -14,13 +14,18 @@ the concave log-likelihood on the simplex
 
     L(p, p_noise) = Σ_e log( Σ_o C_eo p_o + p_noise · p_min ),   Σ_o p_o + p_noise = 1,  p ≥ 0,
 
-with p_noise ≥ noise_floor (so that held-out surprises stay finite). When no example is covered by
-two outcomes the maximiser is the frequency p_o = n_o / N, p_noise = n_noise / N (then the floor
-is imposed by scaling the outcome masses by 1 − floor). Otherwise EM on the mixture weights:
+with p_noise ≥ noise_floor (so that held-out surprises stay finite). Optionally a prior
+λ·log p_noise is added (a Beta(1+λ, 1) prior on the noise probability: the MAP estimate counts
+λ extra noise examples), so that a rule that saw no noise in n examples keeps p_noise ≈ λ/(n+λ).
+When no example is covered by two outcomes the maximiser is the frequency p_o = n_o / (N+λ),
+p_noise = (n_noise + λ) / (N+λ) (then the floor is imposed by scaling the outcome masses by
+1 − floor). Otherwise EM on the mixture weights:
 
-    r_eo = C_eo p_o / P_e,  r_e,noise = p_noise p_min / P_e,   p_o ← Σ_e r_eo / N,
+    r_eo = C_eo p_o / P_e,  r_e,noise = p_noise p_min / P_e,
+    p_o ← Σ_e r_eo / (N+λ),  p_noise ← (Σ_e r_e,noise + λ) / (N+λ),
 
-which increases L monotonically and converges to its maximum (L is concave in the weights).
+which increases the objective monotonically and converges to its maximum (it is concave in
+the weights).
 
 InduceOuts: greedy hill climbing on L* − α · Σ_o |o| (L* the maximised likelihood), starting from
 the distinct Δ_e as outcomes, with moves *remove an outcome*, *add the union of two outcomes*, and
@@ -70,11 +75,13 @@ def lift_changes(ex: Example, binding: Mapping[str, str]) -> frozenset[Literal] 
 
 
 def learn_parameters(
-    cover: np.ndarray, weights: np.ndarray, p_min: float, noise_floor: float
+    cover: np.ndarray, weights: np.ndarray, p_min: float, noise_floor: float,
+    noise_prior: float = 0.0,
 ) -> tuple[np.ndarray, float, float]:
-    """Maximise L over the simplex. ``cover`` is (n, m) bool, ``weights`` (n,) counts.
+    """Maximise L + λ·log p_noise over the simplex (λ = ``noise_prior``). ``cover`` is (n, m)
+    bool, ``weights`` (n,) counts.
 
-    Returns (p (m,), p_noise, L)."""
+    Returns (p (m,), p_noise, L) — L without the prior term."""
     n, m = cover.shape
     total = float(weights.sum())
     if total == 0:
@@ -82,7 +89,7 @@ def learn_parameters(
     per_row = cover.sum(axis=1)
     if m == 0 or per_row.max() <= 1:
         counts = (cover * weights[:, None]).sum(axis=0).astype(float)
-        p = counts / total
+        p = counts / (total + noise_prior)
         p_noise = 1.0 - float(p.sum())
         if p_noise < noise_floor:
             p = p * (1.0 - noise_floor) / max(float(p.sum()), 1e-300)
@@ -95,8 +102,8 @@ def learn_parameters(
         for _ in range(EM_MAX_ITERATIONS):
             lik = c @ p + p_noise * p_min
             ratio = weights / lik
-            new_p = p * (c.T @ ratio) / total
-            new_noise = p_noise * p_min * float(ratio.sum()) / total
+            new_p = p * (c.T @ ratio) / (total + noise_prior)
+            new_noise = (p_noise * p_min * float(ratio.sum()) + noise_prior) / (total + noise_prior)
             if new_noise < noise_floor:
                 new_p = new_p * (1.0 - noise_floor) / max(float(new_p.sum()), 1e-300)
                 new_noise = noise_floor
@@ -153,6 +160,7 @@ def induce_outcomes(
     p_min: float,
     noise_floor: float,
     min_support: int = 1,
+    noise_prior: float = 0.0,
 ) -> FittedOutcomes:
     """InduceOuts followed by LearnParameters for the examples ``items`` (example, binding).
 
@@ -167,7 +175,7 @@ def induce_outcomes(
         cover = np.stack([prob.cover(o) for o in outs], axis=1) if outs else \
             np.zeros((len(items), 0), dtype=bool)
         rows, counts = _compress(cover, weights)
-        p, p_noise, ll = learn_parameters(rows, counts, p_min, noise_floor)
+        p, p_noise, ll = learn_parameters(rows, counts, p_min, noise_floor, noise_prior)
         return ll - alpha * sum(len(o) for o in outs), p, p_noise, ll
 
     candidates = [d for d, idx in prob.groups.items() if len(idx) >= min_support or not d]

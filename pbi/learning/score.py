@@ -85,12 +85,14 @@ class ActionScorer:
     """Scores rule sets for the examples of one action."""
 
     def __init__(self, examples: Sequence[Example], alpha: float, p_min: float,
-                 noise_floor: float, q: float, min_support: int = 1):
+                 noise_floor: float, q: float, min_support: int = 1,
+                 noise_prior: float = 0.0):
         self.examples = list(examples)
         self.alpha = alpha
         self.p_min = p_min
         self.noise_floor = noise_floor
         self.min_support = min_support
+        self.noise_prior = noise_prior
         self._bindings: dict[Skeleton, dict[int, tuple[dict[str, str], ...]]] = {}
         self._covers: dict[Skeleton, dict[int, dict[str, str]]] = {}
         self._fits: dict[frozenset, FittedOutcomes] = {}
@@ -155,7 +157,7 @@ class ActionScorer:
         if got is None:
             got = induce_outcomes([(self.examples[i], b) for i, b in sorted(
                 items, key=lambda t: t[0])], self.alpha, self.p_min, self.noise_floor,
-                self.min_support)
+                self.min_support, self.noise_prior)
             self._fits[key] = got
         return got
 

@@ -53,6 +53,7 @@ class LearnerConfig:
     seed: int = 0
     noise_floor: float = 1e-3
     min_support: int = 3
+    noise_prior: float = 1.0
     max_steps: int = 200
     explain_per_step: int = 6
     q_passes: int = 3
@@ -102,7 +103,8 @@ def learn_rules(
                 if i not in explained:
                     n_def += 1
                     n_def_changed += ex.changed
-        new_q = _clip(n_def_changed / n_def if n_def else 0.0, cfg.noise_floor)
+        new_q = _clip((n_def_changed + cfg.noise_prior) / (n_def + cfg.noise_prior),
+                      cfg.noise_floor)
         log.info("default rule: %d examples, %d changed, q %.4g -> %.4g", n_def, n_def_changed,
                  q, new_q)
         if abs(new_q - q) <= 1e-3 * max(q, 1e-9):
@@ -134,7 +136,7 @@ class _ActionSearch:
         self.t0 = t0
         self.progress = progress
         self.scorer = ActionScorer(examples, cfg.alpha, cfg.p_min, cfg.noise_floor, q,
-                                   cfg.min_support)
+                                   cfg.min_support, cfg.noise_prior)
         self.rules: tuple[Skeleton, ...] = ()
         order = list(range(len(examples)))
         random.Random(f"{cfg.seed}:{self.name}").shuffle(order)

@@ -196,8 +196,8 @@ def _rooms_state(rng: random.Random) -> State:
 def _rooms_action(state: State, rng: random.Random) -> Atom:
     rooms = [o for o in state.objects if o != "bot"]
     if rng.random() < 0.7:
-        here = next(a.args[1] for a in state.facts if a.name == "at")
-        near = [a.args[1] for a in state.facts if a.name == "door" and a.args[0] == here]
+        here = min(a.args[1] for a in state.facts if a.name == "at")
+        near = sorted(a.args[1] for a in state.facts if a.name == "door" and a.args[0] == here)
         target = rng.choice(near) if near and rng.random() < 0.8 else rng.choice(rooms)
         return Atom("move", ("bot", target))
     return Atom("paint", (rng.choice(rooms),))
