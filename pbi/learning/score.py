@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 from pbi.learning.data import Example, default_log_likelihood
 from pbi.learning.outcomes import FittedOutcomes, induce_outcomes
-from pbi.symbols.likelihood import extend_bindings, unify_action
+from pbi.symbols.likelihood import compile_check, extend_bindings, unify_action
 from pbi.symbols.literal import Atom, Comparison, Literal
 from pbi.symbols.rules import Rule
 
@@ -113,20 +113,39 @@ class ActionScorer:
                  ) -> dict[int, tuple[dict[str, str], ...]]:
         """All bindings of ``sk`` per example position (only examples with at least one).
 
-        When ``parent`` is given, ``sk`` must be ``parent`` with extra context literals over
-        the parent's variables; its bindings are the parent's that satisfy them."""
+        When ``parent`` is given and its context is part of ``sk``'s, the bindings of ``sk`` are
+        those of ``parent`` that satisfy the extra literals, extended over at most one new
+        variable; otherwise every example is matched afresh."""
         got = self._bindings.get(sk)
         if got is not None:
             return got
         out: dict[int, tuple[dict[str, str], ...]] = {}
-        if parent is not None and parent in self._bindings:
-            extra = [lit for lit in sk.context if lit not in set(parent.context)]
-            for i, bs in self._bindings[parent].items():
+        new_vars: tuple[str, ...] = ()
+        usable = parent is not None and parent.action == sk.action and \
+            set(parent.context) <= set(sk.context)
+        if parent is not None and usable:
+            new_vars = tuple(v for v in sk.variables() if v not in set(parent.variables()))
+            usable = len(new_vars) <= 1
+        if parent is not None and usable:
+            pctx = set(parent.context)
+            extra = [compile_check(lit) for lit in sk.context if lit not in pctx]
+            for i, bs in self.bindings(parent).items():
                 state = self.examples[i].exp.state
-                keep = tuple(b for b in bs if all(state.holds(lit.substitute(b))
-                                                  for lit in extra))
+                keep: list[dict[str, str]] = []
+                for b in bs:
+                    if new_vars:
+                        used = set(b.values())
+                        for obj in state.objects:
+                            if obj in used:
+                                continue
+                            nb = dict(b)
+                            nb[new_vars[0]] = obj
+                            if all(c(state, nb) for c in extra):
+                                keep.append(nb)
+                    elif all(c(state, b) for c in extra):
+                        keep.append(b)
                 if keep:
-                    out[i] = keep
+                    out[i] = tuple(keep)
         else:
             rule = sk.rule()
             for i, ex in enumerate(self.examples):

@@ -188,11 +188,16 @@ class _ActionSearch:
             for new in drop_refs(sk):
                 yield self._overlapping(current, k, (new,)), (new,), "DropRefs"
             for new in change_ranges(sk, self.vocab):
+                # the rule without the comparison is a DropLits candidate: filter its bindings
+                kept = set(sk.context)
+                sc.bindings(new, parent=Skeleton(sk.action, tuple(c for c in new.context
+                                                                  if c in kept)))
                 yield self._overlapping(current, k, (new,)), (new,), "ChangeRanges"
             for new in add_lits(sk, self.vocab):
                 sc.bindings(new, parent=sk)
                 yield only, (new,), "AddLits"
             for new in add_refs(sk, self.vocab):
+                sc.bindings(new, parent=sk)
                 yield only, (new,), "AddRefs"
             for a, b in split_on_lits(sk, self.vocab):
                 sc.bindings(a, parent=sk)

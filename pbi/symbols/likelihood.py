@@ -18,7 +18,7 @@ The figure of merit of a rule set on experiences is the mean of log P(s' | s, a)
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 from pbi.symbols.experience import Experience
@@ -27,26 +27,42 @@ from pbi.symbols.rules import Outcome, Rule, RuleSet
 from pbi.symbols.state import State
 
 _EMPTY: frozenset = frozenset()
-# a compiled context check: (is_comparison, name, ((variable or None, constant), ...),
-#                            positive, comparison function, comparison value)
-_Check = tuple
+# a compiled context check: check(state, binding) -> whether the literal holds under binding
+_Check = Callable[[State, Mapping[str, str]], bool]
 
 
-def _compile_check(lit: Literal | Comparison) -> _Check:
+def compile_check(lit: Literal | Comparison) -> _Check:
+    """A closure deciding ``lit`` under a binding, specialised for the common arities."""
     atom = lit.term if isinstance(lit, Comparison) else lit.atom
-    spec = tuple((a, "") if is_variable(a) else (None, a) for a in atom.args)
+    name = atom.name
+    terms = atom.args
+    all_vars = all(is_variable(a) for a in terms)
+
+    def key_of() -> Callable[[Mapping[str, str]], tuple[str, ...]]:
+        if all_vars and len(terms) == 0:
+            return lambda b: ()
+        if all_vars and len(terms) == 1:
+            (v0,) = terms
+            return lambda b: (b[v0],)
+        if all_vars and len(terms) == 2:
+            v0, v1 = terms
+            return lambda b: (b[v0], b[v1])
+        spec = tuple((a, is_variable(a)) for a in terms)
+        return lambda b: tuple(b[a] if var else a for a, var in spec)
+
+    key = key_of()
     if isinstance(lit, Comparison):
-        return (True, atom.name, spec, True, COMPARISON_OPS[lit.op], lit.value)
-    return (False, atom.name, spec, lit.positive, None, 0)
+        fn = COMPARISON_OPS[lit.op]
+        value = lit.value
 
+        def holds_comparison(state: State, b: Mapping[str, str]) -> bool:
+            v = state.value_table.get((name, key(b)))
+            return v is not None and fn(v, value)
 
-def _holds(check: _Check, state: State, binding: Mapping[str, str]) -> bool:
-    is_comp, name, spec, positive, fn, value = check
-    args = tuple(binding[v] if v is not None else c for v, c in spec)
-    if is_comp:
-        v = state.value_table.get((name, args))
-        return v is not None and fn(v, value)
-    return (args in state.relations.get(name, _EMPTY)) == positive
+        return holds_comparison
+    if lit.positive:
+        return lambda state, b: key(b) in state.relations.get(name, _EMPTY)
+    return lambda state, b: key(b) not in state.relations.get(name, _EMPTY)
 
 
 @dataclass(frozen=True)
@@ -78,7 +94,7 @@ def _compile_rule(rule: Rule) -> _Compiled:
     generators: list[tuple[str, int, int, tuple[tuple[int, str], ...]] | None] = [None] * len(refs)
     for lit in rule.context:
         level = max((order[v] for v in lit.variables() if v not in args), default=-1)
-        (ground if level < 0 else checks[level]).append(_compile_check(lit))
+        (ground if level < 0 else checks[level]).append(compile_check(lit))
         if level >= 0 and generators[level] is None and isinstance(lit, Literal) and \
                 lit.positive:
             v = refs[level]
@@ -122,7 +138,7 @@ def extend_bindings(
     to distinct objects (see :func:`covering_bindings`)."""
     comp = _compile(rule)
     for check in comp.ground:
-        if not _holds(check, state, base):
+        if not check(state, base):
             return []
     out: list[dict[str, str]] = []
     if not comp.refs:
@@ -155,7 +171,7 @@ def extend_bindings(
             if obj in used:
                 continue
             binding[v] = obj
-            if all(_holds(c, state, binding) for c in comp.checks[k]):
+            if all(c(state, binding) for c in comp.checks[k]):
                 if last:
                     out.append(dict(binding))
                     if limit is not None and len(out) >= limit:
