@@ -3,7 +3,7 @@
 For each synthetic domain of :mod:`pbi.learning.synthetic` and each training size N, sample N
 training transitions from the true rules (``--repeats`` times, seeds ``seed``, ``seed+1``, …) and
 ``--test`` held-out transitions (a seed of their own), learn with the default settings, and report
-the mean and worst learning time and the mean and worst gap
+the mean learning time and the mean and worst gap
 
     gap = mean log P_true(s'|s,a) − mean log P_learned(s'|s,a)   (nats per held-out transition).
 
@@ -33,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--test", type=int, default=2000, help="held-out transitions")
     parser.add_argument("--domains", nargs="+", default=sorted(DOMAINS), choices=sorted(DOMAINS),
                         help="synthetic domains (default all)")
+    parser.add_argument("--alpha", type=float, default=LearnerConfig.alpha,
+                        help=f"penalty per literal (default {LearnerConfig.alpha})")
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -48,7 +50,7 @@ def run(args: argparse.Namespace) -> dict:
             for r in range(args.repeats):
                 train = sample_experiences(domain, n, args.seed + r)
                 t0 = time.perf_counter()
-                rules = learn_rules(train, LearnerConfig(seed=args.seed))
+                rules = learn_rules(train, LearnerConfig(alpha=args.alpha, seed=args.seed))
                 times.append(time.perf_counter() - t0)
                 gaps.append(true_ll - mean_log_likelihood(rules, test))
                 sizes.append(len(rules.rules))
@@ -65,6 +67,7 @@ def run(args: argparse.Namespace) -> dict:
         figures[f"all_{n}_time_s_max"] = round(max(all_times[n]), 3)
         figures[f"all_{n}_gap_nats_mean"] = round(statistics.fmean(all_gaps[n]), 4)
         figures[f"all_{n}_gap_nats_max"] = round(max(all_gaps[n]), 4)
+    figures["alpha"] = args.alpha
     figures["repeats"] = args.repeats
     figures["test_transitions"] = args.test
     figures["seed"] = args.seed

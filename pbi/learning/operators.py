@@ -14,6 +14,7 @@ Each operator maps a rule skeleton (action and context) to variants; the search 
 - SplitOnLits: replace a rule by two, one with a literal and one with its negation (for function
   comparisons: f ≤ t and f > t).
 - ChangeRanges: generalise or move a comparison (change its operator or its threshold).
+- MergeRules: replace two rules by the literals their contexts share.
 Nothing here knows a domain's predicate names; the vocabulary comes from the data.
 """
 
@@ -136,6 +137,18 @@ def change_ranges(sk: Skeleton, vocab: Vocabulary) -> Iterator[Skeleton]:
                 new = Comparison(c.term, op, v)
                 if new != c:
                     yield Skeleton(sk.action, sk.context[:i] + (new,) + sk.context[i + 1:])
+
+
+def merge_rules(a: Skeleton, b: Skeleton) -> Skeleton | None:
+    """The common generalisation of two rules of one action: the literals both contexts share
+    (undoes a split whose parts turned out alike)."""
+    if a.action != b.action:
+        return None
+    shared = set(b.context)
+    ctx = tuple(c for c in a.context if c in shared)
+    if len(ctx) == len(a.context) or len(ctx) == len(b.context):
+        return None
+    return Skeleton(a.action, ctx)
 
 
 def specific_skeleton(ex: Example, vocab: Vocabulary) -> Skeleton:

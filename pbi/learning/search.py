@@ -11,8 +11,15 @@ from the default rule alone (no rules) and repeatedly applies the operators of
 :mod:`pbi.learning.operators` to every rule, moving to the best candidate rule set while S
 increases. New and generalised rules are tried both added to the set and replacing the rules
 whose coverage they overlap (Pasula's ExplainExamples). q is then re-estimated by maximum
-likelihood on the examples left to the default rule, q = n_changed / n_default (at least
-``noise_floor``), and the search is continued from its result under the new q until q settles.
+a-posteriori on the examples left to the default rule, q = (n_changed + λ) / (n_default + λ)
+(λ = ``noise_prior``, at least ``noise_floor``), and the search is continued from its result under
+the new q until q settles. The first search assumes q = 0.1 × the fraction of changed examples.
+
+Beyond the paper: ``min_support`` (a change set other than "no change" becomes a candidate
+outcome only when that many examples show it, and a rule must explain that many examples by its
+outcomes), ``noise_prior`` and ``noise_floor`` (see :mod:`pbi.learning.outcomes`). With
+p_min = 1e-10 a single noise event is worth ≈ 23 nats to explain, far more than α per literal;
+without ``min_support`` the learner writes a rule for every noise event.
 
 The search is deterministic for a seed: the seed only orders the examples ExplainExamples tries.
 """
@@ -32,6 +39,7 @@ from pbi.learning.operators import (
     change_ranges,
     drop_lits,
     drop_refs,
+    merge_rules,
     specific_skeleton,
     split_on_lits,
 )
@@ -180,6 +188,11 @@ class _ActionSearch:
             yield self._overlapping(current, None, (new,)), (new,), "ExplainExamples"
         for k in range(len(rules)):
             yield frozenset((k,)), (), "DropRules"
+        for k in range(len(rules)):
+            for j in range(k + 1, len(rules)):
+                merged = merge_rules(rules[k], rules[j])
+                if merged is not None:
+                    yield self._overlapping(current, k, (merged,)) | {j}, (merged,), "MergeRules"
         for k, sk in enumerate(rules):
             only = frozenset((k,))
             for new in drop_lits(sk):
