@@ -68,3 +68,23 @@ def test_learner_knows_no_domain_names():
     assert len(a.rules) == len(b.rules)
     assert mean_log_likelihood(a, train) == pytest.approx(mean_log_likelihood(b, renamed),
                                                            abs=1e-9)
+
+
+def test_same_rules_in_another_process_with_other_string_hashes(tmp_path):
+    # set iteration order changes with PYTHONHASHSEED; learning must not depend on it
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys; from pbi.learning.synthetic import DOMAINS, sample_experiences; "
+            "from pbi.learning.search import learn_rules; from pbi.symbols.rules import "
+            "dumps_rules; sys.stdout.write(dumps_rules(learn_rules(sample_experiences("
+            "DOMAINS['rooms'], 150, seed=3))))")
+    outs = []
+    for h in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=h)
+        env["PYTHONPATH"] = os.pathsep.join(sys.path)
+        res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True)
+        outs.append(res.stdout)
+    assert outs[0] == outs[1] and '"format": "pbi-rules/1"' in outs[0]
