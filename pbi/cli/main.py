@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "pbi.cli.world",
     "pbi.cli.learn",
     "pbi.cli.rules",
+    "pbi.cli.collect",
     "pbi.cli.bench",
 ]
 
