@@ -1,0 +1,188 @@
+"""Experience collection with the symbolic executor: resuming, determinism, the policy, errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pbi.cli.main import main
+from pbi.errors import InputError
+from pbi.learning.collect import (
+    CollectConfig,
+    CollectionPolicy,
+    ExecutorSpec,
+    choose_action,
+    collect,
+    count_complete_lines,
+    episode_seed,
+    puton_weights,
+)
+from pbi.symbols.experience import read_experiences
+from pbi.symbols.literal import Atom
+from pbi.symbols.state import State
+
+
+@pytest.fixture()
+def world_rules(shared_dir):
+    return str(shared_dir / "formats" / "examples" / "rules_example.json")
+
+
+def _cfg(world_rules, **kw) -> CollectConfig:
+    return CollectConfig(seed=kw.pop("seed", 3), episode_length=kw.pop("episode_length", 5),
+                         executor=ExecutorSpec("symbolic", world_rules), **kw)
+
+
+def test_resume_after_interruption_gives_the_uninterrupted_file(tmp_path, world_rules):
+    cfg = _cfg(world_rules)
+    full = tmp_path / "full.jsonl"
+    assert collect(40, full, cfg) == 40
+
+    part = tmp_path / "part.jsonl"
+
+    def interrupt(p):
+        if p.done == 13:  # in the middle of episode 2 (5 transitions an episode)
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        collect(40, part, cfg, progress=interrupt)
+    assert count_complete_lines(part) == 13
+    with open(part, "a") as f:  # a line torn by the interruption
+        f.write('{"state": {"objects": ["t", "r1"], "fac')
+    assert collect(23, part, cfg) == 10  # resumes, stops in the middle of an episode
+    assert collect(40, part, cfg, workers=2) == 17  # and grows the file in another run
+    assert part.read_bytes() == full.read_bytes()
+    assert collect(40, part, cfg) == 0  # complete: nothing to do
+
+
+def test_same_file_for_any_worker_count(tmp_path, world_rules):
+    cfg = _cfg(world_rules, seed=11, episode_length=4)
+    one, two = tmp_path / "one.jsonl", tmp_path / "two.jsonl"
+    collect(30, one, cfg, workers=1)
+    collect(30, two, cfg, workers=2)
+    assert one.read_bytes() == two.read_bytes()
+    exps = list(read_experiences(one))
+    assert len(exps) == 30
+    # consecutive transitions of an episode chain: s'_i = s_{i+1}
+    for i in range(29):
+        if (i + 1) % 4:
+            assert exps[i].next == exps[i + 1].state
+    other = tmp_path / "other.jsonl"
+    collect(30, other, _cfg(world_rules, seed=12, episode_length=4))
+    assert other.read_bytes() != one.read_bytes()
+
+
+def test_episode_seeds_differ_and_are_stable():
+    seeds = {episode_seed(0, k) for k in range(100)}
+    assert len(seeds) == 100
+    assert episode_seed(5, 7) == episode_seed(5, 7)
+    assert episode_seed(5, 7) != episode_seed(7, 5)
+
+
+def _holding_state() -> State:
+    # a on t, b on a, c in hand: heights t 0, a 1, b 2
+    facts = {Atom("table", ("t",)), Atom("on", ("a", "t")), Atom("on", ("b", "a")),
+             Atom("inhand", ("c",))} | {Atom("block", (x,)) for x in "abc"}
+    return State(("t", "a", "b", "c"), frozenset(facts), {})
+
+
+def test_puton_weights_prefer_taller_piles():
+    targets, p = puton_weights(_holding_state(), 0.5)
+    assert targets == ["t", "a", "b"]
+    np.testing.assert_allclose(p, np.array([1.0, 1.5, 2.0]) / 4.5)
+    _, flat = puton_weights(_holding_state(), 0.0)
+    np.testing.assert_allclose(flat, [1 / 3] * 3)
+
+
+def test_policy_frequencies_match_the_documented_bias():
+    rng = np.random.default_rng(0)
+    policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.1)
+    n = 9000
+    counts: dict[str, int] = {}
+    for _ in range(n):
+        a = str(choose_action(_holding_state(), rng, policy))
+        counts[a] = counts.get(a, 0) + 1
+    # holding c: puton with 0.9 split 1 : 1.5 : 2; grab (off policy) 0.1 uniform over a, b
+    expected = {"puton(t)": 0.9 / 4.5, "puton(a)": 0.9 * 1.5 / 4.5, "puton(b)": 0.9 * 2 / 4.5,
+                "grab(a)": 0.05, "grab(b)": 0.05}
+    assert set(counts) == set(expected)
+    for a, p in expected.items():
+        sigma = np.sqrt(p * (1 - p) / n)
+        assert abs(counts[a] / n - p) < 4 * sigma, a
+
+
+def test_bias_raises_the_height_of_puton_targets(tmp_path, world_rules):
+    def mean_target_height(beta: float) -> float:
+        out = tmp_path / f"b{beta}.jsonl"
+        collect(300, out, _cfg(world_rules, seed=1, episode_length=10,
+                               policy=CollectionPolicy(tower_bias=beta, p_off_policy=0.0)))
+        hs = [e.state.value(Atom("height", e.action.args)) for e in read_experiences(out)
+              if e.action.name == "puton"]
+        assert len(hs) > 50
+        return float(np.mean(hs))
+
+    assert mean_target_height(3.0) > mean_target_height(0.0) + 0.2
+
+
+def test_resume_with_other_settings_is_refused(tmp_path, world_rules):
+    out = tmp_path / "e.jsonl"
+    collect(5, out, _cfg(world_rules, seed=1))
+    with pytest.raises(InputError, match="seed"):
+        collect(10, out, _cfg(world_rules, seed=2))
+    foreign = tmp_path / "foreign.jsonl"
+    foreign.write_text(out.read_text())
+    with pytest.raises(InputError, match="not a resumable"):
+        collect(10, foreign, _cfg(world_rules, seed=1))
+
+
+def test_a_broken_line_inside_the_file_is_an_error_naming_it(tmp_path, world_rules):
+    out = tmp_path / "e.jsonl"
+    collect(6, out, _cfg(world_rules))
+    lines = out.read_text().splitlines(keepends=True)
+    lines[2] = '{"state": 1}\n'
+    out.write_text("".join(lines))
+    with pytest.raises(InputError, match=r"e\.jsonl:3"):
+        collect(10, out, _cfg(world_rules))
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--n", "0"], "--n: expected an integer ≥ 1"),
+    (["--n", "5", "--workers", "0"], "--workers: expected an integer ≥ 1"),
+    (["--n", "5", "--objects", "3-x"], "--objects: expected N or MIN-MAX"),
+    (["--n", "5", "--objects", "5-2"], "--objects: expected 1 ≤ min ≤ max ≤ 12"),
+    (["--n", "5", "--tower-bias", "-1"], "--tower-bias: expected a number ≥ 0"),
+    (["--n", "5", "--p-off-policy", "2"], "--p-off-policy: expected a probability"),
+    (["--n", "5", "--episode-length", "0"], "--episode-length: expected an integer ≥ 1"),
+])
+def test_bad_arguments_give_clear_errors(tmp_path, capsys, world_rules, argv, message):
+    out = tmp_path / "e.jsonl"
+    code = main(["collect", "--out", str(out), "--executor", "symbolic", "--world-rules",
+                 world_rules, *argv])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_symbolic_executor_needs_rules(tmp_path, capsys):
+    code = main(["collect", "--n", "3", "--out", str(tmp_path / "e.jsonl"), "--executor",
+                 "symbolic"])
+    assert code == 2
+    assert "--world-rules: the symbolic executor needs a rules file" in capsys.readouterr().err
+    code = main(["collect", "--n", "3", "--out", str(tmp_path / "e.jsonl"), "--executor",
+                 "symbolic", "--world-rules", str(tmp_path / "missing.json")])
+    assert code == 2
+    assert "missing.json" in capsys.readouterr().err
+
+
+def test_cli_writes_valid_experiences(tmp_path, capsys, world_rules):
+    out = tmp_path / "e.jsonl"
+    assert main(["collect", "--n", "12", "--out", str(out), "--executor", "symbolic",
+                 "--world-rules", world_rules, "--seed", "4"]) == 0
+    err = capsys.readouterr().err
+    assert "12/12 transitions" in err
+    exps = list(read_experiences(out))
+    assert len(exps) == 12
+    assert all(e.action.name in ("grab", "puton") for e in exps)
+    meta = json.loads((tmp_path / "e.jsonl.meta.json").read_text())
+    assert meta["seed"] == 4 and meta["executor"]["kind"] == "symbolic"
