@@ -22,6 +22,7 @@ COMMAND_MODULES = [
     "pbi.cli.learn",
     "pbi.cli.rules",
     "pbi.cli.collect",
+    "pbi.cli.agent",
     "pbi.cli.bench",
 ]
 

@@ -1,0 +1,193 @@
+"""The simulation executor: abstract actions carried out by the simulated robot.
+
+``reset(scene)`` builds a :class:`~pbi.world.sim_robot.SimRobot` for the scene (the arm starts
+in perception's view posture), enrolls the scene's objects for stereo perception and observes.
+``act(grab(x) | puton(y))`` moves the arm to the home posture, runs the motor routine
+(:func:`pbi.grasp.routines.grab` / :func:`~pbi.grasp.routines.puton`) with the robot's internal
+model as belief, returns to the view posture and observes again.
+
+Observing: ``frames`` stereo frames at the camera's rate are perceived and fused
+(:func:`pbi.perception.fusion.fuse`), kept in a :class:`~pbi.perception.fusion.PerceptionMemory`
+(objects hidden now keep their last estimate), written into the internal model (objects not in
+hand), and abstracted to a relational state with the tactile scalars and the internal model's
+fingertip positions (:func:`pbi.symbols.abstraction.relational_state`). Only the robot interface
+is used — joints, tactile, stereo images.
+
+``ground_truth=True`` abstracts the simulator's true object poses instead of perception
+(``debug_ground_truth_poses``): **for debugging only**; it says so in every report.
+
+Moves between postures are joint-space min-jerk interpolations at 100 Hz,
+q(s) = q_0 + (q_1 − q_0)(10 s³ − 15 s⁴ + 6 s⁵), s = t / T, with the hand held still.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from pbi.robot.interface import CommandError
+from pbi.symbols.literal import Atom
+from pbi.symbols.state import State
+from pbi.world import robot_model as rm
+from pbi.world.scene import Scene
+
+log = logging.getLogger(__name__)
+
+
+def _quat_z_to(axis: np.ndarray) -> tuple[float, float, float, float]:
+    """A unit quaternion (w, x, y, z) turning the z axis onto ``axis``."""
+    a = np.asarray(axis, float)
+    a = a / np.linalg.norm(a)
+    if a[2] < 0:
+        a = -a
+    c = float(a[2])
+    v = np.cross([0.0, 0.0, 1.0], a)
+    s = float(np.linalg.norm(v))
+    if s < 1e-9:
+        return (1.0, 0.0, 0.0, 0.0)
+    angle = math.atan2(s, c)
+    v = v / s * math.sin(angle / 2)
+    return (math.cos(angle / 2), float(v[0]), float(v[1]), float(v[2]))
+
+
+class SimExecutor:
+    """grab/puton on the simulated robot, states from perception (see the module docstring)."""
+
+    def __init__(self, seed: int = 0, ground_truth: bool = False, video: bool = False,
+                 frames: int = 2, move_s: float = 2.0, config=None):
+        self.seed = seed
+        self.ground_truth = ground_truth
+        self.video = video
+        self.frames = frames
+        self.move_s = move_s
+        self.config = config
+        self.robot = None
+        self.recorder = None
+        self.report: dict = {}
+        self._enroll_cache: dict = {}
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, scene: Scene) -> State:
+        from pbi.belief.internal_model import InternalModel, ObjectShape
+        from pbi.perception.fusion import VIEW_POSTURE_Q, PerceptionMemory
+        from pbi.world.sim_robot import SimConfig, SimRobot
+        from pbi.world.video import VideoRecorder
+
+        self.close()
+        self.scene = scene
+        base = self.config or SimConfig()
+        cfg = SimConfig(**{**base.__dict__, "initial_q": tuple(VIEW_POSTURE_Q)})
+        self.robot = SimRobot(scene, cfg, seed=self.seed)
+        self.view_q = np.array(VIEW_POSTURE_Q, float)
+        self.belief = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m)
+                                     for o in scene.objects])
+        self.memory = PerceptionMemory()
+        self.perception = None
+        if not self.ground_truth:
+            from pbi.perception.enrollment import enroll
+            from pbi.perception.perceiver import StereoPerception
+
+            self.perception = StereoPerception(enroll(scene.objects, cache=self._enroll_cache))
+        if self.video:
+            self.recorder = VideoRecorder()
+            self.robot.step_callbacks.append(self.recorder)
+        t0 = time.perf_counter()
+        state = self._observe()
+        self.report = {"executor": self._name(), "perceive_s": time.perf_counter() - t0}
+        return state
+
+    def act(self, action: Atom) -> State:
+        from pbi.grasp.routines import grab, puton
+
+        if self.robot is None:
+            raise RuntimeError("act() before reset()")
+        if action.name not in ("grab", "puton") or len(action.args) != 1:
+            raise ValueError(f"the robot knows grab(x) and puton(y), not {action}")
+        t_sim0 = self.robot.time_s()
+        self._move_to(np.array(rm.HOME_Q, float))
+        routine = grab if action.name == "grab" else puton
+        try:
+            result = routine(self.robot, self.belief, action.args[0])
+            motor = {"action": result.action, "success": result.success,
+                     "reason": result.reason, "compute_s": result.compute_s,
+                     "execution_s": result.execution_s}
+        except CommandError as exc:
+            log.warning("%s: the robot refused a command: %s", action, exc)
+            motor = {"action": str(action), "success": False, "reason": "collision",
+                     "compute_s": 0.0, "execution_s": 0.0, "error": str(exc)}
+        self._move_to(self.view_q)
+        t0 = time.perf_counter()
+        state = self._observe()
+        self.report = {"executor": self._name(), **motor, "perceive_s":
+                       time.perf_counter() - t0, "sim_s": self.robot.time_s() - t_sim0}
+        return state
+
+    def save_video(self, path):
+        if self.recorder is None or not self.recorder.frames:
+            return None
+        return self.recorder.save(path)
+
+    def close(self) -> None:
+        if self.robot is not None:
+            self.robot.close()
+            self.robot = None
+
+    # ------------------------------------------------------------------ helpers
+    def _name(self) -> str:
+        return "sim-ground-truth (debugging only)" if self.ground_truth else "sim"
+
+    def _move_to(self, q_target: np.ndarray) -> None:
+        """Min-jerk joint-space move of the arm to ``q_target[:7]``, the hand held still."""
+        robot = self.robot
+        q0 = robot.read_joints().q[:7].copy()
+        q1 = np.asarray(q_target, float)[:7]
+        if np.max(np.abs(q1 - q0)) < 1e-3:
+            return
+        steps = max(int(round(self.move_s / 0.01)), 1)
+        robot.send_hand_velocities(np.zeros(7))
+        for k in range(1, steps + 1):
+            s = k / steps
+            robot.send_arm_positions(q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5))
+            robot.step()
+        for _ in range(30):  # let the servos settle
+            robot.step()
+
+    def _observe(self) -> State:
+        from pbi.symbols.abstraction import (
+            ObjectBelief,
+            beliefs,
+            fingertip_positions,
+            relational_state,
+        )
+
+        robot = self.robot
+        joints = robot.read_joints()
+        self.belief.set_q(joints.q)
+        held = self.belief.held_object()
+        if self.ground_truth:
+            truth = robot.debug_ground_truth_poses()
+            objs = [ObjectBelief(o.id, truth[o.id][0], truth[o.id][1][:, 2], o.radius_m,
+                                 o.height_m, o.size_id, o.colour_id) for o in self.scene.objects]
+        else:
+            from pbi.perception.fusion import fuse
+
+            percepts = []
+            period_steps = int(round(1.0 / robot.config.camera_rate_hz / 0.01)) + 1
+            for k in range(self.frames):
+                if k:
+                    for _ in range(period_steps):
+                        robot.step()
+                percepts.append(self.perception.perceive(robot.capture_stereo()))
+            estimates = self.memory.update(fuse(percepts), robot.time_s())
+            estimates = [e for e in estimates if e.id != held]
+            objs = beliefs(self.scene.objects, estimates, self.belief)
+        for o in objs:
+            if o.id != held:
+                self.belief.set_object_pose(o.id, np.asarray(o.position, float),
+                                            _quat_z_to(o.axis))
+        tactile = robot.read_tactile()
+        obj = relational_state(objs, tactile.scalars, fingertip_positions(self.belief))
+        return State.from_json(obj, "perceived state")

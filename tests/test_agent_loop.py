@@ -1,0 +1,112 @@
+"""The agent loop with the symbolic executor: the paper's clearance, logs, outcomes, CLI."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pbi.agent.executor import SymbolicExecutor, scene_state
+from pbi.agent.loop import AgentSettings, InProcessPlanner, agent_seeds, run_agent
+from pbi.cli.main import main
+from pbi.reasoning.goals import Goal, goal_from_json
+from pbi.symbols.literal import parse_literal
+from pbi.symbols.rules import load_rules
+from pbi.symbols.state import State
+from pbi.world.scene import load_scene
+
+SETTINGS = AgentSettings(max_steps=12, samples=200)
+
+
+@pytest.fixture()
+def paper(shared_dir, request):
+    ex = shared_dir / "formats" / "examples"
+    scene = load_scene(request.config.rootpath / "scenarios" / "paper_clearance.yaml")
+    return scene, load_rules(ex / "rules_example.json"), ex
+
+
+def test_the_paper_scene_has_the_paper_state(paper):
+    scene, _, ex = paper
+    expected = State.from_json(json.loads((ex / "state_paper.json").read_text()))
+    assert scene_state(scene) == expected
+
+
+def _run(scene, rules, goal, tmp_path, seed, settings=SETTINGS):
+    p_seed, e_seed = agent_seeds(seed)
+    planner = InProcessPlanner(rules, goal, settings, p_seed)
+    return run_agent(SymbolicExecutor(rules, e_seed), scene, goal, planner.decide, tmp_path,
+                     settings.max_steps)
+
+
+def test_loop_reaches_clearance_on_the_paper_state(paper, tmp_path):
+    scene, rules, _ = paper
+    goal = goal_from_json({"builtin": "clearance"})
+    summary = _run(scene, rules, goal, tmp_path / "a", seed=0)
+    assert summary.outcome == "goal_reached" and summary.goal_reached
+    assert goal.satisfied(summary.final_state)
+    assert not goal.satisfied(scene_state(scene))
+    assert 3 <= summary.steps <= SETTINGS.max_steps  # three actions at the very least
+    lines = [json.loads(x) for x in (tmp_path / "a" / "steps.jsonl").read_text().splitlines()]
+    assert lines[0]["step"] == "reset"
+    assert [x["action"] for x in lines[1:]] == list(summary.actions)
+    for before, after in zip(lines[1:], lines[2:], strict=False):
+        assert before["next"] == after["state"]  # each step starts where the last one ended
+    assert all({"plan_s", "act_s"} <= set(x["timings"]) for x in lines[1:])
+    assert all(x["decision"]["action"] == x["action"] for x in lines[1:])
+
+
+def test_loop_is_deterministic_per_seed(paper, tmp_path):
+    scene, rules, _ = paper
+    goal = goal_from_json({"builtin": "clearance"})
+    a = _run(scene, rules, goal, tmp_path / "a", seed=5)
+    b = _run(scene, rules, goal, tmp_path / "b", seed=5)
+    assert a.actions == b.actions and a.final_state == b.final_state
+
+
+def test_goal_holding_at_the_start_takes_no_action(paper, tmp_path):
+    scene, rules, _ = paper
+    goal = Goal(literals=(parse_literal("on(r1,g1)"),))
+    summary = _run(scene, rules, goal, tmp_path, seed=0)
+    assert summary.outcome == "goal_reached" and summary.steps == 0
+
+
+def test_an_unreachable_goal_ends_with_no_plan_or_the_budget(paper, tmp_path):
+    scene, rules, _ = paper
+    goal = Goal(literals=(parse_literal("on(t,r1)"),))  # no rule ever puts the table on a block
+    summary = _run(scene, rules, goal, tmp_path, seed=0, settings=AgentSettings(max_steps=3,
+                                                                                 samples=50))
+    assert not summary.goal_reached
+    assert summary.outcome in ("no_plan", "step_budget")
+    if summary.outcome == "no_plan":
+        assert summary.reason and summary.steps == 0
+
+
+def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, request):
+    _, _, ex = paper
+    out = tmp_path / "run"
+    code = main(["agent", "--scenario",
+                 str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                 "--goal", str(ex / "goal_clearance.json"), "--rules",
+                 str(ex / "rules_example.json"), "--out", str(out), "--executor", "symbolic",
+                 "--samples", "200", "--max-steps", "12"])
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "goal_reached" and summary["executor"] == "symbolic"
+    assert summary["files"] == {"steps": "steps.jsonl"}
+    n_lines = len((out / "steps.jsonl").read_text().splitlines())
+    assert n_lines == summary["steps"] + 1
+    assert "goal_reached" in capsys.readouterr().out
+
+
+def test_cli_bad_arguments(paper, tmp_path, capsys, request):
+    _, _, ex = paper
+    base = ["agent", "--scenario",
+            str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_example.json"),
+            "--out", str(tmp_path / "run"), "--executor", "symbolic"]
+    assert main([*base, "--max-steps", "0"]) == 2
+    assert "--max-steps: expected an integer ≥ 1" in capsys.readouterr().err
+    bad_goal = tmp_path / "goal.json"
+    bad_goal.write_text('{"builtin": "tidy"}')
+    assert main([*base[:4], str(bad_goal), *base[5:]]) == 2
+    assert "unknown builtin goal 'tidy'" in capsys.readouterr().err
