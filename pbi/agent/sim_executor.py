@@ -166,7 +166,7 @@ class SimExecutor:
         robot = self.robot
         joints = robot.read_joints()
         self.belief.set_q(joints.q)
-        held = self.belief.held_object()
+        held = self.belief.held_object
         if self.ground_truth:
             truth = robot.debug_ground_truth_poses()
             objs = [ObjectBelief(o.id, truth[o.id][0], truth[o.id][1][:, 2], o.radius_m,
