@@ -13,6 +13,10 @@ hand), and abstracted to a relational state with the tactile scalars and the int
 fingertip positions (:func:`pbi.symbols.abstraction.relational_state`). Only the robot interface
 is used — joints, tactile, stereo images.
 
+An action the hand cannot begin — grab while the internal model holds an object, puton with
+an empty hand — is not attempted: the robot stays still, the report says ``not_attempted`` and
+the state is observed again (experience collection takes such actions on purpose).
+
 ``ground_truth=True`` abstracts the simulator's true object poses instead of perception
 (``debug_ground_truth_poses``): **for debugging only**; it says so in every report.
 
@@ -51,6 +55,19 @@ def _quat_z_to(axis: np.ndarray) -> tuple[float, float, float, float]:
     angle = math.atan2(s, c)
     v = v / s * math.sin(angle / 2)
     return (math.cos(angle / 2), float(v[0]), float(v[1]), float(v[2]))
+
+
+def _jsonable(obj):
+    """``obj`` with NumPy scalars and arrays turned into JSON types."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
 
 
 class SimExecutor:
@@ -107,13 +124,25 @@ class SimExecutor:
         if action.name not in ("grab", "puton") or len(action.args) != 1:
             raise ValueError(f"the robot knows grab(x) and puton(y), not {action}")
         t_sim0 = self.robot.time_s()
+        held = self.belief.held_object
+        if (action.name == "grab") == (held is not None):
+            # grab while holding, or puton with an empty hand: the robot does not move
+            why = f"the hand holds {held}" if held else "the hand holds nothing"
+            t0 = time.perf_counter()
+            state = self._observe()
+            self.report = {"executor": self._name(), "action": str(action), "success": False,
+                           "reason": None, "not_attempted": why, "compute_s": 0.0,
+                           "execution_s": 0.0, "perceive_s": time.perf_counter() - t0,
+                           "sim_s": self.robot.time_s() - t_sim0}
+            return state
         self._move_to(np.array(rm.HOME_Q, float))
         routine = grab if action.name == "grab" else puton
         try:
             result = routine(self.robot, self.belief, action.args[0])
             motor = {"action": result.action, "success": result.success,
                      "reason": result.reason, "compute_s": result.compute_s,
-                     "execution_s": result.execution_s}
+                     "execution_s": result.execution_s,
+                     "details": _jsonable(getattr(result, "details", {}))}
         except CommandError as exc:
             log.warning("%s: the robot refused a command: %s", action, exc)
             motor = {"action": str(action), "success": False, "reason": "collision",
