@@ -31,6 +31,17 @@ otherwise the default rule does (no change, with noise p_noise,default). This is
 of pbi's rules format, grounded. The successor of s under outcome o is (s ∖ del_o) ∪ add_o (an
 atom both added and deleted ends up true, as in PDDL).
 
+Grounding NID rules (:func:`ground_rules`)
+------------------------------------------
+Every rule is bound over the state's objects (all variables pairwise distinct, as the rules
+format says). A predicate or function that no rule's outcome changes is *static*: its literals
+are decided against the current state while binding (a binding whose static literal fails is
+dropped at once; one that holds is removed from the context). ``size``/``colour`` comparisons are
+static; the derived symbols are static exactly when what they are defined from is
+(clear/above/height from ``on``, inhandNil from ``inhand``), and dynamic ones become derived
+literals of the model. Ground rules that no state reachable from the current one can satisfy
+(relaxed reachability, :func:`relaxed_reachable_rules`) are pruned too.
+
 For planning the noise outcome is modelled as *no change*; the symbolic simulator uses its own
 noise model for the world (see :mod:`pbi.reasoning.simulator`), and PRADA spreads a small mass
 over the changeable literals (see :mod:`pbi.reasoning.prada`).
@@ -47,6 +58,11 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from pbi.errors import InputError
+from pbi.symbols.literal import Atom, Comparison, Literal
+from pbi.symbols.rules import RuleSet
+from pbi.symbols.state import DERIVED_FUNCTIONS, DERIVED_PREDICATES, State
 
 log = logging.getLogger(__name__)
 
@@ -180,6 +196,16 @@ class GroundModel:
 
     def atom_index(self, name: str) -> int | None:
         return self._index.get(name)
+
+    def literal_index(self, name: str) -> int | None:
+        """Index of an atom or derived literal by its text (``on(a,b)``, ``clear(a)``)."""
+        i = self._index.get(name)
+        if i is not None:
+            return i
+        for k, d in enumerate(self.derived):
+            if d.name == name:
+                return len(self.atoms) + k
+        return None
 
     def action_index(self, name: str) -> int | None:
         return self._action_index.get(name)
@@ -349,3 +375,198 @@ def relaxed_reachable_rules(
                 can_true, can_false = new_true, new_false
             changed = True
     return marked
+
+
+class _Registry:
+    """Atoms and derived literals of a model under construction."""
+
+    def __init__(self, state: State, dynamic: set[str]):
+        self.state = state
+        self.objects = state.objects
+        self.obj = {o: i for i, o in enumerate(self.objects)}
+        self.dynamic = dynamic
+        self.atoms: dict[str, int] = {}
+        self.derived: dict[str, int] = {}
+        self.derived_specs: list[Derived] = []
+
+    def atom(self, a: Atom) -> int:
+        key = str(a)
+        i = self.atoms.get(key)
+        if i is None:
+            i = self.atoms[key] = len(self.atoms)
+        return i
+
+    def derived_literal(self, name: str, spec_fn) -> int:
+        i = self.derived.get(name)
+        if i is None:
+            i = self.derived[name] = len(self.derived_specs)
+            self.derived_specs.append(spec_fn())
+        return -1 - i  # derived literals are numbered after the atoms once those are known
+
+    def all_on_atoms(self) -> None:
+        for x in self.objects:
+            for y in self.objects:
+                if x != y:
+                    self.atom(Atom("on", (x, y)))
+
+    def is_static(self, name: str) -> bool:
+        if name in ("clear", "above", "height"):
+            return "on" not in self.dynamic
+        if name == "inhandNil":
+            return "inhand" not in self.dynamic
+        return name not in self.dynamic
+
+    def literal(self, lit: Literal | Comparison) -> tuple[int, bool] | bool:
+        """A ground literal as (index, positive), or its truth value when it is static."""
+        atom = lit.term if isinstance(lit, Comparison) else lit.atom
+        if self.is_static(atom.name):
+            return self.state.holds(lit)
+        if isinstance(lit, Comparison):
+            if atom.name != "height":
+                return self.state.holds(lit)
+            x = atom.args[0]
+            if x not in self.obj:
+                return False
+            self.all_on_atoms()
+            name = str(lit)
+            return self.derived_literal(name, lambda: Derived(
+                name, "height", x=self.obj[x], op=lit.op, value=lit.value)), True
+        name = atom.name
+        if name == "clear":
+            x = atom.args[0]
+            atoms = tuple(self.atom(Atom("on", (y, x))) for y in self.objects if y != x)
+            return self.derived_literal(str(atom), lambda: Derived(str(atom), "none", atoms)), \
+                lit.positive
+        if name == "inhandNil":
+            atoms = tuple(self.atom(Atom("inhand", (y,))) for y in self.objects)
+            return self.derived_literal(str(atom), lambda: Derived(str(atom), "none", atoms)), \
+                lit.positive
+        if name == "above":
+            x, y = atom.args
+            self.all_on_atoms()
+            return self.derived_literal(str(atom), lambda: Derived(
+                str(atom), "above", x=self.obj[x], y=self.obj[y])), lit.positive
+        return self.atom(atom), lit.positive
+
+
+def ground_rules(rules: RuleSet, state: State,
+                 extra_literals: Iterable[Literal | Comparison] = ()) -> tuple[GroundModel, int]:
+    """Ground ``rules`` over the objects of ``state``; returns the model and the state's bits.
+
+    ``extra_literals`` (ground) are registered in the model too, so that a goal can refer to
+    them (see :func:`pbi.reasoning.goals.compile_goal`).
+    """
+    dynamic: set[str] = set()
+    for r in rules.rules:
+        for o in r.outcomes:
+            for c in o.changes:
+                if c.atom.name in DERIVED_PREDICATES or c.atom.name in DERIVED_FUNCTIONS:
+                    raise InputError("rules", f"outcome change {c} names a derived symbol")
+                dynamic.add(c.atom.name)
+    reg = _Registry(state, dynamic)
+    for a in sorted(state.facts, key=str):
+        if a.name in dynamic:
+            reg.atom(a)
+    candidates = []  # (action text, group, pos, neg, outcomes, p_noise, label)
+    objects = state.objects
+    for g, rule in enumerate(rules.rules):
+        variables = rule.variables()
+        level = {v: k for k, v in enumerate(variables)}
+        per_level: list[list[Literal | Comparison]] = [[] for _ in range(len(variables) + 1)]
+        for lit in rule.context:
+            vs = lit.variables()
+            per_level[max((level[v] + 1 for v in vs), default=0)].append(lit)
+        for o in rule.outcomes:
+            for c in o.changes:
+                for v in c.variables():
+                    if v not in level:
+                        raise InputError("rules", f"rule {g}: outcome change {c} uses {v}, "
+                                         "which is neither an action argument nor in the context")
+        binding: dict[str, str] = {}
+        used: set[str] = set()
+
+        def check(k: int, rule=rule, per_level=per_level) -> tuple[list, list] | None:
+            pos: list[int] = []
+            neg: list[int] = []
+            for lit in per_level[k]:
+                res = reg.literal(lit.substitute(binding))
+                if res is True:
+                    continue
+                if res is False:
+                    return None
+                (pos if res[1] else neg).append(res[0])
+            return pos, neg
+
+        def rec(k: int, acc_pos: list, acc_neg: list, rule=rule, variables=variables, g=g,
+                check=check) -> None:
+            if k == len(variables):
+                action = str(rule.action.substitute(binding))
+                outs = []
+                for o in rule.outcomes:
+                    add = tuple(sorted({reg.atom(c.atom.substitute(binding))
+                                        for c in o.changes if c.positive}))
+                    dele = tuple(sorted({reg.atom(c.atom.substitute(binding))
+                                         for c in o.changes if not c.positive} - set(add)))
+                    outs.append(GroundOutcome(o.p, add, dele))
+                label = f"rule {g} " + ",".join(f"{v}={binding[v]}" for v in variables)
+                candidates.append((action, g, tuple(acc_pos), tuple(acc_neg), tuple(outs),
+                                   rule.p_noise, label))
+                return
+            v = variables[k]
+            for obj in objects:
+                if obj in used:
+                    continue
+                binding[v] = obj
+                used.add(obj)
+                res = check(k + 1)
+                if res is not None:
+                    rec(k + 1, acc_pos + res[0], acc_neg + res[1])
+                used.discard(obj)
+                del binding[v]
+
+        top = check(0)
+        if top is not None:
+            rec(0, top[0], top[1])
+    for lit in extra_literals:
+        reg.literal(lit)
+    L = len(reg.atoms)
+
+    def fix(i: int) -> int:
+        return L + (-1 - i) if i < 0 else i
+
+    atoms = tuple(sorted(reg.atoms, key=reg.atoms.get))
+    bits = 0
+    for a in state.facts:
+        i = reg.atoms.get(str(a))
+        if i is not None:
+            bits |= 1 << i
+    fixed = []
+    for action, g, pos, neg, outs, pn, label in candidates:
+        pos = tuple(sorted(set(map(fix, pos))))
+        neg = tuple(sorted(set(map(fix, neg))))
+        if set(pos) & set(neg):
+            continue
+        fixed.append((action, g, pos, neg, outs, pn, label))
+    keep = relaxed_reachable_rules(L, [(c[2], c[3], c[4]) for c in fixed], bits)
+    kept = [c for c, k in zip(fixed, keep, strict=True) if k]
+    actions = sorted({c[0] for c in kept})
+    aidx = {a: i for i, a in enumerate(actions)}
+    kept.sort(key=lambda c: aidx[c[0]])
+    grules = tuple(GroundRule(aidx[c[0]], c[2], c[3], c[4], c[5], c[1], c[6]) for c in kept)
+    on_atoms = [(i, a) for a, i in reg.atoms.items() if a.startswith("on(")]
+    on = OnRelation()
+    if on_atoms:
+        trip = []
+        for i, text in on_atoms:
+            x, y = text[3:-1].split(",")
+            if x in reg.obj and y in reg.obj:
+                trip.append((i, reg.obj[x], reg.obj[y]))
+        on = OnRelation(tuple(t[0] for t in trip), tuple(t[1] for t in trip),
+                        tuple(t[2] for t in trip))
+    model = GroundModel(objects=objects, atoms=atoms, derived=tuple(reg.derived_specs),
+                        actions=tuple(actions), rules=grules,
+                        default_p_noise=rules.default_p_noise, exclusive=False, on=on)
+    log.debug("grounded %d rules over %d objects: %d atoms, %d derived, %d actions, "
+              "%d ground rules (%d pruned)", len(rules.rules), len(objects), L,
+              len(reg.derived_specs), len(actions), len(grules), len(fixed) - len(kept))
+    return model, bits

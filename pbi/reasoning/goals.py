@@ -1,0 +1,318 @@
+"""Goals (shared/formats.md, "Goals"), exactly on relational states and as rewards for planning.
+
+Two kinds:
+
+- ``{"literals": [...]}``: a conjunction of ground literals g_1 … g_n;
+- ``{"builtin": "clearance"}``: for every colour c, the objects O_c with ``colour(x) = c`` stand
+  in a single pile on a table in which every object but the bottom one is on an object of
+  colour c (so no other object is on a member of O_c, and at most one on each), and nothing is
+  in hand.
+
+Rewards (used per time step by every planner; the same function on exact states and beliefs):
+
+- literal goals: R = ½ Π_i m_i + ½ (1/n) Σ_i m_i, where m_i is the marginal of g_i (1 or 0 on an
+  exact state; under a factored belief the literal marginals, derived literals by the belief's
+  approximation). The product is the goal's probability under the factorisation; the mean is a
+  shaping term that rewards partial progress. R ≤ 1, and R = 1 exactly when every literal holds.
+- clearance: a shaping that credits each coloured object x for standing where it belongs:
+
+      good(x) = on(x,t) for a table t, or on(x,y) ∧ colour(y) = colour(x) ∧ good(y)
+      score(s) = Σ_x [ ε Σ_t on(x,t) + Σ_{y same colour} on(x,y)·good(y)
+                       − Σ_{y of another colour or uncoloured} on(x,y) ],     R = score / max,
+
+  max = Σ_c (|O_c| − 1 + ε), ε = ¼: an object on a correctly built same-colour pile scores 1, a
+  pile bottom on the table ε, an object on a wrongly built pile of its colour 0, one on another
+  colour −1 (it blocks that object). In a physical blocks-world state (each object on at most
+  one object, no cycles, at most one object on a non-table object), colour c scores at most
+  (|O_c| − k_c) + k_c·ε with k_c ≥ 1 its objects on the table, so R = 1 exactly when every
+  colour is one pile on the table with nothing foreign on it and nothing in hand (an object in
+  hand scores 0) — exactly when the goal holds. Under a factored belief, good(x) gets the
+  marginal G(x) = Σ_t b(on(x,t)) + Σ_{y same colour} b(on(x,y)) G(y) (the ``on`` atoms of x are
+  mutually exclusive, and independence is assumed along the pile; iterated |objects| times), and
+  R is the score with every ``on`` atom replaced by its marginal. Every useful step of clearing a
+  pile (moving a misplaced object off, putting one onto its pile) does not lower R, which makes
+  the goal plannable with horizon 4–5.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pbi.errors import InputError
+from pbi.symbols.literal import Atom, Comparison, Literal, parse_literal
+from pbi.symbols.state import State
+
+CLEARANCE_EPS = 0.25
+BUILTINS = ("clearance",)
+
+
+@dataclass(frozen=True)
+class Goal:
+    """A goal as written in a goal file: ground ``literals`` or a ``builtin`` name."""
+
+    literals: tuple[Literal | Comparison, ...] = ()
+    builtin: str | None = None
+
+    def satisfied(self, state: State) -> bool:
+        """Whether the goal holds exactly in ``state``."""
+        if self.builtin == "clearance":
+            return clearance_holds(state)
+        return all(state.holds(lit) for lit in self.literals)
+
+    def to_json(self) -> dict:
+        if self.builtin is not None:
+            return {"builtin": self.builtin}
+        return {"literals": [str(x) for x in self.literals]}
+
+    def __str__(self) -> str:
+        return self.builtin if self.builtin else " ∧ ".join(str(x) for x in self.literals)
+
+
+def goal_from_json(obj: object, where: str = "") -> Goal:
+    """Read a goal object; errors name ``where`` and the field."""
+    pre = f"{where}: " if where else ""
+    if not isinstance(obj, dict):
+        raise InputError(where, 'expected a goal object {"literals": [...]} or '
+                         '{"builtin": "clearance"}')
+    keys = set(obj)
+    if keys == {"builtin"}:
+        name = obj["builtin"]
+        if name not in BUILTINS:
+            raise InputError(f"{pre}builtin", f"unknown builtin goal {name!r}; expected one of "
+                             + ", ".join(BUILTINS))
+        return Goal(builtin=name)
+    if keys == {"literals"}:
+        lits = obj["literals"]
+        if not isinstance(lits, list):
+            raise InputError(f"{pre}literals", "expected a list of ground literals")
+        out = []
+        for i, text in enumerate(lits):
+            w = f"{pre}literals[{i}]"
+            lit = parse_literal(text, w)
+            atom = lit.term if isinstance(lit, Comparison) else lit.atom
+            if not atom.is_ground():
+                raise InputError(w, f"expected a ground literal, got {text!r}")
+            out.append(lit)
+        return Goal(literals=tuple(out))
+    raise InputError(where, f"expected exactly one field, 'literals' or 'builtin'; got "
+                     f"{sorted(keys)}")
+
+
+def load_goal(path: str | Path) -> Goal:
+    p = Path(path)
+    try:
+        obj = json.loads(p.read_text())
+    except OSError as exc:
+        raise InputError(str(p), f"cannot read: {exc.strerror}") from exc
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}:{exc.lineno}", f"not valid JSON: {exc.msg}") from exc
+    return goal_from_json(obj, str(p))
+
+
+def _colours(state: State) -> dict[str, int]:
+    return {a.args[0]: v for a, v in state.values.items()
+            if a.name == "colour" and len(a.args) == 1 and a.args[0] in state.objects}
+
+
+def clearance_holds(state: State) -> bool:
+    """The clearance goal on an exact state (see the module docstring)."""
+    if any(a.name == "inhand" for a in state.facts):
+        return False
+    colour = _colours(state)
+    tables = {a.args[0] for a in state.facts if a.name == "table" and len(a.args) == 1}
+    below: dict[str, list[str]] = {}
+    above: dict[str, list[str]] = {}
+    for a in state.facts:
+        if a.name == "on" and len(a.args) == 2:
+            below.setdefault(a.args[0], []).append(a.args[1])
+            above.setdefault(a.args[1], []).append(a.args[0])
+    groups: dict[int, list[str]] = {}
+    for x, c in colour.items():
+        groups.setdefault(c, []).append(x)
+    for c, members in groups.items():
+        bottoms = 0
+        for x in members:
+            under = below.get(x, [])
+            if len(under) != 1:
+                return False
+            y = under[0]
+            if colour.get(y) == c:
+                pass
+            elif y in tables:
+                bottoms += 1
+            else:
+                return False
+            on_top = above.get(x, [])
+            if len(on_top) > 1 or any(colour.get(z) != c for z in on_top):
+                return False
+        if bottoms != 1:
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class GroundGoal:
+    """A goal compiled against a :class:`~pbi.reasoning.ground.GroundModel`.
+
+    ``kind`` "literals": ``pos``/``neg`` index the model's literal space, ``impossible`` marks a
+    static literal that fails. ``kind`` "clearance": ``on_idx`` (n, n) atom index of on(x,y) (or
+    the FALSE column), ``same``/``cross`` (n, n) 0/1 masks, ``table_of`` (n, n) 1 where y is a
+    table and x coloured, and ``max_score`` give the shaping; ``groups`` (object indices per colour), ``tables`` and ``inhand`` (atom
+    indices) decide it exactly.
+    """
+
+    kind: str
+    pos: tuple[int, ...] = ()
+    neg: tuple[int, ...] = ()
+    impossible: bool = False
+    on_idx: np.ndarray | None = None
+    same: np.ndarray | None = None
+    cross: np.ndarray | None = None
+    table_of: np.ndarray | None = None
+    max_score: float = 1.0
+    groups: tuple[tuple[int, ...], ...] = ()
+    tables: tuple[int, ...] = ()
+    inhand: tuple[int, ...] = ()
+
+    def satisfied(self, model, bits: int) -> bool:
+        if self.kind == "literals":
+            if self.impossible:
+                return False
+            return all(model.literal_holds(bits, i) for i in self.pos) and not any(
+                model.literal_holds(bits, i) for i in self.neg)
+        if any(bits >> i & 1 for i in self.inhand):
+            return False
+        colour_of = {x: c for c, g in enumerate(self.groups) for x in g}
+        below: dict[int, list[int]] = {}
+        above: dict[int, list[int]] = {}
+        for a, x, y in zip(model.on.atom, model.on.upper, model.on.lower, strict=True):
+            if bits >> a & 1:
+                below.setdefault(x, []).append(y)
+                above.setdefault(y, []).append(x)
+        tables = set(self.tables)
+        for c, g in enumerate(self.groups):
+            bottoms = 0
+            for x in g:
+                under = below.get(x, [])
+                if len(under) != 1:
+                    return False
+                y = under[0]
+                if colour_of.get(y) == c:
+                    pass
+                elif y in tables:
+                    bottoms += 1
+                else:
+                    return False
+                on_top = above.get(x, [])
+                if len(on_top) > 1 or any(colour_of.get(z) != c for z in on_top):
+                    return False
+            if bottoms != 1:
+                return False
+        return True
+
+    def reward_bits(self, model, bits: int) -> float:
+        if self.kind == "literals":
+            if self.impossible:
+                return 0.0
+            m = [model.literal_holds(bits, i) for i in self.pos] + [
+                not model.literal_holds(bits, i) for i in self.neg]
+            if not m:
+                return 1.0
+            return 0.5 * float(all(m)) + 0.5 * sum(m) / len(m)
+        ext = np.zeros((1, model.n_literals + 2))
+        ext[0, : model.n_atoms] = [(bits >> i) & 1 for i in range(model.n_atoms)]
+        return float(self.reward_belief(ext)[0])
+
+    def reward_belief(self, ext: np.ndarray) -> np.ndarray:
+        """Reward of each belief row; ``ext`` (N, K) holds literal marginals (see prada)."""
+        if self.kind == "literals":
+            if self.impossible:
+                return np.zeros(ext.shape[0])
+            m = np.concatenate([ext[:, list(self.pos)], 1.0 - ext[:, list(self.neg)]], axis=1)
+            if m.shape[1] == 0:
+                return np.ones(ext.shape[0])
+            return 0.5 * m.prod(axis=1) + 0.5 * m.mean(axis=1)
+        on = ext[:, self.on_idx]  # (N, n, n)
+        n = on.shape[1]
+        on_table = (on * self.table_of).sum(axis=2)  # (N, n)
+        stack = on * self.same
+        good = on_table.copy()
+        for _ in range(n):
+            good = on_table + np.einsum("nxy,ny->nx", stack, good)
+        score = (CLEARANCE_EPS * on_table.sum(axis=1)
+                 + np.einsum("nxy,ny->n", stack, good)
+                 - (on * self.cross).sum(axis=(1, 2)))
+        return score / self.max_score
+
+
+def compile_goal(goal: Goal, model, state: State) -> GroundGoal:
+    """Compile ``goal`` for ``model`` (grounded with :func:`goal_literals` registered)."""
+    if goal.builtin == "clearance":
+        colour = _colours(state)
+        obj = {o: i for i, o in enumerate(model.objects)}
+        tables = sorted(obj[a.args[0]] for a in state.facts
+                        if a.name == "table" and len(a.args) == 1 and a.args[0] in obj)
+        n = len(model.objects)
+        false = model.n_literals + 1  # the FALSE column of the extended marginals
+        on_idx = np.full((n, n), false, dtype=np.int64)
+        same = np.zeros((n, n))
+        cross = np.zeros((n, n))
+        table_of = np.zeros((n, n))
+        for x in model.objects:
+            for y in model.objects:
+                i = model.atom_index(str(Atom("on", (x, y))))
+                if i is None:
+                    continue
+                on_idx[obj[x], obj[y]] = i
+                if x in colour:
+                    if y in colour and colour[y] == colour[x]:
+                        same[obj[x], obj[y]] = 1.0
+                    elif obj[y] in tables:
+                        table_of[obj[x], obj[y]] = 1.0
+                    else:
+                        cross[obj[x], obj[y]] = 1.0
+                elif y in colour and obj[x] not in tables:
+                    cross[obj[x], obj[y]] = 1.0
+        inhand = []
+        for x in model.objects:
+            i = model.atom_index(str(Atom("inhand", (x,))))
+            if i is not None:
+                inhand.append(i)
+        groups: dict[int, list[int]] = {}
+        for x, c in sorted(colour.items()):
+            groups.setdefault(c, []).append(obj[x])
+        max_score = sum(len(g) - 1 + CLEARANCE_EPS for g in groups.values()) or 1.0
+        return GroundGoal("clearance", on_idx=on_idx, same=same, cross=cross, table_of=table_of,
+                          max_score=max_score,
+                          groups=tuple(tuple(g) for g in groups.values()),
+                          tables=tuple(tables), inhand=tuple(inhand))
+    pos: list[int] = []
+    neg: list[int] = []
+    impossible = False
+    for lit in goal.literals:
+        positive = lit.positive if isinstance(lit, Literal) else True
+        name = str(lit.atom) if isinstance(lit, Literal) else str(lit)
+        i = model.literal_index(name)
+        if i is None:
+            if not state.holds(lit):
+                impossible = True
+            continue
+        (pos if positive else neg).append(i)
+    return GroundGoal("literals", tuple(pos), tuple(neg), impossible)
+
+
+def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:
+    """Ground literals the model must register for :func:`compile_goal`."""
+    if goal.builtin == "clearance":
+        out: list[Literal | Comparison] = []
+        for x in state.objects:
+            out.append(Literal(Atom("inhand", (x,))))
+            for y in state.objects:
+                if x != y:
+                    out.append(Literal(Atom("on", (x, y))))
+        return out
+    return list(goal.literals)

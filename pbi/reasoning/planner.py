@@ -1,0 +1,80 @@
+"""What every planner answers, and the planners by name.
+
+A planner has ``decide(model, goal, bits) -> Decision``: given a ground model
+(:mod:`pbi.reasoning.ground`), a compiled goal (:mod:`pbi.reasoning.goals`) and the exact
+current state, it returns the next action and the plan it belongs to, or no action with a
+reason. Replanning after every action is the caller's loop (the service, the simulator, the
+agent).
+
+All planners maximise the same objective over a horizon H,
+
+    V = Σ_{t=1}^{H} γ^t R(s_t),
+
+with R the goal's reward (1 in a goal state, less elsewhere) and a plan allowed to end early
+(after which the state stays as it is), so doing nothing has the value R(s_0) Σ_t γ^t.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+PLANNERS = ("prada", "a-prada", "uct", "sst")
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The next ``action`` (None with a ``reason`` when there is no sensible plan)."""
+
+    action: str | None
+    plan: tuple[str, ...]
+    value: float
+    reason: str | None
+    time_s: float
+
+    def to_json(self) -> dict:
+        out: dict = {"action": self.action, "plan": list(self.plan),
+                     "value": round(float(self.value), 6), "time_s": round(self.time_s, 6)}
+        if self.action is None:
+            out["reason"] = self.reason or "no plan"
+        return out
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Settings shared by the planners (defaults: DESIGN.md §7)."""
+
+    horizon: int = 5
+    samples: int = 500
+    gamma: float = 0.95
+    time_limit_s: float | None = None
+    noise_spread: float = 0.01
+    uct_c: float = 1.0
+    sst_branching: int = 2
+
+
+def make_planner(name: str, settings: PlannerSettings = PlannerSettings(), seed: int = 0):
+    """The planner called ``name`` (one of :data:`PLANNERS`) with a seeded random generator."""
+    if name in ("prada", "a-prada"):
+        from pbi.reasoning.prada import Prada, PradaSettings
+
+        return Prada(PradaSettings(settings.horizon, settings.samples, settings.gamma,
+                                   settings.noise_spread, settings.time_limit_s),
+                     seed=seed, adaptive=name == "a-prada")
+    if name == "uct":
+        from pbi.reasoning.uct import Uct
+
+        return Uct(settings, seed=seed)
+    if name == "sst":
+        from pbi.reasoning.sst import Sst
+
+        return Sst(settings, seed=seed)
+    raise ValueError(f"unknown planner {name!r}; expected one of {', '.join(PLANNERS)}")
+
+
+def plan_state(planner, rules, goal, state) -> Decision:
+    """Ground ``rules`` over a relational ``state``, compile ``goal`` and decide."""
+    from pbi.reasoning.goals import compile_goal, goal_literals
+    from pbi.reasoning.ground import ground_rules
+
+    model, bits = ground_rules(rules, state, goal_literals(goal, state))
+    return planner.decide(model, compile_goal(goal, model, state), bits)

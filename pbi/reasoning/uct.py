@@ -1,0 +1,167 @@
+"""UCT (Kocsis and Szepesvári, 2006) over a ground model, sampling outcomes: a baseline for PRADA
+(Lang and Toussaint, JAIR 2010).
+
+A search tree over (exact state, depth) nodes. Each iteration descends from the root choosing
+
+    a* = argmax_a  Q(s,d,a) + c·Σγ · sqrt(ln n(s,d) / n(s,d,a))      (untried actions first),
+
+samples the successor s' ~ P(·|s,a) of the ground model (noise as no change), and at the first
+new node finishes with a uniformly random rollout to depth H. The return of a step is
+γ R(s') + γ·(return from s'), so the root's Q estimates Σ_{t=1}^{H} γ^t R(s_t). Besides the
+applicable actions every node has ``stop`` (value R(s) Σ_{k=1}^{H−d} γ^k: do nothing more), and
+goal states are absorbing with reward 1. The exploration constant is c scaled by the largest
+possible return Σγ = Σ_{k=1}^{H} γ^k. The search runs for ``time_limit_s`` seconds, or
+``samples`` iterations without a time limit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from pbi.reasoning.ground import GroundModel
+from pbi.reasoning.planner import Decision, PlannerSettings
+
+STOP = -1
+
+
+class _Search:
+    def __init__(self, model: GroundModel, goal, settings: PlannerSettings,
+                 rng: np.random.Generator):
+        self.model = model
+        self.goal = goal
+        self.s = settings
+        self.rng = rng
+        self.H = settings.horizon
+        self.g = settings.gamma
+        self.tail = [sum(settings.gamma ** k for k in range(1, m + 1)) for m in range(self.H + 1)]
+        self.c = settings.uct_c * self.tail[self.H]
+        self.nodes: dict[tuple[int, int], dict] = {}
+        self._reward: dict[int, float] = {}
+        self._goal: dict[int, bool] = {}
+        self._app: dict[int, list[int]] = {}
+
+    def reward(self, bits: int) -> float:
+        r = self._reward.get(bits)
+        if r is None:
+            r = self._reward[bits] = self.goal.reward_bits(self.model, bits)
+        return r
+
+    def is_goal(self, bits: int) -> bool:
+        g = self._goal.get(bits)
+        if g is None:
+            g = self._goal[bits] = self.goal.satisfied(self.model, bits)
+        return g
+
+    def actions(self, bits: int) -> list[int]:
+        a = self._app.get(bits)
+        if a is None:
+            a = self._app[bits] = self.model.applicable(bits)
+        return a
+
+    def rollout(self, bits: int, d: int) -> float:
+        total = 0.0
+        disc = 1.0
+        while d < self.H:
+            if self.is_goal(bits):
+                return total + disc * self.tail[self.H - d]
+            acts = self.actions(bits)
+            if not acts:
+                return total + disc * self.reward(bits) * self.tail[self.H - d]
+            a = acts[int(self.rng.integers(len(acts)))]
+            bits = self.model.sample(bits, a, self.rng)
+            disc *= self.g
+            total += disc * self.reward(bits)
+            d += 1
+        return total
+
+    def simulate(self, bits: int, d: int) -> float:
+        if d >= self.H:
+            return 0.0
+        if self.is_goal(bits):
+            return self.tail[self.H - d]
+        key = (bits, d)
+        node = self.nodes.get(key)
+        if node is None:
+            acts = [STOP] + self.actions(bits)
+            node = self.nodes[key] = {"n": 0, "acts": acts, "na": [0] * len(acts),
+                                      "q": [0.0] * len(acts)}
+            return self.rollout(bits, d)
+        n = node["n"]
+        best, best_k = -math.inf, 0
+        for k in range(len(node["acts"])):
+            na = node["na"][k]
+            if na == 0:
+                score = math.inf
+            else:
+                score = node["q"][k] + self.c * math.sqrt(math.log(n + 1) / na)
+            if score > best:
+                best, best_k = score, k
+        a = node["acts"][best_k]
+        if a == STOP:
+            ret = self.reward(bits) * self.tail[self.H - d]
+        else:
+            nxt = self.model.sample(bits, a, self.rng)
+            ret = self.g * self.reward(nxt) + self.g * self.simulate(nxt, d + 1)
+        node["n"] = n + 1
+        node["na"][best_k] += 1
+        node["q"][best_k] += (ret - node["q"][best_k]) / node["na"][best_k]
+        return ret
+
+    def plan(self, bits: int) -> list[int]:
+        out = []
+        d = 0
+        while d < self.H:
+            node = self.nodes.get((bits, d))
+            if node is None or node["n"] == 0:
+                break
+            k = max(range(len(node["acts"])), key=lambda k: (node["na"][k], node["q"][k]))
+            a = node["acts"][k]
+            if a == STOP:
+                break
+            out.append(a)
+            dist = self.model.outcomes(bits, a)
+            bits = max(dist)[1]
+            d += 1
+        return out
+
+
+class Uct:
+    """The UCT planner (see the module docstring)."""
+
+    name = "uct"
+
+    def __init__(self, settings: PlannerSettings = PlannerSettings(), seed: int = 0):
+        self.settings = settings
+        self.rng = np.random.default_rng(seed)
+
+    def decide(self, model: GroundModel, goal, bits: int) -> Decision:
+        start = time.perf_counter()
+        if goal.satisfied(model, bits):
+            return Decision(None, (), 0.0, "the goal is already reached",
+                            time.perf_counter() - start)
+        search = _Search(model, goal, self.settings, self.rng)
+        limit = self.settings.time_limit_s
+        it = 0
+        while True:
+            search.simulate(bits, 0)
+            it += 1
+            if limit is not None:
+                if time.perf_counter() - start >= limit:
+                    break
+            elif it >= self.settings.samples:
+                break
+        root = search.nodes[(bits, 0)]
+        k = max(range(len(root["acts"])), key=lambda k: root["q"][k] if root["na"][k] else
+                -math.inf)
+        value = root["q"][k]
+        if root["acts"][k] == STOP:
+            return Decision(None, (), value, "no plan found improves on doing nothing",
+                            time.perf_counter() - start)
+        plan = [root["acts"][k]]
+        nxt = max(model.outcomes(bits, plan[0]))[1]
+        plan += search.plan(nxt)[: self.settings.horizon - 1] if (nxt, 1) in search.nodes else []
+        names = tuple(model.actions[a] for a in plan)
+        return Decision(names[0], names, value, None, time.perf_counter() - start)
