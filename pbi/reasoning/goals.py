@@ -14,24 +14,28 @@ Rewards (used per time step by every planner; the same function on exact states 
   exact state; under a factored belief the literal marginals, derived literals by the belief's
   approximation). The product is the goal's probability under the factorisation; the mean is a
   shaping term that rewards partial progress. R ≤ 1, and R = 1 exactly when every literal holds.
-- clearance: a shaping that credits each coloured object x for standing where it belongs:
+- clearance: a shaping that credits each coloured object by its position in a correctly built
+  pile of its colour:
 
-      good(x) = on(x,t) for a table t, or on(x,y) ∧ colour(y) = colour(x) ∧ good(y)
-      score(s) = Σ_x [ ε Σ_t on(x,t) + Σ_{y same colour} on(x,y)·good(y)
-                       − Σ_{y of another colour or uncoloured} on(x,y) ],     R = score / max,
+      good(x)  = on(x,t) for a table t,  or  on(x,y) ∧ colour(y) = colour(x) ∧ good(y)
+      depth(x) = 1 on a table,  depth(y) + 1 on a good y of its colour   (when good(x))
+      score(s) = Σ_x good(x)·depth(x) − Σ_x Σ_{y of another colour or uncoloured} on(x,y),
+      R = score / max,   max = Σ_c |O_c| (|O_c| + 1) / 2.
 
-  max = Σ_c (|O_c| − 1 + ε), ε = ¼: an object on a correctly built same-colour pile scores 1, a
-  pile bottom on the table ε, an object on a wrongly built pile of its colour 0, one on another
-  colour −1 (it blocks that object). In a physical blocks-world state (each object on at most
-  one object, no cycles, at most one object on a non-table object), colour c scores at most
-  (|O_c| − k_c) + k_c·ε with k_c ≥ 1 its objects on the table, so R = 1 exactly when every
-  colour is one pile on the table with nothing foreign on it and nothing in hand (an object in
-  hand scores 0) — exactly when the goal holds. Under a factored belief, good(x) gets the
-  marginal G(x) = Σ_t b(on(x,t)) + Σ_{y same colour} b(on(x,y)) G(y) (the ``on`` atoms of x are
-  mutually exclusive, and independence is assumed along the pile; iterated |objects| times), and
-  R is the score with every ``on`` atom replaced by its marginal. Every useful step of clearing a
-  pile (moving a misplaced object off, putting one onto its pile) does not lower R, which makes
-  the goal plannable with horizon 4–5.
+  An object on a wrongly built pile of its colour, or in hand, scores 0; one on a foreign object
+  −1 (it blocks that object). The good objects of colour c form piles of sizes k_1, k_2, … with
+  Σ k_i ≤ |O_c|, scoring Σ k_i (k_i + 1)/2 ≤ |O_c|(|O_c| + 1)/2, with equality exactly for a
+  single pile holding all of O_c. In a physical blocks-world state (each object on at most one
+  object, no cycles, at most one object on a non-table object) R = 1 therefore exactly when the
+  goal holds, R < 1 otherwise. The superlinear credit makes merging piles pay: moving the top
+  object of a good pile of size a onto one of size b ≥ a gains 1 + b − a. Under a factored
+  belief the indicators get marginals by the recursions
+
+      G(x) = Σ_t b(on(x,t)) + Σ_{y same colour} b(on(x,y)) G(y),
+      E(x) = Σ_t b(on(x,t)) + Σ_{y same colour} b(on(x,y)) (E(y) + G(y))      (E ≈ E[good·depth])
+
+  (the ``on`` atoms of x are mutually exclusive; independence is assumed along the pile;
+  iterated |objects| times), and R = (Σ_x E(x) − Σ cross b(on(x,y))) / max.
 """
 
 from __future__ import annotations
@@ -46,7 +50,6 @@ from pbi.errors import InputError
 from pbi.symbols.literal import Atom, Comparison, Literal, parse_literal
 from pbi.symbols.state import State
 
-CLEARANCE_EPS = 0.25
 BUILTINS = ("clearance",)
 
 
@@ -241,11 +244,11 @@ class GroundGoal:
         on_table = (on * self.table_of).sum(axis=2)  # (N, n)
         stack = on * self.same
         good = on_table.copy()
+        depth = on_table.copy()
         for _ in range(n):
+            depth = on_table + np.einsum("nxy,ny->nx", stack, depth + good)
             good = on_table + np.einsum("nxy,ny->nx", stack, good)
-        score = (CLEARANCE_EPS * on_table.sum(axis=1)
-                 + np.einsum("nxy,ny->n", stack, good)
-                 - (on * self.cross).sum(axis=(1, 2)))
+        score = depth.sum(axis=1) - (on * self.cross).sum(axis=(1, 2))
         return score / self.max_score
 
 
@@ -285,7 +288,7 @@ def compile_goal(goal: Goal, model, state: State) -> GroundGoal:
         groups: dict[int, list[int]] = {}
         for x, c in sorted(colour.items()):
             groups.setdefault(c, []).append(obj[x])
-        max_score = sum(len(g) - 1 + CLEARANCE_EPS for g in groups.values()) or 1.0
+        max_score = sum(len(g) * (len(g) + 1) / 2 for g in groups.values()) or 1.0
         return GroundGoal("clearance", on_idx=on_idx, same=same, cross=cross, table_of=table_of,
                           max_score=max_score,
                           groups=tuple(tuple(g) for g in groups.values()),
