@@ -18,6 +18,8 @@ from pbi.errors import PbiError
 
 COMMAND_MODULES = [
     "pbi.cli.bench",
+    "pbi.cli.plan",
+    "pbi.cli.simulate",
 ]
 
 

@@ -319,3 +319,9 @@ def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:
                     out.append(Literal(Atom("on", (x, y))))
         return out
     return list(goal.literals)
+
+
+def ppddl_goal(problem) -> GroundGoal:
+    """The goal of a grounded PPDDL problem (:class:`pbi.reasoning.ppddl.GroundProblem`)."""
+    return GroundGoal("literals", tuple(problem.goal_pos), tuple(problem.goal_neg),
+                      not problem.goal_possible)

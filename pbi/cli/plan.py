@@ -1,0 +1,124 @@
+"""``pbi plan``: the next action for a relational state, as a one-shot answer or as a service.
+
+- ``pbi plan --rules R --goal G --serve [--planner P] [--seed N]``: JSON Lines on stdin/stdout
+  (shared/formats.md, "Planner service"): one request ``{"state": STATE}`` a line, one answer a
+  line, flushed; a malformed request is answered with ``{"error": "..."}`` and the service keeps
+  serving; end of input ends it with status 0.
+- ``pbi plan --rules R --goal G --state S``: one answer for the state in file S.
+- ``pbi plan --ppddl DOMAIN PROBLEM``: one answer for the problem's initial state.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+from pbi.errors import InputError, PbiError
+from pbi.reasoning.planner import PLANNERS, PlannerSettings, make_planner, plan_state
+
+log = logging.getLogger(__name__)
+
+
+def add_planner_arguments(p: argparse.ArgumentParser) -> None:
+    """The planner options shared by ``pbi plan`` and ``pbi simulate``."""
+    p.add_argument("--planner", choices=PLANNERS, default="prada", help="planner (default prada)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--horizon", type=int, default=5, help="planning horizon (default 5)")
+    p.add_argument("--samples", type=int, default=500,
+                   help="PRADA: sampled action sequences; UCT: iterations without a time limit "
+                        "(default 500)")
+    p.add_argument("--gamma", type=float, default=0.95, help="discount (default 0.95)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="seconds per decision (UCT and SST default 0.2; PRADA stops sampling "
+                        "early when given)")
+
+
+def planner_from_args(args: argparse.Namespace, seed: int | None = None):
+    if args.horizon < 1:
+        raise InputError("--horizon", f"expected a positive integer, got {args.horizon}")
+    if args.samples < 1:
+        raise InputError("--samples", f"expected a positive integer, got {args.samples}")
+    if not 0 < args.gamma <= 1:
+        raise InputError("--gamma", f"expected a discount in (0, 1], got {args.gamma}")
+    limit = args.time_limit
+    if limit is None and args.planner in ("uct", "sst"):
+        limit = 0.2
+    if limit is not None and limit <= 0:
+        raise InputError("--time-limit", f"expected positive seconds, got {limit}")
+    settings = PlannerSettings(horizon=args.horizon, samples=args.samples, gamma=args.gamma,
+                               time_limit_s=limit)
+    return make_planner(args.planner, settings, seed=args.seed if seed is None else seed)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plan", help="plan the next action (one-shot or as a JSON-lines service)")
+    p.add_argument("--rules", help="rules file (pbi-rules/1)")
+    p.add_argument("--goal", help="goal file")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--serve", action="store_true",
+                      help="answer JSON-lines requests on stdin until end of input")
+    mode.add_argument("--state", help="state file: print one answer for it")
+    mode.add_argument("--ppddl", nargs=2, metavar=("DOMAIN", "PROBLEM"),
+                      help="plan for a PPDDL problem's initial state")
+    add_planner_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    planner = planner_from_args(args)
+    if args.ppddl:
+        from pbi.reasoning.goals import ppddl_goal
+        from pbi.reasoning.ppddl import load_ppddl
+
+        problem = load_ppddl(*args.ppddl)
+        decision = planner.decide(problem.model, ppddl_goal(problem), problem.initial)
+        print(json.dumps(decision.to_json()))
+        return 0
+    from pbi.reasoning.goals import load_goal
+    from pbi.symbols.rules import load_rules
+    from pbi.symbols.state import load_state
+
+    if not args.rules or not args.goal:
+        raise InputError("pbi plan", "expected --rules and --goal (or --ppddl DOMAIN PROBLEM)")
+    if not args.serve and not args.state:
+        raise InputError("pbi plan", "expected --serve, --state FILE or --ppddl DOMAIN PROBLEM")
+    rules = load_rules(args.rules)
+    goal = load_goal(args.goal)
+    if args.state:
+        decision = plan_state(planner, rules, goal, load_state(args.state))
+        print(json.dumps(decision.to_json()))
+        return 0
+    serve(planner, rules, goal, sys.stdin, sys.stdout)
+    return 0
+
+
+def answer(planner, rules, goal, line: str, number: int) -> dict:
+    """The answer object for one request line (an ``error`` object when it is malformed)."""
+    from pbi.symbols.state import State
+
+    where = f"request {number}"
+    try:
+        try:
+            obj = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise InputError(where, f"not valid JSON ({exc.msg}); expected "
+                             '{"state": STATE}') from None
+        if not isinstance(obj, dict) or "state" not in obj:
+            raise InputError(where, 'expected an object {"state": STATE}')
+        state = State.from_json(obj["state"], f"{where}: state")
+        return plan_state(planner, rules, goal, state).to_json()
+    except PbiError as exc:
+        return {"error": str(exc)}
+    except Exception as exc:  # keep serving; the traceback goes to the log
+        log.exception("%s: planning failed", where)
+        return {"error": f"{where}: planning failed: {type(exc).__name__}: {exc}"}
+
+
+def serve(planner, rules, goal, stdin, stdout) -> None:
+    """Answer each line of ``stdin`` with one line on ``stdout`` until end of input."""
+    for number, line in enumerate(stdin, start=1):
+        out = answer(planner, rules, goal, line, number)
+        stdout.write(json.dumps(out) + "\n")
+        stdout.flush()
