@@ -164,8 +164,8 @@ class GroundGoal:
     ``kind`` "literals": ``pos``/``neg`` index the model's literal space, ``impossible`` marks a
     static literal that fails. ``kind`` "clearance": ``on_idx`` (n, n) atom index of on(x,y) (or
     the FALSE column), ``same``/``cross`` (n, n) 0/1 masks, ``table_of`` (n, n) 1 where y is a
-    table and x coloured, and ``max_score`` give the shaping; ``groups`` (object indices per colour), ``tables`` and ``inhand`` (atom
-    indices) decide it exactly.
+    table and x coloured, and ``max_score`` give the shaping; ``groups`` (object indices per
+    colour), ``tables`` and ``inhand`` (atom indices) decide it exactly.
     """
 
     kind: str

@@ -170,7 +170,8 @@ class GroundModel:
             pos = sum(1 << i for i in r.pos if i < L)
             neg = sum(1 << i for i in r.neg if i < L)
             masks.append(_RuleMasks(
-                pos, neg, tuple(i - L for i in r.pos if i >= L), tuple(i - L for i in r.neg if i >= L),
+                pos, neg, tuple(i - L for i in r.pos if i >= L),
+                tuple(i - L for i in r.neg if i >= L),
                 tuple(sum(1 << i for i in o.add) for o in r.outcomes),
                 tuple(sum(1 << i for i in o.delete) for o in r.outcomes)))
         object.__setattr__(self, "_index", index)
@@ -449,6 +450,67 @@ class _Registry:
         return self.atom(atom), lit.positive
 
 
+def _ground_one(reg: _Registry, g: int, rule, objects: tuple[str, ...]) -> list[tuple]:
+    """All ground instances of one rule (pairwise distinct objects), static literals decided."""
+    variables = rule.variables()
+    level = {v: k for k, v in enumerate(variables)}
+    per_level: list[list[Literal | Comparison]] = [[] for _ in range(len(variables) + 1)]
+    for lit in rule.context:
+        per_level[max((level[v] + 1 for v in lit.variables()), default=0)].append(lit)
+    for o in rule.outcomes:
+        for c in o.changes:
+            for v in c.variables():
+                if v not in level:
+                    raise InputError("rules", f"rule {g}: outcome change {c} uses {v}, which "
+                                     "is neither an action argument nor in the context")
+    binding: dict[str, str] = {}
+    used: set[str] = set()
+    out: list[tuple] = []
+
+    def check(k: int) -> tuple[list, list] | None:
+        pos: list[int] = []
+        neg: list[int] = []
+        for lit in per_level[k]:
+            res = reg.literal(lit.substitute(binding))
+            if res is True:
+                continue
+            if res is False:
+                return None
+            (pos if res[1] else neg).append(res[0])
+        return pos, neg
+
+    def emit(acc_pos: list[int], acc_neg: list[int]) -> None:
+        outs = []
+        for o in rule.outcomes:
+            add = {reg.atom(c.atom.substitute(binding)) for c in o.changes if c.positive}
+            dele = {reg.atom(c.atom.substitute(binding)) for c in o.changes if not c.positive}
+            outs.append(GroundOutcome(o.p, tuple(sorted(add)), tuple(sorted(dele - add))))
+        label = f"rule {g} " + ",".join(f"{v}={binding[v]}" for v in variables)
+        out.append((str(rule.action.substitute(binding)), g, tuple(acc_pos), tuple(acc_neg),
+                    tuple(outs), rule.p_noise, label))
+
+    def rec(k: int, acc_pos: list[int], acc_neg: list[int]) -> None:
+        if k == len(variables):
+            emit(acc_pos, acc_neg)
+            return
+        v = variables[k]
+        for obj in objects:
+            if obj in used:
+                continue
+            binding[v] = obj
+            used.add(obj)
+            res = check(k + 1)
+            if res is not None:
+                rec(k + 1, acc_pos + res[0], acc_neg + res[1])
+            used.discard(obj)
+            del binding[v]
+
+    top = check(0)
+    if top is not None:
+        rec(0, top[0], top[1])
+    return out
+
+
 def ground_rules(rules: RuleSet, state: State,
                  extra_literals: Iterable[Literal | Comparison] = ()) -> tuple[GroundModel, int]:
     """Ground ``rules`` over the objects of ``state``; returns the model and the state's bits.
@@ -470,63 +532,7 @@ def ground_rules(rules: RuleSet, state: State,
     candidates = []  # (action text, group, pos, neg, outcomes, p_noise, label)
     objects = state.objects
     for g, rule in enumerate(rules.rules):
-        variables = rule.variables()
-        level = {v: k for k, v in enumerate(variables)}
-        per_level: list[list[Literal | Comparison]] = [[] for _ in range(len(variables) + 1)]
-        for lit in rule.context:
-            vs = lit.variables()
-            per_level[max((level[v] + 1 for v in vs), default=0)].append(lit)
-        for o in rule.outcomes:
-            for c in o.changes:
-                for v in c.variables():
-                    if v not in level:
-                        raise InputError("rules", f"rule {g}: outcome change {c} uses {v}, "
-                                         "which is neither an action argument nor in the context")
-        binding: dict[str, str] = {}
-        used: set[str] = set()
-
-        def check(k: int, rule=rule, per_level=per_level) -> tuple[list, list] | None:
-            pos: list[int] = []
-            neg: list[int] = []
-            for lit in per_level[k]:
-                res = reg.literal(lit.substitute(binding))
-                if res is True:
-                    continue
-                if res is False:
-                    return None
-                (pos if res[1] else neg).append(res[0])
-            return pos, neg
-
-        def rec(k: int, acc_pos: list, acc_neg: list, rule=rule, variables=variables, g=g,
-                check=check) -> None:
-            if k == len(variables):
-                action = str(rule.action.substitute(binding))
-                outs = []
-                for o in rule.outcomes:
-                    add = tuple(sorted({reg.atom(c.atom.substitute(binding))
-                                        for c in o.changes if c.positive}))
-                    dele = tuple(sorted({reg.atom(c.atom.substitute(binding))
-                                         for c in o.changes if not c.positive} - set(add)))
-                    outs.append(GroundOutcome(o.p, add, dele))
-                label = f"rule {g} " + ",".join(f"{v}={binding[v]}" for v in variables)
-                candidates.append((action, g, tuple(acc_pos), tuple(acc_neg), tuple(outs),
-                                   rule.p_noise, label))
-                return
-            v = variables[k]
-            for obj in objects:
-                if obj in used:
-                    continue
-                binding[v] = obj
-                used.add(obj)
-                res = check(k + 1)
-                if res is not None:
-                    rec(k + 1, acc_pos + res[0], acc_neg + res[1])
-                used.discard(obj)
-                del binding[v]
-
-        top = check(0)
-        if top is not None:
-            rec(0, top[0], top[1])
+        candidates.extend(_ground_one(reg, g, rule, objects))
     for lit in extra_literals:
         reg.literal(lit)
     L = len(reg.atoms)

@@ -52,8 +52,9 @@ class PlannerSettings:
     sst_branching: int = 2
 
 
-def make_planner(name: str, settings: PlannerSettings = PlannerSettings(), seed: int = 0):
+def make_planner(name: str, settings: PlannerSettings | None = None, seed: int = 0):
     """The planner called ``name`` (one of :data:`PLANNERS`) with a seeded random generator."""
+    settings = settings or PlannerSettings()
     if name in ("prada", "a-prada"):
         from pbi.reasoning.prada import Prada, PradaSettings
 

@@ -495,7 +495,7 @@ class _Grounder:
         names = [v for v, _ in action.parameters]
         # check each static literal as soon as its variables are bound
         last = []
-        for pos, a in static:
+        for _, a in static:
             idx = [names.index(t) for t in a[1:] if t.startswith("?")]
             last.append(max(idx) if idx else -1)
         binding: dict[str, str] = {}

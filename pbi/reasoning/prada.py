@@ -9,7 +9,8 @@ get marginals from the belief by these approximations (they assume independence)
 
 - ``none`` (clear(x), inhandNil()):  P = Π_{j ∈ atoms} (1 − b(j)) — exact when the atoms are
   independent;
-- above(x,y): the fixpoint of P(above(x,y)) = 1 − (1 − b(on(x,y))) Π_z (1 − b(on(x,z))·P(above(z,y)))
+- above(x,y): the fixpoint of
+  P(above(x,y)) = 1 − (1 − b(on(x,y))) Π_z (1 − b(on(x,z))·P(above(z,y)))
   (a noisy-or over the first step of the chain), iterated |objects| times;
 - height(x) op k: height(x) = Σ_y above(x,y) with independent Bernoulli terms (a Poisson-binomial
   distribution), whose probability of ``op k`` is computed by dynamic programming.
@@ -303,9 +304,9 @@ class PradaSettings:
 class Prada:
     """PRADA; with ``adaptive`` A-PRADA (see the module docstring)."""
 
-    def __init__(self, settings: PradaSettings = PradaSettings(), seed: int = 0,
+    def __init__(self, settings: PradaSettings | None = None, seed: int = 0,
                  adaptive: bool = False):
-        self.settings = settings
+        self.settings = settings or PradaSettings()
         self.rng = np.random.default_rng(seed)
         self.adaptive = adaptive
         self.name = "a-prada" if adaptive else "prada"

@@ -33,8 +33,8 @@ import numpy as np
 
 from pbi.reasoning.goals import Goal
 from pbi.reasoning.planner import plan_state
-from pbi.symbols.literal import Atom, parse_atom
 from pbi.symbols.likelihood import covering_rule
+from pbi.symbols.literal import Atom, parse_atom
 from pbi.symbols.rules import RuleSet
 from pbi.symbols.state import State
 

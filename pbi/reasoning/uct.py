@@ -133,8 +133,8 @@ class Uct:
 
     name = "uct"
 
-    def __init__(self, settings: PlannerSettings = PlannerSettings(), seed: int = 0):
-        self.settings = settings
+    def __init__(self, settings: PlannerSettings | None = None, seed: int = 0):
+        self.settings = settings or PlannerSettings()
         self.rng = np.random.default_rng(seed)
 
     def decide(self, model: GroundModel, goal, bits: int) -> Decision:
