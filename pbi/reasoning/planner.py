@@ -48,7 +48,7 @@ class PlannerSettings:
     gamma: float = 0.95
     time_limit_s: float | None = None
     noise_spread: float = 0.01
-    uct_c: float = 1.0
+    uct_c: float = 0.25
     sst_branching: int = 2
 
 

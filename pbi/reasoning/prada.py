@@ -21,17 +21,23 @@ b(j)). The probability that r is *the* rule that applies to its action a is
     P(r) = φ_r · Π_{r' ≠ r, a(r') = a} (1 − φ_r')            (DESIGN.md §7)
 
 (or P(r) = φ_r for ``exclusive`` models, whose rules of one action have disjoint contexts).
-With A = Σ_r P(r) the probability that some rule applies, the next belief of literal i is
+The events "r applies" are disjoint, so P(s'(i) ∧ no rule applies) = b(i) − Σ_r P(r) c_r(i),
+where c_r(i) = P(s(i) | r applies) is taken as 1 if i ∈ pos_r (or i is an atom of a positive
+``none`` literal of the context: 0), 0 if i ∈ neg_r, and b(i) otherwise. With A = Σ_r P(r) the
+next marginal of literal i is
 
-    b'(i) = (1 − A)·[(1 − ν_d) b(i) + ν_d N(b)(i)]
-            + Σ_r P(r)·[Σ_o p_o v_{r,o}(i) + ν_r N(b)(i)],
+    b'(i) = b(i) + Σ_r P(r)·[α_r(i) + (β_r(i) − (1 − ν_r))·c_r(i)] + ε (1 − 2 b(i)) η·[i dynamic],
 
-    v_{r,o}(i) = 1 if i ∈ add_o,  0 if i ∈ del_o,  else c_r(i),
-    c_r(i) = 1 if i ∈ pos_r, 0 if i ∈ neg_r, else b(i)   (the literal given that r's context holds),
+    α_r(i) = Σ_{o: i ∈ add_o} p_o,   β_r(i) = Σ_{o: i ∉ add_o ∪ del_o} p_o,
+    η = (1 − A) ν_d + Σ_r P(r) ν_r,
 
-with ν_r the rule's and ν_d the default rule's noise probability. The noise outcome "spreads a
-small mass": N(b)(i) = b(i) + ε (1 − 2 b(i)) on the literals that some outcome changes
-(ε = ``noise_spread``), b(i) elsewhere. Vectorised: φ for all rules at once is a product over
+with ν_r the rule's and ν_d the default rule's noise probability: an outcome sets i (add), clears
+it (delete) or keeps it (as given the context), and the noise outcome keeps the literal but
+"spreads a small mass", flipping it with probability ε = ``noise_spread`` if some outcome ever
+changes it. For one step from a product belief this is exact when the probabilities P(r) and
+c_r(i) are: e.g. when an action has one rule, or its rules' contexts use disjoint independent
+literals that the other rules do not change, and the noise outcome changes nothing (ε = 0).
+Vectorised: φ for all rules at once is a product over
 the concatenated context entries (``np.multiply.reduceat``), the exclusion products a sum of
 logs per action (``np.add.reduceat``), and the outcome impacts a scatter over the literals each
 rule touches (``np.bincount``), for all N sampled sequences together.
@@ -122,12 +128,16 @@ def _arrays(model: GroundModel) -> _Arrays:
         for o in r.outcomes:
             lits.update(o.add)
             lits.update(o.delete)
+        known_false = set(i for i in r.neg if i < L)
+        for d in r.pos:
+            if d >= L and model.derived[d - L].kind == "none":
+                known_false.update(model.derived[d - L].atoms)
         rows = []
         for i in sorted(lits):
             alpha = sum(o.p for o in r.outcomes if i in o.add)
             beta = sum(o.p for o in r.outcomes if i not in o.add and i not in o.delete)
             g1 = 1.0 if i in r.pos else 0.0
-            g2 = 0.0 if (i in r.pos or i in r.neg) else 1.0
+            g2 = 0.0 if (i in r.pos or i in known_false) else 1.0
             rows.append((i, alpha, beta, g1, g2))
         touched.append(rows)
     T = max((len(t) for t in touched), default=1) or 1
@@ -282,8 +292,8 @@ class FactoredFrontier:
         bpad = np.concatenate([b, np.zeros((N, 1))], axis=1)
         bt = np.take_along_axis(bpad[:, None, :], idx, axis=2)
         ct = a.t_g1[rules] + a.t_g2[rules] * bt
-        delta = pr[:, :, None] * (a.t_alpha[rules] + a.t_beta[rules] * ct
-                                  - a.keep[rules][:, :, None] * bt)
+        delta = pr[:, :, None] * (a.t_alpha[rules]
+                                  + (a.t_beta[rules] - a.keep[rules][:, :, None]) * ct)
         delta[none] = 0.0
         flat = (np.arange(N)[:, None, None] * (L + 1) + idx).ravel()
         add = np.bincount(flat, weights=delta.ravel(), minlength=N * (L + 1))
