@@ -1,0 +1,99 @@
+"""The planner service and the plan/simulate commands, run as subprocesses."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+BENCH = REPO / "benchmarks" / "ppddl"
+
+
+def pbi(*args):
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return [sys.executable, "-m", "pbi.cli.main", *args], env
+
+
+@pytest.fixture(scope="module")
+def ex(shared_dir):
+    return shared_dir / "formats" / "examples"
+
+
+def test_service_answers_each_line_and_survives_malformed_requests(ex):
+    cmd, env = pbi("plan", "--rules", str(ex / "rules_example.json"), "--goal",
+                   str(ex / "goal_clearance.json"), "--serve", "--seed", "1")
+    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    state = json.loads((ex / "state_paper.json").read_text())
+
+    def ask(line):
+        proc.stdin.write(line + "\n")
+        proc.stdin.flush()
+        return json.loads(proc.stdout.readline())  # answered (and flushed) before EOF
+
+    try:
+        first = ask(json.dumps({"state": state}))
+        assert first["action"] in ("grab(r1)", "grab(r3)")
+        assert first["plan"][0] == first["action"]
+        assert isinstance(first["value"], float) and first["time_s"] >= 0
+        bad = ask("{not json")
+        assert set(bad) == {"error"} and "request 2" in bad["error"]
+        wrong = ask(json.dumps({"state": {"objects": ["t"], "facts": ["on(t,x)"]}}))
+        assert "error" in wrong and "facts[0]" in wrong["error"]
+        missing = ask(json.dumps({"world": {}}))
+        assert "error" in missing
+        again = ask(json.dumps({"state": state}))
+        assert again["action"] in ("grab(r1)", "grab(r3)")
+        done = dict(state, facts=["table(t)"] + [f for f in state["facts"] if not
+                                                 f.startswith(("on(", "table("))]
+                    + ["on(r2,t)", "on(r1,r2)", "on(r3,r1)", "on(g1,t)", "on(g2,g1)"])
+        reached = ask(json.dumps({"state": done}))
+        assert reached["action"] is None and reached["reason"]
+    finally:
+        proc.stdin.close()
+    assert proc.wait(timeout=30) == 0
+
+
+def test_one_shot_plan(ex):
+    cmd, env = pbi("plan", "--rules", str(ex / "rules_example.json"), "--goal",
+                   str(ex / "goal_tower.json"), "--state", str(ex / "state_paper.json"),
+                   "--planner", "a-prada")
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    answer = json.loads(out.stdout.strip().splitlines()[-1])
+    assert answer["action"] == "grab(r1)"
+
+
+def test_bad_rules_file_is_a_user_error(tmp_path, ex):
+    bad = tmp_path / "rules.json"
+    bad.write_text('{"format": "pbi-rules/1"}')
+    cmd, env = pbi("plan", "--rules", str(bad), "--goal", str(ex / "goal_clearance.json"),
+                   "--state", str(ex / "state_paper.json"))
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and out.stderr.startswith("pbi: error:")
+
+
+def test_simulate_json_figures(ex):
+    cmd, env = pbi("simulate", "--rules", str(ex / "rules_example.json"), "--goal",
+                   str(ex / "goal_clearance.json"), "--state", str(ex / "state_paper.json"),
+                   "--planner", "prada", "--episodes", "2", "--seed", "4", "--json")
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout.strip().splitlines()[-1])
+    for key in ("episodes", "success_rate", "steps_mean", "decision_s_median"):
+        assert key in figures
+    assert figures["episodes"] == 2
+
+
+def test_simulate_ppddl_with_the_optimum():
+    d = BENCH / "triangle-tire"
+    cmd, env = pbi("simulate", "--ppddl", str(d / "domain.pddl"), str(d / "p01.pddl"),
+                   "--planner", "prada", "--episodes", "3", "--optimal", "--json")
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    figures = json.loads(out.stdout.strip().splitlines()[-1])
+    assert figures["optimal_success"] == pytest.approx(1.0)
+    assert figures["episodes"] == 3
