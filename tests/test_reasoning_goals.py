@@ -92,3 +92,17 @@ def test_literal_goal_reward(rules):
     # clear(r2) = 1 − b(on(r1,r2)) under the factorisation: m = (0.5, 1, 1, 0.5)
     expected = 0.5 * 0.25 + 0.5 * 0.75
     assert g.reward_belief(ff.extend(b[None, :]))[0] == pytest.approx(expected)
+
+
+def test_regression_shaping_by_hand(shared_dir, rules):
+    from pbi.symbols.state import load_state
+
+    s = load_state(shared_dir / "formats" / "examples" / "state_paper.json")
+    goal = goal_from_json({"literals": ["on(r1,r2)"]})
+    model, bits = ground_rules(rules, s, goal_literals(goal, s))
+    g = compile_goal(goal, model, s)
+    # puton(r2) with r1 in hand achieves it; of its context clear(r2), upright(r2), inhand(r1)
+    # two hold: m̃ = ½·⅔, R = ½·0 + ½·⅓
+    assert g.reward_bits(model, bits) == pytest.approx(1 / 6)
+    ff = FactoredFrontier(model)
+    assert g.reward_belief(ff.extend(model.vector(bits)[None, :]))[0] == pytest.approx(1 / 6)

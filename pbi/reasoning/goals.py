@@ -10,10 +10,16 @@ Two kinds:
 
 Rewards (used per time step by every planner; the same function on exact states and beliefs):
 
-- literal goals: R = ½ Π_i m_i + ½ (1/n) Σ_i m_i, where m_i is the marginal of g_i (1 or 0 on an
-  exact state; under a factored belief the literal marginals, derived literals by the belief's
+- literal goals: R = ½ Π_i m_i + ½ (1/n) Σ_i m̃_i, where m_i is the marginal of g_i (1 or 0 on
+  an exact state; under a factored belief the literal marginals, derived literals by the belief's
   approximation). The product is the goal's probability under the factorisation; the mean is a
-  shaping term that rewards partial progress. R ≤ 1, and R = 1 exactly when every literal holds.
+  shaping term that rewards partial progress, including one step of goal regression:
+
+      m̃_i = m_i + (1 − m_i)·κ·max_{r achieves g_i} (1/|ctx_r|) Σ_{c ∈ ctx_r} m_c,   κ = ½,
+
+  over the ground rules r with an outcome that makes g_i true (adds it, or deletes it for a
+  negated g_i): how much of the context of the best rule to achieve g_i already holds. R ≤ 1,
+  and R = 1 exactly when every literal holds (m̃_i < 1 whenever m_i < 1).
 - clearance: a shaping that credits each coloured object by its position in a correctly built
   pile of its colour:
 
@@ -51,6 +57,7 @@ from pbi.symbols.literal import Atom, Comparison, Literal, parse_literal
 from pbi.symbols.state import State
 
 BUILTINS = ("clearance",)
+REGRESSION_WEIGHT = 0.5
 
 
 @dataclass(frozen=True)
@@ -180,6 +187,7 @@ class GroundGoal:
     groups: tuple[tuple[int, ...], ...] = ()
     tables: tuple[int, ...] = ()
     inhand: tuple[int, ...] = ()
+    achievers: tuple[tuple[tuple[tuple[int, ...], tuple[int, ...]], ...], ...] = ()
 
     def satisfied(self, model, bits: int) -> bool:
         if self.kind == "literals":
@@ -221,11 +229,19 @@ class GroundGoal:
         if self.kind == "literals":
             if self.impossible:
                 return 0.0
-            m = [model.literal_holds(bits, i) for i in self.pos] + [
-                not model.literal_holds(bits, i) for i in self.neg]
+            m = [float(model.literal_holds(bits, i)) for i in self.pos] + [
+                float(not model.literal_holds(bits, i)) for i in self.neg]
             if not m:
                 return 1.0
-            return 0.5 * float(all(m)) + 0.5 * sum(m) / len(m)
+            shaped = []
+            for mi, rules in zip(m, self.achievers or [()] * len(m), strict=True):
+                pre = 0.0
+                for pos, neg in rules:
+                    held = [model.literal_holds(bits, i) for i in pos] + [
+                        not model.literal_holds(bits, i) for i in neg]
+                    pre = max(pre, sum(held) / len(held) if held else 1.0)
+                shaped.append(mi + (1 - mi) * REGRESSION_WEIGHT * pre)
+            return 0.5 * float(all(m)) + 0.5 * sum(shaped) / len(shaped)
         ext = np.zeros((1, model.n_literals + 2))
         ext[0, : model.n_atoms] = [(bits >> i) & 1 for i in range(model.n_atoms)]
         return float(self.reward_belief(ext)[0])
@@ -238,7 +254,14 @@ class GroundGoal:
             m = np.concatenate([ext[:, list(self.pos)], 1.0 - ext[:, list(self.neg)]], axis=1)
             if m.shape[1] == 0:
                 return np.ones(ext.shape[0])
-            return 0.5 * m.prod(axis=1) + 0.5 * m.mean(axis=1)
+            shaped = m.copy()
+            for k, rules in enumerate(self.achievers):
+                pre = np.zeros(ext.shape[0])
+                for pos, neg in rules:
+                    vals = np.concatenate([ext[:, list(pos)], 1.0 - ext[:, list(neg)]], axis=1)
+                    pre = np.maximum(pre, vals.mean(axis=1) if vals.shape[1] else 1.0)
+                shaped[:, k] = m[:, k] + (1.0 - m[:, k]) * REGRESSION_WEIGHT * pre
+            return 0.5 * m.prod(axis=1) + 0.5 * shaped.mean(axis=1)
         on = ext[:, self.on_idx]  # (N, n, n)
         n = on.shape[1]
         on_table = (on * self.table_of).sum(axis=2)  # (N, n)
@@ -305,7 +328,23 @@ def compile_goal(goal: Goal, model, state: State) -> GroundGoal:
                 impossible = True
             continue
         (pos if positive else neg).append(i)
-    return GroundGoal("literals", tuple(pos), tuple(neg), impossible)
+    return GroundGoal("literals", tuple(pos), tuple(neg), impossible,
+                      achievers=achievers(model, pos, neg))
+
+
+def achievers(model, pos, neg) -> tuple:
+    """For each goal literal (``pos`` then ``neg``), the contexts of the ground rules that make it
+    true: a tuple of (context pos, context neg) per literal (for the regression shaping)."""
+    out = []
+    L = model.n_atoms
+    for i, positive in [(i, True) for i in pos] + [(i, False) for i in neg]:
+        found = set()
+        if i < L:
+            for r in model.rules:
+                if any((i in o.add) if positive else (i in o.delete) for o in r.outcomes):
+                    found.add((r.pos, r.neg))
+        out.append(tuple(sorted(found)))
+    return tuple(out)
 
 
 def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:
@@ -323,5 +362,7 @@ def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:
 
 def ppddl_goal(problem) -> GroundGoal:
     """The goal of a grounded PPDDL problem (:class:`pbi.reasoning.ppddl.GroundProblem`)."""
+    model = problem.model
     return GroundGoal("literals", tuple(problem.goal_pos), tuple(problem.goal_neg),
-                      not problem.goal_possible)
+                      not problem.goal_possible,
+                      achievers=achievers(model, problem.goal_pos, problem.goal_neg))

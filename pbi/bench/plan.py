@@ -1,0 +1,200 @@
+"""Planning: success rate and seconds per decision of PRADA, A-PRADA, UCT and SST.
+
+Three parts, all in the symbolic simulator (:mod:`pbi.reasoning.simulator`), replanning after
+every action:
+
+1. clearance (the paper's "clear the desktop") from random initial piles of 6, 8 and 10 objects
+   in two colours (``random_blocks_state``, seeded), with the hand-written blocks-world rules
+   ``rules/blocksworld_hand.json`` (or ``--rules``) as the world's dynamics and the planner's
+   model; at most ``--steps-per-object`` × objects actions per episode;
+2. tower goals (``on(x,y)``, ``on(y,z)`` for three random blocks) on random piles of 6 and 8
+   objects, same rules;
+3. the PPDDL problems under ``benchmarks/ppddl`` (an exploding blocks world and a triangle tire
+   world), success rate against the optimal probability of reaching the goal within the same
+   number of steps (value iteration, :mod:`pbi.reasoning.value_iteration`).
+
+Equal time per decision: PRADA runs first with its sample count; UCT and SST then get PRADA's
+mean seconds per decision of the same part as their time limit (A-PRADA uses PRADA's samples
+plus its shortening). Every planner sees the same initial states.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pbi.errors import InputError
+from pbi.reasoning.goals import Goal, ppddl_goal
+from pbi.reasoning.planner import PLANNERS, PlannerSettings, make_planner
+from pbi.reasoning.simulator import (
+    random_blocks_state,
+    run_episode,
+    run_ppddl_episode,
+    summarise,
+)
+from pbi.symbols.literal import Atom, Literal
+from pbi.symbols.rules import load_rules
+
+log = logging.getLogger(__name__)
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_RULES = REPO / "rules" / "blocksworld_hand.json"
+PPDDL_DIR = REPO / "benchmarks" / "ppddl"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--episodes", type=int, default=8,
+                   help="episodes per size and planner (default 8)")
+    p.add_argument("--sizes", default="6,8,10", help="clearance object counts (default 6,8,10)")
+    p.add_argument("--tower-sizes", default="6,8", help="tower-goal object counts (default 6,8)")
+    p.add_argument("--planners", default=",".join(PLANNERS),
+                   help="planners to compare (default all)")
+    p.add_argument("--rules", default=str(DEFAULT_RULES),
+                   help="rules file (default: the hand-written rules/blocksworld_hand.json)")
+    p.add_argument("--samples", type=int, default=500, help="PRADA samples (default 500)")
+    p.add_argument("--horizon", type=int, default=5, help="horizon (default 5)")
+    p.add_argument("--steps-per-object", type=int, default=5,
+                   help="actions allowed per object in an episode (default 5)")
+    p.add_argument("--ppddl-episodes", type=int, default=30,
+                   help="episodes per PPDDL problem and planner (default 30; 0 skips)")
+    p.add_argument("--ppddl-horizon", type=int, default=10,
+                   help="horizon on the PPDDL problems (default 10)")
+    p.add_argument("--ppddl-steps", type=int, default=40,
+                   help="actions per PPDDL episode (default 40)")
+
+
+def _planners(text: str) -> list[str]:
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    for n in names:
+        if n not in PLANNERS:
+            raise InputError("--planners", f"unknown planner {n!r}; expected {PLANNERS}")
+    return sorted(names, key=lambda n: n not in ("prada",))  # PRADA first: it sets the time
+
+
+def _sizes(text: str, option: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(option, f"expected comma-separated integers, got {text!r}") from None
+    if any(n < 2 for n in sizes):
+        raise InputError(option, "every size must be at least 2")
+    return sizes
+
+
+def _compare(names, settings, seed, episode_fn) -> dict:
+    """Run ``episode_fn(planner, rng, k)`` for each planner; UCT/SST at PRADA's time."""
+    out: dict = {}
+    budget = None
+    for name in names:
+        s = settings
+        if name in ("uct", "sst"):
+            s = PlannerSettings(horizon=settings.horizon, samples=settings.samples,
+                                gamma=settings.gamma, time_limit_s=budget or 0.05)
+        planner = make_planner(name, s, seed=seed)
+        rng = np.random.default_rng(seed + 1)
+        t0 = time.perf_counter()
+        results = [episode_fn(planner, rng, k) for k in range(len_of(episode_fn))]
+        fig = summarise(results)
+        fig["wall_s"] = round(time.perf_counter() - t0, 2)
+        if name == "prada" and fig["decisions"]:
+            budget = fig["decision_s_mean"]
+        if name in ("uct", "sst"):
+            fig["time_limit_s"] = s.time_limit_s
+        out[name] = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in fig.items()}
+        log.info("%s: %s", name, out[name])
+    return out
+
+
+def len_of(fn) -> int:
+    return fn.episodes
+
+
+class _Episodes:
+    def __init__(self, episodes: int, fn):
+        self.episodes = episodes
+        self.fn = fn
+
+    def __call__(self, planner, rng, k):
+        return self.fn(planner, rng, k)
+
+
+def _blocks_states(n: int, count: int, rng: np.random.Generator, goal_fn):
+    out = []
+    while len(out) < count:
+        s = random_blocks_state(n, rng)
+        g = goal_fn(s, rng)
+        if not g.satisfied(s):
+            out.append((s, g))
+    return out
+
+
+def _tower_goal(state, rng) -> Goal:
+    blocks = [o for o in state.objects if o != "t"]
+    x, y, z = (str(b) for b in rng.choice(blocks, size=3, replace=False))
+    return Goal(literals=(Literal(Atom("on", (x, y))), Literal(Atom("on", (y, z)))))
+
+
+def run(args: argparse.Namespace) -> dict:
+    names = _planners(args.planners)
+    rules = load_rules(args.rules)
+    settings = PlannerSettings(horizon=args.horizon, samples=args.samples)
+    figures: dict = {"rules": str(Path(args.rules).name), "episodes": args.episodes,
+                     "horizon": args.horizon, "samples": args.samples}
+    rng = np.random.default_rng(args.seed)
+    clearance: dict = {}
+    for n in _sizes(args.sizes, "--sizes"):
+        cases = _blocks_states(n, args.episodes, rng, lambda s, r: Goal(builtin="clearance"))
+        steps = args.steps_per_object * n
+        fn = _Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
+            pl, rules, cases[k][1], cases[k][0], r, steps))
+        clearance[str(n)] = _compare(names, settings, args.seed, fn)
+    figures["clearance"] = clearance
+    tower: dict = {}
+    for n in _sizes(args.tower_sizes, "--tower-sizes"):
+        cases = _blocks_states(n, args.episodes, rng, _tower_goal)
+        steps = args.steps_per_object * n
+        fn = _Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
+            pl, rules, cases[k][1], cases[k][0], r, steps))
+        tower[str(n)] = _compare(names, settings, args.seed, fn)
+    figures["tower"] = tower
+    if args.ppddl_episodes > 0:
+        figures["ppddl"] = _ppddl(args, names)
+    figures.update(_headline(figures, names))
+    return figures
+
+
+def _ppddl(args, names) -> dict:
+    from pbi.reasoning.ppddl import load_ppddl
+    from pbi.reasoning.value_iteration import optimal_goal_probability
+
+    out: dict = {}
+    settings = PlannerSettings(horizon=args.ppddl_horizon, samples=max(args.samples, 1000))
+    for dom in sorted(p for p in PPDDL_DIR.iterdir() if p.is_dir()):
+        for prob in sorted(dom.glob("p*.pddl")):
+            gp = load_ppddl(dom / "domain.pddl", prob)
+            goal = ppddl_goal(gp)
+            vi = optimal_goal_probability(gp.model, goal, gp.initial, horizon=args.ppddl_steps)
+            fn = _Episodes(args.ppddl_episodes, lambda pl, r, k, gp=gp, goal=goal:
+                           run_ppddl_episode(pl, gp, goal, r, args.ppddl_steps))
+            res = _compare(names, settings, args.seed, fn)
+            for fig in res.values():
+                fig["ratio_to_optimal"] = round(fig["success_rate"] / vi.value, 4) \
+                    if vi.value > 0 else None
+            out[gp.name] = {"optimal_success": round(vi.value, 4), "states": vi.states, **res}
+    return out
+
+
+def _headline(figures: dict, names: list[str]) -> dict:
+    head: dict = {}
+    for part in ("clearance", "tower"):
+        for name in names:
+            rates = [v[name]["success_rate"] for v in figures[part].values()]
+            times = [v[name]["decision_s_mean"] for v in figures[part].values()]
+            if rates:
+                head[f"{part}_{name}_success_min"] = min(rates)
+                head[f"{part}_{name}_decision_s_max"] = max(times)
+    return head
