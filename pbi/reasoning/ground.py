@@ -54,6 +54,7 @@ uses P(r applies) = φ_r instead of φ_r·Π_{r'≠r}(1 − φ_r').
 from __future__ import annotations
 
 import logging
+from collections import OrderedDict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -349,10 +350,10 @@ def relaxed_reachable_rules(
     outcomes then add their add sets to R⁺ and delete sets to R⁻. Iterated to the fixpoint. A
     rule never marked can hold in no state reachable from ``initial``, so it may be pruned.
     """
-    full = (1 << n_atoms) - 1
-    can_true = initial
-    can_false = full & ~initial
-    marked = [False] * len(rules)
+    return _reach(_reach_masks(n_atoms, rules), n_atoms, initial)
+
+
+def _reach_masks(n_atoms: int, rules) -> list[tuple[int, int, int, int]]:
     masks = []
     for pos, neg, outs in rules:
         pm = sum(1 << i for i in pos if i < n_atoms)
@@ -363,6 +364,14 @@ def relaxed_reachable_rules(
             am |= sum(1 << i for i in o.add)
             dm |= sum(1 << i for i in o.delete)
         masks.append((pm, nm, am, dm))
+    return masks
+
+
+def _reach(masks, n_atoms: int, initial: int) -> list[bool]:
+    full = (1 << n_atoms) - 1
+    can_true = initial
+    can_false = full & ~initial
+    marked = [False] * len(masks)
     changed = True
     while changed:
         changed = False
@@ -370,10 +379,8 @@ def relaxed_reachable_rules(
             if marked[k] or can_true & pm != pm or can_false & nm != nm:
                 continue
             marked[k] = True
-            new_true = can_true | am
-            new_false = can_false | dm
-            if new_true != can_true or new_false != can_false:
-                can_true, can_false = new_true, new_false
+            can_true |= am
+            can_false |= dm
             changed = True
     return marked
 
@@ -511,13 +518,11 @@ def _ground_one(reg: _Registry, g: int, rule, objects: tuple[str, ...]) -> list[
     return out
 
 
-def ground_rules(rules: RuleSet, state: State,
-                 extra_literals: Iterable[Literal | Comparison] = ()) -> tuple[GroundModel, int]:
-    """Ground ``rules`` over the objects of ``state``; returns the model and the state's bits.
+_GROUNDING_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = 16
 
-    ``extra_literals`` (ground) are registered in the model too, so that a goal can refer to
-    them (see :func:`pbi.reasoning.goals.compile_goal`).
-    """
+
+def _dynamic_predicates(rules: RuleSet) -> frozenset[str]:
     dynamic: set[str] = set()
     for r in rules.rules:
         for o in r.outcomes:
@@ -525,54 +530,95 @@ def ground_rules(rules: RuleSet, state: State,
                 if c.atom.name in DERIVED_PREDICATES or c.atom.name in DERIVED_FUNCTIONS:
                     raise InputError("rules", f"outcome change {c} names a derived symbol")
                 dynamic.add(c.atom.name)
-    reg = _Registry(state, dynamic)
+    return frozenset(dynamic)
+
+
+def ground_rules(rules: RuleSet, state: State,
+                 extra_literals: Iterable[Literal | Comparison] = ()) -> tuple[GroundModel, int]:
+    """Ground ``rules`` over the objects of ``state``; returns the model and the state's bits.
+
+    ``extra_literals`` (ground) are registered in the model too, so that a goal can refer to
+    them (see :func:`pbi.reasoning.goals.compile_goal`). The binding search depends only on the
+    rules, the objects and the static facts and values, so it is cached across calls (a
+    planning episode grounds once); the reachability pruning is redone for every state, and a
+    model with the same surviving rules is reused (with its planners' caches).
+    """
+    dynamic = _dynamic_predicates(rules)
+    extra = tuple(extra_literals)
+    static = frozenset(a for a in state.facts if a.name not in dynamic)
+    key = (rules, state.objects, static, state.values, extra)
+    entry = _GROUNDING_CACHE.get(key)
+    if entry is None:
+        reg = _Registry(state, set(dynamic))
+        candidates = []  # (action text, group, pos, neg, outcomes, p_noise, label)
+        for g, rule in enumerate(rules.rules):
+            candidates.extend(_ground_one(reg, g, rule, state.objects))
+        for lit in extra:
+            reg.literal(lit)
+        entry = {"reg": reg, "candidates": candidates, "fixed": {}, "models": {}}
+        _GROUNDING_CACHE[key] = entry
+        while len(_GROUNDING_CACHE) > _CACHE_SIZE:
+            _GROUNDING_CACHE.popitem(last=False)
+    else:
+        _GROUNDING_CACHE.move_to_end(key)
+    reg = entry["reg"]
+    index = dict(reg.atoms)
     for a in sorted(state.facts, key=str):
-        if a.name in dynamic:
-            reg.atom(a)
-    candidates = []  # (action text, group, pos, neg, outcomes, p_noise, label)
-    objects = state.objects
-    for g, rule in enumerate(rules.rules):
-        candidates.extend(_ground_one(reg, g, rule, objects))
-    for lit in extra_literals:
-        reg.literal(lit)
-    L = len(reg.atoms)
+        if a.name in dynamic and str(a) not in index:
+            index[str(a)] = len(index)
+    L = len(index)
+    fixed_entry = entry["fixed"].get(L)
+    if fixed_entry is None:
+        def fix(i: int) -> int:
+            return L + (-1 - i) if i < 0 else i
 
-    def fix(i: int) -> int:
-        return L + (-1 - i) if i < 0 else i
-
-    atoms = tuple(sorted(reg.atoms, key=reg.atoms.get))
+        fixed = []
+        for action, g, pos, neg, outs, pn, label in entry["candidates"]:
+            pos = tuple(sorted(set(map(fix, pos))))
+            neg = tuple(sorted(set(map(fix, neg))))
+            if set(pos) & set(neg):
+                continue
+            fixed.append((action, g, pos, neg, outs, pn, label))
+        masks = _reach_masks(L, [(c[2], c[3], c[4]) for c in fixed])
+        fixed_entry = entry["fixed"][L] = (fixed, masks)
+    fixed, masks = fixed_entry
     bits = 0
     for a in state.facts:
-        i = reg.atoms.get(str(a))
+        i = index.get(str(a))
         if i is not None:
             bits |= 1 << i
-    fixed = []
-    for action, g, pos, neg, outs, pn, label in candidates:
-        pos = tuple(sorted(set(map(fix, pos))))
-        neg = tuple(sorted(set(map(fix, neg))))
-        if set(pos) & set(neg):
-            continue
-        fixed.append((action, g, pos, neg, outs, pn, label))
-    keep = relaxed_reachable_rules(L, [(c[2], c[3], c[4]) for c in fixed], bits)
+    keep = tuple(_reach(masks, L, bits))
+    mkey = (tuple(sorted(index, key=index.get)), keep)
+    model = entry["models"].get(mkey)
+    if model is None:
+        model = _build_model(rules, state.objects, reg, index, fixed, keep)
+        if len(entry["models"]) > 64:
+            entry["models"].clear()
+        entry["models"][mkey] = model
+    return model, bits
+
+
+def _build_model(rules: RuleSet, objects, reg: _Registry, index: dict[str, int], fixed,
+                 keep) -> GroundModel:
+    L = len(index)
     kept = [c for c, k in zip(fixed, keep, strict=True) if k]
+    atoms = tuple(sorted(index, key=index.get))
     actions = sorted({c[0] for c in kept})
     aidx = {a: i for i, a in enumerate(actions)}
     kept.sort(key=lambda c: aidx[c[0]])
     grules = tuple(GroundRule(aidx[c[0]], c[2], c[3], c[4], c[5], c[1], c[6]) for c in kept)
-    on_atoms = [(i, a) for a, i in reg.atoms.items() if a.startswith("on(")]
-    on = OnRelation()
-    if on_atoms:
-        trip = []
-        for i, text in on_atoms:
+    trip = []
+    for text, i in index.items():
+        if text.startswith("on("):
             x, y = text[3:-1].split(",")
             if x in reg.obj and y in reg.obj:
                 trip.append((i, reg.obj[x], reg.obj[y]))
-        on = OnRelation(tuple(t[0] for t in trip), tuple(t[1] for t in trip),
-                        tuple(t[2] for t in trip))
+    on = OnRelation(tuple(t[0] for t in trip), tuple(t[1] for t in trip),
+                    tuple(t[2] for t in trip))
     model = GroundModel(objects=objects, atoms=atoms, derived=tuple(reg.derived_specs),
                         actions=tuple(actions), rules=grules,
                         default_p_noise=rules.default_p_noise, exclusive=False, on=on)
     log.debug("grounded %d rules over %d objects: %d atoms, %d derived, %d actions, "
               "%d ground rules (%d pruned)", len(rules.rules), len(objects), L,
               len(reg.derived_specs), len(actions), len(grules), len(fixed) - len(kept))
-    return model, bits
+    return model
