@@ -8,10 +8,17 @@ agent).
 
 All planners maximise the same objective over a horizon H,
 
-    V = Σ_{t=1}^{H} γ^t R(s_t),
+    V = Σ_{t=1}^{H} w_t R(s_t) − κ·(number of actions),
 
 with R the goal's reward (1 in a goal state, less elsewhere) and a plan allowed to end early
-(after which the state stays as it is), so doing nothing has the value R(s_0) Σ_t γ^t.
+(after which the state stays as it is). Two objectives:
+
+- ``discounted`` (the default, DESIGN.md §7): w_t = γ^t, κ = 0 — reach the goal soon;
+- ``final``: w_H = 1, all other w_t = 0, κ = 10⁻³ — maximise the goal reward at the horizon
+  (for a goal, its probability within H actions, as the planning competition scores), the
+  shortest such plan first.
+
+Doing nothing has the value R(s_0) Σ_t w_t.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 PLANNERS = ("prada", "a-prada", "uct", "sst")
+OBJECTIVES = ("discounted", "final")
 
 
 @dataclass(frozen=True)
@@ -50,6 +58,22 @@ class PlannerSettings:
     noise_spread: float = 0.01
     uct_c: float = 0.25
     sst_branching: int = 2
+    objective: str = "discounted"
+
+
+def objective_weights(horizon: int, gamma: float, objective: str):
+    """(w, tail, κ): w[t] the weight of R(s_t) for t = 0..H (w[0] = 0), tail[k] = Σ_{t>k} w[t],
+    and the cost κ per action."""
+    if objective == "discounted":
+        w = [0.0] + [gamma ** t for t in range(1, horizon + 1)]
+        cost = 0.0
+    elif objective == "final":
+        w = [0.0] * horizon + [1.0]
+        cost = 1e-3
+    else:
+        raise ValueError(f"unknown objective {objective!r}; expected one of {OBJECTIVES}")
+    tail = [sum(w[k + 1:]) for k in range(horizon + 1)]
+    return w, tail, cost
 
 
 def make_planner(name: str, settings: PlannerSettings | None = None, seed: int = 0):
@@ -59,7 +83,8 @@ def make_planner(name: str, settings: PlannerSettings | None = None, seed: int =
         from pbi.reasoning.prada import Prada, PradaSettings
 
         return Prada(PradaSettings(settings.horizon, settings.samples, settings.gamma,
-                                   settings.noise_spread, settings.time_limit_s),
+                                   settings.noise_spread, settings.time_limit_s,
+                                   settings.objective),
                      seed=seed, adaptive=name == "a-prada")
     if name == "uct":
         from pbi.reasoning.uct import Uct

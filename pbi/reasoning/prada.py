@@ -49,12 +49,13 @@ step t each sequence draws its action with probability proportional to w_t(a) = 
 under its own belief b_t (a sequence with no applicable action stops). A prefix of length k,
 after which nothing more is done (the belief stays), has the value
 
-    V_k = Σ_{t=1}^{k} γ^t R(b_t) + R(b_k) Σ_{t=k+1}^{H} γ^t,
+    V_k = Σ_{t=1}^{k} w_t R(b_t) + R(b_k) Σ_{t=k+1}^{H} w_t − κ k,
 
-with R the goal's reward under a belief (:mod:`pbi.reasoning.goals`); V_0 is the value of doing
-nothing. The best prefix over all samples gives the plan and its first action; when no prefix
-beats V_0 the planner answers no action. A-PRADA then repeatedly deletes the single action
-whose removal improves the plan's value most, while some deletion improves it.
+with R the goal's reward under a belief (:mod:`pbi.reasoning.goals`) and w_t = γ^t, κ = 0 (or
+the ``final`` objective of :mod:`pbi.reasoning.planner`); V_0 is the value of doing nothing.
+The best prefix over all samples gives the plan and its first action; when no prefix beats V_0
+the planner answers no action. A-PRADA then repeatedly deletes the single action whose removal
+improves the plan's value most, while some deletion improves it.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel, compare
-from pbi.reasoning.planner import Decision
+from pbi.reasoning.planner import Decision, objective_weights
 
 log = logging.getLogger(__name__)
 
@@ -309,6 +310,7 @@ class PradaSettings:
     gamma: float = 0.95
     noise_spread: float = 0.01
     time_limit_s: float | None = None
+    objective: str = "discounted"
 
 
 class Prada:
@@ -321,17 +323,16 @@ class Prada:
         self.adaptive = adaptive
         self.name = "a-prada" if adaptive else "prada"
 
-    def _tails(self) -> tuple[np.ndarray, np.ndarray]:
-        H, g = self.settings.horizon, self.settings.gamma
-        disc = g ** np.arange(1, H + 1)  # γ^t, t = 1..H
-        tail = np.array([disc[k:].sum() for k in range(H + 1)])  # Σ_{t>k} γ^t
-        return disc, tail
+    def _tails(self) -> tuple[np.ndarray, np.ndarray, float]:
+        s = self.settings
+        w, tail, cost = objective_weights(s.horizon, s.gamma, s.objective)
+        return np.array(w[1:]), np.array(tail), cost  # w_t for t = 1..H, Σ_{t>k} w_t
 
     def evaluate(self, ff: FactoredFrontier, goal, b0: np.ndarray,
                  plans: np.ndarray) -> np.ndarray:
         """Values of fixed plans (N, H) of positions in act_ids (−1 = nothing more)."""
         H = self.settings.horizon
-        disc, tail = self._tails()
+        disc, tail, cost = self._tails()
         N = plans.shape[0]
         b = np.repeat(b0[None, :], N, axis=0)
         ext = ff.extend(b)
@@ -343,7 +344,7 @@ class Prada:
             ext = ff.extend(b)
             r = goal.reward_belief(ext)
             value += disc[t] * r
-        return value
+        return value - cost * (plans >= 0).sum(axis=1)
 
     def decide(self, model: GroundModel, goal, bits: int) -> Decision:
         start = time.perf_counter()
@@ -357,7 +358,7 @@ class Prada:
         if len(a.act_ids) == 0:
             return Decision(None, (), 0.0, "no rule applies to any action",
                             time.perf_counter() - start)
-        disc, tail = self._tails()
+        disc, tail, cost = self._tails()
         b0 = model.vector(bits)
         b = np.repeat(b0[None, :], N, axis=0)
         ext = ff.extend(b)
@@ -383,7 +384,7 @@ class Prada:
             ext = ff.extend(b)
             r = goal.reward_belief(ext)
             acc = acc + disc[t] * r
-            values[:, t + 1] = np.where(alive, acc + r * tail[t + 1], -np.inf)
+            values[:, t + 1] = np.where(alive, acc + r * tail[t + 1] - cost * (t + 1), -np.inf)
             if s.time_limit_s is not None and time.perf_counter() - start > s.time_limit_s:
                 values[:, t + 2:] = -np.inf
                 break

@@ -4,11 +4,12 @@ PRADA (Lang and Toussaint, JAIR 2010).
 The value of an exact state s with d steps to go is estimated from b sampled successors per
 action (noise as no change):
 
-    V_0(s) = 0,
-    V_d(s) = max( R(s) Σ_{k=1}^{d} γ^k,                                   (stop)
-                  max_a (1/b) Σ_{i=1}^{b} [γ R(s_i) + γ V_{d−1}(s_i)] ),   s_i ~ P(·|s,a)
+    V_0(s) = 0,    (t = H − d the time of s)
+    V_d(s) = max( R(s) Σ_{t'>t} w_{t'},                                        (stop)
+                  max_a (1/b) Σ_{i=1}^{b} [w_{t+1} R(s_i) + V_{d−1}(s_i)] − κ ),  s_i ~ P(·|s,a)
 
-with goal states absorbing (V_d = Σ_{k=1}^{d} γ^k). Successors that coincide are evaluated once
+with w_t = γ^t and κ = 0 by default (:mod:`pbi.reasoning.planner`) and goal states absorbing
+(V_d = Σ_{t'>t} w_{t'}). Successors that coincide are evaluated once
 with their multiplicity. The cost grows like (|A|·b)^d, so with a time limit the tree is built by
 iterative deepening d = 1, 2, …, H and the deepest completed tree decides; without one it is
 built to depth H directly.
@@ -22,7 +23,7 @@ from collections import Counter
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel
-from pbi.reasoning.planner import Decision, PlannerSettings
+from pbi.reasoning.planner import Decision, PlannerSettings, objective_weights
 
 
 class _OutOfTime(Exception):
@@ -44,8 +45,8 @@ class Sst:
             return Decision(None, (), 0.0, "the goal is already reached",
                             time.perf_counter() - start)
         s = self.settings
-        g = s.gamma
-        tail = [sum(g ** k for k in range(1, m + 1)) for m in range(s.horizon + 1)]
+        H = s.horizon
+        w, tail_from, cost = objective_weights(H, s.gamma, s.objective)
         deadline = None if s.time_limit_s is None else start + s.time_limit_s
         rewards: dict[int, float] = {}
         goals: dict[int, bool] = {}
@@ -62,14 +63,16 @@ class Sst:
             counter[0] += 1
             if deadline is not None and counter[0] % 64 == 0 and time.perf_counter() > deadline:
                 raise _OutOfTime
+            # d steps to go: the state is at time t = H − d
             if d == 0:
                 return 0.0, None
+            t = H - d
             isg = goals.get(x)
             if isg is None:
                 isg = goals[x] = goal.satisfied(model, x)
             if isg:
-                return tail[d], None
-            best, best_a = reward(x) * tail[d], None
+                return tail_from[t], None
+            best, best_a = reward(x) * tail_from[t], None
             acts = apps.get(x)
             if acts is None:
                 acts = apps[x] = model.applicable(x)
@@ -77,8 +80,8 @@ class Sst:
                 samples = Counter(model.sample(x, a, self.rng) for _ in range(s.sst_branching))
                 q = 0.0
                 for y, m in samples.items():
-                    q += m * (g * reward(y) + g * value(y, d - 1)[0])
-                q /= s.sst_branching
+                    q += m * (w[t + 1] * reward(y) + value(y, d - 1)[0])
+                q = q / s.sst_branching - cost
                 if q > best + 1e-12:
                     best, best_a = q, a
             return best, best_a

@@ -6,11 +6,12 @@ A search tree over (exact state, depth) nodes. Each iteration descends from the 
     a* = argmax_a  Q(s,d,a) + c·Σγ · sqrt(ln n(s,d) / n(s,d,a))      (untried actions first),
 
 samples the successor s' ~ P(·|s,a) of the ground model (noise as no change), and at the first
-new node finishes with a uniformly random rollout to depth H. The return of a step is
-γ R(s') + γ·(return from s'), so the root's Q estimates Σ_{t=1}^{H} γ^t R(s_t). Besides the
-applicable actions every node has ``stop`` (value R(s) Σ_{k=1}^{H−d} γ^k: do nothing more), and
-goal states are absorbing with reward 1. The exploration constant is c scaled by the largest
-possible return Σγ = Σ_{k=1}^{H} γ^k. The search runs for ``time_limit_s`` seconds, or
+new node finishes with a uniformly random rollout to depth H. The return of the step from depth
+d is w_{d+1} R(s') − κ + (return from s'), so the root's Q estimates Σ_{t=1}^{H} w_t R(s_t) − κ·k
+(w_t = γ^t and κ = 0 by default; :mod:`pbi.reasoning.planner`). Besides the applicable actions
+every node has ``stop`` (value R(s) Σ_{t>d} w_t: do nothing more), and goal states are
+absorbing with reward 1. The exploration constant is c scaled by the largest possible return
+Σ_t w_t. The search runs for ``time_limit_s`` seconds, or
 ``samples`` iterations without a time limit.
 """
 
@@ -22,7 +23,7 @@ import time
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel
-from pbi.reasoning.planner import Decision, PlannerSettings
+from pbi.reasoning.planner import Decision, PlannerSettings, objective_weights
 
 STOP = -1
 
@@ -35,9 +36,9 @@ class _Search:
         self.s = settings
         self.rng = rng
         self.H = settings.horizon
-        self.g = settings.gamma
-        self.tail = [sum(settings.gamma ** k for k in range(1, m + 1)) for m in range(self.H + 1)]
-        self.c = settings.uct_c * self.tail[self.H]
+        self.w, self.tail, self.cost = objective_weights(settings.horizon, settings.gamma,
+                                                         settings.objective)
+        self.c = settings.uct_c * self.tail[0]
         self.nodes: dict[tuple[int, int], dict] = {}
         self._reward: dict[int, float] = {}
         self._goal: dict[int, bool] = {}
@@ -63,25 +64,23 @@ class _Search:
 
     def rollout(self, bits: int, d: int) -> float:
         total = 0.0
-        disc = 1.0
         while d < self.H:
             if self.is_goal(bits):
-                return total + disc * self.tail[self.H - d]
+                return total + self.tail[d]
             acts = self.actions(bits)
             if not acts:
-                return total + disc * self.reward(bits) * self.tail[self.H - d]
+                return total + self.reward(bits) * self.tail[d]
             a = acts[int(self.rng.integers(len(acts)))]
             bits = self.model.sample(bits, a, self.rng)
-            disc *= self.g
-            total += disc * self.reward(bits)
             d += 1
+            total += self.w[d] * self.reward(bits) - self.cost
         return total
 
     def simulate(self, bits: int, d: int) -> float:
         if d >= self.H:
             return 0.0
         if self.is_goal(bits):
-            return self.tail[self.H - d]
+            return self.tail[d]
         key = (bits, d)
         node = self.nodes.get(key)
         if node is None:
@@ -101,10 +100,10 @@ class _Search:
                 best, best_k = score, k
         a = node["acts"][best_k]
         if a == STOP:
-            ret = self.reward(bits) * self.tail[self.H - d]
+            ret = self.reward(bits) * self.tail[d]
         else:
             nxt = self.model.sample(bits, a, self.rng)
-            ret = self.g * self.reward(nxt) + self.g * self.simulate(nxt, d + 1)
+            ret = self.w[d + 1] * self.reward(nxt) - self.cost + self.simulate(nxt, d + 1)
         node["n"] = n + 1
         node["na"][best_k] += 1
         node["q"][best_k] += (ret - node["q"][best_k]) / node["na"][best_k]
