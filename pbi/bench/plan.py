@@ -11,7 +11,8 @@ every action:
    objects, same rules;
 3. the PPDDL problems under ``benchmarks/ppddl`` (an exploding blocks world and a triangle tire
    world), success rate against the optimal probability of reaching the goal within the same
-   number of steps (value iteration, :mod:`pbi.reasoning.value_iteration`).
+   number of steps (value iteration, :mod:`pbi.reasoning.value_iteration`); the planners use
+   the ``final`` objective (goal probability at the horizon), horizon 10, PRADA 1000 samples.
 
 Equal time per decision: PRADA runs first with its sample count; UCT and SST then get PRADA's
 mean seconds per decision of the same part as their time limit (A-PRADA uses PRADA's samples
@@ -172,7 +173,8 @@ def _ppddl(args, names) -> dict:
     from pbi.reasoning.value_iteration import optimal_goal_probability
 
     out: dict = {}
-    settings = PlannerSettings(horizon=args.ppddl_horizon, samples=max(args.samples, 1000))
+    settings = PlannerSettings(horizon=args.ppddl_horizon, samples=max(args.samples, 1000),
+                               objective="final")
     for dom in sorted(p for p in PPDDL_DIR.iterdir() if p.is_dir()):
         for prob in sorted(dom.glob("p*.pddl")):
             gp = load_ppddl(dom / "domain.pddl", prob)
@@ -185,6 +187,7 @@ def _ppddl(args, names) -> dict:
                 fig["ratio_to_optimal"] = round(fig["success_rate"] / vi.value, 4) \
                     if vi.value > 0 else None
             out[gp.name] = {"optimal_success": round(vi.value, 4), "states": vi.states, **res}
+            log.info("%s: optimum %.4f", gp.name, vi.value)
     return out
 
 

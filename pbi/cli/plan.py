@@ -16,7 +16,13 @@ import logging
 import sys
 
 from pbi.errors import InputError, PbiError
-from pbi.reasoning.planner import PLANNERS, PlannerSettings, make_planner, plan_state
+from pbi.reasoning.planner import (
+    OBJECTIVES,
+    PLANNERS,
+    PlannerSettings,
+    make_planner,
+    plan_state,
+)
 
 log = logging.getLogger(__name__)
 
@@ -25,17 +31,26 @@ def add_planner_arguments(p: argparse.ArgumentParser) -> None:
     """The planner options shared by ``pbi plan`` and ``pbi simulate``."""
     p.add_argument("--planner", choices=PLANNERS, default="prada", help="planner (default prada)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--horizon", type=int, default=5, help="planning horizon (default 5)")
+    p.add_argument("--horizon", type=int, default=None,
+                   help="planning horizon (default 5; 10 with --ppddl)")
     p.add_argument("--samples", type=int, default=500,
                    help="PRADA: sampled action sequences; UCT: iterations without a time limit "
                         "(default 500)")
     p.add_argument("--gamma", type=float, default=0.95, help="discount (default 0.95)")
+    p.add_argument("--objective", choices=OBJECTIVES, default=None,
+                   help="discounted reward sum (default) or the goal reward at the horizon "
+                        "(final; the default with --ppddl)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="seconds per decision (UCT and SST default 0.2; PRADA stops sampling "
                         "early when given)")
 
 
 def planner_from_args(args: argparse.Namespace, seed: int | None = None):
+    ppddl = bool(getattr(args, "ppddl", None))
+    if args.horizon is None:
+        args.horizon = 10 if ppddl else 5
+    if args.objective is None:
+        args.objective = "final" if ppddl else "discounted"
     if args.horizon < 1:
         raise InputError("--horizon", f"expected a positive integer, got {args.horizon}")
     if args.samples < 1:
@@ -48,7 +63,7 @@ def planner_from_args(args: argparse.Namespace, seed: int | None = None):
     if limit is not None and limit <= 0:
         raise InputError("--time-limit", f"expected positive seconds, got {limit}")
     settings = PlannerSettings(horizon=args.horizon, samples=args.samples, gamma=args.gamma,
-                               time_limit_s=limit)
+                               time_limit_s=limit, objective=args.objective)
     return make_planner(args.planner, settings, seed=args.seed if seed is None else seed)
 
 
