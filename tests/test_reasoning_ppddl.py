@@ -152,3 +152,25 @@ def test_sexpr_missing_close_is_an_error(items):
     text = render(items, "\n")[:-1]
     with pytest.raises(InputError, match=r"x\.pddl:\d+:"):
         parse_sexpr(text, "x.pddl")
+
+
+def test_competition_style_sections_are_read(tmp_path):
+    # an action without :parameters, rational probabilities, :goal-reward and :metric
+    d = write(tmp_path, "d.pddl", """; comment line
+(define (domain T)
+  (:requirements :typing :strips :equality :probabilistic-effects :rewards)
+  (:types location)
+  (:predicates (AT ?l - location) (road ?a ?b - location) (ok) (spare))
+  (:action MOVE :parameters (?a - location ?b - location)
+     :precondition (and (at ?a) (road ?a ?b) (ok) (not (= ?a ?b)))
+     :effect (and (at ?b) (not (at ?a)) (probabilistic 1/4 (not (ok)))))
+  (:action fix :precondition (spare)
+     :effect (probabilistic 0.5 (and (ok) (not (spare))))))""")
+    p = write(tmp_path, "p.pddl", """(define (problem p1) (:domain t)
+  (:objects x y - location)
+  (:init (at x) (road x y) (ok) (spare))
+  (:goal (at y)) (:goal-reward 1) (:metric maximize (reward)))""")
+    gp = load_ppddl(d, p)
+    assert "fix()" in gp.model.actions and "move(x,y)" in gp.model.actions
+    assert optimal_goal_probability(gp.model, ppddl_goal(gp), gp.initial).value == \
+        pytest.approx(1.0)

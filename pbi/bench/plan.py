@@ -48,8 +48,8 @@ PPDDL_DIR = REPO / "benchmarks" / "ppddl"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--episodes", type=int, default=8,
-                   help="episodes per size and planner (default 8)")
+    p.add_argument("--episodes", type=int, default=10,
+                   help="episodes per size and planner (default 10)")
     p.add_argument("--sizes", default="6,8,10", help="clearance object counts (default 6,8,10)")
     p.add_argument("--tower-sizes", default="6,8", help="tower-goal object counts (default 6,8)")
     p.add_argument("--planners", default=",".join(PLANNERS),
@@ -60,8 +60,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--horizon", type=int, default=5, help="horizon (default 5)")
     p.add_argument("--steps-per-object", type=int, default=5,
                    help="actions allowed per object in an episode (default 5)")
-    p.add_argument("--ppddl-episodes", type=int, default=30,
-                   help="episodes per PPDDL problem and planner (default 30; 0 skips)")
+    p.add_argument("--ppddl-episodes", type=int, default=50,
+                   help="episodes per PPDDL problem and planner (default 50; 0 skips)")
     p.add_argument("--ppddl-horizon", type=int, default=10,
                    help="horizon on the PPDDL problems (default 10)")
     p.add_argument("--ppddl-steps", type=int, default=40,
