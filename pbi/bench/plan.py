@@ -15,8 +15,8 @@ every action:
    the ``final`` objective (goal probability at the horizon), horizon 10, PRADA 1000 samples.
 
 Equal time per decision: PRADA runs first with its sample count; UCT and SST then get PRADA's
-mean seconds per decision of the same part as their time limit (A-PRADA uses PRADA's samples
-plus its shortening). Every planner sees the same initial states.
+mean seconds per decision of the same part as their time limit (or ``--baseline-time``);
+A-PRADA uses PRADA's samples plus its shortening. Every planner sees the same initial states.
 """
 
 from __future__ import annotations
@@ -60,6 +60,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--horizon", type=int, default=5, help="horizon (default 5)")
     p.add_argument("--steps-per-object", type=int, default=5,
                    help="actions allowed per object in an episode (default 5)")
+    p.add_argument("--baseline-time", type=float, default=None, metavar="S",
+                   help="seconds per decision for UCT and SST (default: PRADA's mean time)")
     p.add_argument("--ppddl-episodes", type=int, default=50,
                    help="episodes per PPDDL problem and planner (default 50; 0 skips)")
     p.add_argument("--ppddl-horizon", type=int, default=10,
@@ -86,10 +88,10 @@ def _sizes(text: str, option: str) -> list[int]:
     return sizes
 
 
-def _compare(names, settings, seed, episode_fn) -> dict:
+def _compare(names, settings, seed, episode_fn, baseline_time=None) -> dict:
     """Run ``episode_fn(planner, rng, k)`` for each planner; UCT/SST at PRADA's time."""
     out: dict = {}
-    budget = None
+    budget = baseline_time
     for name in names:
         s = settings
         if name in ("uct", "sst"):
@@ -101,7 +103,7 @@ def _compare(names, settings, seed, episode_fn) -> dict:
         results = [episode_fn(planner, rng, k) for k in range(len_of(episode_fn))]
         fig = summarise(results)
         fig["wall_s"] = round(time.perf_counter() - t0, 2)
-        if name == "prada" and fig["decisions"]:
+        if name == "prada" and fig["decisions"] and baseline_time is None:
             budget = fig["decision_s_mean"]
         if name in ("uct", "sst"):
             fig["time_limit_s"] = s.time_limit_s
@@ -152,7 +154,7 @@ def run(args: argparse.Namespace) -> dict:
         steps = args.steps_per_object * n
         fn = _Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
             pl, rules, cases[k][1], cases[k][0], r, steps))
-        clearance[str(n)] = _compare(names, settings, args.seed, fn)
+        clearance[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time)
     figures["clearance"] = clearance
     tower: dict = {}
     for n in _sizes(args.tower_sizes, "--tower-sizes"):
@@ -160,7 +162,7 @@ def run(args: argparse.Namespace) -> dict:
         steps = args.steps_per_object * n
         fn = _Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
             pl, rules, cases[k][1], cases[k][0], r, steps))
-        tower[str(n)] = _compare(names, settings, args.seed, fn)
+        tower[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time)
     figures["tower"] = tower
     if args.ppddl_episodes > 0:
         figures["ppddl"] = _ppddl(args, names)
@@ -182,7 +184,7 @@ def _ppddl(args, names) -> dict:
             vi = optimal_goal_probability(gp.model, goal, gp.initial, horizon=args.ppddl_steps)
             fn = _Episodes(args.ppddl_episodes, lambda pl, r, k, gp=gp, goal=goal:
                            run_ppddl_episode(pl, gp, goal, r, args.ppddl_steps))
-            res = _compare(names, settings, args.seed, fn)
+            res = _compare(names, settings, args.seed, fn, args.baseline_time)
             for fig in res.values():
                 fig["ratio_to_optimal"] = round(fig["success_rate"] / vi.value, 4) \
                     if vi.value > 0 else None
