@@ -101,8 +101,25 @@ def test_regression_shaping_by_hand(shared_dir, rules):
     goal = goal_from_json({"literals": ["on(r1,r2)"]})
     model, bits = ground_rules(rules, s, goal_literals(goal, s))
     g = compile_goal(goal, model, s)
-    # puton(r2) with r1 in hand achieves it; of its context clear(r2), upright(r2), inhand(r1)
-    # two hold: m̃ = ½·⅔, R = ½·0 + ½·⅓
-    assert g.reward_bits(model, bits) == pytest.approx(1 / 6)
+    # puton(r2) achieves it from clear(r2), upright(r2) (both hold) and inhand(r1), which
+    # grab(r1) achieves from clear(r1), inhandNil(), on(r1,g1) (all hold): V(inhand(r1)) = κ,
+    # V(on(r1,r2)) = κ·1·1·κ = ¼, and R = ½·0 + ½·¼
+    assert g.reward_bits(model, bits) == pytest.approx(1 / 8)
     ff = FactoredFrontier(model)
-    assert g.reward_belief(ff.extend(model.vector(bits)[None, :]))[0] == pytest.approx(1 / 6)
+    assert g.reward_belief(ff.extend(model.vector(bits)[None, :]))[0] == pytest.approx(1 / 8)
+
+
+def test_towers_are_credited_from_the_bottom(rules):
+    goal = goal_from_json({"literals": ["on(a,b)", "on(b,c)"]})
+    base = ["table(t)", "block(a)", "block(b)", "block(c)", "upright(a)", "upright(b)",
+            "upright(c)"]
+
+    def reward(facts):
+        s = State.from_json({"objects": ["t", "a", "b", "c"], "facts": base + facts})
+        model, bits = ground_rules(rules, s, goal_literals(goal, s))
+        return compile_goal(goal, model, s).reward_bits(model, bits)
+
+    bottom_first = reward(["on(b,c)", "on(c,t)", "on(a,t)"])
+    top_first = reward(["on(a,b)", "on(b,t)", "on(c,t)"])
+    assert bottom_first > top_first
+    assert reward(["on(a,b)", "on(b,c)", "on(c,t)"]) == pytest.approx(1.0)

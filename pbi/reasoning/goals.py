@@ -10,16 +10,15 @@ Two kinds:
 
 Rewards (used per time step by every planner; the same function on exact states and beliefs):
 
-- literal goals: R = ½ Π_i m_i + ½ (1/n) Σ_i m̃_i, where m_i is the marginal of g_i (1 or 0 on
+- literal goals: R = ½ Π_i m_i + ½ (1/n) Σ_i C_i, where m_i is the marginal of g_i (1 or 0 on
   an exact state; under a factored belief the literal marginals, derived literals by the belief's
   approximation). The product is the goal's probability under the factorisation; the mean is a
-  shaping term that rewards partial progress, including one step of goal regression:
-
-      m̃_i = m_i + (1 − m_i)·κ·max_{r achieves g_i} (1/|ctx_r|) Σ_{c ∈ ctx_r} m_c,   κ = ½,
-
-  over the ground rules r with an outcome that makes g_i true (adds it, or deletes it for a
-  negated g_i): how much of the context of the best rule to achieve g_i already holds. R ≤ 1,
-  and R = 1 exactly when every literal holds (m̃_i < 1 whenever m_i < 1).
+  shaping term that rewards progress towards each literal: C_i = V_i · C_j, with V_i the relaxed
+  regression value of g_i (:mod:`pbi.reasoning.regression`: 1 when it holds, κ^k roughly when
+  achieving it takes k more actions) and, for a goal literal on(a,b) whose b must itself stand
+  on something by another goal literal g_j = on(b,c), the factor C_j (so a tower is credited
+  from the bottom up; C_j = 1 otherwise). R ≤ 1, and R = 1 exactly when every literal holds
+  (V_i < 1 whenever m_i < 1).
 - clearance: a shaping that credits each coloured object by its position in a correctly built
   pile of its colour:
 
@@ -57,7 +56,6 @@ from pbi.symbols.literal import Atom, Comparison, Literal, parse_literal
 from pbi.symbols.state import State
 
 BUILTINS = ("clearance",)
-REGRESSION_WEIGHT = 0.5
 
 
 @dataclass(frozen=True)
@@ -187,7 +185,9 @@ class GroundGoal:
     groups: tuple[tuple[int, ...], ...] = ()
     tables: tuple[int, ...] = ()
     inhand: tuple[int, ...] = ()
-    achievers: tuple[tuple[tuple[tuple[int, ...], tuple[int, ...]], ...], ...] = ()
+    regression: object | None = None
+    vidx: tuple[int, ...] = ()
+    chain: tuple[int, ...] = ()
 
     def satisfied(self, model, bits: int) -> bool:
         if self.kind == "literals":
@@ -226,24 +226,13 @@ class GroundGoal:
         return True
 
     def reward_bits(self, model, bits: int) -> float:
-        if self.kind == "literals":
-            if self.impossible:
-                return 0.0
-            m = [float(model.literal_holds(bits, i)) for i in self.pos] + [
-                float(not model.literal_holds(bits, i)) for i in self.neg]
-            if not m:
-                return 1.0
-            shaped = []
-            for mi, rules in zip(m, self.achievers or [()] * len(m), strict=True):
-                pre = 0.0
-                for pos, neg in rules:
-                    held = [model.literal_holds(bits, i) for i in pos] + [
-                        not model.literal_holds(bits, i) for i in neg]
-                    pre = max(pre, sum(held) / len(held) if held else 1.0)
-                shaped.append(mi + (1 - mi) * REGRESSION_WEIGHT * pre)
-            return 0.5 * float(all(m)) + 0.5 * sum(shaped) / len(shaped)
+        if self.kind == "literals" and self.impossible:
+            return 0.0
         ext = np.zeros((1, model.n_literals + 2))
         ext[0, : model.n_atoms] = [(bits >> i) & 1 for i in range(model.n_atoms)]
+        for d in range(len(model.derived)):
+            ext[0, model.n_atoms + d] = float(model.derived_holds(bits, d))
+        ext[0, model.n_literals] = 1.0
         return float(self.reward_belief(ext)[0])
 
     def reward_belief(self, ext: np.ndarray) -> np.ndarray:
@@ -254,13 +243,14 @@ class GroundGoal:
             m = np.concatenate([ext[:, list(self.pos)], 1.0 - ext[:, list(self.neg)]], axis=1)
             if m.shape[1] == 0:
                 return np.ones(ext.shape[0])
-            shaped = m.copy()
-            for k, rules in enumerate(self.achievers):
-                pre = np.zeros(ext.shape[0])
-                for pos, neg in rules:
-                    vals = np.concatenate([ext[:, list(pos)], 1.0 - ext[:, list(neg)]], axis=1)
-                    pre = np.maximum(pre, vals.mean(axis=1) if vals.shape[1] else 1.0)
-                shaped[:, k] = m[:, k] + (1.0 - m[:, k]) * REGRESSION_WEIGHT * pre
+            if self.regression is None:
+                shaped = m
+            else:
+                v = self.regression.values(ext)[:, list(self.vidx)]
+                shaped = v.copy()
+                for _ in range(len(self.chain)):
+                    below = np.concatenate([shaped, np.ones((ext.shape[0], 1))], axis=1)
+                    shaped = v * below[:, list(self.chain)]
             return 0.5 * m.prod(axis=1) + 0.5 * shaped.mean(axis=1)
         on = ext[:, self.on_idx]  # (N, n, n)
         n = on.shape[1]
@@ -328,23 +318,35 @@ def compile_goal(goal: Goal, model, state: State) -> GroundGoal:
                 impossible = True
             continue
         (pos if positive else neg).append(i)
-    return GroundGoal("literals", tuple(pos), tuple(neg), impossible,
-                      achievers=achievers(model, pos, neg))
+    return literal_goal(model, pos, neg, impossible)
 
 
-def achievers(model, pos, neg) -> tuple:
-    """For each goal literal (``pos`` then ``neg``), the contexts of the ground rules that make it
-    true: a tuple of (context pos, context neg) per literal (for the regression shaping)."""
-    out = []
-    L = model.n_atoms
-    for i, positive in [(i, True) for i in pos] + [(i, False) for i in neg]:
-        found = set()
-        if i < L:
-            for r in model.rules:
-                if any((i in o.add) if positive else (i in o.delete) for o in r.outcomes):
-                    found.add((r.pos, r.neg))
-        out.append(tuple(sorted(found)))
-    return tuple(out)
+def literal_goal(model, pos, neg, impossible: bool = False) -> GroundGoal:
+    """A conjunction of model literals (indices), with its regression shaping."""
+    from pbi.reasoning.regression import Regression
+
+    reg = model._cache.get("regression")
+    if reg is None:
+        reg = model._cache["regression"] = Regression(model)
+    vidx = tuple(pos) + tuple(reg.negation(i) for i in neg)
+    below_of: dict[str, int] = {}
+    onto: list[tuple[str, str] | None] = []
+    for k, i in enumerate(pos):
+        name = model.literal_name(i)
+        if name.startswith("on(") and name.count(",") == 1:
+            x, y = name[3:-1].split(",")
+            below_of[x] = k
+            onto.append((x, y))
+        else:
+            onto.append(None)
+    n = len(vidx)
+    chain = []
+    for k in range(n):
+        pair = onto[k] if k < len(onto) else None
+        j = below_of.get(pair[1], n) if pair else n
+        chain.append(j if j != k else n)
+    return GroundGoal("literals", tuple(pos), tuple(neg), impossible, regression=reg,
+                      vidx=vidx, chain=tuple(chain))
 
 
 def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:
@@ -362,7 +364,5 @@ def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:
 
 def ppddl_goal(problem) -> GroundGoal:
     """The goal of a grounded PPDDL problem (:class:`pbi.reasoning.ppddl.GroundProblem`)."""
-    model = problem.model
-    return GroundGoal("literals", tuple(problem.goal_pos), tuple(problem.goal_neg),
-                      not problem.goal_possible,
-                      achievers=achievers(model, problem.goal_pos, problem.goal_neg))
+    return literal_goal(problem.model, problem.goal_pos, problem.goal_neg,
+                        not problem.goal_possible)

@@ -1,0 +1,106 @@
+"""Relaxed goal regression: how close a (factored) belief is to making each literal true.
+
+Used to shape the reward of literal goals (:mod:`pbi.reasoning.goals`). Over the ground model's
+literals — atoms a, their negations ¬a, derived literals — the *regression value* is the fixpoint
+of (iterated ``depth`` times, starting from the marginals m):
+
+    V(ℓ) = max( m(ℓ),  κ · max_{r achieves ℓ} Π_{c ∈ ctx_r} V(c) )    for ℓ = a or ¬a,
+    V(d) = Π_{a ∈ atoms(d)} V(¬a)                                    for a ``none`` literal d,
+
+where r achieves a (¬a) when one of its outcomes adds (deletes) a, and κ = ½ discounts each
+regression step. It is the additive heuristic of classical planning (h_add, with costs
+−log V / −log κ) relaxed to ignore deletes and the other outcomes, on marginals instead of a
+state: a literal two achieving actions away whose preconditions hold gets κ², one whose achiever
+needs two further literals each one step away gets κ³. V(ℓ) = 1 exactly when m(ℓ) = 1, and
+V ≤ max(m, κ) otherwise. Negated derived literals keep their marginal.
+
+Vectorised over beliefs (N rows): the context products are one ``np.multiply.reduceat`` over the
+concatenated context entries, the best achiever one ``np.maximum.reduceat`` over (literal, rule)
+pairs grouped by literal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+KAPPA = 0.5
+DEPTH = 4
+
+
+class Regression:
+    """Regression values for the literals of one ground model (see the module docstring).
+
+    Value space: ext columns 0..K−1 (atoms, derived, TRUE, FALSE, as in
+    :class:`pbi.reasoning.prada.FactoredFrontier`), then ¬a for each atom (K + a), then ¬d for
+    each derived literal (K + L + d).
+    """
+
+    def __init__(self, model, kappa: float = KAPPA, depth: int = DEPTH):
+        L, D = model.n_atoms, len(model.derived)
+        self.L, self.D = L, D
+        self.K = L + D + 2
+        self.M = self.K + L + D
+        self.kappa = kappa
+        self.depth = depth
+        TRUE = L + D
+        ctx_idx: list[int] = []
+        ctx_start: list[int] = []
+        for r in model.rules:
+            ctx_start.append(len(ctx_idx))
+            ctx_idx.append(TRUE)
+            ctx_idx.extend(r.pos)
+            ctx_idx.extend(self.negation(i) for i in r.neg)
+        pairs: dict[int, list[int]] = {}
+        for k, r in enumerate(model.rules):
+            for o in r.outcomes:
+                for a in o.add:
+                    pairs.setdefault(a, []).append(k)
+                for a in o.delete:
+                    pairs.setdefault(self.K + a, []).append(k)
+        self.targets = np.array(sorted(pairs), dtype=np.int64)
+        pair_rule: list[int] = []
+        pair_start: list[int] = []
+        for t in self.targets:
+            pair_start.append(len(pair_rule))
+            pair_rule.extend(sorted(set(pairs[int(t)])))
+        self.ctx_idx = np.array(ctx_idx, dtype=np.int64)
+        self.ctx_start = np.array(ctx_start, dtype=np.int64)
+        self.pair_rule = np.array(pair_rule, dtype=np.int64)
+        self.pair_start = np.array(pair_start, dtype=np.int64)
+        none_idx: list[int] = []
+        none_start: list[int] = []
+        none_ids: list[int] = []
+        for d, spec in enumerate(model.derived):
+            if spec.kind == "none":
+                none_ids.append(L + d)
+                none_start.append(len(none_idx))
+                none_idx.append(TRUE)
+                none_idx.extend(self.K + a for a in spec.atoms)
+        self.none_idx = np.array(none_idx, dtype=np.int64)
+        self.none_start = np.array(none_start, dtype=np.int64)
+        self.none_ids = np.array(none_ids, dtype=np.int64)
+
+    def negation(self, i: int) -> int:
+        """The value-space index of ¬ℓ for literal index i (atom or derived)."""
+        return self.K + i if i < self.L else self.K + self.L + (i - self.L)
+
+    def values(self, ext: np.ndarray) -> np.ndarray:
+        """Regression values (N, M) from extended marginals ``ext`` (N, K)."""
+        N = ext.shape[0]
+        m = np.empty((N, self.M))
+        m[:, : self.K] = ext
+        m[:, self.K : self.K + self.L] = 1.0 - ext[:, : self.L]
+        m[:, self.K + self.L :] = 1.0 - ext[:, self.L : self.L + self.D]
+        v = m.copy()
+        if len(self.ctx_start) == 0 or len(self.targets) == 0:
+            return v
+        base = m[:, self.targets]
+        for _ in range(self.depth):
+            ctx = np.multiply.reduceat(v[:, self.ctx_idx], self.ctx_start, axis=1)
+            best = np.maximum.reduceat(ctx[:, self.pair_rule], self.pair_start, axis=1)
+            v[:, self.targets] = np.maximum(base, self.kappa * best)
+            if len(self.none_ids):
+                v[:, self.none_ids] = np.maximum(
+                    m[:, self.none_ids],
+                    np.multiply.reduceat(v[:, self.none_idx], self.none_start, axis=1))
+        return v
