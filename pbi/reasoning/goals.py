@@ -325,10 +325,12 @@ def literal_goal(model, pos, neg, impossible: bool = False) -> GroundGoal:
     """A conjunction of model literals (indices), with its regression shaping."""
     from pbi.reasoning.regression import Regression
 
-    reg = model._cache.get("regression")
+    K, L = model.n_literals + 2, model.n_atoms
+    vidx = tuple(pos) + tuple(K + i if i < L else K + L + (i - L) for i in neg)
+    key = ("regression", vidx)
+    reg = model._cache.get(key)
     if reg is None:
-        reg = model._cache["regression"] = Regression(model)
-    vidx = tuple(pos) + tuple(reg.negation(i) for i in neg)
+        reg = model._cache[key] = Regression(model, vidx)
     below_of: dict[str, int] = {}
     onto: list[tuple[str, str] | None] = []
     for k, i in enumerate(pos):

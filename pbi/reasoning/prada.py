@@ -46,7 +46,9 @@ Planning
 --------
 From the exact current state (b_0 ∈ {0,1}^L), N action sequences of length H are sampled: at
 step t each sequence draws its action with probability proportional to w_t(a) = Σ_{r of a} P(r)
-under its own belief b_t (a sequence with no applicable action stops). A prefix of length k,
+under its own belief b_t (a sequence with no applicable action stops). Sequences that share an
+action prefix share their belief, so the beliefs are kept once per distinct prefix (the same
+sampling distribution, far fewer belief updates in the first steps). A prefix of length k,
 after which nothing more is done (the belief stays), has the value
 
     V_k = Σ_{t=1}^{k} w_t R(b_t) + R(b_k) Σ_{t=k+1}^{H} w_t − κ k,
@@ -360,9 +362,12 @@ class Prada:
                             time.perf_counter() - start)
         disc, tail, cost = self._tails()
         b0 = model.vector(bits)
-        b = np.repeat(b0[None, :], N, axis=0)
+        # sequences sharing an action prefix share their belief: keep one belief per distinct
+        # prefix (``pid`` maps each sequence to its prefix's row)
+        b = b0[None, :]
         ext = ff.extend(b)
-        r0 = float(goal.reward_belief(ext[:1])[0])
+        r0 = float(goal.reward_belief(ext)[0])
+        pid = np.zeros(N, dtype=np.int64)
         plans = np.full((N, H), -1, dtype=np.int64)
         values = np.zeros((N, H + 1))
         values[:, 0] = r0 * tail[0]
@@ -370,19 +375,22 @@ class Prada:
         alive = np.ones(N, dtype=bool)
         for t in range(H):
             p, w = ff.applicability(ext)
-            w = np.where(alive[:, None], w, 0.0)
-            tot = w.sum(axis=1)
+            tot = np.where(alive, w.sum(axis=1)[pid], 0.0)
             ok = tot > 1e-12
-            cum = np.cumsum(w, axis=1)
+            cum = np.cumsum(w, axis=1)[pid]
             u = self.rng.random(N) * tot
             choice = (cum < u[:, None]).sum(axis=1)
             choice = np.minimum(choice, w.shape[1] - 1)
             choice = np.where(ok, choice, -1)
             alive &= ok
             plans[:, t] = choice
-            b = ff.step(b, ext, p, choice)
+            keys = pid * (w.shape[1] + 1) + (choice + 1)
+            _, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+            parent = pid[first]
+            b = ff.step(b[parent], ext[parent], p[parent], choice[first])
             ext = ff.extend(b)
-            r = goal.reward_belief(ext)
+            pid = inv.reshape(-1)
+            r = goal.reward_belief(ext)[pid]
             acc = acc + disc[t] * r
             values[:, t + 1] = np.where(alive, acc + r * tail[t + 1] - cost * (t + 1), -np.inf)
             if s.time_limit_s is not None and time.perf_counter() - start > s.time_limit_s:

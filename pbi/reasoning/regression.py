@@ -14,7 +14,9 @@ state: a literal two achieving actions away whose preconditions hold gets κ², 
 needs two further literals each one step away gets κ³. V(ℓ) = 1 exactly when m(ℓ) = 1, and
 V ≤ max(m, κ) otherwise. Negated derived literals keep their marginal.
 
-Vectorised over beliefs (N rows): the context products are one ``np.multiply.reduceat`` over the
+Only the *regression cone* of the goal is computed: the literals and rules that ``depth`` steps
+of regression from the goal literals can reach. Vectorised over beliefs (N rows): the context
+products are one ``np.multiply.reduceat`` over the
 concatenated context entries, the best achiever one ``np.maximum.reduceat`` over (literal, rule)
 pairs grouped by literal.
 """
@@ -35,7 +37,8 @@ class Regression:
     each derived literal (K + L + d).
     """
 
-    def __init__(self, model, kappa: float = KAPPA, depth: int = DEPTH):
+    def __init__(self, model, goal: tuple[int, ...] | None = None, kappa: float = KAPPA,
+                 depth: int = DEPTH):
         L, D = model.n_atoms, len(model.derived)
         self.L, self.D = L, D
         self.K = L + D + 2
@@ -43,26 +46,47 @@ class Regression:
         self.kappa = kappa
         self.depth = depth
         TRUE = L + D
-        ctx_idx: list[int] = []
-        ctx_start: list[int] = []
-        for r in model.rules:
-            ctx_start.append(len(ctx_idx))
-            ctx_idx.append(TRUE)
-            ctx_idx.extend(r.pos)
-            ctx_idx.extend(self.negation(i) for i in r.neg)
-        pairs: dict[int, list[int]] = {}
+        achievers: dict[int, set[int]] = {}
         for k, r in enumerate(model.rules):
             for o in r.outcomes:
                 for a in o.add:
-                    pairs.setdefault(a, []).append(k)
+                    achievers.setdefault(a, set()).add(k)
                 for a in o.delete:
-                    pairs.setdefault(self.K + a, []).append(k)
-        self.targets = np.array(sorted(pairs), dtype=np.int64)
+                    achievers.setdefault(self.K + a, set()).add(k)
+        contexts = [tuple(r.pos) + tuple(self.negation(i) for i in r.neg) for r in model.rules]
+        none_of = {L + d: tuple(self.K + a for a in spec.atoms)
+                   for d, spec in enumerate(model.derived) if spec.kind == "none"}
+        # the regression cone of the goal: what ``depth`` steps of regression can reach
+        if goal is None:
+            wanted = set(achievers) | set(none_of)
+            rules = set(range(len(model.rules)))
+        else:
+            wanted, rules = set(), set()
+            frontier = set(goal)
+            for _ in range(depth + 1):
+                new = set()
+                for t in frontier - wanted:
+                    wanted.add(t)
+                    new.update(none_of.get(t, ()))
+                    for k in achievers.get(t, ()):
+                        if k not in rules:
+                            rules.add(k)
+                            new.update(contexts[k])
+                frontier = new
+        rule_list = sorted(rules)
+        position = {k: j for j, k in enumerate(rule_list)}
+        ctx_idx: list[int] = []
+        ctx_start: list[int] = []
+        for k in rule_list:
+            ctx_start.append(len(ctx_idx))
+            ctx_idx.append(TRUE)
+            ctx_idx.extend(contexts[k])
+        self.targets = np.array(sorted(t for t in wanted if t in achievers), dtype=np.int64)
         pair_rule: list[int] = []
         pair_start: list[int] = []
         for t in self.targets:
             pair_start.append(len(pair_rule))
-            pair_rule.extend(sorted(set(pairs[int(t)])))
+            pair_rule.extend(sorted(position[k] for k in achievers[int(t)] if k in position))
         self.ctx_idx = np.array(ctx_idx, dtype=np.int64)
         self.ctx_start = np.array(ctx_start, dtype=np.int64)
         self.pair_rule = np.array(pair_rule, dtype=np.int64)
@@ -71,7 +95,7 @@ class Regression:
         none_start: list[int] = []
         none_ids: list[int] = []
         for d, spec in enumerate(model.derived):
-            if spec.kind == "none":
+            if spec.kind == "none" and L + d in wanted:
                 none_ids.append(L + d)
                 none_start.append(len(none_idx))
                 none_idx.append(TRUE)
