@@ -162,3 +162,33 @@ def parse_literal_(text):
     from pbi.symbols.literal import parse_literal
 
     return parse_literal(text)
+
+
+def test_derived_marginals_of_exact_states_are_exact():
+    import json
+
+    from pbi.reasoning.simulator import random_blocks_state
+    from pbi.symbols.rules import RuleSet
+
+    rules = RuleSet.from_json(json.loads("""{"format": "pbi-rules/1", "p_min": 1e-10,
+      "default": {"p_noise": 0.1},
+      "rules": [
+        {"action": "grab(X)", "context": ["clear(X)", "inhandNil()", "on(X,Y)", "height(X)<2",
+                                          "size(X)<2"],
+         "outcomes": [{"p": 0.9, "changes": ["inhand(X)", "-on(X,Y)"]}], "p_noise": 0.1},
+        {"action": "puton(X)", "context": ["inhand(Y)", "-above(X,Y)", "clear(X)"],
+         "outcomes": [{"p": 0.9, "changes": ["on(Y,X)", "-inhand(Y)"]}], "p_noise": 0.1}]}"""))
+    rng = np.random.default_rng(7)
+    kinds = set()
+    for _ in range(10):
+        s = random_blocks_state(5, rng)
+        model, bits = ground_rules(rules, s)
+        kinds |= {d.kind for d in model.derived}
+        ext = FactoredFrontier(model).extend(model.vector(bits)[None, :])[0]
+        for d in range(len(model.derived)):
+            assert ext[model.n_atoms + d] == pytest.approx(float(model.derived_holds(bits, d)))
+        for k, a in enumerate(model.actions):
+            r = model.covering(bits, k)
+            cover = covering_rule(rules, s, parse_atom(a))
+            assert (r is None) == (cover is None)
+    assert kinds == {"none", "above", "height"}
