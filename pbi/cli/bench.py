@@ -14,6 +14,7 @@ import sys
 
 BENCHMARKS: dict[str, str] = {
     "world": "pbi.bench.world",
+    "learn": "pbi.bench.learn",
     "plan": "pbi.bench.plan",
 }
 

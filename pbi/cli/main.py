@@ -19,6 +19,8 @@ from pbi.errors import PbiError
 COMMAND_MODULES = [
     "pbi.cli.demo",
     "pbi.cli.world",
+    "pbi.cli.learn",
+    "pbi.cli.rules",
     "pbi.cli.bench",
     "pbi.cli.plan",
     "pbi.cli.simulate",

@@ -18,47 +18,89 @@ The figure of merit of a rule set on experiences is the mean of log P(s' | s, a)
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from functools import lru_cache
 
 from pbi.symbols.experience import Experience
-from pbi.symbols.literal import Atom, Comparison, Literal, is_variable
+from pbi.symbols.literal import COMPARISON_OPS, Atom, Comparison, Literal, is_variable
 from pbi.symbols.rules import Outcome, Rule, RuleSet
 from pbi.symbols.state import State
+
+_EMPTY: frozenset = frozenset()
+# a compiled context check: check(state, binding) -> whether the literal holds under binding
+_Check = Callable[[State, Mapping[str, str]], bool]
+
+
+def compile_check(lit: Literal | Comparison) -> _Check:
+    """A closure deciding ``lit`` under a binding, specialised for the common arities."""
+    atom = lit.term if isinstance(lit, Comparison) else lit.atom
+    name = atom.name
+    terms = atom.args
+    all_vars = all(is_variable(a) for a in terms)
+
+    def key_of() -> Callable[[Mapping[str, str]], tuple[str, ...]]:
+        if all_vars and len(terms) == 0:
+            return lambda b: ()
+        if all_vars and len(terms) == 1:
+            (v0,) = terms
+            return lambda b: (b[v0],)
+        if all_vars and len(terms) == 2:
+            v0, v1 = terms
+            return lambda b: (b[v0], b[v1])
+        spec = tuple((a, is_variable(a)) for a in terms)
+        return lambda b: tuple(b[a] if var else a for a, var in spec)
+
+    key = key_of()
+    if isinstance(lit, Comparison):
+        fn = COMPARISON_OPS[lit.op]
+        value = lit.value
+
+        def holds_comparison(state: State, b: Mapping[str, str]) -> bool:
+            v = state.value_table.get((name, key(b)))
+            return v is not None and fn(v, value)
+
+        return holds_comparison
+    if lit.positive:
+        return lambda state, b: key(b) in state.relations.get(name, _EMPTY)
+    return lambda state, b: key(b) not in state.relations.get(name, _EMPTY)
 
 
 @dataclass(frozen=True)
 class _Compiled:
     """A rule's deictic references in binding order, with the checks that become decidable
-    (all of their variables bound) after each of them; ``ground`` before any is bound."""
+    (all of their variables bound) after each of them (``ground``: before any is bound), and for
+    each reference a positive literal that generates its candidates, if there is one."""
 
     refs: tuple[str, ...]
-    ground: tuple[Literal | Comparison, ...]
-    checks: tuple[tuple[Literal | Comparison, ...], ...]
+    ground: tuple[_Check, ...]
+    checks: tuple[tuple[_Check, ...], ...]
     generators: tuple[tuple[str, int, int, tuple[tuple[int, str], ...]] | None, ...]
 
 
-@lru_cache(maxsize=65536)
 def _compile(rule: Rule) -> _Compiled:
+    got = rule.__dict__.get("_compiled")
+    if got is None:
+        got = _compile_rule(rule)
+        object.__setattr__(rule, "_compiled", got)
+    return got
+
+
+def _compile_rule(rule: Rule) -> _Compiled:
     args = set(rule.action.variables())
     refs = rule.deictic_references()
     order = {v: i for i, v in enumerate(refs)}
-    ground: list[Literal | Comparison] = []
-    checks: list[list[Literal | Comparison]] = [[] for _ in refs]
+    ground: list[_Check] = []
+    checks: list[list[_Check]] = [[] for _ in refs]
+    generators: list[tuple[str, int, int, tuple[tuple[int, str], ...]] | None] = [None] * len(refs)
     for lit in rule.context:
         level = max((order[v] for v in lit.variables() if v not in args), default=-1)
-        (ground if level < 0 else checks[level]).append(lit)
-    generators: list[tuple[str, int, int, tuple[tuple[int, str], ...]] | None] = []
-    for k, v in enumerate(refs):
-        gen = None
-        for lit in checks[k]:
-            if isinstance(lit, Literal) and lit.positive and lit.atom.name != "inhandNil":
-                pos = [j for j, a in enumerate(lit.atom.args) if a == v]
-                others = tuple((j, a) for j, a in enumerate(lit.atom.args) if a != v)
-                gen = (lit.atom.name, len(lit.atom.args), pos[0], others)
-                break
-        generators.append(gen)
+        (ground if level < 0 else checks[level]).append(compile_check(lit))
+        if level >= 0 and generators[level] is None and isinstance(lit, Literal) and \
+                lit.positive:
+            v = refs[level]
+            pos = [j for j, a in enumerate(lit.atom.args) if a == v]
+            others = tuple((j, a) for j, a in enumerate(lit.atom.args) if a != v)
+            generators[level] = (lit.atom.name, len(lit.atom.args), pos[0], others)
     return _Compiled(refs, tuple(ground), tuple(tuple(c) for c in checks), tuple(generators))
 
 
@@ -86,50 +128,62 @@ def covering_bindings(
     base = unify_action(rule.action, action)
     if base is None:
         return []
+    return extend_bindings(rule, state, base, limit)
+
+
+def extend_bindings(
+    rule: Rule, state: State, base: Mapping[str, str], limit: int | None = None
+) -> list[dict[str, str]]:
+    """The covering bindings of ``rule`` that extend ``base``, a binding of its action variables
+    to distinct objects (see :func:`covering_bindings`)."""
     comp = _compile(rule)
-    for lit in comp.ground:
-        if not state.holds(lit.substitute(base)):
+    for check in comp.ground:
+        if not check(state, base):
             return []
     out: list[dict[str, str]] = []
+    if not comp.refs:
+        return [dict(base)]
     used = set(base.values())
     binding = dict(base)
     rel = state.relations
+    n_refs = len(comp.refs)
 
     def candidates(k: int) -> Iterable[str]:
         gen = comp.generators[k]
         if gen is None:
             return state.objects
         name, arity, j, others = gen
-        tuples = rel.get(name, ())
-        cands = []
-        for t in tuples:
+        cands = set()
+        for t in rel.get(name, _EMPTY):
             if len(t) != arity:
                 continue
-            ok = True
             for i, a in others:
                 if t[i] != binding.get(a, a):
-                    ok = False
                     break
-            if ok:
-                cands.append(t[j])
-        return sorted(set(cands))
+            else:
+                cands.add(t[j])
+        return sorted(cands)
 
     def extend(k: int) -> bool:
-        if k == len(comp.refs):
-            out.append(dict(binding))
-            return limit is not None and len(out) >= limit
         v = comp.refs[k]
+        last = k + 1 == n_refs
         for obj in candidates(k):
             if obj in used:
                 continue
             binding[v] = obj
-            if all(state.holds(lit.substitute(binding)) for lit in comp.checks[k]):
-                used.add(obj)
-                stop = extend(k + 1)
-                used.discard(obj)
-                if stop:
-                    del binding[v]
-                    return True
+            if all(c(state, binding) for c in comp.checks[k]):
+                if last:
+                    out.append(dict(binding))
+                    if limit is not None and len(out) >= limit:
+                        del binding[v]
+                        return True
+                else:
+                    used.add(obj)
+                    stop = extend(k + 1)
+                    used.discard(obj)
+                    if stop:
+                        del binding[v]
+                        return True
             del binding[v]
         return False
 
