@@ -24,23 +24,27 @@ Rewards (used per time step by every planner; the same function on exact states 
 
       good(x)  = on(x,t) for a table t,  or  on(x,y) ∧ colour(y) = colour(x) ∧ good(y)
       depth(x) = 1 on a table,  depth(y) + 1 on a good y of its colour   (when good(x))
-      score(s) = Σ_x good(x)·depth(x) − Σ_x Σ_{y of another colour or uncoloured} on(x,y),
-      R = score / max,   max = Σ_c |O_c| (|O_c| + 1) / 2.
+      score(s) = Σ_x [good(x)·depth(x) + (1 − δ)·inhand(x)]
+                 − Σ_x Σ_{y of another colour or uncoloured} on(x,y),
+      R = score / max,   max = Σ_c |O_c| (|O_c| + 1) / 2,   δ = 0.1.
 
-  An object on a wrongly built pile of its colour, or in hand, scores 0; one on a foreign object
-  −1 (it blocks that object). The good objects of colour c form piles of sizes k_1, k_2, … with
-  Σ k_i ≤ |O_c|, scoring Σ k_i (k_i + 1)/2 ≤ |O_c|(|O_c| + 1)/2, with equality exactly for a
-  single pile holding all of O_c. In a physical blocks-world state (each object on at most one
-  object, no cycles, at most one object on a non-table object) R = 1 therefore exactly when the
-  goal holds, R < 1 otherwise. The superlinear credit makes merging piles pay: moving the top
-  object of a good pile of size a onto one of size b ≥ a gains 1 + b − a. Under a factored
-  belief the indicators get marginals by the recursions
+  An object on a wrongly built pile of its colour scores 0, one in hand 1 − δ (a little less
+  than on the table, so that picking up an object costs little), one on a foreign object −1 (it
+  blocks that object). The good objects of colour c form piles of sizes k_1, k_2, … and h of them
+  are in hand, with Σ k_i + h ≤ |O_c|, scoring Σ k_i (k_i + 1)/2 + (1 − δ) h ≤ |O_c|(|O_c| + 1)/2,
+  with equality exactly for a single pile holding all of O_c (h ≥ 1 loses at least h·δ). In a
+  physical blocks-world state (each object on at most one object, no cycles, at most one object
+  on a non-table object) R = 1 therefore exactly when the goal holds, R < 1 otherwise. The
+  superlinear credit makes merging piles pay: moving the top object of a good pile of size a
+  onto one of size b ≥ a gains 1 + b − a. Under a factored belief the indicators get marginals
+  by the recursions
 
       G(x) = Σ_t b(on(x,t)) + Σ_{y same colour} b(on(x,y)) G(y),
       E(x) = Σ_t b(on(x,t)) + Σ_{y same colour} b(on(x,y)) (E(y) + G(y))      (E ≈ E[good·depth])
 
   (the ``on`` atoms of x are mutually exclusive; independence is assumed along the pile;
-  iterated |objects| times), and R = (Σ_x E(x) − Σ cross b(on(x,y))) / max.
+  iterated |objects| times), and R = (Σ_x E(x) + (1 − δ) Σ_x b(inhand(x)) − Σ cross b(on(x,y)))
+  / max.
 """
 
 from __future__ import annotations
@@ -56,6 +60,7 @@ from pbi.symbols.literal import Atom, Comparison, Literal, parse_literal
 from pbi.symbols.state import State
 
 BUILTINS = ("clearance",)
+HOLD_DISCOUNT = 0.1
 
 
 @dataclass(frozen=True)
@@ -185,6 +190,7 @@ class GroundGoal:
     groups: tuple[tuple[int, ...], ...] = ()
     tables: tuple[int, ...] = ()
     inhand: tuple[int, ...] = ()
+    held: tuple[int, ...] = ()
     regression: object | None = None
     vidx: tuple[int, ...] = ()
     chain: tuple[int, ...] = ()
@@ -262,6 +268,8 @@ class GroundGoal:
             depth = on_table + np.einsum("nxy,ny->nx", stack, depth + good)
             good = on_table + np.einsum("nxy,ny->nx", stack, good)
         score = depth.sum(axis=1) - (on * self.cross).sum(axis=(1, 2))
+        if self.held:
+            score = score + (1.0 - HOLD_DISCOUNT) * ext[:, list(self.held)].sum(axis=1)
         return score / self.max_score
 
 
@@ -294,10 +302,13 @@ def compile_goal(goal: Goal, model, state: State) -> GroundGoal:
                 elif y in colour and obj[x] not in tables:
                     cross[obj[x], obj[y]] = 1.0
         inhand = []
+        held = []
         for x in model.objects:
             i = model.atom_index(str(Atom("inhand", (x,))))
             if i is not None:
                 inhand.append(i)
+                if x in colour:
+                    held.append(i)
         groups: dict[int, list[int]] = {}
         for x, c in sorted(colour.items()):
             groups.setdefault(c, []).append(obj[x])
@@ -305,7 +316,7 @@ def compile_goal(goal: Goal, model, state: State) -> GroundGoal:
         return GroundGoal("clearance", on_idx=on_idx, same=same, cross=cross, table_of=table_of,
                           max_score=max_score,
                           groups=tuple(tuple(g) for g in groups.values()),
-                          tables=tuple(tables), inhand=tuple(inhand))
+                          tables=tuple(tables), inhand=tuple(inhand), held=tuple(held))
     pos: list[int] = []
     neg: list[int] = []
     impossible = False
