@@ -22,6 +22,8 @@ COMMAND_MODULES = [
     "pbi.cli.learn",
     "pbi.cli.rules",
     "pbi.cli.bench",
+    "pbi.cli.plan",
+    "pbi.cli.simulate",
 ]
 
 
