@@ -15,6 +15,7 @@ import sys
 BENCHMARKS: dict[str, str] = {
     "world": "pbi.bench.world",
     "learn": "pbi.bench.learn",
+    "plan": "pbi.bench.plan",
 }
 
 

@@ -24,6 +24,8 @@ COMMAND_MODULES = [
     "pbi.cli.collect",
     "pbi.cli.agent",
     "pbi.cli.bench",
+    "pbi.cli.plan",
+    "pbi.cli.simulate",
 ]
 
 
