@@ -110,3 +110,19 @@ def test_cli_bad_arguments(paper, tmp_path, capsys, request):
     bad_goal.write_text('{"builtin": "tidy"}')
     assert main([*base[:4], str(bad_goal), *base[5:]]) == 2
     assert "unknown builtin goal 'tidy'" in capsys.readouterr().err
+
+
+def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, request):
+    _, _, ex = paper
+    runs = {}
+    for name, extra in (("inproc", []), ("service", ["--planner-service"])):
+        out = tmp_path / name
+        code = main(["agent", "--scenario",
+                     str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                     "--goal", str(ex / "goal_clearance.json"), "--rules",
+                     str(ex / "rules_example.json"), "--out", str(out), "--executor",
+                     "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3", *extra])
+        assert code == 0
+        runs[name] = json.loads((out / "summary.json").read_text())
+    assert runs["service"]["actions"] == runs["inproc"]["actions"]
+    assert runs["service"]["outcome"] == "goal_reached"

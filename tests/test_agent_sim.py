@@ -1,0 +1,71 @@
+"""End to end in simulation: a short collection and one agent step with the real motor stack.
+
+Slow by nature (AICO, physics, perception): kept to the fewest transitions that show the
+pieces fit together. Success is judged against the simulator's ground truth here, and only here.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("pbi.grasp.routines")
+pytest.importorskip("pbi.symbols.abstraction")
+
+from pbi.agent.loop import AgentSettings, InProcessPlanner, run_agent  # noqa: E402
+from pbi.agent.sim_executor import SimExecutor  # noqa: E402
+from pbi.learning.collect import (  # noqa: E402
+    CollectConfig,
+    CollectionPolicy,
+    ExecutorSpec,
+    collect,
+)
+from pbi.reasoning.goals import goal_from_json  # noqa: E402
+from pbi.symbols.experience import read_experiences  # noqa: E402
+from pbi.symbols.rules import load_rules  # noqa: E402
+from pbi.world.scene import load_scene  # noqa: E402
+
+
+def test_collection_in_simulation_two_transitions(tmp_path):
+    cfg = CollectConfig(seed=2, episode_length=2, objects_min=2, objects_max=2,
+                        policy=CollectionPolicy(p_off_policy=0.0),
+                        executor=ExecutorSpec("sim-ground-truth"))
+    out = tmp_path / "exp.jsonl"
+    assert collect(2, out, cfg) == 2
+    exps = list(read_experiences(out))
+    assert [e.action.name for e in exps] == ["grab", "puton"]
+    assert exps[0].next == exps[1].state
+    held = [a for a in exps[0].next.facts if a.name == "inhand"]
+    if held:  # the grasp worked: the object is in hand and then no longer
+        assert not [a for a in exps[1].next.facts if a.name == "inhand"]
+
+
+def test_one_agent_step_in_simulation_with_perception(shared_dir, tmp_path, request):
+    ex = shared_dir / "formats" / "examples"
+    scene = load_scene(request.config.rootpath / "scenarios" / "paper_clearance.yaml")
+    rules = load_rules(ex / "rules_example.json")
+    goal = goal_from_json({"builtin": "clearance"})
+    planner = InProcessPlanner(rules, goal, AgentSettings(samples=200), seed=0)
+    executor = SimExecutor(seed=0)
+    try:
+        start = scene.initial_poses()
+        summary = run_agent(executor, scene, goal, planner.decide, tmp_path, max_steps=1)
+        lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
+        assert len(lines) == 2 and summary.steps == 1
+        step = lines[1]
+        action = step["action"]
+        assert action.startswith("grab(")  # nothing is in hand at the start
+        res = step["result"]
+        assert res["executor"] == "sim" and res["action"] == action
+        assert isinstance(res["success"], bool) and res["compute_s"] > 0
+        oid = action[5:-1]
+        z_now = executor.robot.debug_ground_truth_poses()[oid][0][2]
+        if res["success"]:
+            assert z_now > start[oid].pos[2] + 0.02  # really lifted
+            assert f"inhand({oid})" in step["next"]["facts"]
+        else:
+            assert res["reason"] in ("unreachable", "no_contact", "slip", "collision", "timeout")
+    finally:
+        executor.close()
+
