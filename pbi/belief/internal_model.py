@@ -16,8 +16,9 @@ an object is held, held object-table and held object-other objects. For each pai
 :meth:`proximities` gives the shortest distance d (``mj_geomDistance``; negative when
 penetrating) with its witness points p1, p2, and the Jacobian of d,
 ``dd/dq = n^T (J(p2) - J(p1))``, n the unit vector from p1 to p2 (flipped when d < 0).
-A bounding-sphere test, vectorised over all pairs, skips pairs farther apart than the query's
-margin before the exact distance is computed.
+A bounding-sphere test (tightened to sphere-against-box where one shape is a box, such as the
+table), vectorised over all pairs, skips pairs farther apart than the query's margin before the
+exact distance is computed. ``pairs`` may be a list or a (K, 2) integer array (cheaper).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from pbi.world import robot_model as rm
 from pbi.world.model import world_mjcf
 
 MAX_OBJECTS = 12
+_BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
 
 
 @dataclass(frozen=True)
@@ -98,6 +100,7 @@ class InternalModel:
         self.palm_body = self.body_id("palm")
         self._held: tuple[str, np.ndarray, np.ndarray] | None = None  # id, pos and mat in palm
         self._jacp = np.zeros((3, m.nv))
+        self._bounds_cache: tuple | None = None
         self._build_pairs()
         self.set_q(self.q)
 
@@ -264,17 +267,14 @@ class InternalModel:
         return int(self.model.geom_bodyid[g])
 
     # ------------------------------------------------------------------ distances
-    def proximities(self, pairs: list[tuple[int, int]], margin_m: float,
+    def proximities(self, pairs: list[tuple[int, int]] | np.ndarray, margin_m: float,
                     with_jacobians: bool = True) -> list[Proximity]:
         """Pairs closer than ``margin_m``, with witness points and Jacobians of the distance."""
         m, d = self.model, self.data
-        if not pairs:
+        idx = pairs if isinstance(pairs, np.ndarray) else np.asarray(pairs, dtype=int)
+        if len(idx) == 0:
             return []
-        idx = np.asarray(pairs)
-        centres = d.geom_xpos
-        rb = m.geom_rbound
-        gap = (np.linalg.norm(centres[idx[:, 0]] - centres[idx[:, 1]], axis=1)
-               - rb[idx[:, 0]] - rb[idx[:, 1]])
+        gap = self.lower_bounds(idx)
         out: list[Proximity] = []
         fromto = np.zeros(6)
         for k in np.flatnonzero(gap < margin_m):
@@ -294,6 +294,33 @@ class InternalModel:
             out.append(Proximity(float(dist), p1, p2, J, (self._geom_name[g1],
                                                           self._geom_name[g2])))
         return out
+
+    def lower_bounds(self, idx: np.ndarray) -> np.ndarray:
+        """(K,) lower bounds of the distances of geom pairs ``idx`` (K, 2), vectorised.
+
+        The bounding spheres' gap, tightened where the second geom is a box (the table, the
+        finger segments): the distance from the first geom's bounding sphere to the box. What
+        depends only on the pairs is cached for the last array passed in.
+        """
+        m, d = self.model, self.data
+        cached = self._bounds_cache
+        if cached is None or cached[0] is not idx:
+            a, b = idx[:, 0].copy(), idx[:, 1].copy()
+            rb = m.geom_rbound
+            box = np.flatnonzero(m.geom_type[b] == _BOX)
+            cached = (idx, a, b, rb[a] + rb[b], box, b[box], m.geom_size[b[box]], rb[a[box]])
+            self._bounds_cache = cached
+        _, a, b, rsum, box, bbox, bsize, brad = cached
+        xpos = d.geom_xpos
+        diff = xpos[a] - xpos[b]
+        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - rsum
+        if len(box):
+            R = d.geom_xmat[bbox].reshape(-1, 3, 3)
+            local = np.einsum("kji,kj->ki", R, diff[box])
+            excess = np.maximum(np.abs(local) - bsize, 0.0)
+            gap[box] = np.maximum(gap[box], np.sqrt(np.einsum("ij,ij->i", excess, excess))
+                                  - brad)
+        return gap
 
     def _point_jac_or_zero(self, body: int, point: np.ndarray) -> np.ndarray:
         if body == 0 or self.model.body_mocapid[body] >= 0:

@@ -19,6 +19,7 @@ from pbi.errors import PbiError
 COMMAND_MODULES = [
     "pbi.cli.demo",
     "pbi.cli.world",
+    "pbi.cli.control",
     "pbi.cli.bench",
 ]
 

@@ -1,0 +1,209 @@
+"""One step of the multi-task controller: the paper's Eq. (8), in phase space.
+
+State x = (q, qdot) in R^{2n}, n = 14. Pseudo-dynamics of a unit-mass double integrator
+(M = I, F = 0, a = 0), control u an acceleration held for one period tau:
+
+    x_t = A x_{t-1} + B u_t + noise,   A = [[I, tau I], [0, I]],   B = [[tau^2 I], [tau I]],
+
+noise covariance Q = blockdiag(q_pos I, q_vel I) and control cost u^T H u per step with
+H = h_rate tau I (a cost *rate*: sum_t u^T H u approximates h_rate * integral |qddot|^2 dt, so
+the costs do not depend on tau). Integrating u out gives the transition prior
+x_t ~ N(s, S) with
+
+    s = a + A x_{t-1},   S = Q + B H^{-1} B^T.
+
+Each task variable i linearised at q_{t-1} adds the task message (see
+:mod:`pbi.control.tasks.base`)
+
+    r = sum_i [rho_i J_i^T (y*_i - phi_i(q_{t-1}) + J_i q_{t-1}) ;  nu_i J_i^T ydot*_i]
+    R = sum_i blockdiag(rho_i J_i^T J_i,  nu_i J_i^T J_i),
+
+and an optional backward message N(v, V) of an optimised trajectory (AICO) another Gaussian
+factor. The step is the mode of the product:
+
+    x_t* = (S^{-1} + V^{-1} + R)^{-1} (S^{-1} s + V^{-1} v + r).              (Eq. 8)
+
+Equivalently x_t* minimises (x - s)^T S^{-1} (x - s) + (x - v)^T V^{-1} (x - v)
++ sum_i rho_i |y*_i - phi_i - J_i (q - q_{t-1})|^2 + nu_i |ydot*_i - J_i qdot|^2. S^{-1} is
+positive definite, so the system matrix is too whatever the tasks' Jacobians: near a
+singularity the step is damped (singularity-robust IK), never unbounded. With one task and
+rho -> infinity the q part of the step tends to the pseudo-inverse step
+q_t = s_q + J^+ (y* - phi - J (s_q - q_{t-1})), since S's position block is a multiple of I.
+
+Backward messages are carried in information form (V^{-1}, V^{-1} v), so no inverse is formed.
+S^{-1} and S^{-1} A are computed once (Cholesky of S); each step factors the 2n x 2n system
+matrix with LAPACK ``potrf`` and solves with ``potrs``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.tasks.base import TaskVariable
+from pbi.world import robot_model as rm
+
+N_DOF = rm.DOF
+
+
+@dataclass(frozen=True)
+class ControlParameters:
+    """Pseudo-dynamics and costs of Eq. 8 (defaults: pbi's tuning, see docs/control.md).
+
+    ``tau_s`` the control period; ``h_rate`` the control-cost rate (H = h_rate tau I per step);
+    ``q_pos``, ``q_vel`` the per-step transition noise variances of joint angles (rad^2) and
+    velocities ((rad/s)^2).
+    """
+
+    tau_s: float = 0.01
+    h_rate: float = 10.0
+    q_pos: float = 1e-9
+    q_vel: float = 1e-7
+    n: int = N_DOF
+
+    def __post_init__(self):
+        for name in ("tau_s", "h_rate", "q_pos", "q_vel"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class BackwardMessage:
+    """A backward message N(v, V) in information form: ``V_inv`` (2n, 2n), ``V_inv_v`` (2n,)."""
+
+    V_inv: np.ndarray
+    V_inv_v: np.ndarray
+
+    @property
+    def v(self) -> np.ndarray:
+        """The message's mean v (2n,) (solves V^{-1} v = V^{-1} v; for plots and tests)."""
+        return np.linalg.solve(self.V_inv, self.V_inv_v)
+
+
+class PhaseSpace:
+    """The constant matrices of the pseudo-dynamics: A, B, H, Q, S, S^{-1}, S^{-1} A."""
+
+    def __init__(self, params: ControlParameters | None = None):
+        p = params or ControlParameters()
+        self.params = p
+        n, tau = p.n, p.tau_s
+        I = np.eye(n)
+        Z = np.zeros((n, n))
+        self.n = n
+        self.A = np.block([[I, tau * I], [Z, I]])
+        self.B = np.vstack([tau * tau * I, tau * I])
+        self.H = p.h_rate * tau * I
+        self.Q = np.diag(np.r_[np.full(n, p.q_pos), np.full(n, p.q_vel)])
+        self.S = self.Q + self.B @ self.B.T / (p.h_rate * tau)
+        self.S_inv = cholesky_inverse(self.S)
+        self.S_inv_A = self.S_inv @ self.A
+        self.A_inv = np.block([[I, -tau * I], [Z, I]])
+
+    def predict(self, x_prev: np.ndarray) -> np.ndarray:
+        """s = a + A x_{t-1} (a = 0)."""
+        n = self.n
+        s = x_prev.copy()
+        s[:n] += self.params.tau_s * x_prev[n:]
+        return s
+
+
+def cholesky_inverse(M: np.ndarray) -> np.ndarray:
+    """M^{-1} of a symmetric positive-definite matrix via its Cholesky factor (set-up only)."""
+    c, info = lapack.dpotrf(M, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    inv, info = lapack.dpotri(c, lower=1)
+    inv = np.tril(inv) + np.tril(inv, -1).T
+    return inv
+
+
+def spd_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve M x = b for symmetric positive-definite M (Cholesky; M is not modified)."""
+    c, info = lapack.dpotrf(M, lower=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"system matrix is not positive definite (potrf info {info})")
+    x, info = lapack.dpotrs(c, b, lower=1)
+    return x
+
+
+@dataclass(frozen=True)
+class TaskMessage:
+    """The linearised tasks of one time slice: r (2n,), R (2n, 2n), and the task cost at q0."""
+
+    r: np.ndarray
+    R: np.ndarray
+    cost: float
+
+
+def task_message(tasks: list[TaskVariable], model: InternalModel, q0: np.ndarray,
+                 n: int = N_DOF) -> TaskMessage:
+    """(r, R) of every active task linearised at q0; the caller has set the model to q0.
+
+    The rows of all tasks are stacked, weighted by the square roots of their precisions, so R
+    and r come from one matrix product each. ``cost`` is sum_i rho_i |y*_i - phi_i(q0)|^2 (the
+    state part; velocity terms depend on qdot and are not included).
+    """
+    pos_rows, pos_rhs, vel_rows, vel_rhs = [], [], [], []
+    cost = 0.0
+    for t in tasks:
+        if not t.active:
+            continue
+        phi, J = t.evaluate(model)
+        if t.rho > 0.0:
+            w = np.sqrt(t.rho)
+            e = t.target - phi
+            cost += t.rho * float(e @ e)
+            pos_rows.append(w * J)
+            pos_rhs.append(w * (e + J @ q0))
+        if t.nu > 0.0:
+            w = np.sqrt(t.nu)
+            vel_rows.append(w * J)
+            vel_rhs.append(w * t.velocity_target)
+    r = np.zeros(2 * n)
+    R = np.zeros((2 * n, 2 * n))
+    if pos_rows:
+        Jq = np.concatenate(pos_rows)
+        R[:n, :n] = Jq.T @ Jq
+        r[:n] = Jq.T @ np.concatenate(pos_rhs)
+    if vel_rows:
+        Jv = np.concatenate(vel_rows)
+        R[n:, n:] = Jv.T @ Jv
+        r[n:] = Jv.T @ np.concatenate(vel_rhs)
+    return TaskMessage(r, R, cost)
+
+
+def eq8_solve(phase: PhaseSpace, x_prev: np.ndarray, msg: TaskMessage,
+              backward: BackwardMessage | None = None) -> np.ndarray:
+    """x_t* = (S^{-1} + V^{-1} + R)^{-1} (S^{-1} s + V^{-1} v + r) for given task message."""
+    M = phase.S_inv + msg.R
+    b = phase.S_inv_A @ x_prev + msg.r
+    if backward is not None:
+        M = M + backward.V_inv
+        b = b + backward.V_inv_v
+    return spd_solve(M, b)
+
+
+def eq8_step(phase: PhaseSpace, tasks: list[TaskVariable], model: InternalModel,
+             x_prev: np.ndarray, backward: BackwardMessage | None = None,
+             linearise_at: str = "previous") -> np.ndarray:
+    """One controller step from x_{t-1} (2n,): linearise the tasks, solve Eq. 8.
+
+    ``linearise_at="previous"`` linearises at q_{t-1} (as written above);
+    ``"prediction"`` at the prior's mean s_q = q_{t-1} + tau qdot_{t-1}, where the step is
+    heading: a collision pair that this step would bring inside the margin is then already
+    counted (at speed v the hand moves v tau per step, 7 mm at 0.7 m/s). Sets the internal
+    model to the linearisation point before evaluating the tasks.
+    """
+    n = phase.n
+    if linearise_at == "previous":
+        q0 = x_prev[:n]
+    elif linearise_at == "prediction":
+        q0 = x_prev[:n] + phase.params.tau_s * x_prev[n:]
+    else:
+        raise ValueError(f"linearise_at: expected 'previous' or 'prediction', got {linearise_at!r}")
+    model.set_q(q0)
+    msg = task_message(tasks, model, q0, n)
+    return eq8_solve(phase, x_prev, msg, backward)

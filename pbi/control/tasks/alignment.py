@@ -1,0 +1,100 @@
+"""Orientation task variables: uprightness UP1/UP2 and the alignment of opposing fingers.
+
+For a unit axis a (local frame) of a body with rotation R, the world axis is u = R a and
+du/dt = omega x u, omega = J_w qdot the body's angular velocity ((3, 14) rotation Jacobian J_w).
+
+- :class:`AxisAlignment`: phi = w . u for a fixed world direction w; J = (w x u)^T J_w.
+  UP1 and UP2 are the components of the hand's (or held object's) axis along world x and world
+  y: both 0 means the axis is vertical, so an object held by a top grasp stands upright. Unlike
+  1 - cos(angle), these components have a non-zero Jacobian at their target.
+- :class:`FingerAlignment`: opposing pads face each other when their normals (the pad sites'
+  local +x) cancel: phi = n_a + n_b (3,) per finger pair, target 0;
+  J = -[n_a]_x J_w(a) - [n_b]_x J_w(b).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.tasks.base import TaskVariable
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _frame(model: InternalModel, frame: str) -> tuple[np.ndarray, int]:
+    """(rotation (3, 3), body that moves it) of a site or of an object ("object:ID")."""
+    if frame.startswith("object:"):
+        oid = frame.split(":", 1)[1]
+        _, R = model.object_pose(oid)
+        body = model.palm_body if model.held_object == oid else 0
+        return R, body
+    sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE, frame)
+    if sid < 0:
+        raise ValueError(f"no site named {frame!r} in the internal model")
+    return model.data.site_xmat[sid].reshape(3, 3), int(model.model.site_bodyid[sid])
+
+
+def _rot_jacobian(model: InternalModel, body: int) -> np.ndarray:
+    if body == 0:
+        return np.zeros((3, model.nq))
+    return model.body_rot_jacobian(body)
+
+
+class AxisAlignment(TaskVariable):
+    """phi = w . (R a): a frame's local axis ``axis`` against the world direction ``world``."""
+
+    dim = 1
+
+    def __init__(self, frame: str = "hand_centre", axis: str = "z", world=(0.0, 0.0, 1.0),
+                 rho: float = 0.0, target=None, nu: float = 0.0, velocity_target=None,
+                 name: str | None = None):
+        super().__init__(rho, target, nu, velocity_target)
+        self.frame = frame
+        self.axis = _AXES[axis]
+        self.world = np.asarray(world, float)
+        self.name = name or f"align({frame}.{axis})"
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        R, body = _frame(model, self.frame)
+        u = R[:, self.axis]
+        Jw = _rot_jacobian(model, body)
+        return np.array([self.world @ u]), (np.cross(u, self.world) @ Jw)[None, :]
+
+
+def up1(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
+    """UP1: the frame's z axis along world x (0 when the axis has no tilt toward x)."""
+    return AxisAlignment(frame, "z", (1.0, 0.0, 0.0), rho, 0.0, name="UP1")
+
+
+def up2(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
+    """UP2: the frame's z axis along world y (0 when the axis has no tilt toward y)."""
+    return AxisAlignment(frame, "z", (0.0, 1.0, 0.0), rho, 0.0, name="UP2")
+
+
+class FingerAlignment(TaskVariable):
+    """phi = (n_a + n_b for each pair of opposing pads), target 0: the pads face each other."""
+
+    def __init__(self, pairs=(("f1_dist", "f2_dist"), ("f3_dist", "f2_dist")),
+                 rho: float = 0.0, nu: float = 0.0):
+        self.pairs = tuple(tuple(p) for p in pairs)
+        self.dim = 3 * len(self.pairs)
+        super().__init__(rho, None, nu, None)
+        self.name = "fingers"
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        phi = np.empty(self.dim)
+        J = np.empty((self.dim, model.nq))
+        for k, (a, b) in enumerate(self.pairs):
+            Ra, ba = _frame(model, f"{a}_pad")
+            Rb, bb = _frame(model, f"{b}_pad")
+            na, nb = Ra[:, 0], Rb[:, 0]
+            phi[3 * k:3 * k + 3] = na + nb
+            J[3 * k:3 * k + 3] = (-_skew(na) @ _rot_jacobian(model, ba)
+                                  - _skew(nb) @ _rot_jacobian(model, bb))
+        return phi, J

@@ -1,0 +1,52 @@
+"""LIM: the joint-limit cost, phi = sum_j theta(eps - d_j) (eps - d_j)^2, eps = 0.1 rad.
+
+d_j = min(q_j - lower_j, upper_j - q_j) is joint j's distance to its nearer limit (negative
+beyond it). J_j = -2 (eps - d_j) dd_j/dq_j with dd_j/dq_j = +1 near the lower, -1 near the upper
+limit. Conditioned to 0 with a high precision it keeps every joint eps inside its range.
+As for COL (:mod:`pbi.control.tasks.collision`), ``form="norm"`` (the default) is sqrt(phi),
+whose task cost rho sum_j (eps - d_j)^2 is quadratic in the violations; ``form="sum"`` is phi.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.tasks.base import TaskVariable
+
+LIMIT_MARGIN_RAD = 0.1
+
+
+class JointLimitCost(TaskVariable):
+    dim = 1
+
+    def __init__(self, limits: np.ndarray, margin_rad: float = LIMIT_MARGIN_RAD,
+                 rho: float = 0.0, indices=None, form: str = "norm"):
+        if form not in ("norm", "sum"):
+            raise ValueError(f"form: expected 'norm' or 'sum', got {form!r}")
+        super().__init__(rho, 0.0, 0.0, 0.0)
+        self.form = form
+        self.limits = np.asarray(limits, float)
+        self.margin_rad = float(margin_rad)
+        n = len(self.limits)
+        self.mask = np.ones(n, bool) if indices is None else np.isin(np.arange(n), indices)
+        self.name = "LIM"
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """(14,) distance of each joint to its nearer limit, rad."""
+        return np.minimum(q - self.limits[:, 0], self.limits[:, 1] - q)
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        q = model.q
+        lo, hi = q - self.limits[:, 0], self.limits[:, 1] - q
+        d = np.minimum(lo, hi)
+        viol = np.where(self.mask, np.maximum(self.margin_rad - d, 0.0), 0.0)
+        sign = np.where(lo <= hi, 1.0, -1.0)
+        phi = float(viol @ viol)
+        J = (-2.0 * viol * sign)[None, :]
+        if self.form == "sum":
+            return np.array([phi]), J
+        if phi == 0.0:
+            return np.zeros(1), np.zeros_like(J)
+        root = np.sqrt(phi)
+        return np.array([root]), J / (2.0 * root)

@@ -1,0 +1,104 @@
+"""Position task variables: the hand centre (EFF), fingertips, points relative to an object.
+
+For a point p(q) fixed to a robot body (a site), phi = p (world frame, m) and J = dp/dq, the
+(3, 14) point Jacobian. Relative to an object o at rest with position p_o and rotation R_o,
+phi = R_o^T (p - p_o) (the point in the object's frame; with ``in_object_frame=False`` the world
+axes, phi = p - p_o) and J = R_o^T J_p. A held object moves with the palm: its centre's
+Jacobian is the palm's point Jacobian at that centre.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.tasks.base import TaskVariable
+
+
+class PointPosition(TaskVariable):
+    """phi = world position (3,) of a site of the robot."""
+
+    dim = 3
+
+    def __init__(self, site: str, rho: float = 0.0, target=None, nu: float = 0.0,
+                 velocity_target=None):
+        super().__init__(rho, target, nu, velocity_target)
+        self.site = site
+        self.name = f"pos({site})"
+        self._sid: tuple[int, int] | None = None  # (model id, site id) cached per model
+
+    def _site_id(self, model: InternalModel) -> int:
+        if self._sid is None or self._sid[0] != id(model):
+            sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE, self.site)
+            if sid < 0:
+                raise ValueError(f"no site named {self.site!r} in the internal model")
+            self._sid = (id(model), sid)
+        return self._sid[1]
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        sid = self._site_id(model)
+        jacp = model._jacp
+        mujoco.mj_jacSite(model.model, model.data, jacp, None, sid)
+        return model.data.site_xpos[sid].copy(), jacp @ model.E
+
+
+class EndEffectorPosition(PointPosition):
+    """EFF: the hand centre (between the fingertips, on the hand axis), world frame."""
+
+    def __init__(self, rho: float = 0.0, target=None, nu: float = 0.0, velocity_target=None):
+        super().__init__("hand_centre", rho, target, nu, velocity_target)
+        self.name = "EFF"
+
+
+class FingertipPosition(PointPosition):
+    """The tip of finger ``f1``, ``f2`` (the thumb) or ``f3``, world frame."""
+
+    def __init__(self, finger: str, rho: float = 0.0, target=None, nu: float = 0.0,
+                 velocity_target=None):
+        if finger not in ("f1", "f2", "f3"):
+            raise ValueError(f"finger: expected f1, f2 or f3, got {finger!r}")
+        super().__init__(f"{finger}_tip", rho, target, nu, velocity_target)
+        self.name = f"tip({finger})"
+
+
+class ObjectRelativePosition(PointPosition):
+    """A robot site's position relative to an object at rest (object frame by default)."""
+
+    def __init__(self, site: str, object_id: str, rho: float = 0.0, target=None,
+                 nu: float = 0.0, velocity_target=None, in_object_frame: bool = True):
+        super().__init__(site, rho, target, nu, velocity_target)
+        self.object_id = object_id
+        self.in_object_frame = in_object_frame
+        self.name = f"pos({site}|{object_id})"
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        p, J = super().evaluate(model)
+        po, Ro = model.object_pose(self.object_id)
+        if not self.in_object_frame:
+            return p - po, J
+        return Ro.T @ (p - po), Ro.T @ J
+
+
+class HeldObjectPosition(TaskVariable):
+    """phi = a point of the held object (its centre plus ``offset`` in its frame), world frame.
+
+    The held object moves rigidly with the palm, so J is the palm's point Jacobian there. For an
+    object that is not held, J = 0 (nothing the robot does moves it).
+    """
+
+    dim = 3
+
+    def __init__(self, object_id: str, offset=(0.0, 0.0, 0.0), rho: float = 0.0, target=None,
+                 nu: float = 0.0, velocity_target=None):
+        super().__init__(rho, target, nu, velocity_target)
+        self.object_id = object_id
+        self.offset = np.asarray(offset, float)
+        self.name = f"pos({object_id})"
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        po, Ro = model.object_pose(self.object_id)
+        p = po + Ro @ self.offset
+        if model.held_object != self.object_id:
+            return p, np.zeros((3, model.nq))
+        return p, model.point_jacobian(model.palm_body, p)
