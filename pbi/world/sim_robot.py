@@ -8,9 +8,11 @@ Hardware behaviour that the simulation reproduces (see :mod:`pbi.robot.interface
   gains scaled by each joint's inertia). ``pid_half_decay_s`` is chosen so that the whole chain's
   step response halves its error in about 20 ms.
 - **Hand.** Every ~100 ms a velocity reference arrives; each joint's velocity moves toward it with
-  constant acceleration ``hand_acceleration_rad_s2`` and the integrated position is the servo's
-  reference. Like a current-limited motor, the reference never runs more than
-  ``hand_max_lag_rad`` ahead of a blocked finger, and the torque is limited.
+  constant acceleration ``hand_acceleration_rad_s2`` and the integrated position is the
+  reference of a compliant servo (bandwidth ``hand_servo_bandwidth_rad_s``: a finger pressed
+  against an object builds its force gradually, as the SDH's fingers do). Like a
+  current-limited motor, the reference never runs more than ``hand_max_lag_rad`` ahead of a
+  blocked finger, and the torque is limited.
 - **Sensors.** Joint and tactile readings with optional Gaussian noise and a latency of whole
   control periods; stereo frames at ``camera_rate_hz`` (a new frame at most that often).
 
@@ -49,6 +51,7 @@ class SimConfig:
 
     pid_half_decay_s: float = 0.016
     servo_bandwidth_rad_s: float = 320.0
+    hand_servo_bandwidth_rad_s: float = 40.0  # compliant fingers: pressure is controllable
     hand_acceleration_rad_s2: float = 6.0
     hand_max_velocity_rad_s: float = 1.2
     hand_max_lag_rad: float = 0.12
@@ -102,6 +105,7 @@ class SimRobot:
         self.world.set_robot_q(self.data, q0)
         mujoco.mj_forward(self.model, self.data)
         self._set_servo_gains()
+        self._index_actuators()
         self._arm_ref = q0[:7].copy()  # the last accepted arm reference
         self._arm_filtered = q0[:7].copy()  # the on-board smoothing's state
         self._hand_vref = np.zeros(7)  # the last accepted hand velocity reference
@@ -129,20 +133,26 @@ class SimRobot:
         m, d = self.model, self.data
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
-        w = self.config.servo_bandwidth_rad_s
         for k, acts in enumerate(self.world.actuators):
+            w = (self.config.servo_bandwidth_rad_s if k < rm.ARM_DOF
+                 else self.config.hand_servo_bandwidth_rad_s)
             for a, dof in zip(acts, self.world.joint_dof[k], strict=True):
                 inertia = M[dof, dof]
                 kp, kv = inertia * w * w, 2.0 * inertia * w
                 m.actuator_gainprm[a, 0] = kp
                 m.actuator_biasprm[a, :3] = (0.0, -kp, -kv)
 
+    def _index_actuators(self) -> None:
+        acts = self.world.actuators
+        self._arm_act = np.array([acts[k][0] for k in range(7)])
+        self._hand_act = np.array([a for k in range(7, 14) for a in acts[k]])
+        self._hand_act_joint = np.array([k - 7 for k in range(7, 14) for _ in acts[k]])
+        self._hand_qpos = np.array([self.world.joint_qpos[k][0] for k in range(7, 14)])
+
     def _apply_ctrl(self) -> None:
-        for k in range(7):
-            self.data.ctrl[self.world.actuators[k][0]] = self._arm_filtered[k]
-        for k in range(7):
-            for a in self.world.actuators[7 + k]:
-                self.data.ctrl[a] = self._hand_pos_ref[k]
+        ctrl = self.data.ctrl
+        ctrl[self._arm_act] = self._arm_filtered
+        ctrl[self._hand_act] = self._hand_pos_ref[self._hand_act_joint]
 
     def _physics_period(self) -> None:
         m, d = self.model, self.data
@@ -150,11 +160,11 @@ class SimRobot:
         decay = 0.5 ** (dt / self.config.pid_half_decay_s)
         amax = self.config.hand_acceleration_rad_s2 * dt
         lo, hi = self.limits[7:, 0], self.limits[7:, 1]
+        lag = self.config.hand_max_lag_rad
         for _ in range(self._substeps):
             self._arm_filtered = self._arm_ref + (self._arm_filtered - self._arm_ref) * decay
             self._hand_v += np.clip(self._hand_vref - self._hand_v, -amax, amax)
-            q_hand = self.world.robot_q(d)[7:]
-            lag = self.config.hand_max_lag_rad
+            q_hand = d.qpos[self._hand_qpos]
             self._hand_pos_ref = np.clip(self._hand_pos_ref + self._hand_v * dt,
                                          np.maximum(lo, q_hand - lag),
                                          np.minimum(hi, q_hand + lag))
