@@ -161,20 +161,25 @@ class InternalModel:
         self._robot_geoms = robot_geoms
         self._robot_geom_set = set(robot_geoms)
 
-    def collision_pairs(self, exclude_objects: tuple[str, ...] = ()) -> list[tuple[int, int]]:
+    def collision_pairs(self, exclude_objects: tuple[str, ...] = (),
+                        held_support: str | None = None) -> list[tuple[int, int]]:
         """Geom pairs counted by the collision cost, given the current belief.
 
         ``exclude_objects``: objects whose pairs with the robot are left out (e.g. the object a
         reach is meant to touch at its end). The held object's pairs with the robot are never
-        counted; its pairs with the table and the other objects are.
+        counted; its pairs with the table and the other objects are, except its pair with
+        ``held_support`` (``"table"`` or an object id): what a place sets it down on.
         """
         pairs = list(self._robot_pairs)
         held = self._held[0] if self._held else None
+        table = self.geom_id("table")
         for o in self.objects:
             g = self._object_geom[o.id]
             if o.id == held:
-                pairs.append((g, self.geom_id("table")))
-                pairs += [(g, self._object_geom[p.id]) for p in self.objects if p.id != held]
+                if held_support != "table":
+                    pairs.append((g, table))
+                pairs += [(g, self._object_geom[p.id]) for p in self.objects
+                          if p.id != held and p.id != held_support]
                 continue
             if o.id in exclude_objects:
                 continue

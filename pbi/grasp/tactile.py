@@ -1,0 +1,214 @@
+"""Tactile-feedback grasping and releasing by iterating Eq. 8 (the paper's Section IV-C).
+
+Closing. From the pre-grasp posture, the tactile task variable TAC of the three fingertip
+arrays is conditioned on a non-zero target y* (the paper: (0.2, 0.2, 0.2); pbi's tactile unit:
+y_i = (sum of the array's cells in MPa)^0.7, so y = 0.2 is a normal force of about 1.8 N on a
+fingertip). TAC's Jacobian rows are the pad normals (moving a pad along its normal raises its
+pressure), so each Eq. 8 step moves the fingers toward the object until the readings reach y*;
+a finger that has reached its target holds, one that overshoots backs off. The arm and the
+knuckle are held by joint-vector tasks, VEL damps, LIM keeps the fingers off their limits and
+COL keeps them off everything but the object being grasped.
+
+Releasing. TAC of all six arrays is conditioned on 0 (the hand opens until no array reports
+pressure; the target sits a little below 0, since a reading cannot go negative and a target of
+exactly 0 would only be approached asymptotically while the pads still touch), then COL over the fingers and the released object is conditioned on 0 with the
+3 cm margin (the hand opens further until the fingers clear the object by the margin).
+
+Both loops run against the robot interface (tactile readings, joint readings) at 100 Hz with
+hand velocity commands at 10 Hz, on the measured state (``state="measured"`` of the runner).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.eq8 import ControlParameters
+from pbi.control.runner import Controller, RunLog, run_controller
+from pbi.control.tasks import (
+    ARM_JOINT_INDICES,
+    COLLISION_MARGIN_M,
+    CollisionCost,
+    JointLimitCost,
+    JointVector,
+    Tactile,
+)
+from pbi.robot.interface import CONTROL_PERIOD_S, Robot
+from pbi.world import robot_model as rm
+
+log = logging.getLogger(__name__)
+
+KNUCKLE = (rm.JOINTS.index("knuckle"),)
+FINGER_JOINTS = tuple(range(rm.ARM_DOF + 1, rm.DOF))
+
+
+@dataclass(frozen=True)
+class TactileParameters:
+    """Targets, precisions and timeouts of closing and opening (defaults: pbi's tuning)."""
+
+    tip_target: tuple[float, float, float] = (0.2, 0.2, 0.2)  # y units, fingertips f1, f2, f3
+    reached_fraction: float = 0.9  # a tip has reached its target at this fraction of it
+    settle_s: float = 0.3  # all tips must stay reached this long
+    close_timeout_s: float = 4.0
+    contact_threshold: float = 0.02  # a tip reading above this is in contact
+    rho_tac: float = 4e3
+    rho_arm: float = 1e7
+    rho_knuckle: float = 1e6
+    nu_vel: float = 30.0
+    rho_col: float = 1e8
+    rho_lim: float = 1e6
+    release_rho_tac: float = 4e4
+    release_tac_target: float = -0.05  # just below 0: y cannot go negative, so the pads leave
+    release_rho_col: float = 1e7
+    release_margin_m: float = COLLISION_MARGIN_M
+    release_timeout_s: float = 3.0
+    params: ControlParameters = field(default_factory=ControlParameters)
+
+
+@dataclass(frozen=True)
+class TactileTrace:
+    """Tactile scalars over a loop: ``time_s`` (N,), ``scalars`` (N, 6), and the run log."""
+
+    time_s: np.ndarray
+    scalars: np.ndarray
+    log: RunLog
+
+    @property
+    def fingertips(self) -> np.ndarray:
+        """(N, 3) the three fingertip signals (the paper's Fig. 5)."""
+        return self.scalars[:, list(rm.FINGERTIPS)]
+
+
+@dataclass(frozen=True)
+class CloseResult:
+    reached: bool  # every fingertip at its target
+    contact: int  # number of fingertips in contact at the end
+    trace: TactileTrace
+    reason: str  # "reached", "no_contact", "timeout"
+
+
+@dataclass(frozen=True)
+class OpenResult:
+    released: bool  # no pressure on any array
+    clear: bool  # the fingers clear the object by the margin
+    clearance_m: float
+    trace: TactileTrace
+
+
+def _hold_tasks(model: InternalModel, p: TactileParameters) -> list:
+    q = model.q
+    return [
+        JointVector(ARM_JOINT_INDICES, p.rho_arm, q[list(ARM_JOINT_INDICES)], name="arm"),
+        JointVector(KNUCKLE, p.rho_knuckle, q[list(KNUCKLE)], name="knuckle"),
+        JointVector(nu=p.nu_vel),
+        JointLimitCost(model.limits, rho=p.rho_lim, indices=FINGER_JOINTS),
+    ]
+
+
+class _Recorder:
+    """Reads the tactile scalars after every period (for the trace and the stop test)."""
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.t: list[float] = []
+        self.y: list[np.ndarray] = []
+
+    def __call__(self) -> np.ndarray:
+        r = self.robot.read_tactile()
+        self.t.append(r.time_s)
+        self.y.append(r.scalars)
+        return r.scalars
+
+    def trace(self, log: RunLog) -> TactileTrace:
+        return TactileTrace(np.array(self.t), np.array(self.y).reshape(-1, 6), log)
+
+
+def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
+               params: TactileParameters | None = None) -> CloseResult:
+    """Close the hand on ``object_id`` (excluded from COL) until the fingertips reach y*."""
+    p = params or TactileParameters()
+    model.set_q(robot.read_joints().q)
+    tac = Tactile(rm.FINGERTIPS, p.rho_tac, np.asarray(p.tip_target, float))
+    exclude = (object_id,) if object_id else ()
+    col = CollisionCost(model.collision_pairs(exclude_objects=exclude), COLLISION_MARGIN_M,
+                        rho=p.rho_col)
+    ctl = Controller(model, [tac, col, *_hold_tasks(model, p)], p.params)
+    rec = _Recorder(robot)
+    target = np.asarray(p.tip_target, float)
+    need = int(round(p.settle_s / CONTROL_PERIOD_S))
+    streak = [0]
+
+    def done(c: Controller, k: int) -> bool:
+        tips = rec()[list(rm.FINGERTIPS)]
+        streak[0] = streak[0] + 1 if np.all(tips >= p.reached_fraction * target) else 0
+        return streak[0] >= need
+
+    log = run_controller(robot, ctl, int(round(p.close_timeout_s / CONTROL_PERIOD_S)),
+                         until=done, state="measured")
+    trace = rec.trace(log)
+    tips = trace.fingertips[-1]
+    contact = int(np.sum(tips > p.contact_threshold))
+    if log.stop != "max_steps":
+        return CloseResult(True, contact, trace, "reached")
+    return CloseResult(False, contact, trace, "no_contact" if contact == 0 else "timeout")
+
+
+def open_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
+              params: TactileParameters | None = None) -> OpenResult:
+    """Release: TAC -> 0 until no pressure, then COL -> 0 until the fingers clear the object."""
+    p = params or TactileParameters()
+    model.set_q(robot.read_joints().q)
+    tac = Tactile(None, p.release_rho_tac, np.full(len(rm.SEGMENTS), p.release_tac_target))
+    ctl = Controller(model, [tac, *_hold_tasks(model, p)], p.params)
+    rec = _Recorder(robot)
+    half = int(round(p.release_timeout_s / 2 / CONTROL_PERIOD_S))
+    quiet = [0]
+
+    def no_pressure(c: Controller, k: int) -> bool:
+        quiet[0] = quiet[0] + 1 if np.all(rec() <= 1e-6) else 0
+        return quiet[0] >= 5
+
+    log1 = run_controller(robot, ctl, half, until=no_pressure, state="measured")
+    released = log1.stop != "max_steps"
+    log.debug("release: pressure %s after %d periods", "gone" if released else "remains",
+              len(log1.time_s))
+    # then open further: COL over the hand and the object, with the margin
+    model.set_q(robot.read_joints().q)
+    pairs = _finger_object_pairs(model, object_id)
+    clearance = model.min_distance(pairs) if pairs else np.inf
+    clear = clearance >= p.release_margin_m
+    logs = [log1]
+    if pairs and not clear:
+        col = CollisionCost(pairs, p.release_margin_m + 0.003, rho=p.release_rho_col)
+        ctl2 = Controller(model, [col, *_hold_tasks(model, p)], p.params)
+
+        def cleared(c: Controller, k: int) -> bool:
+            rec()
+            return c.model.min_distance(pairs) >= p.release_margin_m
+
+        logs.append(run_controller(robot, ctl2, half, until=cleared, state="measured"))
+        model.set_q(robot.read_joints().q)
+        clearance = model.min_distance(pairs)
+        clear = clearance >= p.release_margin_m
+    trace = rec.trace(_concat(logs))
+    released = released and bool(np.all(trace.scalars[-1] <= 1e-6))
+    return OpenResult(released, bool(clear), float(clearance), trace)
+
+
+def _finger_object_pairs(model: InternalModel, object_id: str | None) -> list[tuple[int, int]]:
+    if not object_id:
+        return []
+    g = model.object_geom(object_id)
+    hand = [model.geom_id(f"{seg}_geom") for seg in rm.SEGMENTS] + [model.geom_id("palm_geom")]
+    return [(h, g) for h in hand]
+
+
+def _concat(logs: list[RunLog]) -> RunLog:
+    if len(logs) == 1:
+        return logs[0]
+    cat = lambda name: np.concatenate([getattr(g, name) for g in logs])  # noqa: E731
+    return RunLog(cat("time_s"), cat("q_ref"), cat("q"), cat("step_ms"), cat("clearance_m"),
+                  cat("missed"), logs[-1].stop)
