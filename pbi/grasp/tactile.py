@@ -6,7 +6,8 @@ y_i = (sum of the array's cells in MPa)^0.7, so y = 0.2 is a normal force of abo
 fingertip). TAC's Jacobian rows are the pad normals (moving a pad along its normal raises its
 pressure), so each Eq. 8 step moves the fingers toward the object until the readings reach y*;
 a finger that has reached its target holds, one that overshoots backs off. The arm and the
-knuckle are held by joint-vector tasks, VEL damps, LIM keeps the fingers off their limits and
+knuckle are held by joint-vector tasks, the distal segments keep their pitch in the hand (so
+the pads meet the object's side parallel to it), VEL damps, LIM keeps the fingers off their limits and
 COL keeps them off everything but the object being grasped.
 
 Releasing. TAC of all six arrays is conditioned on 0 (the hand opens until no array reports
@@ -32,6 +33,7 @@ from pbi.control.tasks import (
     ARM_JOINT_INDICES,
     COLLISION_MARGIN_M,
     CollisionCost,
+    DistalPitch,
     JointLimitCost,
     JointVector,
     Tactile,
@@ -57,6 +59,7 @@ class TactileParameters:
     rho_tac: float = 4e3
     rho_arm: float = 1e7
     rho_knuckle: float = 1e6
+    rho_distal_pitch: float = 1e5  # distal pads keep their orientation while closing
     nu_vel: float = 30.0
     rho_col: float = 1e8
     rho_lim: float = 1e6
@@ -135,7 +138,9 @@ def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
     exclude = (object_id,) if object_id else ()
     col = CollisionCost(model.collision_pairs(exclude_objects=exclude), COLLISION_MARGIN_M,
                         rho=p.rho_col)
-    ctl = Controller(model, [tac, col, *_hold_tasks(model, p)], p.params)
+    pitch = DistalPitch(rho=p.rho_distal_pitch)
+    pitch.set_target(pitch.evaluate(model)[0])
+    ctl = Controller(model, [tac, col, pitch, *_hold_tasks(model, p)], p.params)
     rec = _Recorder(robot)
     target = np.asarray(p.tip_target, float)
     need = int(round(p.settle_s / CONTROL_PERIOD_S))

@@ -29,3 +29,24 @@ class JointVector(TaskVariable):
 
     def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
         return model.q[self.indices].copy(), self._J
+
+
+class DistalPitch(TaskVariable):
+    """phi_f = q_prox(f) + q_dist(f) for each finger: the distal segment's pitch in the hand.
+
+    Held constant while the hand closes, the distal pads keep their orientation: they approach
+    an object's side parallel to it instead of rolling onto their tips.
+    """
+
+    def __init__(self, fingers=rm.FINGERS, rho: float = 0.0, target=None):
+        self.fingers = tuple(fingers)
+        self.dim = len(self.fingers)
+        super().__init__(rho, target, 0.0, None)
+        self.name = "distal_pitch"
+        self._J = np.zeros((self.dim, rm.DOF))
+        for k, f in enumerate(self.fingers):
+            self._J[k, rm.JOINTS.index(f"{f}_prox")] = 1.0
+            self._J[k, rm.JOINTS.index(f"{f}_dist")] = 1.0
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        return self._J @ model.q, self._J
