@@ -14,6 +14,7 @@ import sys
 
 BENCHMARKS: dict[str, str] = {
     "control": "pbi.bench.control",
+    "aico": "pbi.bench.aico",
 }
 
 

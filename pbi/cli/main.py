@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "pbi.cli.demo",
     "pbi.cli.world",
     "pbi.cli.control",
+    "pbi.cli.motion",
     "pbi.cli.bench",
 ]
 

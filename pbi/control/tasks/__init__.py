@@ -9,6 +9,7 @@ from pbi.control.tasks.collision import COLLISION_MARGIN_M, CollisionCost
 from pbi.control.tasks.joints import ARM_JOINT_INDICES, HAND_JOINT_INDICES, JointVector
 from pbi.control.tasks.limits import LIMIT_MARGIN_RAD, JointLimitCost
 from pbi.control.tasks.position import (
+    AxisDistance,
     EndEffectorPosition,
     FingertipPosition,
     HeldObjectPosition,
@@ -19,7 +20,7 @@ from pbi.control.tasks.tactile import TACTILE_GAIN_PER_M, Tactile
 
 __all__ = [
     "ARM_JOINT_INDICES", "COLLISION_MARGIN_M", "HAND_JOINT_INDICES", "LIMIT_MARGIN_RAD",
-    "TACTILE_GAIN_PER_M", "AxisAlignment", "CollisionCost", "EndEffectorPosition",
+    "TACTILE_GAIN_PER_M", "AxisAlignment", "AxisDistance", "CollisionCost", "EndEffectorPosition",
     "FingerAlignment", "FingertipPosition", "HeldObjectPosition", "JointLimitCost",
     "JointVector", "ObjectRelativePosition", "PointPosition", "TaskVariable", "Tactile", "up1",
     "up2",

@@ -4,7 +4,8 @@ For a point p(q) fixed to a robot body (a site), phi = p (world frame, m) and J 
 (3, 14) point Jacobian. Relative to an object o at rest with position p_o and rotation R_o,
 phi = R_o^T (p - p_o) (the point in the object's frame; with ``in_object_frame=False`` the world
 axes, phi = p - p_o) and J = R_o^T J_p. A held object moves with the palm: its centre's
-Jacobian is the palm's point Jacobian at that centre.
+Jacobian is the palm's point Jacobian at that centre. :class:`AxisDistance` is a point's
+horizontal distance from an upright object's axis and its height above the object's centre.
 """
 
 from __future__ import annotations
@@ -102,3 +103,31 @@ class HeldObjectPosition(TaskVariable):
         if model.held_object != self.object_id:
             return p, np.zeros((3, model.nq))
         return p, model.point_jacobian(model.palm_body, p)
+
+
+class AxisDistance(TaskVariable):
+    """phi = (horizontal distance of a robot site from an upright object's axis, the site's
+    height above the object's centre) (2,).
+
+    With u the unit horizontal vector from the axis to the site, J = (u^T J_p[x, y]; J_p[z]).
+    Used by the pre-grasp: fingertips at the object's radius plus a clearance, at mid-height.
+    """
+
+    dim = 2
+
+    def __init__(self, site: str, object_id: str, rho: float = 0.0, target=None):
+        super().__init__(rho, target, 0.0, None)
+        self.site = site
+        self.object_id = object_id
+        self._point = PointPosition(site)
+        self.name = f"around({site}|{object_id})"
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        p, J = self._point.evaluate(model)
+        c, _ = model.object_pose(self.object_id)
+        v = p[:2] - c[:2]
+        d = float(np.hypot(v[0], v[1]))
+        out = np.empty((2, model.nq))
+        out[0] = (v / d) @ J[:2] if d > 1e-9 else 0.0
+        out[1] = J[2]
+        return np.array([d, p[2] - c[2]]), out

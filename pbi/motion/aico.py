@@ -1,0 +1,446 @@
+"""AICO: approximate inference control (Toussaint, ICML 2009) over t = 0..T.
+
+The same model as Eq. 8 (:mod:`pbi.control.eq8`): x_t = A x_{t-1} + noise of covariance
+W = Q + B H^-1 B^T, and at every slice t a task message (r_t, R_t) from linearising the
+conditioned task variables at the current estimate xhat_t. With
+Shat = (S_{t-1}^-1 + R_{t-1})^-1 and Vhat = (V_{t+1}^-1 + R_{t+1})^-1 the messages are
+
+    forward   s_t = A Shat (S_{t-1}^-1 s_{t-1} + r_{t-1}),      S_t = W + A Shat A^T
+    backward  v_t = A^-1 Vhat (V_{t+1}^-1 v_{t+1} + r_{t+1}),   V_t = A^-1 (W + Vhat) A^-T
+    belief    b_t = (S_t^-1 + V_t^-1 + R_t)^-1 (S_t^-1 s_t + V_t^-1 v_t + r_t)
+
+Both messages are kept in information form (precision P and P times the mean), because
+V_T^-1 = 0 and R_t is usually singular. With P = S_{t-1}^-1 + R_{t-1}, p = S_{t-1}^-1 s_{t-1}
++ r_{t-1} and P' = A^-T P A^-1, p' = A^-T p, the forward update is, by the Woodbury identity
+(valid for singular P'), with K = W^-1 + P':
+
+    S_t^-1 = P' - P' K^-1 P',      S_t^-1 s_t = p' - P' K^-1 p',
+
+and the backward update, with P = V_{t+1}^-1 + R_{t+1}, p = V_{t+1}^-1 v_{t+1} + r_{t+1} and
+K = W^-1 + P (W acts in the space of x_{t+1}, where P lives):
+
+    V_t^-1 = A^T (P - P K^-1 P) A,      V_t^-1 v_t = A^T (p - P K^-1 p).
+
+The start is
+s_0 = x_0 with S_0^-1 = 1e12 I (a very precise start); slice 0 is never moved.
+
+Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: update its
+message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
+tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
+|b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
+angles moved less than ``relinearise_rad`` since (exact for linear task maps). In the first
+sweep there are no backward messages yet: with a warm start its forward pass only passes the
+messages on (linearised at the warm start); without one it starts every slice at the forward
+message's mean (the greedy Eq. 8 rollout).
+
+A sweep's result is its beliefs b_{0:T}; the next sweep starts with xhat = b.
+
+Damping (Levenberg-Marquardt style). Each slice's task message carries an extra factor
+N(x_t | xref_t, lambda^-1 I) toward the beliefs xref of the last accepted sweep. After a sweep
+the cost
+
+    C = sum_t sum_i [rho_i |y*_i - phi_i(q_t)|^2 + nu_i |ydot*_i - J_i qdot_t|^2]
+        + sum_{t>=1} (x_t - A x_{t-1})^T W^-1 (x_t - A x_{t-1})
+
+of the new beliefs (their joint path, velocities by differences, see :meth:`Aico.consistent`)
+is compared with the last accepted one: if it rose, the sweep is rejected
+(beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
+it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
+rejection). It stops when an accepted sweep changed the joint angles by less than
+``tolerance`` (max over t of |dq_t|_inf, rad), after ``max_sweeps``, or when lambda exceeds
+``max_damping``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import lapack
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.eq8 import BackwardMessage, PhaseSpace
+from pbi.control.tasks.base import TaskVariable
+
+log = logging.getLogger(__name__)
+
+START_PRECISION = 1e12
+
+
+@dataclass
+class ScheduledTask:
+    """A task variable with its precisions per time slice: ``rho`` (T+1,), ``nu`` (T+1,).
+
+    ``live`` tasks (COL, LIM) are evaluated at the current state again when the trajectory is
+    executed; the others' messages along the plan are folded into the feedback law.
+    """
+
+    task: TaskVariable
+    rho: np.ndarray
+    nu: np.ndarray
+    live: bool = False
+
+    def active(self, t: int) -> bool:
+        return self.rho[t] > 0.0 or self.nu[t] > 0.0
+
+
+@dataclass
+class Problem:
+    """A trajectory problem: start state x0 (2n,), horizon T, scheduled tasks, the model."""
+
+    model: InternalModel
+    x0: np.ndarray
+    T: int
+    tasks: list[ScheduledTask]
+    phase: PhaseSpace
+    name: str = "problem"
+    #: for reports: what the problem is about (object ids, targets)
+    info: dict = field(default_factory=dict)
+
+    def schedule(self, task: TaskVariable, rho=0.0, nu=0.0, live: bool = False) -> ScheduledTask:
+        """Add ``task`` with precisions per slice (scalars or arrays of T+1)."""
+        st = ScheduledTask(task, _profile(rho, self.T), _profile(nu, self.T), live)
+        self.tasks.append(st)
+        return st
+
+
+def _profile(value, T: int) -> np.ndarray:
+    arr = np.asarray(value, float)
+    if arr.ndim == 0:
+        return np.full(T + 1, float(arr))
+    if arr.shape != (T + 1,):
+        raise ValueError(f"precision profile: expected {T + 1} values, got {arr.shape}")
+    return arr.copy()
+
+
+def final_only(value: float, T: int, last: int = 1) -> np.ndarray:
+    """A precision profile that is ``value`` on the last ``last`` slices and 0 before."""
+    p = np.zeros(T + 1)
+    p[T + 1 - last:] = value
+    return p
+
+
+@dataclass(frozen=True)
+class AicoParameters:
+    alpha: float = 0.5
+    repeat_threshold: float = 0.05
+    max_repeats: int = 2
+    relinearise_rad: float = 1e-4
+    tolerance: float = 1e-3
+    max_sweeps: int = 30
+    damping: float = 0.0
+    min_damping: float = 1e3
+    max_damping: float = 1e13
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One sweep: the cost of its trajectory (task and control parts), wall time since the
+    solve started, whether it was accepted, the damping it ran with, and the largest change of
+    a joint angle it made (rad)."""
+
+    index: int
+    cost: float
+    task_cost: float
+    control_cost: float
+    wall_s: float
+    accepted: bool
+    damping: float
+    change: float
+
+
+@dataclass(frozen=True)
+class AicoResult:
+    """Beliefs ``b`` (T+1, 2n); the estimate ``xhat`` (T+1, 2n) they converged to; backward
+    messages in information form ``V_inv`` (T+1, 2n, 2n), ``V_inv_v`` (T+1, 2n); the planned
+    task messages of the non-live tasks ``R_plan`` (T+1, 2n, 2n), ``r_plan`` (T+1, 2n); sweeps;
+    and why it stopped."""
+
+    b: np.ndarray
+    xhat: np.ndarray
+    V_inv: np.ndarray
+    V_inv_v: np.ndarray
+    R_plan: np.ndarray
+    r_plan: np.ndarray
+    sweeps: tuple[Sweep, ...]
+    stop_reason: str
+    converged: bool
+    wall_s: float
+
+    @property
+    def cost(self) -> float:
+        accepted = [s for s in self.sweeps if s.accepted]
+        return accepted[-1].cost if accepted else float("nan")
+
+    def v(self, t: int) -> np.ndarray:
+        """The backward message's mean at t (undefined at T, where V_T^-1 = 0)."""
+        return np.linalg.solve(self.V_inv[t], self.V_inv_v[t])
+
+    def feedback(self, t: int) -> BackwardMessage:
+        """The message Eq. 8 uses at step t of execution: the backward message combined with
+        the planned task message of slice t (its non-live tasks)."""
+        return BackwardMessage(self.V_inv[t] + self.R_plan[t], self.V_inv_v[t] + self.r_plan[t])
+
+
+class _Linearisation:
+    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at."""
+
+    __slots__ = ("q", "items")
+
+    def __init__(self, q: np.ndarray, items: list):
+        self.q = q
+        self.items = items
+
+
+def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
+    c, info = lapack.dpotrf(K, lower=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    x, _ = lapack.dpotrs(c, B, lower=1)
+    return x
+
+
+class Aico:
+    """The solver's state for one problem; :func:`solve` runs it."""
+
+    def __init__(self, problem: Problem, params: AicoParameters | None = None,
+                 init: np.ndarray | None = None):
+        self.p = params or AicoParameters()
+        self.prob = problem
+        ph = problem.phase
+        self.n2 = 2 * ph.n
+        self.n = ph.n
+        T = problem.T
+        self.A, self.A_inv = ph.A, ph.A_inv
+        self.W_inv = ph.S_inv
+        self.W_inv_diag_idx = np.arange(self.n2)
+        self.Sinv = np.zeros((T + 1, self.n2, self.n2))
+        self.Sinv_s = np.zeros((T + 1, self.n2))
+        self.Vinv = np.zeros((T + 1, self.n2, self.n2))
+        self.Vinv_v = np.zeros((T + 1, self.n2))
+        self.R = np.zeros((T + 1, self.n2, self.n2))
+        self.r = np.zeros((T + 1, self.n2))
+        if init is None:
+            self.b = np.repeat(problem.x0[None, :], T + 1, axis=0)
+        else:
+            self.b = np.array(init, float)
+            if self.b.shape != (T + 1, self.n2):
+                raise ValueError(f"init: expected shape {(T + 1, self.n2)}, got {self.b.shape}")
+            self.b[0] = problem.x0
+        self.warm = init is not None
+        self.xhat = self.b.copy()
+        self.xref = self.xhat.copy()
+        self.lin: list[_Linearisation | None] = [None] * (T + 1)
+        self.damping = self.p.damping
+        self.Sinv[0] = START_PRECISION * np.eye(self.n2)
+        self.Sinv_s[0] = START_PRECISION * problem.x0
+
+    # ---------------------------------------------------------------- tasks
+    def linearise(self, t: int) -> _Linearisation:
+        """(phi, J) of the tasks active at t, at xhat_t (cached while xhat_t is unchanged)."""
+        q = self.xhat[t, :self.n]
+        lin = self.lin[t]
+        if lin is not None and np.abs(lin.q - q).max() <= self.p.relinearise_rad:
+            return lin
+        model = self.prob.model
+        model.set_q(q)
+        items = []
+        for k, st in enumerate(self.prob.tasks):
+            if st.active(t):
+                phi, J = st.task.evaluate(model)
+                items.append((k, phi, J))
+        lin = _Linearisation(q.copy(), items)
+        self.lin[t] = lin
+        return lin
+
+    def task_message(self, t: int, which: str = "all") -> tuple[np.ndarray, np.ndarray, float]:
+        """(R_t, r_t, task cost at xhat_t) from the cached linearisation.
+
+        ``which``: "all" tasks, or "plan" (the non-live tasks only, for execution).
+        """
+        n = self.n
+        lin = self.linearise(t)
+        q0 = lin.q
+        qd = self.xhat[t, n:]
+        pos_rows, pos_rhs, vel_rows, vel_rhs = [], [], [], []
+        cost = 0.0
+        for k, phi, J in lin.items:
+            st = self.prob.tasks[k]
+            if which == "plan" and st.live:
+                continue
+            task = st.task
+            rho, nu = st.rho[t], st.nu[t]
+            if rho > 0.0:
+                e = task.target - phi
+                cost += rho * float(e @ e)
+                w = np.sqrt(rho)
+                pos_rows.append(w * J)
+                pos_rhs.append(w * (e + J @ q0))
+            if nu > 0.0:
+                ev = task.velocity_target - J @ qd
+                cost += nu * float(ev @ ev)
+                w = np.sqrt(nu)
+                vel_rows.append(w * J)
+                vel_rhs.append(w * task.velocity_target)
+        R = np.zeros((self.n2, self.n2))
+        r = np.zeros(self.n2)
+        if pos_rows:
+            Jq = np.concatenate(pos_rows)
+            R[:n, :n] = Jq.T @ Jq
+            r[:n] = Jq.T @ np.concatenate(pos_rhs)
+        if vel_rows:
+            Jv = np.concatenate(vel_rows)
+            R[n:, n:] = Jv.T @ Jv
+            r[n:] = Jv.T @ np.concatenate(vel_rhs)
+        return R, r, cost
+
+    def _set_message(self, t: int) -> None:
+        R, r, _ = self.task_message(t)
+        lam = self.damping
+        if lam > 0.0:
+            R[self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
+            r = r + lam * self.xref[t]
+        self.R[t] = R
+        self.r[t] = r
+
+    # ---------------------------------------------------------------- messages
+    def _forward(self, t: int) -> None:
+        P = self.Sinv[t - 1] + self.R[t - 1]
+        p = self.Sinv_s[t - 1] + self.r[t - 1]
+        Ai = self.A_inv
+        Pp = Ai.T @ P @ Ai
+        pp = Ai.T @ p
+        X = _chol_solve(self.W_inv + Pp, np.column_stack([Pp, pp]))
+        M = Pp - Pp @ X[:, :-1]
+        self.Sinv[t] = 0.5 * (M + M.T)
+        self.Sinv_s[t] = pp - Pp @ X[:, -1]
+
+    def _backward(self, t: int) -> None:
+        P = self.Vinv[t + 1] + self.R[t + 1]
+        p = self.Vinv_v[t + 1] + self.r[t + 1]
+        A = self.A
+        X = _chol_solve(self.W_inv + P, np.column_stack([P, p]))
+        M = P - P @ X[:, :-1]
+        M = A.T @ M @ A
+        self.Vinv[t] = 0.5 * (M + M.T)
+        self.Vinv_v[t] = A.T @ (p - P @ X[:, -1])
+
+    def _belief(self, t: int) -> np.ndarray:
+        M = self.Sinv[t] + self.Vinv[t] + self.R[t]
+        h = self.Sinv_s[t] + self.Vinv_v[t] + self.r[t]
+        return _chol_solve(M, h)
+
+    def _update_slice(self, t: int) -> None:
+        p = self.p
+        for _ in range(max(p.max_repeats, 1)):
+            self._set_message(t)
+            b = self._belief(t)
+            self.b[t] = b
+            step = b - self.xhat[t]
+            self.xhat[t] = self.xhat[t] + p.alpha * step
+            if np.linalg.norm(step) <= p.repeat_threshold:
+                break
+
+    def sweep(self, first: bool) -> None:
+        T = self.prob.T
+        for t in range(1, T + 1):
+            self._forward(t)
+            if first and self.warm:
+                # no backward messages yet: keep the warm start, only pass the messages on
+                self._set_message(t)
+                continue
+            if first:
+                # no backward information yet: start the slice at the forward message's mean
+                self.xhat[t] = _chol_solve(self.Sinv[t].copy(), self.Sinv_s[t])
+            self._update_slice(t)
+        for t in range(T - 1, 0, -1):
+            self._backward(t)
+            self._update_slice(t)
+
+    # ---------------------------------------------------------------- cost
+    def consistent(self, x: np.ndarray) -> np.ndarray:
+        """x with velocities replaced by the joint angles' backward differences (T+1, 2n).
+
+        Beliefs of different slices come from messages of different linearisations; a tiny
+        mismatch between q and qdot costs a lot under W^-1 (precision ~1e9 on it) without
+        being a property of the motion. The cost is measured on this dynamically consistent
+        version of the joint path: its control cost is that of the path's accelerations.
+        """
+        n, tau = self.n, self.prob.phase.params.tau_s
+        out = x.copy()
+        out[1:, n:] = (x[1:, :n] - x[:-1, :n]) / tau
+        out[0, n:] = self.prob.x0[n:]
+        return out
+
+    def costs(self, x: np.ndarray) -> tuple[float, float]:
+        """(task cost, control cost) of trajectory x (T+1, 2n); x's joint angles must equal
+        self.xhat's (the task terms use the linearisations at xhat)."""
+        xc = self.consistent(x)
+        saved = self.xhat[:, self.n:].copy()
+        self.xhat[:, self.n:] = xc[:, self.n:]
+        task = 0.0
+        for t in range(self.prob.T + 1):
+            task += self.task_message(t)[2]
+        self.xhat[:, self.n:] = saved
+        d = xc[1:] - xc[:-1] @ self.A.T
+        control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
+        return task, control
+
+
+def solve(problem: Problem, params: AicoParameters | None = None,
+          init: np.ndarray | None = None) -> AicoResult:
+    """Run AICO sweeps on ``problem`` until convergence (see the module docstring).
+
+    ``init`` (T+1, 2n): an initial trajectory (warm start); without it every slice starts at
+    x0 and the first forward sweep at the forward messages' means.
+    """
+    t0 = time.perf_counter()
+    s = Aico(problem, params, init)
+    p = s.p
+    sweeps: list[Sweep] = []
+    best_cost = np.inf
+    saved = None
+    stop = "max_sweeps"
+    converged = False
+    for k in range(p.max_sweeps):
+        before = s.b.copy()
+        s.xref = before
+        s.sweep(first=(k == 0))
+        # the sweep's result is its beliefs: the next sweep linearises there
+        s.xhat[:] = s.b
+        task_c, control_c = s.costs(s.b)
+        cost = task_c + control_c
+        change = float(np.abs(s.b[:, :s.n] - before[:, :s.n]).max())
+        accepted = bool(cost <= best_cost or k == 0)
+        sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
+                            s.damping, change))
+        log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping %.3g, %s",
+                  k, cost, task_c, control_c, change, s.damping,
+                  "accepted" if accepted else "rejected")
+        if accepted:
+            best_cost = cost
+            saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
+                     s.Sinv_s.copy(), list(s.lin))
+            s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
+            if k > 0 and change < p.tolerance:
+                stop, converged = "converged", True
+                break
+        else:
+            b, Vi, Viv, Si, Sis, lin = saved
+            s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
+            s.xhat[:] = b
+            s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+            s.damping = max(s.damping * 10.0, p.min_damping)
+            if s.damping > p.max_damping:
+                stop = "damping_exhausted"
+                break
+    # the task messages of the final estimate, for the feedback law
+    T = problem.T
+    R_plan = np.zeros_like(s.R)
+    r_plan = np.zeros_like(s.r)
+    for t in range(T + 1):
+        R_plan[t], r_plan[t], _ = s.task_message(t, which="plan")
+    return AicoResult(s.b.copy(), s.xhat.copy(), s.Vinv.copy(), s.Vinv_v.copy(), R_plan, r_plan,
+                      tuple(sweeps), stop, converged, time.perf_counter() - t0)

@@ -1,0 +1,60 @@
+"""Executing an AICO plan with feedback: Eq. 8 with the backward messages at 100 Hz.
+
+At step t = 1..T the controller solves Eq. 8 from its state x_{t-1} with
+
+- the backward message of slice t combined with the planned task message of slice t for the
+  non-live tasks (EFF, alignment, final velocity...), ``AicoResult.feedback(t)``: a Gaussian
+  N(v_t, V_t) over x_t that summarises everything the plan wants from t on;
+- the live tasks (COL and LIM) evaluated at the current state with the precisions the plan gave
+  slice t.
+
+This is a low-gain feedback law around the optimised trajectory: a disturbance is corrected
+with the plan's own precisions rather than replayed at high gain, and collisions and joint
+limits stay active. After T the final slice's message is held for ``settle_steps`` more steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbi.control.runner import Controller, RunLog, run_controller
+from pbi.motion.aico import AicoResult, Problem
+from pbi.robot.interface import Robot
+from pbi.world import robot_model as rm
+
+
+@dataclass(frozen=True)
+class ExecutionResult:
+    """The run, and how closely it followed the plan: the largest and the final joint-space
+    distance between measured q and the planned beliefs' q (rad), and the goal's final error."""
+
+    log: RunLog
+    tracking_max_rad: float
+    tracking_final_rad: float
+    final_error_m: float
+
+
+def execute(robot: Robot, problem: Problem, plan: AicoResult, settle_steps: int = 50
+            ) -> ExecutionResult:
+    """Follow ``plan`` on ``robot`` with Eq. 8 and the plan's backward messages."""
+    T = problem.T
+    live = [st for st in problem.tasks if st.live]
+    ctl = Controller(problem.model, [st.task for st in live], problem.phase.params)
+
+    def set_live(c: Controller, k: int) -> None:
+        t = min(k + 1, T)
+        for st in live:
+            st.task.rho, st.task.nu = st.rho[t], st.nu[t]
+
+    log = run_controller(robot, ctl, T + settle_steps,
+                         backward=lambda k: plan.feedback(min(k + 1, T)),
+                         before_step=set_live)
+    steps = min(len(log.q), T)
+    dev = np.abs(log.q[:steps] - plan.b[1:steps + 1, :rm.DOF]).max(axis=1)
+    problem.model.set_q(robot.read_joints().q)
+    goal = problem.info["goal_task"]
+    err = float(np.linalg.norm(goal.target - goal.evaluate(problem.model)[0]))
+    final_dev = float(np.abs(log.q[-1] - plan.b[T, :rm.DOF]).max())
+    return ExecutionResult(log, float(dev.max()), final_dev, err)

@@ -1,0 +1,56 @@
+"""Planning the paper's motions on the internal model: reach/pre-grasp, then place.
+
+:func:`plan_reach` and :func:`plan_place` build the problem, warm-start it
+(:func:`pbi.motion.problems.initial_trajectory`), run AICO and assess the result; a place
+plan starts where a reach plan ended, with the object grasped in the internal model (the
+fingers closed by ``close_rad`` on each proximal and distal joint, as the tactile grasp would).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.motion.aico import AicoParameters, AicoResult, Problem, solve
+from pbi.motion.problems import (
+    PlanReport,
+    assess,
+    initial_trajectory,
+    place_problem,
+    reach_problem,
+)
+from pbi.world import robot_model as rm
+
+
+@dataclass(frozen=True)
+class Plan:
+    problem: Problem
+    result: AicoResult
+    report: PlanReport
+
+
+def plan_reach(model: InternalModel, q0: np.ndarray, object_id: str, T: int = 400,
+               params: AicoParameters | None = None) -> Plan:
+    prob = reach_problem(model, q0, object_id, T)
+    res = solve(prob, params, init=initial_trajectory(prob))
+    return Plan(prob, res, assess(prob, res))
+
+
+def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
+    """The pre-grasp posture with the fingers' joints closed by ``close_rad``."""
+    q = np.array(q, float)
+    q[rm.ARM_DOF + 1:] += close_rad * np.array([1.0, 0.0, 1.0, 0.0, 1.0, 0.0])
+    return q
+
+
+def plan_place(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
+               T: int = 400, params: AicoParameters | None = None) -> Plan:
+    """Place ``held_id`` (grasped in the model at q0 if it is not held yet) onto ``onto_id``."""
+    if model.held_object != held_id:
+        model.set_q(q0)
+        model.grasp_object(held_id)
+    prob = place_problem(model, q0, held_id, onto_id, T)
+    res = solve(prob, params, init=initial_trajectory(prob))
+    return Plan(prob, res, assess(prob, res))

@@ -1,0 +1,102 @@
+"""Figures of AICO runs: cost against time (the paper's Fig. 4) and postures with their critical
+proximities (Fig. 3).
+
+- :func:`plot_costs`: the cost of every sweep's trajectory against the solver's wall time
+  (accepted sweeps joined by a line, rejected ones as crosses), log scale.
+- :func:`render_posture`: the internal model (robot and believed objects) at a posture, seen
+  by a free camera, with every collision pair closer than ``show_m`` drawn as a line between
+  its witness points (red: inside the margin, orange: within ``show_m``) with dots at the ends.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+
+
+def plot_costs(ax, runs) -> None:
+    """``runs``: (label, AicoResult) pairs drawn into one matplotlib axes."""
+    for label, res in runs:
+        acc = [(s.wall_s, s.cost) for s in res.sweeps if s.accepted]
+        rej = [(s.wall_s, s.cost) for s in res.sweeps if not s.accepted]
+        (line,) = ax.plot(*zip(*acc, strict=True), "o-", ms=3, label=f"{label} (accepted)")
+        if rej:
+            ax.plot(*zip(*rej, strict=True), "x", color=line.get_color(), label="rejected")
+    ax.set_yscale("log")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("cost")
+    ax.legend(fontsize=7)
+
+
+def render_posture(model: InternalModel, q: np.ndarray, pairs, margin_m: float,
+                   show_m: float = 0.05, size=(480, 360), lookat=None) -> np.ndarray:
+    """(H, W, 3) image of the internal model at q with critical proximities marked."""
+    model.set_q(q)
+    w, h = size
+    renderer = mujoco.Renderer(model.model, h, w)
+    try:
+        opt = mujoco.MjvOption()
+        opt.geomgroup[:] = 1  # the believed objects are in group 3
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = lookat if lookat is not None else model.site_pos("hand_centre")
+        cam.distance, cam.azimuth, cam.elevation = 1.1, 150.0, -25.0
+        renderer.update_scene(model.data, camera=cam, scene_option=opt)
+        scn = renderer.scene
+        for p in model.proximities(pairs, show_m, with_jacobians=False):
+            rgba = np.array([1, 0, 0, 1] if p.d < margin_m else [1, 0.6, 0, 1], np.float32)
+            for end in (p.p1, p.p2):
+                _add(scn, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.005, 0, 0]), end, rgba)
+            if np.linalg.norm(p.p2 - p.p1) > 1e-4 and scn.ngeom < scn.maxgeom:
+                g = scn.geoms[scn.ngeom]
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                                    np.eye(3).ravel(), rgba)
+                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, 0.002, p.p1, p.p2)
+                g.emission = 1.0
+                scn.ngeom += 1
+        return renderer.render().copy()
+    finally:
+        renderer.close()
+
+
+def _add(scn, kind, size, pos, rgba) -> None:
+    if scn.ngeom >= scn.maxgeom:
+        return
+    g = scn.geoms[scn.ngeom]
+    mujoco.mjv_initGeom(g, kind, size, np.asarray(pos, float), np.eye(3).ravel(), rgba)
+    g.emission = 1.0
+    scn.ngeom += 1
+
+
+def plan_figure(path, rows) -> Path:
+    """Write the figure: one row per problem — cost against time, start and end postures.
+
+    ``rows``: dicts with ``label``, ``result`` (AicoResult), ``start`` and ``end`` images.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(rows), 3, figsize=(13, 3.6 * len(rows)),
+                             constrained_layout=True, squeeze=False)
+    for ax_row, row in zip(axes, rows, strict=True):
+        plot_costs(ax_row[0], [(row["label"], row["result"])])
+        ax_row[0].set_title(f"{row['label']}: cost of the sweeps")
+        for ax, key in zip(ax_row[1:], ("start", "end"), strict=True):
+            ax.imshow(row[key])
+            ax.set_title(f"{row['label']}: {key} posture (red: closer than the margin)",
+                         fontsize=9)
+            ax.axis("off")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix or '.png'}")
+    fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,269 @@
+"""The paper's trajectory problems, built from task variables: reach/pre-grasp and place.
+
+Both use T = 400 slices of tau = 0.01 s (4 s) and the phase-space model of Eq. 8.
+
+Reach and pre-grasp of object o (radius r, centre c):
+- COL (norm form) over all collision pairs *including* o, margin 0.03 m, all along: the
+  fingers end up wrapped around o at about the margin, the pre-grasp;
+- LIM all along (all joints but the knuckle, whose lower limit is the parallel grip);
+- at the end (the last slice): EFF at c; zero joint velocity; the opposing fingers' pads
+  aligned (f1 and f3 against the thumb f2); the hand axis vertical (UP1 = UP2 = 0, a top
+  grasp); the knuckle at 0 (parallel grip); each fingertip at the object's radius + margin +
+  the finger's half thickness + 3 mm from its axis, at the height of its centre (the fingers
+  wrap it at about 3 cm).
+
+Place of the held object h onto pile top object p (heights h_h, h_p):
+- COL over all pairs with h's pairs against the world (table, other objects), all along, but
+  h against p only during the first 70 % (at the end h stands on p);
+- LIM all along; the hand's joints kept at their posture at the start (the grasp);
+- at the end: h's centre at p's top + h_h/2 + 5 mm above p's axis, h upright (its axis
+  vertical: UP1 = UP2 = 0 on the object's frame), zero joint velocity;
+- h upright with a lower precision all along.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.eq8 import ControlParameters, PhaseSpace, eq8_step
+from pbi.control.tasks import (
+    COLLISION_MARGIN_M,
+    HAND_JOINT_INDICES,
+    AxisDistance,
+    CollisionCost,
+    EndEffectorPosition,
+    FingerAlignment,
+    HeldObjectPosition,
+    JointLimitCost,
+    JointVector,
+    up1,
+    up2,
+)
+from pbi.errors import InputError
+from pbi.motion.aico import Problem, final_only
+from pbi.world import robot_model as rm
+
+HORIZON = 400
+#: joints LIM keeps inside their ranges (all but the knuckle)
+LIMITED_JOINTS = tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)
+PLACE_GAP_M = 0.005
+#: the pre-grasp's fingertips stand this much beyond the margin from the object's surface
+PREGRASP_SLACK_M = 0.003
+
+
+def _check_object(model: InternalModel, object_id: str, what: str) -> None:
+    if object_id not in {o.id for o in model.objects}:
+        known = ", ".join(o.id for o in model.objects) or "none"
+        raise InputError(what, f"unknown object id {object_id!r} (known: {known})")
+
+
+def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int = HORIZON,
+                  params: ControlParameters | None = None,
+                  margin_m: float = COLLISION_MARGIN_M) -> Problem:
+    """Reach and pre-grasp ``object_id`` from rest at q0 (14,)."""
+    _check_object(model, object_id, "--object")
+    phase = PhaseSpace(params)
+    x0 = np.r_[np.asarray(q0, float), np.zeros(rm.DOF)]
+    centre, _ = model.object_pose(object_id)
+    prob = Problem(model, x0, T, [], phase, name=f"reach {object_id}",
+                   info={"object": object_id, "target": centre.tolist()})
+    pairs = model.collision_pairs()
+    prob.schedule(CollisionCost(pairs, margin_m), rho=1e6, live=True)
+    prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
+    eff = prob.schedule(EndEffectorPosition(target=centre), rho=final_only(1e7, T)).task
+    prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6)
+    prob.schedule(JointVector(), nu=final_only(1e5, T))
+    prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
+    prob.schedule(up1(), rho=final_only(1e5, T))
+    prob.schedule(up2(), rho=final_only(1e5, T))
+    prob.schedule(JointVector([rm.ARM_DOF], target=[0.0], name="knuckle"),
+                  rho=final_only(1e4, T))
+    radius = next(o.radius_m for o in model.objects if o.id == object_id)
+    half = rm.RobotParameters().finger_half_thickness_m
+    for f in rm.FINGERS:
+        prob.schedule(AxisDistance(f"{f}_tip", object_id,
+                                   target=(radius + margin_m + half + PREGRASP_SLACK_M, 0.0)),
+                      rho=final_only(1e5, T))
+    return prob
+
+
+def _support_below(model: InternalModel, held_id: str) -> str:
+    """What the held object stands on at the start: the object right below it, or the table."""
+    shapes = {o.id: o for o in model.objects}
+    p, _ = model.object_pose(held_id)
+    bottom = p[2] - shapes[held_id].height_m / 2
+    for o in model.objects:
+        if o.id == held_id:
+            continue
+        q, _ = model.object_pose(o.id)
+        if (np.hypot(*(p[:2] - q[:2])) < 0.9 * (o.radius_m + shapes[held_id].radius_m)
+                and abs(q[2] + o.height_m / 2 - bottom) < 0.01):
+            return o.id
+    return "table"
+
+
+def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
+                  T: int = HORIZON, params: ControlParameters | None = None,
+                  margin_m: float = COLLISION_MARGIN_M) -> Problem:
+    """Place the held object ``held_id`` (the model must hold it) onto ``onto_id``."""
+    _check_object(model, held_id, "held object")
+    _check_object(model, onto_id, "--place-on")
+    if model.held_object != held_id:
+        raise InputError("held object", f"the internal model does not hold {held_id!r}")
+    if onto_id == held_id:
+        raise InputError("--place-on", "cannot place an object onto itself")
+    phase = PhaseSpace(params)
+    q0 = np.asarray(q0, float)
+    x0 = np.r_[q0, np.zeros(rm.DOF)]
+    model.set_q(q0)
+    shapes = {o.id: o for o in model.objects}
+    pile_pos, _ = model.object_pose(onto_id)
+    top = pile_pos[2] + shapes[onto_id].height_m / 2
+    target = np.array([pile_pos[0], pile_pos[1],
+                       top + shapes[held_id].height_m / 2 + PLACE_GAP_M])
+    prob = Problem(model, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
+                   info={"object": held_id, "onto": onto_id, "target": target.tolist()})
+    gh, gp = model.object_geom(held_id), model.object_geom(onto_id)
+    pairs = [p for p in model.collision_pairs() if set(p) != {gh, gp}]
+    prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
+    support = np.zeros(T + 1)
+    support[: int(0.7 * T)] = 1e7
+    prob.schedule(CollisionCost([(gh, gp)], margin_m), rho=support, live=True)
+    prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
+    prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
+                              name="hand"), rho=1e4)
+    goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e7, T)).task
+    prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, support=onto_id,
+                     start_support=_support_below(model, held_id))
+    upright = np.full(T + 1, 1e5)
+    upright[-1] = 1e6
+    prob.schedule(up1(f"object:{held_id}"), rho=upright)
+    prob.schedule(up2(f"object:{held_id}"), rho=upright)
+    prob.schedule(JointVector(), nu=final_only(1e5, T))
+    return prob
+
+
+def _ik(problem: Problem, x: np.ndarray, tasks, steps: int) -> np.ndarray:
+    for _ in range(steps):
+        x = eq8_step(problem.phase, tasks, problem.model, x, linearise_at="prediction")
+    return x
+
+
+def _final_tasks(problem: Problem):
+    T = problem.T
+    final = []
+    for st in problem.tasks:
+        if st.active(T):
+            st.task.rho, st.task.nu = st.rho[T], 0.0
+            final.append(st.task)
+    return final + [JointVector(nu=1e2)]
+
+
+def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
+    """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
+    slice's tasks, COL and LIM included), joined by minimum-jerk joint paths.
+
+    If the problem names an approach height (``info["approach_m"]``), the path first goes to
+    the posture with the end-effector target raised by that height (fraction
+    ``info["approach_at"]`` of the horizon), then descends: a reach comes from above.
+    """
+    T = problem.T
+    final = _final_tasks(problem)
+    x = problem.x0.copy()
+    waypoints = [(0, problem.x0[:rm.DOF])]
+    rise = problem.info.get("approach_m", 0.0)
+    goal_task = problem.info.get("goal_task")
+    if rise > 0 and goal_task is not None:
+        target = goal_task.target.copy()
+        goal_task.target = target + np.array([0.0, 0.0, rise])
+        x = _ik(problem, x, final, steps)
+        goal_task.target = target
+        waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
+    x = _ik(problem, x, final, steps)
+    waypoints.append((T, x[:rm.DOF].copy()))
+    out = np.zeros((T + 1, 2 * rm.DOF))
+    tau = problem.phase.params.tau_s
+    for (t0, q0), (t1, q1) in zip(waypoints, waypoints[1:], strict=False):
+        s = np.linspace(0.0, 1.0, t1 - t0 + 1)
+        blend = s**3 * (10 - 15 * s + 6 * s * s)
+        rate = 30 * s**2 * (1 - s) ** 2 / ((t1 - t0) * tau)
+        out[t0:t1 + 1, :rm.DOF] = q0 + blend[:, None] * (q1 - q0)
+        out[t0:t1 + 1, rm.DOF:] = rate[:, None] * (q1 - q0)
+    return out
+
+
+@dataclass(frozen=True)
+class PlanReport:
+    """How good a solved plan is, measured on the internal model along the beliefs.
+
+    ``final_error_m``: the goal task's position error at T (EFF for a reach, the held object's
+    centre for a place); ``min_clearance_m``: the smallest distance over all collision pairs
+    along the trajectory, excluding the reach's target object, for a place the held object's
+    pairs with its support at the start (while lifting off) and at the end (where it is set
+    down), and during the first quarter the pairs already inside the margin at the start;
+    ``max_tilt_rad``: the held object's largest tilt (place only, else 0);
+    ``converged`` and ``reason``: AICO's convergence and the checks below.
+    """
+
+    converged: bool
+    reason: str
+    final_error_m: float
+    min_clearance_m: float
+    max_tilt_rad: float
+
+
+def assess(problem: Problem, result, tolerance_m: float = 0.01,
+           margin_slack_m: float = 0.005) -> PlanReport:
+    """Check a solved plan: converged, goal reached within ``tolerance_m``, and no pair closer
+    than the margin minus ``margin_slack_m``; otherwise ``converged`` is false with a reason."""
+    model = problem.model
+    T = problem.T
+    b = result.b
+    goal = problem.info["goal_task"]
+    model.set_q(b[T, :rm.DOF])
+    err = float(np.linalg.norm(goal.target - goal.evaluate(model)[0]))
+    held = model.held_object
+    pairs = model.collision_pairs()
+    if "support" in problem.info:
+        gh = model.object_geom(held)
+        start = problem.info["start_support"]
+        gs = model.geom_id("table") if start == "table" else model.object_geom(start)
+        ge = model.object_geom(problem.info["support"])
+        lift, land = int(0.25 * T), int(0.7 * T)
+        steady = [p for p in pairs if set(p) != {gh, gs} and set(p) != {gh, ge}]
+        pairs_at = lambda t: (steady + ([(gh, gs)] if t > lift else [])  # noqa: E731
+                              + ([(gh, ge)] if t < land else []))
+    else:
+        g = model.object_geom(problem.info["object"])
+        steady = [p for p in pairs if g not in p]
+        pairs_at = lambda t: steady  # noqa: E731
+    margin = min(st.task.margin_m for st in problem.tasks if isinstance(st.task, CollisionCost))
+    # pairs already inside the margin at the start (a grasp's fingers near the table) are the
+    # start's, not the plan's: they count once the first quarter of the motion is over
+    model.set_q(b[0, :rm.DOF])
+    start_contacts = {frozenset(model.geom_id(n) for n in p.names)
+                      for p in model.proximities(pairs, margin, with_jacobians=False)}
+    lift = int(0.25 * T)
+    clearance = np.inf
+    tilt = 0.0
+    for t in range(T + 1):
+        model.set_q(b[t, :rm.DOF])
+        now = pairs_at(t)
+        if t <= lift and start_contacts:
+            now = [p for p in now if frozenset(p) not in start_contacts]
+        clearance = min(clearance, model.min_distance(now, 0.2))
+        if held is not None:
+            _, R = model.object_pose(held)
+            tilt = max(tilt, float(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
+    reasons = []
+    if not result.converged:
+        reasons.append(f"AICO stopped: {result.stop_reason}")
+    if err > tolerance_m:
+        reasons.append(f"target not reached: final error {err:.3f} m")
+    if clearance < margin - margin_slack_m:
+        reasons.append(f"margin violated: clearance {clearance:.3f} m < {margin:.3f} m")
+    ok = not reasons
+    return PlanReport(ok, "converged" if ok else "; ".join(reasons), err, float(clearance), tilt)

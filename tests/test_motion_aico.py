@@ -1,0 +1,167 @@
+"""AICO against the direct whole-trajectory least-squares solution, damping, and the paper's
+reach and place problems on the internal model (short horizons where the full one is not
+needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.eq8 import PhaseSpace
+from pbi.control.prior import internal_model_from_scene
+from pbi.control.tasks.base import TaskVariable
+from pbi.errors import InputError
+from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
+from pbi.motion.planner import grasp_posture, plan_place, plan_reach
+from pbi.motion.problems import reach_problem
+from pbi.world import robot_model as rm
+from pbi.world.scene import load_scene
+
+PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
+n = rm.DOF
+
+
+class LinearMap(TaskVariable):
+    """phi = C q + d: a task variable with a linear map."""
+
+    def __init__(self, C, d, **kw):
+        self.dim = C.shape[0]
+        self.C, self.d = C, d
+        super().__init__(**kw)
+
+    def evaluate(self, model):
+        return self.C @ model.q + self.d, self.C
+
+
+def direct_solution(prob: Problem) -> np.ndarray:
+    """Minimise the whole-trajectory objective (start, transitions, tasks) by least squares."""
+    T, ph = prob.T, prob.phase
+    N = (T + 1) * 2 * n
+    rows, rhs = [], []
+
+    def block(t):
+        return slice(t * 2 * n, (t + 1) * 2 * n)
+
+    Z = np.zeros((2 * n, N))
+    Z[:, block(0)] = np.sqrt(START_PRECISION) * np.eye(2 * n)
+    rows.append(Z)
+    rhs.append(np.sqrt(START_PRECISION) * prob.x0)
+    Lw = np.linalg.cholesky(np.linalg.inv(ph.S)).T
+    for t in range(1, T + 1):
+        Z = np.zeros((2 * n, N))
+        Z[:, block(t)] = Lw
+        Z[:, block(t - 1)] = -Lw @ ph.A
+        rows.append(Z)
+        rhs.append(np.zeros(2 * n))
+    for st in prob.tasks:
+        C = st.task.C
+        for t in range(T + 1):
+            if st.rho[t] > 0:
+                Z = np.zeros((C.shape[0], N))
+                Z[:, t * 2 * n:t * 2 * n + n] = np.sqrt(st.rho[t]) * C
+                rows.append(Z)
+                rhs.append(np.sqrt(st.rho[t]) * (st.task.target - st.task.d))
+            if st.nu[t] > 0:
+                Z = np.zeros((C.shape[0], N))
+                Z[:, t * 2 * n + n:(t + 1) * 2 * n] = np.sqrt(st.nu[t]) * C
+                rows.append(Z)
+                rhs.append(np.sqrt(st.nu[t]) * st.task.velocity_target)
+    M, y = np.vstack(rows), np.concatenate(rhs)
+    return np.linalg.solve(M.T @ M, M.T @ y).reshape(T + 1, 2 * n)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_linear_task_maps_equal_the_direct_solution(seed):
+    rng = np.random.default_rng(seed)
+    T = 25
+    x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
+    prob = Problem(InternalModel([]), x0, T, [], PhaseSpace())
+    prob.schedule(LinearMap(rng.normal(size=(3, n)), rng.normal(size=3),
+                            target=rng.normal(size=3)),
+                  rho=final_only(1e5, T), nu=final_only(1e3, T))
+    sparse = rng.uniform(0, 10, T + 1) * (rng.uniform(size=T + 1) > 0.5)
+    prob.schedule(LinearMap(rng.normal(size=(5, n)), np.zeros(5),
+                            target=rng.normal(size=5) * 0.1,
+                            velocity_target=rng.normal(size=5) * 0.05), rho=sparse, nu=1.0)
+    res = solve(prob, AicoParameters(tolerance=1e-9, max_sweeps=10))
+    assert res.converged
+    exact = direct_solution(prob)
+    assert np.abs(res.b - exact).max() < 1e-6
+    # the backward messages are those of the exact solution too: b_T's message is empty and
+    # b_t = (S^-1 + V^-1 + R)^-1 (...) reproduces the direct solution at every slice
+    assert not res.V_inv[T].any()
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene(PAPER)
+
+
+@pytest.fixture(scope="module")
+def reach_plan(scene):
+    model = internal_model_from_scene(scene)
+    return plan_reach(model, rm.HOME_Q, "r2", T=150), model
+
+
+def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
+    plan, model = reach_plan
+    rep = plan.report
+    assert plan.result.converged and rep.converged, rep.reason
+    assert rep.final_error_m < 0.005
+    assert rep.min_clearance_m >= 0.025  # every shape but the target object
+    # the pre-grasp: each finger's distal segment a few centimetres from the object (the
+    # proximal segments must clear the object's top rim by the margin, so the distal ones
+    # end 4-7 cm away in this hand), the object's axis between the thumb and the two
+    # opposing fingers, the tips below the object's top
+    model.set_q(plan.result.b[-1, :n])
+    g = model.object_geom("r2")
+    for f in ("f1", "f2", "f3"):
+        d = model.min_distance([(model.geom_id(f"{f}_dist_geom"), g)])
+        assert 0.025 < d < 0.07, (f, d)
+    centre, _ = model.object_pose("r2")
+    for f in ("f1", "f2", "f3"):
+        assert model.site_pos(f"{f}_tip")[2] < centre[2] + 0.05
+    thumb = model.site_pos("f2_tip")[:2] - centre[:2]
+    others = (model.site_pos("f1_tip")[:2] + model.site_pos("f3_tip")[:2]) / 2 - centre[:2]
+    assert thumb @ others < 0
+
+
+def test_damping_never_lets_the_accepted_cost_rise(reach_plan):
+    sweeps = reach_plan[0].result.sweeps
+    accepted = [s.cost for s in sweeps if s.accepted]
+    assert all(b <= a for a, b in zip(accepted, accepted[1:], strict=False))
+    assert any(not s.accepted for s in sweeps)  # this problem does reject sweeps
+    for prev, s in zip(sweeps, sweeps[1:], strict=False):
+        if not s.accepted:  # a rejected sweep raises the damping for the next one
+            assert s.damping < sweeps[s.index + 1].damping if s.index + 1 < len(sweeps) \
+                else True
+        del prev
+
+
+def test_place_keeps_the_held_object_upright(reach_plan):
+    plan, _ = reach_plan
+    model = internal_model_from_scene(load_scene(PAPER))
+    q = grasp_posture(plan.result.b[-1, :n])
+    place = plan_place(model, q, "r2", "r1", T=150)
+    assert place.report.converged, place.report.reason
+    assert place.report.max_tilt_rad < 0.05
+    assert place.report.final_error_m < 0.01
+    assert place.report.min_clearance_m >= 0.02
+
+
+def test_unknown_object_is_an_input_error(scene):
+    model = internal_model_from_scene(scene)
+    with pytest.raises(InputError, match="'zz'"):
+        reach_problem(model, rm.HOME_Q, "zz")
+
+
+def test_a_covered_object_ends_unconverged_with_a_reason(scene):
+    """g1 lies under r1: the hand cannot reach its centre without entering the margin."""
+    model = internal_model_from_scene(scene)
+    plan = plan_reach(model, rm.HOME_Q, "g1", T=60,
+                      params=AicoParameters(max_sweeps=6))
+    assert not plan.report.converged
+    assert "margin violated" in plan.report.reason or "not reached" in plan.report.reason
