@@ -86,7 +86,8 @@ def test_linear_task_maps_equal_the_direct_solution(seed):
     prob.schedule(LinearMap(rng.normal(size=(5, n)), np.zeros(5),
                             target=rng.normal(size=5) * 0.1,
                             velocity_target=rng.normal(size=5) * 0.05), rho=sparse, nu=1.0)
-    res = solve(prob, AicoParameters(tolerance=1e-9, max_sweeps=10))
+    res = solve(prob, AicoParameters(tolerance=1e-9, max_sweeps=10, damping=0.0,
+                                     min_damping=0.0))
     assert res.converged
     exact = direct_solution(prob)
     assert np.abs(res.b - exact).max() < 1e-6
@@ -129,23 +130,29 @@ def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
     assert thumb @ others < 0
 
 
-def test_damping_never_lets_the_accepted_cost_rise(reach_plan):
-    sweeps = reach_plan[0].result.sweeps
+def test_damping_never_lets_the_accepted_cost_rise(scene):
+    """A cold start (no warm start, undamped at first) on a short reach: sweeps get rejected,
+    each rejection raises the damping, and the accepted cost never rises."""
+    model = internal_model_from_scene(scene)
+    prob = reach_problem(model, rm.HOME_Q, "r2", T=60)
+    res = solve(prob, AicoParameters(damping=0.0, min_damping=1e3, max_sweeps=12))
+    sweeps = res.sweeps
     accepted = [s.cost for s in sweeps if s.accepted]
     assert all(b <= a for a, b in zip(accepted, accepted[1:], strict=False))
-    assert any(not s.accepted for s in sweeps)  # this problem does reject sweeps
-    for prev, s in zip(sweeps, sweeps[1:], strict=False):
-        if not s.accepted:  # a rejected sweep raises the damping for the next one
-            assert s.damping < sweeps[s.index + 1].damping if s.index + 1 < len(sweeps) \
-                else True
-        del prev
+    rejected = [s for s in sweeps if not s.accepted]
+    assert rejected
+    for s in rejected:
+        if s.index + 1 < len(sweeps):
+            assert sweeps[s.index + 1].damping == max(10 * s.damping, 1e3)
+    # what is returned is the last accepted sweep's beliefs
+    assert res.cost == accepted[-1]
 
 
 def test_place_keeps_the_held_object_upright(reach_plan):
     plan, _ = reach_plan
     model = internal_model_from_scene(load_scene(PAPER))
     q = grasp_posture(plan.result.b[-1, :n])
-    place = plan_place(model, q, "r2", "r1", T=150)
+    place = plan_place(model, q, "r2", "r1")
     assert place.report.converged, place.report.reason
     assert place.report.max_tilt_rad < 0.05
     assert place.report.final_error_m < 0.01

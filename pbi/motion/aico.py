@@ -42,11 +42,11 @@ the cost
     C = sum_t sum_i [rho_i |y*_i - phi_i(q_t)|^2 + nu_i |ydot*_i - J_i qdot_t|^2]
         + sum_{t>=1} (x_t - A x_{t-1})^T W^-1 (x_t - A x_{t-1})
 
-of the new beliefs (their joint path, velocities by differences, see :meth:`Aico.consistent`)
-is compared with the last accepted one: if it rose, the sweep is rejected
+of the new beliefs (the objective AICO minimises) is compared with the last accepted one (a
+warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
 it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
-rejection). It stops when an accepted sweep changed the joint angles by less than
+rejection). It stops when a sweep changed the joint angles by less than
 ``tolerance`` (max over t of |dq_t|_inf, rad), after ``max_sweeps``, or when lambda exceeds
 ``max_damping``.
 """
@@ -124,13 +124,13 @@ def final_only(value: float, T: int, last: int = 1) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AicoParameters:
-    alpha: float = 0.5
+    alpha: float = 0.7
     repeat_threshold: float = 0.05
     max_repeats: int = 2
     relinearise_rad: float = 1e-4
     tolerance: float = 1e-3
     max_sweeps: int = 30
-    damping: float = 0.0
+    damping: float = 1e4
     min_damping: float = 1e3
     max_damping: float = 1e13
 
@@ -230,10 +230,14 @@ class Aico:
                 raise ValueError(f"init: expected shape {(T + 1, self.n2)}, got {self.b.shape}")
             self.b[0] = problem.x0
         self.warm = init is not None
+        self.first_done = False
         self.xhat = self.b.copy()
         self.xref = self.xhat.copy()
         self.lin: list[_Linearisation | None] = [None] * (T + 1)
         self.damping = self.p.damping
+        #: per slice, the indices of the scheduled tasks active there
+        self.active = [[k for k, st in enumerate(problem.tasks) if st.active(t)]
+                       for t in range(T + 1)]
         self.Sinv[0] = START_PRECISION * np.eye(self.n2)
         self.Sinv_s[0] = START_PRECISION * problem.x0
 
@@ -246,11 +250,11 @@ class Aico:
             return lin
         model = self.prob.model
         model.set_q(q)
+        tasks = self.prob.tasks
         items = []
-        for k, st in enumerate(self.prob.tasks):
-            if st.active(t):
-                phi, J = st.task.evaluate(model)
-                items.append((k, phi, J))
+        for k in self.active[t]:
+            phi, J = tasks[k].task.evaluate(model)
+            items.append((k, phi, J))
         lin = _Linearisation(q.copy(), items)
         self.lin[t] = lin
         return lin
@@ -360,31 +364,28 @@ class Aico:
             self._update_slice(t)
 
     # ---------------------------------------------------------------- cost
-    def consistent(self, x: np.ndarray) -> np.ndarray:
-        """x with velocities replaced by the joint angles' backward differences (T+1, 2n).
-
-        Beliefs of different slices come from messages of different linearisations; a tiny
-        mismatch between q and qdot costs a lot under W^-1 (precision ~1e9 on it) without
-        being a property of the motion. The cost is measured on this dynamically consistent
-        version of the joint path: its control cost is that of the path's accelerations.
-        """
-        n, tau = self.n, self.prob.phase.params.tau_s
-        out = x.copy()
-        out[1:, n:] = (x[1:, :n] - x[:-1, :n]) / tau
-        out[0, n:] = self.prob.x0[n:]
-        return out
+    def task_cost(self, t: int) -> float:
+        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t."""
+        lin = self.linearise(t)
+        qd = self.xhat[t, self.n:]
+        cost = 0.0
+        tasks = self.prob.tasks
+        for k, phi, J in lin.items:
+            st = tasks[k]
+            rho, nu = st.rho[t], st.nu[t]
+            if rho > 0.0:
+                e = st.task.target - phi
+                cost += rho * float(e @ e)
+            if nu > 0.0:
+                ev = st.task.velocity_target - J @ qd
+                cost += nu * float(ev @ ev)
+        return cost
 
     def costs(self, x: np.ndarray) -> tuple[float, float]:
-        """(task cost, control cost) of trajectory x (T+1, 2n); x's joint angles must equal
-        self.xhat's (the task terms use the linearisations at xhat)."""
-        xc = self.consistent(x)
-        saved = self.xhat[:, self.n:].copy()
-        self.xhat[:, self.n:] = xc[:, self.n:]
-        task = 0.0
-        for t in range(self.prob.T + 1):
-            task += self.task_message(t)[2]
-        self.xhat[:, self.n:] = saved
-        d = xc[1:] - xc[:-1] @ self.A.T
+        """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
+        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted."""
+        task = sum(self.task_cost(t) for t in range(1, self.prob.T + 1))
+        d = x[1:] - x[:-1] @ self.A.T
         control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
         return task, control
 
@@ -402,18 +403,24 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     sweeps: list[Sweep] = []
     best_cost = np.inf
     saved = None
+    if s.warm:
+        # a warm start is the first accepted trajectory: a sweep must improve on it
+        best_cost = float(sum(s.costs(s.b)))
+        saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(), s.Sinv_s.copy(),
+                 list(s.lin))
     stop = "max_sweeps"
     converged = False
     for k in range(p.max_sweeps):
         before = s.b.copy()
         s.xref = before
-        s.sweep(first=(k == 0))
+        s.sweep(first=not s.first_done)
+        s.first_done = True
         # the sweep's result is its beliefs: the next sweep linearises there
         s.xhat[:] = s.b
         task_c, control_c = s.costs(s.b)
         cost = task_c + control_c
         change = float(np.abs(s.b[:, :s.n] - before[:, :s.n]).max())
-        accepted = bool(cost <= best_cost or k == 0)
+        accepted = bool(cost <= best_cost or saved is None)
         sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
                             s.damping, change))
         log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping %.3g, %s",
@@ -424,15 +431,24 @@ def solve(problem: Problem, params: AicoParameters | None = None,
             saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
                      s.Sinv_s.copy(), list(s.lin))
             s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
-            if k > 0 and change < p.tolerance:
+            if (k > 0 or s.warm) and change < p.tolerance:
                 stop, converged = "converged", True
                 break
         else:
+            if change < p.tolerance:
+                # the trajectory no longer moves: what is left is the cost's noise
+                stop, converged = "converged", True
+                b, Vi, Viv, Si, Sis, lin = saved
+                s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
+                s.xhat[:] = b
+                s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+                break
             b, Vi, Viv, Si, Sis, lin = saved
             s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
             s.xhat[:] = b
             s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
             s.damping = max(s.damping * 10.0, p.min_damping)
+            s.first_done = True
             if s.damping > p.max_damping:
                 stop = "damping_exhausted"
                 break

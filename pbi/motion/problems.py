@@ -6,10 +6,11 @@ Reach and pre-grasp of object o (radius r, centre c):
 - COL (norm form) over all collision pairs *including* o, margin 0.03 m, all along: the
   fingers end up wrapped around o at about the margin, the pre-grasp;
 - LIM all along (all joints but the knuckle, whose lower limit is the parallel grip);
-- at the end (the last slice): EFF at c; zero joint velocity; the opposing fingers' pads
+- at the end (the last slice): EFF at c + 2 cm (:data:`GRIP_ABOVE_CENTRE_M`); zero joint
+  velocity; the opposing fingers' pads
   aligned (f1 and f3 against the thumb f2); the hand axis vertical (UP1 = UP2 = 0, a top
   grasp); the knuckle at 0 (parallel grip); each fingertip at the object's radius + margin +
-  the finger's half thickness + 3 mm from its axis, at the height of its centre (the fingers
+  the finger's half thickness + 3 mm from its axis, at the grip height (the fingers
   wrap it at about 3 cm).
 
 Place of the held object h onto pile top object p (heights h_h, h_p):
@@ -50,6 +51,11 @@ HORIZON = 400
 #: joints LIM keeps inside their ranges (all but the knuckle)
 LIMITED_JOINTS = tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)
 PLACE_GAP_M = 0.005
+#: the grip point (EFF's target and the fingertips' height) above the object's centre: the
+#: fingertips end well above its bottom, so that a place keeps them clear of the support
+GRIP_ABOVE_CENTRE_M = 0.02
+#: the open hand of the approach (knuckle, then proximal/distal of each finger), rad
+PRESHAPE = np.array([0.0, -1.2, 1.2, -1.0, 1.0, -1.2, 1.2])
 #: the pre-grasp's fingertips stand this much beyond the margin from the object's surface
 PREGRASP_SLACK_M = 0.003
 
@@ -73,8 +79,9 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     pairs = model.collision_pairs()
     prob.schedule(CollisionCost(pairs, margin_m), rho=1e6, live=True)
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
-    eff = prob.schedule(EndEffectorPosition(target=centre), rho=final_only(1e7, T)).task
-    prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6)
+    grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
+    eff = prob.schedule(EndEffectorPosition(target=grip), rho=final_only(1e7, T)).task
+    prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
     prob.schedule(up1(), rho=final_only(1e5, T))
@@ -85,7 +92,8 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     half = rm.RobotParameters().finger_half_thickness_m
     for f in rm.FINGERS:
         prob.schedule(AxisDistance(f"{f}_tip", object_id,
-                                   target=(radius + margin_m + half + PREGRASP_SLACK_M, 0.0)),
+                                   target=(radius + margin_m + half + PREGRASP_SLACK_M,
+                                           GRIP_ABOVE_CENTRE_M)),
                       rho=final_only(1e5, T))
     return prob
 
@@ -135,7 +143,7 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
-    goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e7, T)).task
+    goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e8, T)).task
     prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, support=onto_id,
                      start_support=_support_below(model, held_id))
     upright = np.full(T + 1, 1e5)
@@ -168,7 +176,8 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
-    ``info["approach_at"]`` of the horizon), then descends: a reach comes from above.
+    ``info["approach_at"]`` of the horizon), with the hand opened to ``info["preshape"]`` if
+    given, then descends: a reach comes from above with an open hand.
     """
     T = problem.T
     final = _final_tasks(problem)
@@ -179,7 +188,11 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     if rise > 0 and goal_task is not None:
         target = goal_task.target.copy()
         goal_task.target = target + np.array([0.0, 0.0, rise])
-        x = _ik(problem, x, final, steps)
+        stage = list(final)
+        preshape = problem.info.get("preshape")
+        if preshape is not None:  # open the hand on the way, so that it descends open
+            stage.append(JointVector(HAND_JOINT_INDICES, 1e4, preshape, name="preshape"))
+        x = _ik(problem, x, stage, steps)
         goal_task.target = target
         waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
     x = _ik(problem, x, final, steps)
