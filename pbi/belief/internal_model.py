@@ -100,7 +100,7 @@ class InternalModel:
         self.palm_body = self.body_id("palm")
         self._held: tuple[str, np.ndarray, np.ndarray] | None = None  # id, pos and mat in palm
         self._jacp = np.zeros((3, m.nv))
-        self._bounds_cache: tuple | None = None
+        self._bounds_cache: dict[int, tuple] = {}
         self._build_pairs()
         self.set_q(self.q)
 
@@ -300,16 +300,20 @@ class InternalModel:
 
         The bounding spheres' gap, tightened where the second geom is a box (the table, the
         finger segments): the distance from the first geom's bounding sphere to the box. What
-        depends only on the pairs is cached for the last array passed in.
+        depends only on the pairs is cached for the last few arrays passed in (each entry keeps
+        its array, so an id cannot be reused while cached). Bounds are for separated shapes: a
+        negative value does not bound a penetration depth.
         """
         m, d = self.model, self.data
-        cached = self._bounds_cache
+        cached = self._bounds_cache.get(id(idx))
         if cached is None or cached[0] is not idx:
             a, b = idx[:, 0].copy(), idx[:, 1].copy()
             rb = m.geom_rbound
             box = np.flatnonzero(m.geom_type[b] == _BOX)
             cached = (idx, a, b, rb[a] + rb[b], box, b[box], m.geom_size[b[box]], rb[a[box]])
-            self._bounds_cache = cached
+            if len(self._bounds_cache) >= 8:
+                self._bounds_cache.clear()
+            self._bounds_cache[id(idx)] = cached
         _, a, b, rsum, box, bbox, bsize, brad = cached
         xpos = d.geom_xpos
         diff = xpos[a] - xpos[b]

@@ -1,7 +1,8 @@
 """AICO: reach/pre-grasp and place plans in the paper scene (time, sweeps, cost, clearance).
 
 For each problem, ``time_s`` is the median over ``--repeats`` (5) solves to convergence of the
-whole planning call — warm start by inverse kinematics plus the AICO sweeps — on the internal
+planning — warm start by inverse kinematics plus the AICO sweeps, not the assessment of the
+result (``aico_s``: the sweeps alone, first solve) — on the internal
 model of the paper scene (objects at the scene file's nominal poses), T = 400, tau = 0.01 s:
 
 - ``reach``: reach and pre-grasp r2 (alone on its pile) from the home posture;
@@ -16,7 +17,6 @@ with its support at the start and at the end, see :func:`pbi.motion.problems.ass
 from __future__ import annotations
 
 import statistics
-import time
 
 from pbi.control.prior import internal_model_from_scene
 from pbi.demo import PAPER_SCENE
@@ -36,6 +36,7 @@ def _figures(plan, times) -> dict:
     return {
         "time_s": round(statistics.median(times), 4),
         "time_s_all": [round(t, 4) for t in times],
+        "aico_s": round(r.wall_s, 4),
         "sweeps": len(r.sweeps),
         "cost": round(r.cost, 6),
         "min_clearance_m": round(rep.min_clearance_m, 5),
@@ -52,15 +53,13 @@ def run(args) -> dict:
     first_reach = first_place = None
     for _ in range(max(args.repeats, 1)):
         model = internal_model_from_scene(scene)
-        t0 = time.perf_counter()
         reach = plan_reach(model, rm.HOME_Q, args.object)
-        reach_times.append(time.perf_counter() - t0)
+        reach_times.append(reach.time_s)
         q = grasp_posture(reach.result.b[-1, :rm.DOF])
         model.set_q(q)
         model.grasp_object(args.object)
-        t0 = time.perf_counter()
         place = plan_place(model, q, args.object, args.place_on)
-        place_times.append(time.perf_counter() - t0)
+        place_times.append(place.time_s)
         if first_reach is None:
             first_reach, first_place = reach, place
     return {"reach": _figures(first_reach, reach_times),

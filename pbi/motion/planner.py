@@ -8,6 +8,7 @@ fingers closed by ``close_rad`` on each proximal and distal joint, as the tactil
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,16 +27,26 @@ from pbi.world import robot_model as rm
 
 @dataclass(frozen=True)
 class Plan:
+    """A solved problem: ``time_s`` is the planning time (warm start and AICO), without the
+    assessment."""
+
     problem: Problem
     result: AicoResult
     report: PlanReport
+    time_s: float
+
+
+def _solve(prob: Problem, params: AicoParameters | None) -> Plan:
+    t0 = time.perf_counter()
+    init = initial_trajectory(prob)
+    res = solve(prob, params, init=init)
+    elapsed = time.perf_counter() - t0
+    return Plan(prob, res, assess(prob, res), elapsed)
 
 
 def plan_reach(model: InternalModel, q0: np.ndarray, object_id: str, T: int = 400,
                params: AicoParameters | None = None) -> Plan:
-    prob = reach_problem(model, q0, object_id, T)
-    res = solve(prob, params, init=initial_trajectory(prob))
-    return Plan(prob, res, assess(prob, res))
+    return _solve(reach_problem(model, q0, object_id, T), params)
 
 
 def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
@@ -51,6 +62,4 @@ def plan_place(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
     if model.held_object != held_id:
         model.set_q(q0)
         model.grasp_object(held_id)
-    prob = place_problem(model, q0, held_id, onto_id, T)
-    res = solve(prob, params, init=initial_trajectory(prob))
-    return Plan(prob, res, assess(prob, res))
+    return _solve(place_problem(model, q0, held_id, onto_id, T), params)

@@ -23,6 +23,12 @@ from pbi.control.tasks.base import TaskVariable
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (numpy.cross is slow for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
@@ -34,10 +40,18 @@ def _frame(model: InternalModel, frame: str) -> tuple[np.ndarray, int]:
         _, R = model.object_pose(oid)
         body = model.palm_body if model.held_object == oid else 0
         return R, body
-    sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE, frame)
-    if sid < 0:
-        raise ValueError(f"no site named {frame!r} in the internal model")
+    key = (id(model.model), frame)
+    sid = _SITE_IDS.get(key)
+    if sid is None:
+        sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE, frame)
+        if sid < 0:
+            raise ValueError(f"no site named {frame!r} in the internal model")
+        _SITE_IDS[key] = sid
     return model.data.site_xmat[sid].reshape(3, 3), int(model.model.site_bodyid[sid])
+
+
+#: (model id, site name) -> site id
+_SITE_IDS: dict[tuple[int, str], int] = {}
 
 
 def _rot_jacobian(model: InternalModel, body: int) -> np.ndarray:
@@ -64,7 +78,7 @@ class AxisAlignment(TaskVariable):
         R, body = _frame(model, self.frame)
         u = R[:, self.axis]
         Jw = _rot_jacobian(model, body)
-        return np.array([self.world @ u]), (np.cross(u, self.world) @ Jw)[None, :]
+        return np.array([self.world @ u]), (_cross(u, self.world) @ Jw)[None, :]
 
 
 def up1(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
