@@ -23,6 +23,7 @@ exact distance is computed. ``pairs`` may be a list or a (K, 2) integer array (c
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from xml.etree import ElementTree as ET
 
@@ -85,6 +86,9 @@ class InternalModel:
         self.nq = rm.DOF
         jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
         self._qpos = [[int(m.jnt_qposadr[jid(j)]) for j in rm.JOINT_MAP[n]] for n in rm.JOINTS]
+        #: qpos addresses and the robot joint each one takes its angle from
+        self._qpos_adr = np.array([a for adrs in self._qpos for a in adrs])
+        self._qpos_joint = np.array([k for k, adrs in enumerate(self._qpos) for _ in adrs])
         self.E = np.zeros((m.nv, rm.DOF))
         for k, n in enumerate(rm.JOINTS):
             for j in rm.JOINT_MAP[n]:
@@ -188,9 +192,7 @@ class InternalModel:
         q = np.asarray(q, float)
         self.q = q.copy()
         d = self.data
-        for k, adrs in enumerate(self._qpos):
-            for a in adrs:
-                d.qpos[a] = q[k]
+        d.qpos[self._qpos_adr] = q[self._qpos_joint]
         mujoco.mj_kinematics(self.model, d)
         if self._held is not None:
             self._update_held_pose()
@@ -286,11 +288,18 @@ class InternalModel:
             J = np.zeros(rm.DOF)
             if with_jacobians:
                 v = p2 - p1
-                nv = np.linalg.norm(v)
+                nv = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
                 if nv > 1e-12:
-                    n = v / nv * (1.0 if dist >= 0 else -1.0)
-                    b1, b2 = self._jac_body(g1), self._jac_body(g2)
-                    J = n @ (self._point_jac_or_zero(b2, p2) - self._point_jac_or_zero(b1, p1))
+                    n = v * ((1.0 if dist >= 0 else -1.0) / nv)
+                    # n^T (J(p2) - J(p1)), projected onto n before mapping to robot joints
+                    g = np.zeros(m.nv)
+                    for body, point, sign in ((self._jac_body(g2), p2, 1.0),
+                                              (self._jac_body(g1), p1, -1.0)):
+                        if body == 0 or m.body_mocapid[body] >= 0:
+                            continue  # the world and free-standing objects do not move
+                        mujoco.mj_jac(m, d, self._jacp, None, point, body)
+                        g += sign * (n @ self._jacp)
+                    J = g @ self.E
             out.append(Proximity(float(dist), p1, p2, J, (self._geom_name[g1],
                                                           self._geom_name[g2])))
         return out
@@ -325,11 +334,6 @@ class InternalModel:
             gap[box] = np.maximum(gap[box], np.sqrt(np.einsum("ij,ij->i", excess, excess))
                                   - brad)
         return gap
-
-    def _point_jac_or_zero(self, body: int, point: np.ndarray) -> np.ndarray:
-        if body == 0 or self.model.body_mocapid[body] >= 0:
-            return np.zeros((3, rm.DOF))  # the world and free-standing objects do not move
-        return self.point_jacobian(body, point)
 
     def min_distance(self, pairs: list[tuple[int, int]], horizon_m: float = 1.0) -> float:
         """Smallest distance over ``pairs`` (capped at ``horizon_m``)."""

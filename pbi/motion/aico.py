@@ -268,10 +268,13 @@ class Aico:
         lin = self.linearise(t)
         q0 = lin.q
         qd = self.xhat[t, n:]
-        pos_rows, pos_rhs, vel_rows, vel_rhs = [], [], [], []
+        tasks = self.prob.tasks
+        R = np.zeros((self.n2, self.n2))
+        r = np.zeros(self.n2)
+        Rq, Rv = R[:n, :n], R[n:, n:]
         cost = 0.0
         for k, phi, J in lin.items:
-            st = self.prob.tasks[k]
+            st = tasks[k]
             if which == "plan" and st.live:
                 continue
             task = st.task
@@ -279,25 +282,15 @@ class Aico:
             if rho > 0.0:
                 e = task.target - phi
                 cost += rho * float(e @ e)
-                w = np.sqrt(rho)
-                pos_rows.append(w * J)
-                pos_rhs.append(w * (e + J @ q0))
+                JtW = rho * J.T
+                Rq += JtW @ J
+                r[:n] += JtW @ (e + J @ q0)
             if nu > 0.0:
                 ev = task.velocity_target - J @ qd
                 cost += nu * float(ev @ ev)
-                w = np.sqrt(nu)
-                vel_rows.append(w * J)
-                vel_rhs.append(w * task.velocity_target)
-        R = np.zeros((self.n2, self.n2))
-        r = np.zeros(self.n2)
-        if pos_rows:
-            Jq = np.concatenate(pos_rows)
-            R[:n, :n] = Jq.T @ Jq
-            r[:n] = Jq.T @ np.concatenate(pos_rhs)
-        if vel_rows:
-            Jv = np.concatenate(vel_rows)
-            R[n:, n:] = Jv.T @ Jv
-            r[n:] = Jv.T @ np.concatenate(vel_rhs)
+                JtW = nu * J.T
+                Rv += JtW @ J
+                r[n:] += JtW @ task.velocity_target
         return R, r, cost
 
     def _set_message(self, t: int) -> None:
