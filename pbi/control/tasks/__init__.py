@@ -14,6 +14,7 @@ from pbi.control.tasks.joints import (
 )
 from pbi.control.tasks.limits import LIMIT_MARGIN_RAD, JointLimitCost
 from pbi.control.tasks.position import (
+    AxisDistance,
     EndEffectorPosition,
     FingertipPosition,
     HeldObjectPosition,
@@ -24,7 +25,8 @@ from pbi.control.tasks.tactile import TACTILE_GAIN_PER_M, Tactile
 
 __all__ = [
     "ARM_JOINT_INDICES", "COLLISION_MARGIN_M", "HAND_JOINT_INDICES", "LIMIT_MARGIN_RAD",
-    "TACTILE_GAIN_PER_M", "AxisAlignment", "CollisionCost", "DistalPitch", "EndEffectorPosition",
+    "TACTILE_GAIN_PER_M", "AxisAlignment", "AxisDistance", "CollisionCost", "DistalPitch",
+    "EndEffectorPosition",
     "FingerAlignment", "FingertipPosition", "HeldObjectPosition", "JointLimitCost",
     "JointVector", "ObjectRelativePosition", "PointPosition", "TaskVariable", "Tactile", "up1",
     "up2",
