@@ -56,14 +56,14 @@ class TactileParameters:
     settle_s: float = 0.3  # all tips must stay reached this long
     close_timeout_s: float = 4.0
     contact_threshold: float = 0.02  # a tip reading above this is in contact
-    rho_tac: float = 4e3
+    rho_tac: float = 1e4
     rho_arm: float = 1e7
     rho_knuckle: float = 1e6
-    rho_distal_pitch: float = 1e5  # distal pads keep their orientation while closing
+    rho_distal_pitch: float = 1e3  # distal pads keep their orientation while closing
     nu_vel: float = 30.0
     rho_col: float = 1e8
     rho_lim: float = 1e6
-    release_rho_tac: float = 4e4
+    release_rho_tac: float = 1e4
     release_tac_target: float = -0.05  # just below 0: y cannot go negative, so the pads leave
     release_rho_col: float = 1e7
     release_margin_m: float = COLLISION_MARGIN_M
@@ -177,9 +177,8 @@ def open_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
         return quiet[0] >= 5
 
     log1 = run_controller(robot, ctl, half, until=no_pressure, state="measured")
-    released = log1.stop != "max_steps"
-    log.debug("release: pressure %s after %d periods", "gone" if released else "remains",
-              len(log1.time_s))
+    log.debug("release: pressure %s after %d periods",
+              "gone" if log1.stop != "max_steps" else "remains", len(log1.time_s))
     # then open further: COL over the hand and the object, with the margin
     model.set_q(robot.read_joints().q)
     pairs = _finger_object_pairs(model, object_id)
@@ -199,7 +198,7 @@ def open_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
         clearance = model.min_distance(pairs)
         clear = clearance >= p.release_margin_m
     trace = rec.trace(_concat(logs))
-    released = released and bool(np.all(trace.scalars[-1] <= 1e-6))
+    released = bool(np.all(robot.read_tactile().scalars <= 1e-6))
     return OpenResult(released, bool(clear), float(clearance), trace)
 
 

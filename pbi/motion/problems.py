@@ -7,9 +7,9 @@ Reach and pre-grasp of object o (radius r, centre c):
   fingers end up wrapped around o at about the margin, the pre-grasp;
 - LIM all along (all joints but the knuckle, whose lower limit is the parallel grip);
 - at the end (the last slice): EFF at c + 2 cm (:data:`GRIP_ABOVE_CENTRE_M`); zero joint
-  velocity; the opposing fingers' pads
-  aligned (f1 and f3 against the thumb f2); the hand axis vertical (UP1 = UP2 = 0, a top
-  grasp); the knuckle at 0 (parallel grip); each fingertip at the object's radius + margin +
+  velocity; the three fingertip pads aligned around the object (their normals sum to zero);
+  the hand axis vertical (UP1 = UP2 = 0, a top grasp); the knuckle at 60 degrees (the centric
+  grip); each fingertip at the object's radius + margin +
   the finger's half thickness + 3 mm from its axis, at the grip height (the fingers
   wrap it at about 3 cm).
 
@@ -55,7 +55,11 @@ PLACE_GAP_M = 0.005
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
 GRIP_ABOVE_CENTRE_M = 0.02
 #: the open hand of the approach (knuckle, then proximal/distal of each finger), rad
-PRESHAPE = np.array([0.0, -1.2, 1.2, -1.0, 1.0, -1.2, 1.2])
+PRESHAPE = np.array([np.pi / 3, -1.2, 1.2, -1.0, 1.0, -1.2, 1.2])
+#: the knuckle of the pre-grasp: the centric grip, the three fingers 120 degrees apart around
+#: the cylinder (with the parallel grip, 0, two fingers press the cylinder off its axis and
+#: wedge it against the knuckle's stop)
+GRIP_KNUCKLE_RAD = np.pi / 3
 #: the pre-grasp's fingertips stand this much beyond the margin from the object's surface
 PREGRASP_SLACK_M = 0.003
 
@@ -86,7 +90,7 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
     prob.schedule(up1(), rho=final_only(1e5, T))
     prob.schedule(up2(), rho=final_only(1e5, T))
-    prob.schedule(JointVector([rm.ARM_DOF], target=[0.0], name="knuckle"),
+    prob.schedule(JointVector([rm.ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
                   rho=final_only(1e4, T))
     radius = next(o.radius_m for o in model.objects if o.id == object_id)
     half = rm.RobotParameters().finger_half_thickness_m

@@ -8,8 +8,8 @@ du/dt = omega x u, omega = J_w qdot the body's angular velocity ((3, 14) rotatio
   y: both 0 means the axis is vertical, so an object held by a top grasp stands upright. Unlike
   1 - cos(angle), these components have a non-zero Jacobian at their target.
 - :class:`FingerAlignment`: opposing pads face each other when their normals (the pad sites'
-  local +x) cancel: phi = n_a + n_b (3,) per finger pair, target 0;
-  J = -[n_a]_x J_w(a) - [n_b]_x J_w(b).
+  local +x) cancel: phi = sum of the group's normals (3,) per group, target 0 (a pair for a
+  parallel grip, the three fingertips for the centric grip); J = -sum_i [n_i]_x J_w(i).
 """
 
 from __future__ import annotations
@@ -92,23 +92,27 @@ def up2(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
 
 
 class FingerAlignment(TaskVariable):
-    """phi = (n_a + n_b for each pair of opposing pads), target 0: the pads face each other."""
+    """phi = (sum of the pad normals of each group), target 0: the pads face each other.
 
-    def __init__(self, pairs=(("f1_dist", "f2_dist"), ("f3_dist", "f2_dist")),
-                 rho: float = 0.0, nu: float = 0.0):
+    A group of two pads (a finger against the thumb: a parallel grip) is aligned when their
+    normals are opposite; a group of three (the centric grip, fingers 120 degrees apart around
+    a cylinder) when the normals sum to zero. J = -sum_i [n_i]_x J_w(i).
+    """
+
+    def __init__(self, pairs=(("f1_dist", "f2_dist", "f3_dist"),), rho: float = 0.0,
+                 nu: float = 0.0):
         self.pairs = tuple(tuple(p) for p in pairs)
         self.dim = 3 * len(self.pairs)
         super().__init__(rho, None, nu, None)
         self.name = "fingers"
 
     def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        phi = np.empty(self.dim)
-        J = np.empty((self.dim, model.nq))
-        for k, (a, b) in enumerate(self.pairs):
-            Ra, ba = _frame(model, f"{a}_pad")
-            Rb, bb = _frame(model, f"{b}_pad")
-            na, nb = Ra[:, 0], Rb[:, 0]
-            phi[3 * k:3 * k + 3] = na + nb
-            J[3 * k:3 * k + 3] = (-_skew(na) @ _rot_jacobian(model, ba)
-                                  - _skew(nb) @ _rot_jacobian(model, bb))
+        phi = np.zeros(self.dim)
+        J = np.zeros((self.dim, model.nq))
+        for k, group in enumerate(self.pairs):
+            for pad in group:
+                R, body = _frame(model, f"{pad}_pad")
+                n = R[:, 0]
+                phi[3 * k:3 * k + 3] += n
+                J[3 * k:3 * k + 3] -= _skew(n) @ _rot_jacobian(model, body)
         return phi, J

@@ -1,0 +1,275 @@
+"""The two motor routines the planner chooses from: grab(x) and puton(y).
+
+``grab(x)``: AICO reach and pre-grasp of x on the internal model → feedback execution (Eq. 8
+with the backward messages, COL and LIM active) → tactile grasp (TAC of the fingertips to y*)
+→ lift (Eq. 8: the hand centre raised, the hand's grasp posture held with a slight squeeze,
+the hand axis vertical, COL and LIM on).
+
+``puton(y)``: AICO place of the held object above y (an object, or ``"t"``: a free place on the
+table) → feedback execution → release (TAC → 0, then COL → 0) → retract (the hand raised).
+
+Each returns a :class:`MotorResult`. Success is judged from the robot's own sensors: after a
+grab at least two fingertips still feel the object once it is lifted; after a puton no array
+feels pressure and the fingers clear the object by the margin. A failure names one reason of a
+fixed set: ``unreachable`` (AICO did not converge, or the plan breaks the margin), ``no_contact``
+(the fingers closed on nothing), ``slip`` (pressure lost while lifting or carrying),
+``collision`` (an array felt contact before the hand closed, or while moving without an object),
+``timeout`` (the fingers touched but did not reach their target pressure in time). After any
+failure the hand is opened and the arm raised: a safe posture.
+
+The belief (the internal model) follows: grab attaches x to the palm, puton releases it where
+the palm put it (the agent perceives again afterwards).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.runner import Controller, run_controller
+from pbi.control.tasks import (
+    COLLISION_MARGIN_M,
+    HAND_JOINT_INDICES,
+    CollisionCost,
+    EndEffectorPosition,
+    JointLimitCost,
+    JointVector,
+    up1,
+    up2,
+)
+from pbi.errors import InputError
+from pbi.grasp.tactile import TactileParameters, TactileTrace, close_hand, open_hand
+from pbi.motion.execution import execute
+from pbi.motion.planner import plan_place, plan_reach
+from pbi.motion.problems import PLACE_GAP_M, _support_below
+from pbi.robot.interface import CONTROL_PERIOD_S, Robot
+from pbi.world import robot_model as rm
+
+log = logging.getLogger(__name__)
+
+FAILURE_REASONS = ("unreachable", "no_contact", "slip", "collision", "timeout")
+TABLE = "t"
+
+
+@dataclass(frozen=True)
+class MotorParameters:
+    lift_m: float = 0.12  # how far grab raises the hand
+    retract_m: float = 0.10  # how far puton raises the hand after releasing
+    move_speed_m_s: float = 0.2
+    set_down_extra_m: float = 0.002  # lower this much past the support's believed top
+    squeeze_rad: float = 0.04  # hold posture: each finger joint this much beyond the grasp
+    min_contacts: int = 2  # fingertips that must feel the object after the lift
+    contact_threshold: float = 0.02  # tactile scalar above which a tip is in contact
+    collision_threshold: float = 0.05  # a reading above this before closing is a collision
+    horizon: int = 400
+    tactile: TactileParameters = field(default_factory=TactileParameters)
+
+
+@dataclass(frozen=True)
+class MotorResult:
+    """What a motor routine did. ``tactile``: the tactile trace of closing (grab) or releasing
+    (puton)."""
+
+    action: str
+    success: bool
+    reason: str | None
+    compute_s: float
+    execution_s: float
+    tactile: TactileTrace | None
+    details: dict = field(default_factory=dict)
+
+
+class _Clock:
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.sim0 = robot.time_s()
+        self.compute = 0.0
+
+    def plan(self, fn, *args):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args)
+        finally:
+            self.compute += time.perf_counter() - t0
+
+    @property
+    def executed(self) -> float:
+        return self.robot.time_s() - self.sim0
+
+
+def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParameters,
+                      hold_hand: np.ndarray | None, support: str | None = None,
+                      speed_m_s: float | None = None) -> float:
+    """Move the hand centre by ``delta`` (3,) with Eq. 8 (straight line, minimum jerk), hand
+    vertical, COL and LIM on; the hand's joints held at ``hold_hand`` if given. Returns the
+    smallest clearance seen."""
+    from pbi.control.reach import min_jerk
+
+    model.set_q(robot.read_joints().q)
+    start = model.site_pos("hand_centre")
+    goal = start + np.asarray(delta, float)
+    duration = max(0.5, float(np.linalg.norm(goal - start)) / (speed_m_s or p.move_speed_m_s))
+    hand_target = model.q[list(HAND_JOINT_INDICES)] if hold_hand is None else hold_hand
+    eff = EndEffectorPosition(3e5, start)
+    tasks = [
+        eff,
+        JointVector(nu=100.0),
+        JointVector(HAND_JOINT_INDICES, 1e5, hand_target, name="hand"),
+        CollisionCost(model.collision_pairs(held_support=support), COLLISION_MARGIN_M,
+                      rho=1e8),
+        JointLimitCost(model.limits, rho=1e6,
+                       indices=tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)),
+        up1(rho=1e4),
+        up2(rho=1e4),
+    ]
+
+    def move(c: Controller, k: int) -> None:
+        eff.set_target(start + min_jerk((k + 1) * CONTROL_PERIOD_S / duration) * (goal - start))
+
+    run = run_controller(robot, Controller(model, tasks), int(duration / CONTROL_PERIOD_S) + 30,
+                         before_step=move)
+    model.set_q(robot.read_joints().q)
+    return float(run.clearance_m.min()) if len(run.clearance_m) else np.inf
+
+
+def _safe_posture(robot: Robot, model: InternalModel, object_id: str | None,
+                  p: MotorParameters) -> None:
+    """Open the hand (release whatever it touches) and raise the arm."""
+    if model.held_object is not None:
+        model.release_object()
+    open_hand(robot, model, object_id, p.tactile)
+    _move_hand_centre(robot, model, (0.0, 0.0, p.retract_m), p, None)
+
+
+def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
+    tips = robot.read_tactile().scalars[list(rm.FINGERTIPS)]
+    return int(np.sum(tips > p.contact_threshold))
+
+
+def _localise_in_hand(robot: Robot, model: InternalModel, object_id: str,
+                      p: MotorParameters) -> float:
+    """Re-estimate the grasped object's axis from the fingers that touch it.
+
+    Each fingertip pad in contact touches the cylinder's side, so the axis lies one radius
+    beyond the pad along its normal; the mean over the touching pads (at least two) replaces
+    the believed x, y (closing may have pushed the object). Returns the shift (m).
+    """
+    tips = robot.read_tactile().scalars
+    radius = next(o.radius_m for o in model.objects if o.id == object_id)
+    guesses = []
+    for k in rm.FINGERTIPS:
+        if tips[k] > p.contact_threshold:
+            site = model.data.site(f"{rm.SEGMENTS[k]}_pad")
+            n = site.xmat.reshape(3, 3)[:, 0]
+            guesses.append(site.xpos + n * radius)
+    if len(guesses) < 2:
+        return 0.0
+    pos, mat = model.object_pose(object_id)
+    new = pos.copy()
+    new[:2] = np.mean(guesses, axis=0)[:2]
+    quat = np.empty(4)
+    import mujoco
+
+    mujoco.mju_mat2Quat(quat, mat.ravel())
+    model.set_object_pose(object_id, new, quat)
+    return float(np.linalg.norm(new - pos))
+
+
+def grab(robot: Robot, belief: InternalModel, object_id: str,
+         params: MotorParameters | None = None) -> MotorResult:
+    """Reach, pre-grasp, close on and lift ``object_id``."""
+    p = params or MotorParameters()
+    action = f"grab({object_id})"
+    if object_id not in {o.id for o in belief.objects}:
+        raise InputError("grab", f"unknown object id {object_id!r}")
+    if belief.held_object is not None:
+        raise InputError("grab", f"the hand already holds {belief.held_object!r}")
+    clock = _Clock(robot)
+    details: dict = {}
+
+    def fail(reason: str, trace=None) -> MotorResult:
+        log.info("%s failed: %s", action, reason)
+        _safe_posture(robot, belief, object_id, p)
+        return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
+
+    q0 = robot.read_joints().q
+    plan = clock.plan(plan_reach, belief, q0, object_id, p.horizon)
+    details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
+                       "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
+                       "min_clearance_m": round(plan.report.min_clearance_m, 4)}
+    if not plan.report.converged:
+        return fail("unreachable")
+    ex = execute(robot, plan.problem, plan.result)
+    details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
+    if robot.read_tactile().scalars.max() > p.collision_threshold:
+        return fail("collision")
+    closed = close_hand(robot, belief, object_id, p.tactile)
+    details["close"] = closed.reason
+    if closed.reason == "no_contact":
+        return fail("no_contact", closed.trace)
+    if not closed.reached:
+        return fail("timeout", closed.trace)
+    support = _support_below(belief, object_id)
+    belief.set_q(robot.read_joints().q)
+    details["in_hand_shift_m"] = round(_localise_in_hand(robot, belief, object_id, p), 4)
+    belief.grasp_object(object_id)
+    hold = belief.q[list(HAND_JOINT_INDICES)] + p.squeeze_rad * np.r_[0.0, np.ones(6)]
+    _move_hand_centre(robot, belief, (0.0, 0.0, p.lift_m), p, hold, support=support)
+    contacts = _fingertips_in_contact(robot, p)
+    details["contacts_after_lift"] = contacts
+    if contacts < p.min_contacts:
+        return fail("slip", closed.trace)
+    return MotorResult(action, True, None, clock.compute, clock.executed, closed.trace, details)
+
+
+def puton(robot: Robot, belief: InternalModel, target_id: str,
+          params: MotorParameters | None = None) -> MotorResult:
+    """Place the held object on ``target_id`` (an object, or "t" for the table), release it and
+    retract the hand."""
+    p = params or MotorParameters()
+    action = f"puton({target_id})"
+    held = belief.held_object
+    if held is None:
+        raise InputError("puton", "the hand holds nothing (grab an object first)")
+    clock = _Clock(robot)
+    details: dict = {"held": held}
+
+    def fail(reason: str, trace=None) -> MotorResult:
+        log.info("%s failed: %s", action, reason)
+        _safe_posture(robot, belief, held, p)
+        return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
+
+    if _fingertips_in_contact(robot, p) < p.min_contacts:
+        return fail("slip")
+    q0 = robot.read_joints().q
+    plan = clock.plan(plan_place, belief, q0, held, target_id, p.horizon)
+    details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
+                       "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
+                       "min_clearance_m": round(plan.report.min_clearance_m, 4)}
+    if not plan.report.converged:
+        return fail("unreachable")
+    ex = execute(robot, plan.problem, plan.result)
+    details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
+    details["place_error_m"] = round(ex.final_error_m, 4)
+    if _fingertips_in_contact(robot, p) < p.min_contacts:
+        return fail("slip")
+    # set it down: the plan ends PLACE_GAP_M above the support; lower the rest of the way
+    hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]
+    _move_hand_centre(robot, belief, (0.0, 0.0, -(PLACE_GAP_M + p.set_down_extra_m)), p, hold,
+                      support=target_id if target_id != TABLE else "table", speed_m_s=0.03)
+    belief.set_q(robot.read_joints().q)
+    belief.release_object()
+    opened = open_hand(robot, belief, held, p.tactile)
+    details["released"], details["clear"] = opened.released, opened.clear
+    _move_hand_centre(robot, belief, (0.0, 0.0, p.retract_m), p, None)
+    if robot.read_tactile().scalars.max() > p.collision_threshold:
+        return MotorResult(action, False, "collision", clock.compute, clock.executed,
+                           opened.trace, details)
+    if not opened.released:
+        return MotorResult(action, False, "timeout", clock.compute, clock.executed,
+                           opened.trace, details)
+    return MotorResult(action, True, None, clock.compute, clock.executed, opened.trace, details)
