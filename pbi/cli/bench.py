@@ -14,11 +14,8 @@ import sys
 
 BENCHMARKS: dict[str, str] = {
     "control": "pbi.bench.control",
-<<<<<<< HEAD
     "world": "pbi.bench.world",
-=======
     "aico": "pbi.bench.aico",
->>>>>>> control
 }
 
 

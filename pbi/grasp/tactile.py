@@ -7,13 +7,14 @@ fingertip). TAC's Jacobian rows are the pad normals (moving a pad along its norm
 pressure), so each Eq. 8 step moves the fingers toward the object until the readings reach y*;
 a finger that has reached its target holds, one that overshoots backs off. The arm and the
 knuckle are held by joint-vector tasks, the distal segments keep their pitch in the hand (so
-the pads meet the object's side parallel to it), VEL damps, LIM keeps the fingers off their limits and
-COL keeps them off everything but the object being grasped.
+the pads meet the object's side parallel to it), VEL damps, LIM keeps the fingers off their
+limits and COL keeps them off everything but the object being grasped.
 
 Releasing. TAC of all six arrays is conditioned on 0 (the hand opens until no array reports
 pressure; the target sits a little below 0, since a reading cannot go negative and a target of
-exactly 0 would only be approached asymptotically while the pads still touch), then COL over the fingers and the released object is conditioned on 0 with the
-3 cm margin (the hand opens further until the fingers clear the object by the margin).
+exactly 0 would only be approached asymptotically while the pads still touch), then COL over
+the fingers and the released object is conditioned on 0 with the 3 cm margin (the hand opens
+further until the fingers clear the object by the margin).
 
 Both loops run against the robot interface (tactile readings, joint readings) at 100 Hz with
 hand velocity commands at 10 Hz, on the measured state (``state="measured"`` of the runner).
