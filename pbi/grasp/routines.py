@@ -15,7 +15,8 @@ fixed set: ``unreachable`` (AICO did not converge, or the plan breaks the margin
 (the fingers closed on nothing), ``slip`` (pressure lost while lifting or carrying),
 ``collision`` (an array felt contact before the hand closed, or while moving without an object),
 ``timeout`` (the fingers touched but did not reach their target pressure in time). After any
-failure the hand is opened and the arm raised: a safe posture.
+failure the hand is opened and the arm raised: a safe posture (a puton whose place cannot be
+planned keeps holding its object rather than drop it).
 
 The belief (the internal model) follows: grab attaches x to the palm, puton releases it where
 the palm put it (the agent perceives again afterwards).
@@ -150,6 +151,27 @@ def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
     return int(np.sum(tips > p.contact_threshold))
 
 
+def free_table_spot(model: InternalModel, held_id: str,
+                    prefer=(0.6, 0.0)) -> tuple[float, float] | None:
+    """A free place on the table for ``held_id``: in the scene region where piles may stand,
+    with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
+    from pbi.world.scene import MIN_PILE_GAP_M, PILE_REGION
+
+    shapes = {o.id: o for o in model.objects}
+    r = shapes[held_id].radius_m
+    others = [(model.object_pose(o.id)[0][:2], o.radius_m) for o in model.objects
+              if o.id != held_id]
+    (x0, x1), (y0, y1) = PILE_REGION
+    best, best_d = None, np.inf
+    for x in np.arange(x0, x1 + 1e-9, 0.02):
+        for y in np.arange(y0, y1 + 1e-9, 0.02):
+            if all(np.hypot(x - c[0], y - c[1]) >= r + ro + MIN_PILE_GAP_M for c, ro in others):
+                d = np.hypot(x - prefer[0], y - prefer[1])
+                if d < best_d - 1e-12:
+                    best, best_d = (float(x), float(y)), d
+    return best
+
+
 def _localise_in_hand(robot: Robot, model: InternalModel, object_id: str,
                       p: MotorParameters) -> float:
     """Re-estimate the grasped object's axis from the fingers that touch it.
@@ -240,13 +262,23 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
 
     def fail(reason: str, trace=None) -> MotorResult:
         log.info("%s failed: %s", action, reason)
-        _safe_posture(robot, belief, held, p)
+        if reason == "unreachable":  # still holding it: keep it and stay clear
+            hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]
+            _move_hand_centre(robot, belief, (0.0, 0.0, 0.02), p, hold)
+        else:
+            _safe_posture(robot, belief, held, p)
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
 
     if _fingertips_in_contact(robot, p) < p.min_contacts:
         return fail("slip")
     q0 = robot.read_joints().q
-    plan = clock.plan(plan_place, belief, q0, held, target_id, p.horizon)
+    spot = None
+    if target_id == TABLE:
+        spot = free_table_spot(belief, held)
+        if spot is None:
+            return fail("unreachable")
+        details["table_xy"] = [round(v, 3) for v in spot]
+    plan = clock.plan(plan_place, belief, q0, held, target_id, p.horizon, None, spot)
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4)}

@@ -57,9 +57,10 @@ def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
 
 
 def plan_place(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
-               T: int = 400, params: AicoParameters | None = None) -> Plan:
-    """Place ``held_id`` (grasped in the model at q0 if it is not held yet) onto ``onto_id``."""
+               T: int = 400, params: AicoParameters | None = None, table_xy=None) -> Plan:
+    """Place ``held_id`` (grasped in the model at q0 if it is not held yet) onto ``onto_id``
+    (an object, or "t": the table at ``table_xy``)."""
     if model.held_object != held_id:
         model.set_q(q0)
         model.grasp_object(held_id)
-    return _solve(place_problem(model, q0, held_id, onto_id, T), params)
+    return _solve(place_problem(model, q0, held_id, onto_id, T, table_xy=table_xy), params)

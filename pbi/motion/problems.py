@@ -48,6 +48,8 @@ from pbi.motion.aico import Problem, final_only
 from pbi.world import robot_model as rm
 
 HORIZON = 400
+#: the table's constant in relational states and actions (puton(t))
+TABLE = "t"
 #: joints LIM keeps inside their ranges (all but the knuckle)
 LIMITED_JOINTS = tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)
 PLACE_GAP_M = 0.005
@@ -117,12 +119,22 @@ def _support_below(model: InternalModel, held_id: str) -> str:
     return "table"
 
 
+def support_geom(model: InternalModel, support: str) -> int:
+    """The geom of a support: ``"table"`` (or the table constant ``"t"``) or an object id."""
+    return model.geom_id("table") if support in ("table", TABLE) else model.object_geom(support)
+
+
 def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
                   T: int = HORIZON, params: ControlParameters | None = None,
-                  margin_m: float = COLLISION_MARGIN_M) -> Problem:
-    """Place the held object ``held_id`` (the model must hold it) onto ``onto_id``."""
+                  margin_m: float = COLLISION_MARGIN_M, table_xy=None) -> Problem:
+    """Place the held object ``held_id`` (the model must hold it) onto ``onto_id``: an object,
+    or ``"t"``, the table, at ``table_xy`` (x, y)."""
     _check_object(model, held_id, "held object")
-    _check_object(model, onto_id, "--place-on")
+    if onto_id == TABLE:
+        if table_xy is None:
+            raise InputError("--place-on", "a place on the table needs its x, y")
+    else:
+        _check_object(model, onto_id, "--place-on")
     if model.held_object != held_id:
         raise InputError("held object", f"the internal model does not hold {held_id!r}")
     if onto_id == held_id:
@@ -132,13 +144,16 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     x0 = np.r_[q0, np.zeros(rm.DOF)]
     model.set_q(q0)
     shapes = {o.id: o for o in model.objects}
-    pile_pos, _ = model.object_pose(onto_id)
-    top = pile_pos[2] + shapes[onto_id].height_m / 2
+    if onto_id == TABLE:
+        pile_pos, top = np.array([table_xy[0], table_xy[1], 0.0]), 0.0
+    else:
+        pile_pos, _ = model.object_pose(onto_id)
+        top = pile_pos[2] + shapes[onto_id].height_m / 2
     target = np.array([pile_pos[0], pile_pos[1],
                        top + shapes[held_id].height_m / 2 + PLACE_GAP_M])
     prob = Problem(model, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
-    gh, gp = model.object_geom(held_id), model.object_geom(onto_id)
+    gh, gp = model.object_geom(held_id), support_geom(model, onto_id)
     pairs = [p for p in model.collision_pairs() if set(p) != {gh, gp}]
     prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
     support = np.zeros(T + 1)
@@ -148,7 +163,8 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
     goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e8, T)).task
-    prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, support=onto_id,
+    prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7,
+                     support="table" if onto_id == TABLE else onto_id,
                      start_support=_support_below(model, held_id))
     upright = np.full(T + 1, 1e5)
     upright[-1] = 1e6
@@ -248,11 +264,13 @@ def assess(problem: Problem, result, tolerance_m: float = 0.01,
         gh = model.object_geom(held)
         start = problem.info["start_support"]
         gs = model.geom_id("table") if start == "table" else model.object_geom(start)
-        ge = model.object_geom(problem.info["support"])
+        ge = support_geom(model, problem.info["support"])
         lift, land = int(0.25 * T), int(0.7 * T)
         steady = [p for p in pairs if set(p) != {gh, gs} and set(p) != {gh, ge}]
-        pairs_at = lambda t: (steady + ([(gh, gs)] if t > lift else [])  # noqa: E731
-                              + ([(gh, ge)] if t < land else []))
+        def pairs_at(t: int) -> list:
+            if gs == ge:  # lifted off and set down on the same support (the table)
+                return steady + ([(gh, gs)] if lift < t < land else [])
+            return steady + ([(gh, gs)] if t > lift else []) + ([(gh, ge)] if t < land else [])
     else:
         g = model.object_geom(problem.info["object"])
         steady = [p for p in pairs if g not in p]
