@@ -19,10 +19,9 @@ from __future__ import annotations
 import statistics
 
 from pbi.control.prior import internal_model_from_scene
-from pbi.demo import PAPER_SCENE
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.world import robot_model as rm
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 
 
 def add_arguments(parser) -> None:

@@ -25,8 +25,7 @@ import numpy as np
 from pbi.control.prior import internal_model_from_scene
 from pbi.control.reach import reach, reach_tasks
 from pbi.control.runner import Controller, run_controller, trajectory_clearance
-from pbi.demo import PAPER_SCENE
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimConfig, SimRobot
 
 REACH_TARGET = (0.5, 0.3, 0.28)

@@ -6,9 +6,25 @@ import time
 
 import numpy as np
 
-from pbi.demo import PAPER_SCENE, WAYPOINTS, smooth_path
-from pbi.world.scene import load_scene
+from pbi.robot.interface import CONTROL_PERIOD_S
+from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
+
+#: arm waypoints (rad) of the timed motion and the time to reach each (s)
+WAYPOINTS = [
+    (np.array([0.0, -0.2, 0.0, 1.75, 0.0, 1.59, 0.0]), 0.5),
+    (np.array([0.35, 0.35, 0.0, 1.45, 0.0, 1.34, 0.0]), 1.5),
+    (np.array([-0.35, 0.35, 0.0, 1.45, 0.0, 1.34, 0.6]), 1.5),
+    (np.array([0.0, -0.2, 0.0, 1.75, 0.0, 1.59, 0.0]), 1.5),
+]
+
+
+def smooth_path(q0: np.ndarray, q1: np.ndarray, duration_s: float) -> np.ndarray:
+    """Joint references (N, 7) from q0 to q1 with a minimum-jerk time profile at 100 Hz."""
+    n = max(int(round(duration_s / CONTROL_PERIOD_S)), 1)
+    s = np.linspace(0.0, 1.0, n + 1)[1:]
+    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    return q0 + (q1 - q0) * blend[:, None]
 
 
 def add_arguments(parser) -> None:

@@ -16,6 +16,7 @@ BENCHMARKS: dict[str, str] = {
     "control": "pbi.bench.control",
     "world": "pbi.bench.world",
     "aico": "pbi.bench.aico",
+    "grasp": "pbi.bench.grasp",
 }
 
 

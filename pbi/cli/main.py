@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "pbi.cli.world",
     "pbi.cli.control",
     "pbi.cli.motion",
+    "pbi.cli.grasp",
     "pbi.cli.bench",
 ]
 

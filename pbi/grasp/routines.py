@@ -146,6 +146,13 @@ def _safe_posture(robot: Robot, model: InternalModel, object_id: str | None,
     _move_hand_centre(robot, model, (0.0, 0.0, p.retract_m), p, None)
 
 
+def _usable(report) -> bool:
+    """A plan can be executed when it reaches its goal within 1 cm and keeps the margin (less
+    5 mm of slack), even if AICO used all its sweeps before its change fell below tolerance."""
+    return report.converged or (report.final_error_m <= 0.01
+                                and report.min_clearance_m >= COLLISION_MARGIN_M - 0.005)
+
+
 def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
     tips = robot.read_tactile().scalars[list(rm.FINGERTIPS)]
     return int(np.sum(tips > p.contact_threshold))
@@ -223,7 +230,7 @@ def grab(robot: Robot, belief: InternalModel, object_id: str,
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4)}
-    if not plan.report.converged:
+    if not _usable(plan.report):
         return fail("unreachable")
     ex = execute(robot, plan.problem, plan.result)
     details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
@@ -282,7 +289,7 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4)}
-    if not plan.report.converged:
+    if not _usable(plan.report):
         return fail("unreachable")
     ex = execute(robot, plan.problem, plan.result)
     details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)

@@ -6,8 +6,8 @@ y_i = (sum of the array's cells in MPa)^0.7, so y = 0.2 is a normal force of abo
 fingertip). TAC's Jacobian rows are the pad normals (moving a pad along its normal raises its
 pressure), so each Eq. 8 step moves the fingers toward the object until the readings reach y*;
 a finger that has reached its target holds, one that overshoots backs off. The arm and the
-knuckle are held by joint-vector tasks, the distal segments keep their pitch in the hand (so
-the pads meet the object's side parallel to it), VEL damps, LIM keeps the fingers off their
+knuckle are held by joint-vector tasks, the distal segments turn vertical in the hand (so the
+pads meet a cylinder's side parallel to it rather than with their tips), VEL damps, LIM keeps the fingers off their
 limits and COL keeps them off everything but the object being grasped.
 
 Releasing. TAC of all six arrays is conditioned on 0 (the hand opens until no array reports
@@ -55,14 +55,16 @@ class TactileParameters:
     tip_target: tuple[float, float, float] = (0.2, 0.2, 0.2)  # y units, fingertips f1, f2, f3
     reached_fraction: float = 0.9  # a tip has reached its target at this fraction of it
     settle_s: float = 0.3  # all tips must stay reached this long
-    close_timeout_s: float = 4.0
+    close_timeout_s: float = 6.0
     contact_threshold: float = 0.02  # a tip reading above this is in contact
     rho_tac: float = 1e4
     rho_arm: float = 1e7
     rho_knuckle: float = 1e6
-    rho_distal_pitch: float = 1e3  # distal pads keep their orientation while closing
-    nu_vel: float = 30.0
+    rho_distal_pitch: float = 1e3  # distal pads turn vertical while closing
+    distal_pitch_rad: float = 0.3
+    nu_vel: float = 60
     rho_col: float = 1e8
+    close_margin_m: float = 0.015  # while closing, COL keeps the fingers this far from the rest
     rho_lim: float = 1e6
     release_rho_tac: float = 1e4
     release_tac_target: float = -0.05  # just below 0: y cannot go negative, so the pads leave
@@ -137,10 +139,9 @@ def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
     model.set_q(robot.read_joints().q)
     tac = Tactile(rm.FINGERTIPS, p.rho_tac, np.asarray(p.tip_target, float))
     exclude = (object_id,) if object_id else ()
-    col = CollisionCost(model.collision_pairs(exclude_objects=exclude), COLLISION_MARGIN_M,
+    col = CollisionCost(model.collision_pairs(exclude_objects=exclude), p.close_margin_m,
                         rho=p.rho_col)
-    pitch = DistalPitch(rho=p.rho_distal_pitch)
-    pitch.set_target(pitch.evaluate(model)[0])
+    pitch = DistalPitch(rho=p.rho_distal_pitch, target=np.full(3, p.distal_pitch_rad))
     ctl = Controller(model, [tac, col, pitch, *_hold_tasks(model, p)], p.params)
     rec = _Recorder(robot)
     target = np.asarray(p.tip_target, float)

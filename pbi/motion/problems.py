@@ -55,7 +55,7 @@ LIMITED_JOINTS = tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)
 PLACE_GAP_M = 0.005
 #: the grip point (EFF's target and the fingertips' height) above the object's centre: the
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
-GRIP_ABOVE_CENTRE_M = 0.02
+GRIP_ABOVE_CENTRE_M = 0.03
 #: the open hand of the approach (knuckle, then proximal/distal of each finger), rad
 PRESHAPE = np.array([np.pi / 3, -1.2, 1.2, -1.0, 1.0, -1.2, 1.2])
 #: the knuckle of the pre-grasp: the centric grip, the three fingers 120 degrees apart around

@@ -22,6 +22,9 @@ import yaml
 from pbi.errors import InputError
 from pbi.world.objects import COLOURS, SIZES, ObjectSpec
 
+#: the paper's test scene, shipped with pbi
+PAPER_SCENE = Path(__file__).resolve().parents[2] / "scenarios" / "paper_clearance.yaml"
+
 #: where piles may stand (world x, y ranges, m): the part of the table the arm reaches well
 PILE_REGION = ((0.35, 0.75), (-0.38, 0.38))
 #: the table top (x range, y range, m); its surface is z = 0

@@ -1,0 +1,75 @@
+"""``pbi grasp``: one grab (and optionally a puton) in simulation, with the tactile figure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("grasp", help="grab an object (and put it on another) in simulation")
+    p.add_argument("--scenario", required=True, help="scene file (.yaml or .toml)")
+    p.add_argument("--object", required=True, help="id of the object to grab")
+    p.add_argument("--place-on", help="then put it on this object, or 't' for the table")
+    p.add_argument("--plot", help="write the fingertip tactile signals (closing) as PNG")
+    p.add_argument("--video", help="write a video of the run (MP4)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the simulation")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_grasp)
+
+
+def result_summary(result) -> dict:
+    return {"action": result.action, "success": result.success, "reason": result.reason,
+            "compute_s": round(result.compute_s, 3), "execution_s": round(result.execution_s, 3),
+            **result.details}
+
+
+def cmd_grasp(args) -> int:
+    from pbi.control.prior import internal_model_from_scene
+    from pbi.errors import InputError
+    from pbi.grasp.plots import plot_closing
+    from pbi.grasp.routines import TABLE, MotorParameters, grab, puton
+    from pbi.world.scene import load_scene
+    from pbi.world.sim_robot import SimRobot
+    from pbi.world.video import VideoRecorder
+
+    scene = load_scene(args.scenario)
+    for flag, oid in (("--object", args.object), ("--place-on", args.place_on)):
+        if oid is not None and oid not in scene.ids and not (flag == "--place-on"
+                                                             and oid == TABLE):
+            raise InputError(flag, f"unknown object id {oid!r} (objects: "
+                                   f"{', '.join(scene.ids)}{'; or t' if flag != '--object' else ''})")
+    if args.place_on == args.object:
+        raise InputError("--place-on", "cannot put an object on itself")
+    robot = SimRobot(scene, seed=args.seed)
+    recorder = None
+    if args.video:
+        recorder = VideoRecorder()
+        robot.step_callbacks.append(recorder)
+    belief = internal_model_from_scene(scene)
+    params = MotorParameters()
+    out: dict = {"scenario": args.scenario, "results": []}
+    try:
+        g = grab(robot, belief, args.object, params)
+        out["results"].append(result_summary(g))
+        u = None
+        if args.place_on and g.success:
+            u = puton(robot, belief, args.place_on, params)
+            out["results"].append(result_summary(u))
+        if args.plot and g.tactile is not None:
+            plot_closing(g.tactile, params.tactile.tip_target, args.plot,
+                         release=u.tactile if u is not None else None,
+                         title=f"closing on {args.object}: fingertip tactile signals")
+            out["plot"] = args.plot
+        if recorder is not None:
+            out["video"] = str(recorder.save(args.video))
+    finally:
+        robot.close()
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for r in out["results"]:
+            status = "ok" if r["success"] else f"failed ({r['reason']})"
+            print(f"{r['action']}: {status}, planning {r['compute_s']} s, "
+                  f"motion {r['execution_s']} s simulated")
+    return 0 if all(r["success"] for r in out["results"]) else 1

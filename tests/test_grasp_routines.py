@@ -1,0 +1,76 @@
+"""grab and puton in simulation (judged from simulator ground truth, in tests only)."""
+
+import numpy as np
+import pytest
+
+from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.control.prior import internal_model_from_scene
+from pbi.errors import InputError
+from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, puton
+from pbi.world import robot_model as rm
+from pbi.world.scene import load_scene
+from pbi.world.sim_robot import SimRobot
+from tests.conftest import REPO
+
+PAPER = REPO / "scenarios" / "paper_clearance.yaml"
+
+
+def _tilt(R: np.ndarray) -> float:
+    return float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+
+
+@pytest.mark.physics
+def test_grab_and_puton_on_the_paper_scene():
+    scene = load_scene(PAPER)
+    robot = SimRobot(scene)
+    belief = internal_model_from_scene(scene)
+    g = grab(robot, belief, "r1")
+    assert g.success and g.reason is None, g.details
+    tips = g.tactile.fingertips
+    assert np.all(tips[-1] >= 0.9 * 0.2), tips[-1]  # the three fingertips reached y* = 0.2
+    assert belief.held_object == "r1"
+    assert g.execution_s > 0 and g.compute_s > 0
+    u = puton(robot, belief, "r2")
+    assert u.success and u.reason is None, u.details
+    assert belief.held_object is None
+    poses = robot.debug_ground_truth_poses()
+    (p1, R1), (p2, _) = poses["r1"], poses["r2"]
+    h1, h2 = scene.object("r1").height_m, scene.object("r2").height_m
+    assert np.hypot(*(p1[:2] - p2[:2])) < 0.01
+    assert abs(p1[2] - (p2[2] + h2 / 2 + h1 / 2)) < 0.01
+    assert _tilt(R1) < 0.05
+    assert np.all(robot.read_tactile().scalars == 0)
+    robot.close()
+
+
+@pytest.mark.physics
+def test_grab_of_an_absent_object_ends_as_no_contact_with_the_hand_open():
+    scene = load_scene(PAPER)
+    robot = SimRobot(scene)
+    belief = internal_model_from_scene(scene)
+    belief.set_object_pose("r2", (0.42, -0.05, 0.05))  # believed where nothing stands
+    g = grab(robot, belief, "r2")
+    assert not g.success and g.reason == "no_contact"
+    assert g.reason in FAILURE_REASONS
+    assert belief.held_object is None
+    assert np.all(robot.read_tactile().scalars == 0)
+    hand = robot.read_joints().q[rm.ARM_DOF + 1:]
+    assert np.all(hand[0::2] < 0.1)  # proximal joints open
+    robot.close()
+
+
+def test_bad_requests_are_clear_errors():
+    belief = InternalModel([ObjectShape("a", 0.034, 0.1)])
+    with pytest.raises(InputError, match="unknown object id 'zz'"):
+        grab(None, belief, "zz")
+    with pytest.raises(InputError, match="holds nothing"):
+        puton(None, belief, "a")
+
+
+def test_free_table_spot_keeps_the_pile_gap():
+    belief = InternalModel([ObjectShape("a", 0.034, 0.1), ObjectShape("b", 0.034, 0.1)])
+    belief.set_object_pose("a", (0.6, 0.0, 0.05))
+    belief.set_object_pose("b", (0.5, 0.2, 0.05))
+    x, y = free_table_spot(belief, "b")
+    assert np.hypot(x - 0.6, y) >= 0.034 * 2 + 0.10 - 1e-9
+    assert free_table_spot(belief, "b") == (x, y)  # deterministic
