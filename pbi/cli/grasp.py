@@ -34,11 +34,12 @@ def cmd_grasp(args) -> int:
     from pbi.world.video import VideoRecorder
 
     scene = load_scene(args.scenario)
-    for flag, oid in (("--object", args.object), ("--place-on", args.place_on)):
-        if oid is not None and oid not in scene.ids and not (flag == "--place-on"
-                                                             and oid == TABLE):
-            raise InputError(flag, f"unknown object id {oid!r} (objects: "
-                                   f"{', '.join(scene.ids)}{'; or t' if flag != '--object' else ''})")
+    if args.object not in scene.ids:
+        raise InputError("--object", f"unknown object id {args.object!r} (objects: "
+                                     f"{', '.join(scene.ids)})")
+    if args.place_on is not None and args.place_on not in scene.ids + (TABLE,):
+        raise InputError("--place-on", f"unknown object id {args.place_on!r} (objects: "
+                                       f"{', '.join(scene.ids)}, or t for the table)")
     if args.place_on == args.object:
         raise InputError("--place-on", "cannot put an object on itself")
     robot = SimRobot(scene, seed=args.seed)

@@ -6,9 +6,10 @@ y_i = (sum of the array's cells in MPa)^0.7, so y = 0.2 is a normal force of abo
 fingertip). TAC's Jacobian rows are the pad normals (moving a pad along its normal raises its
 pressure), so each Eq. 8 step moves the fingers toward the object until the readings reach y*;
 a finger that has reached its target holds, one that overshoots backs off. The arm and the
-knuckle are held by joint-vector tasks, the distal segments turn vertical in the hand (so the
-pads meet a cylinder's side parallel to it rather than with their tips), VEL damps, LIM keeps the fingers off their
-limits and COL keeps them off everything but the object being grasped.
+knuckle are held by joint-vector tasks, the distal segments turn to a slight inward pitch (so
+the pads meet a cylinder's side nearly parallel to it rather than with their tips), VEL damps,
+LIM keeps the fingers off their limits and COL keeps them 1.5 cm off everything but the object
+being grasped.
 
 Releasing. TAC of all six arrays is conditioned on 0 (the hand opens until no array reports
 pressure; the target sits a little below 0, since a reading cannot go negative and a target of
