@@ -130,7 +130,7 @@ class AicoParameters:
     relinearise_rad: float = 1e-4
     tolerance: float = 1e-3
     max_sweeps: int = 30
-    damping: float = 1e4
+    damping: float = 1e5
     min_damping: float = 1e3
     max_damping: float = 1e13
 
