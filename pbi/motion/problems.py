@@ -15,7 +15,8 @@ Reach and pre-grasp of object o (radius r, centre c):
 
 Place of the held object h onto pile top object p (heights h_h, h_p):
 - COL over all pairs with h's pairs against the world (table, other objects), all along, but
-  h against p only during the first 70 % (at the end h stands on p);
+  h against p only during the first 70 % (at the end h stands on p), and the pairs inside the
+  margin at the start (h on its support, the fingers near it) only after the first 25 %;
 - LIM all along; the hand's joints kept at their posture at the start (the grasp);
 - at the end: h's centre at p's top + h_h/2 + 5 mm above p's axis, h upright (its axis
   vertical: UP1 = UP2 = 0 on the object's frame), zero joint velocity;
@@ -136,7 +137,17 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
     gh, gp = model.object_geom(held_id), model.object_geom(onto_id)
     pairs = [p for p in model.collision_pairs() if set(p) != {gh, gp}]
+    # pairs inside the margin at the start (the grasp's fingers near the support) count only
+    # once the object has been lifted, after a quarter of the motion
+    start = {frozenset(model.geom_id(n) for n in p.names)
+             for p in model.proximities(pairs, margin_m, with_jacobians=False)}
+    later = [p for p in pairs if frozenset(p) in start]
+    pairs = [p for p in pairs if frozenset(p) not in start]
     prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
+    if later:
+        lifted = np.zeros(T + 1)
+        lifted[int(0.25 * T):] = 1e7
+        prob.schedule(CollisionCost(later, margin_m), rho=lifted, live=True)
     support = np.zeros(T + 1)
     support[: int(0.7 * T)] = 1e7
     prob.schedule(CollisionCost([(gh, gp)], margin_m), rho=support, live=True)
@@ -185,6 +196,7 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     waypoints = [(0, problem.x0[:rm.DOF])]
     rise = problem.info.get("approach_m", 0.0)
     goal_task = problem.info.get("goal_task")
+
     if rise > 0 and goal_task is not None:
         target = goal_task.target.copy()
         goal_task.target = target + np.array([0.0, 0.0, rise])
