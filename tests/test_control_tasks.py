@@ -67,6 +67,7 @@ GEOMETRIC_TASKS = [
     lambda im: T.PointPosition("palm_face"),
     lambda im: T.ObjectRelativePosition("hand_centre", "a"),
     lambda im: T.ObjectRelativePosition("f3_tip", "b", in_object_frame=False),
+    lambda im: T.AxisDistance("f1_tip", "a"),
     lambda im: T.up1(),
     lambda im: T.up2(),
     lambda im: T.AxisAlignment("f2_dist_pad", "x", (0.3, -0.5, 0.8)),
