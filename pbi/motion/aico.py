@@ -46,8 +46,10 @@ of the new beliefs (the objective AICO minimises) is compared with the last acce
 warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
 it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
-rejection). It stops when a sweep changed the joint angles by less than
-``tolerance`` (max over t of |dq_t|_inf, rad), after ``max_sweeps``, or when lambda exceeds
+rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
+changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad), or a
+rejected one run with lambda <= min_damping did (no small step improves it: a small change under
+heavy damping is not convergence); otherwise after ``max_sweeps``, or when lambda exceeds
 ``max_damping``.
 """
 
@@ -414,6 +416,7 @@ def solve(problem: Problem, params: AicoParameters | None = None,
         cost = task_c + control_c
         change = float(np.abs(s.b[:, :s.n] - before[:, :s.n]).max())
         accepted = bool(cost <= best_cost or saved is None)
+        used = s.damping
         sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
                             s.damping, change))
         log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping %.3g, %s",
@@ -424,12 +427,13 @@ def solve(problem: Problem, params: AicoParameters | None = None,
             saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
                      s.Sinv_s.copy(), list(s.lin))
             s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
-            if (k > 0 or s.warm) and change < p.tolerance:
+            settled = used <= 10.0 * p.min_damping  # a small change, not a heavily damped one
+            if (k > 0 or s.warm) and change < p.tolerance and settled:
                 stop, converged = "converged", True
                 break
         else:
-            if change < p.tolerance:
-                # the trajectory no longer moves: what is left is the cost's noise
+            if change < p.tolerance and used <= p.min_damping:
+                # even a lightly damped sweep neither moves nor improves the trajectory
                 stop, converged = "converged", True
                 b, Vi, Viv, Si, Sis, lin = saved
                 s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv

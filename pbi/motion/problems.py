@@ -183,12 +183,13 @@ def _final_tasks(problem: Problem):
 
 def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
-    slice's tasks, COL and LIM included), joined by minimum-jerk joint paths.
+    slice's tasks, COL and LIM included).
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
     ``info["approach_at"]`` of the horizon), with the hand opened to ``info["preshape"]`` if
-    given, then descends: a reach comes from above with an open hand.
+    given, then descends: a reach comes from above with an open hand. The waypoints are joined
+    by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
     """
     T = problem.T
     final = _final_tasks(problem)
@@ -209,14 +210,34 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
         waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
     x = _ik(problem, x, final, steps)
     waypoints.append((T, x[:rm.DOF].copy()))
+    return _through(waypoints, T, problem.phase.params.tau_s)
+
+
+def _through(waypoints, T: int, tau: float) -> np.ndarray:
+    """(T+1, 2n): a C1 joint path through ``waypoints`` [(slice, q)], at rest at both ends.
+
+    Cubic Hermite segments; an interior waypoint's velocity is the slope between its two
+    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth).
+    """
+    ts = [t for t, _ in waypoints]
+    qs = [np.asarray(q, float) for _, q in waypoints]
+    vs = [np.zeros(rm.DOF)]
+    for i in range(1, len(qs) - 1):
+        vs.append((qs[i + 1] - qs[i - 1]) / ((ts[i + 1] - ts[i - 1]) * tau))
+    vs.append(np.zeros(rm.DOF))
     out = np.zeros((T + 1, 2 * rm.DOF))
-    tau = problem.phase.params.tau_s
-    for (t0, q0), (t1, q1) in zip(waypoints, waypoints[1:], strict=False):
-        s = np.linspace(0.0, 1.0, t1 - t0 + 1)
-        blend = s**3 * (10 - 15 * s + 6 * s * s)
-        rate = 30 * s**2 * (1 - s) ** 2 / ((t1 - t0) * tau)
-        out[t0:t1 + 1, :rm.DOF] = q0 + blend[:, None] * (q1 - q0)
-        out[t0:t1 + 1, rm.DOF:] = rate[:, None] * (q1 - q0)
+    for i in range(len(qs) - 1):
+        t0, t1 = ts[i], ts[i + 1]
+        dt = (t1 - t0) * tau
+        s = np.linspace(0.0, 1.0, t1 - t0 + 1)[:, None]
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        d00, d10 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1
+        d01, d11 = -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        out[t0:t1 + 1, :rm.DOF] = h00 * qs[i] + h10 * dt * vs[i] + h01 * qs[i + 1] \
+            + h11 * dt * vs[i + 1]
+        out[t0:t1 + 1, rm.DOF:] = (d00 * qs[i] + d01 * qs[i + 1]) / dt + d10 * vs[i] \
+            + d11 * vs[i + 1]
     return out
 
 
