@@ -47,7 +47,8 @@ warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
 it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
 rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
-changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad), or a
+changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad) and lowered
+the cost by less than the fraction ``cost_tolerance``, or a
 rejected one run with lambda <= min_damping did (no small step improves it: a small change under
 heavy damping is not convergence); otherwise after ``max_sweeps``, or when lambda exceeds
 ``max_damping``.
@@ -131,8 +132,9 @@ class AicoParameters:
     max_repeats: int = 2
     relinearise_rad: float = 1e-4
     tolerance: float = 1e-3
+    cost_tolerance: float = 1e-2
     max_sweeps: int = 30
-    damping: float = 1e5
+    damping: float = 1e4
     min_damping: float = 1e3
     max_damping: float = 1e13
 
@@ -423,11 +425,13 @@ def solve(problem: Problem, params: AicoParameters | None = None,
                   k, cost, task_c, control_c, change, s.damping,
                   "accepted" if accepted else "rejected")
         if accepted:
-            best_cost = cost
+            previous, best_cost = best_cost, cost
             saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
                      s.Sinv_s.copy(), list(s.lin))
             s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
-            settled = used <= 10.0 * p.min_damping  # a small change, not a heavily damped one
+            # a small change with a small gain, not a heavily damped step
+            settled = (used <= 10.0 * p.min_damping
+                       and previous - cost <= p.cost_tolerance * abs(previous))
             if (k > 0 or s.warm) and change < p.tolerance and settled:
                 stop, converged = "converged", True
                 break
