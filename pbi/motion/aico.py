@@ -28,7 +28,8 @@ Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: upd
 message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
 tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
 |b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
-angles moved less than ``relinearise_rad`` since (exact for linear task maps). In the first
+angles moved less than ``relinearise_rad`` since (exact for linear task maps); costs are always
+evaluated exactly, and that evaluation is the next sweep's linearisation. In the first
 sweep there are no backward messages yet: with a warm start its forward pass only passes the
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
@@ -130,7 +131,7 @@ class AicoParameters:
     alpha: float = 0.7
     repeat_threshold: float = 0.05
     max_repeats: int = 2
-    relinearise_rad: float = 1e-4
+    relinearise_rad: float = 1e-3
     tolerance: float = 1e-3
     cost_tolerance: float = 1e-2
     max_sweeps: int = 30
@@ -246,11 +247,13 @@ class Aico:
         self.Sinv_s[0] = START_PRECISION * problem.x0
 
     # ---------------------------------------------------------------- tasks
-    def linearise(self, t: int) -> _Linearisation:
-        """(phi, J) of the tasks active at t, at xhat_t (cached while xhat_t is unchanged)."""
+    def linearise(self, t: int, exact: bool = False) -> _Linearisation:
+        """(phi, J) of the tasks active at t at xhat_t, reused while xhat_t moved less than
+        ``relinearise_rad`` since (``exact``: only if it did not move at all)."""
         q = self.xhat[t, :self.n]
         lin = self.lin[t]
-        if lin is not None and np.abs(lin.q - q).max() <= self.p.relinearise_rad:
+        tol = 0.0 if exact else self.p.relinearise_rad
+        if lin is not None and np.abs(lin.q - q).max() <= tol:
             return lin
         model = self.prob.model
         model.set_q(q)
@@ -362,8 +365,8 @@ class Aico:
 
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
-        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t."""
-        lin = self.linearise(t)
+        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t (exact)."""
+        lin = self.linearise(t, exact=True)
         qd = self.xhat[t, self.n:]
         cost = 0.0
         tasks = self.prob.tasks
