@@ -270,16 +270,23 @@ class InternalModel:
 
     # ------------------------------------------------------------------ distances
     def proximities(self, pairs: list[tuple[int, int]] | np.ndarray, margin_m: float,
-                    with_jacobians: bool = True) -> list[Proximity]:
-        """Pairs closer than ``margin_m``, with witness points and Jacobians of the distance."""
+                    with_jacobians: bool = True, active: np.ndarray | None = None
+                    ) -> list[Proximity]:
+        """Pairs closer than ``margin_m``, with witness points and Jacobians of the distance.
+
+        ``active`` (K,) bool: only these of ``pairs`` are queried (one cached pair array can
+        then serve pair sets that change over time).
+        """
         m, d = self.model, self.data
         idx = pairs if isinstance(pairs, np.ndarray) else np.asarray(pairs, dtype=int)
         if len(idx) == 0:
             return []
-        gap = self.lower_bounds(idx)
+        near = self.lower_bounds(idx) < margin_m
+        if active is not None:
+            near &= active
         out: list[Proximity] = []
         fromto = np.zeros(6)
-        for k in np.flatnonzero(gap < margin_m):
+        for k in np.flatnonzero(near):
             g1, g2 = int(idx[k, 0]), int(idx[k, 1])
             dist = mujoco.mj_geomDistance(m, d, g1, g2, margin_m, fromto)
             if dist >= margin_m:

@@ -28,8 +28,8 @@ Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: upd
 message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
 tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
 |b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
-angles moved less than ``relinearise_rad`` since (exact for linear task maps); costs are always
-evaluated exactly, and that evaluation is the next sweep's linearisation. In the first
+angles moved less than ``relinearise_rad`` since (exact for linear task maps); the cost of a
+slice within that distance uses the linearisation's first-order prediction of phi. In the first
 sweep there are no backward messages yet: with a warm start its forward pass only passes the
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
@@ -85,9 +85,16 @@ class ScheduledTask:
     rho: np.ndarray
     nu: np.ndarray
     live: bool = False
+    #: for a collision task: (T+1, K) bool, which of its pairs count at each slice
+    pair_masks: np.ndarray | None = None
 
     def active(self, t: int) -> bool:
         return self.rho[t] > 0.0 or self.nu[t] > 0.0
+
+    def prepare(self, t: int) -> None:
+        """Set the task's per-slice state (its pair mask) before evaluating it at slice t."""
+        if self.pair_masks is not None:
+            self.task.pair_mask = self.pair_masks[t]
 
 
 @dataclass
@@ -192,11 +199,13 @@ class AicoResult:
 class _Linearisation:
     """Cached (phi, J) of every task active at a slice, at the xhat they were computed at."""
 
-    __slots__ = ("q", "items")
+    __slots__ = ("q", "items", "R", "r")
 
     def __init__(self, q: np.ndarray, items: list):
         self.q = q
         self.items = items
+        self.R: np.ndarray | None = None  # the task message of all tasks, once computed
+        self.r: np.ndarray | None = None
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -260,6 +269,7 @@ class Aico:
         tasks = self.prob.tasks
         items = []
         for k in self.active[t]:
+            tasks[k].prepare(t)
             phi, J = tasks[k].task.evaluate(model)
             items.append((k, phi, J))
         lin = _Linearisation(q.copy(), items)
@@ -301,13 +311,15 @@ class Aico:
         return R, r, cost
 
     def _set_message(self, t: int) -> None:
-        R, r, _ = self.task_message(t)
+        lin = self.linearise(t)
+        if lin.R is None:  # the message depends on the linearisation only: computed once
+            lin.R, lin.r, _ = self.task_message(t)
+        self.R[t] = lin.R
+        self.r[t] = lin.r
         lam = self.damping
         if lam > 0.0:
-            R[self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
-            r = r + lam * self.xref[t]
-        self.R[t] = R
-        self.r[t] = r
+            self.R[t][self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
+            self.r[t] += lam * self.xref[t]
 
     # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
@@ -365,8 +377,13 @@ class Aico:
 
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
-        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t (exact)."""
-        lin = self.linearise(t, exact=True)
+        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t.
+
+        phi at xhat_t is the linearisation's first-order prediction phi(q0) + J (q - q0) while
+        xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
+        """
+        lin = self.linearise(t)
+        dq = self.xhat[t, :self.n] - lin.q
         qd = self.xhat[t, self.n:]
         cost = 0.0
         tasks = self.prob.tasks
@@ -374,7 +391,7 @@ class Aico:
             st = tasks[k]
             rho, nu = st.rho[t], st.nu[t]
             if rho > 0.0:
-                e = st.task.target - phi
+                e = st.task.target - phi - J @ dq
                 cost += rho * float(e @ e)
             if nu > 0.0:
                 ev = st.task.velocity_target - J @ qd

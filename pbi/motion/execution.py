@@ -47,6 +47,7 @@ def execute(robot: Robot, problem: Problem, plan: AicoResult, settle_steps: int 
         t = min(k + 1, T)
         for st in live:
             st.task.rho, st.task.nu = st.rho[t], st.nu[t]
+            st.prepare(t)
 
     log = run_controller(robot, ctl, T + settle_steps,
                          backward=lambda k: plan.feedback(min(k + 1, T)),

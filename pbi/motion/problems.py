@@ -136,21 +136,20 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     prob = Problem(model, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
     gh, gp = model.object_geom(held_id), model.object_geom(onto_id)
-    pairs = [p for p in model.collision_pairs() if set(p) != {gh, gp}]
-    # pairs inside the margin at the start (the grasp's fingers near the support) count only
-    # once the object has been lifted, after a quarter of the motion
+    pairs = model.collision_pairs()
+    # one collision task whose pairs switch: h against p only during the first 70 %; the pairs
+    # inside the margin at the start (the grasp's fingers near the support) only once the
+    # object has been lifted, after a quarter of the motion
     start = {frozenset(model.geom_id(n) for n in p.names)
              for p in model.proximities(pairs, margin_m, with_jacobians=False)}
-    later = [p for p in pairs if frozenset(p) in start]
-    pairs = [p for p in pairs if frozenset(p) not in start]
-    prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
-    if later:
-        lifted = np.zeros(T + 1)
-        lifted[int(0.25 * T):] = 1e7
-        prob.schedule(CollisionCost(later, margin_m), rho=lifted, live=True)
-    support = np.zeros(T + 1)
-    support[: int(0.7 * T)] = 1e7
-    prob.schedule(CollisionCost([(gh, gp)], margin_m), rho=support, live=True)
+    masks = np.ones((T + 1, len(pairs)), bool)
+    for j, pair in enumerate(pairs):
+        if set(pair) == {gh, gp}:
+            masks[int(0.7 * T):, j] = False
+        elif frozenset(pair) in start:
+            masks[: int(0.25 * T), j] = False
+    col = prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
+    col.pair_masks = masks
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)

@@ -38,6 +38,8 @@ class CollisionCost(TaskVariable):
         self.margin_m = float(margin_m)
         self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
         self.name = "COL"
+        #: (K,) bool or None: which pairs count now (a schedule may switch pairs on and off)
+        self.pair_mask: np.ndarray | None = None
         #: the pairs inside the margin at the last evaluation
         self.last_proximities: list[Proximity] = []
 
@@ -46,7 +48,7 @@ class CollisionCost(TaskVariable):
         self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
 
     def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        prox = model.proximities(self.pairs, self.margin_m)
+        prox = model.proximities(self.pairs, self.margin_m, active=self.pair_mask)
         self.last_proximities = prox
         J = np.zeros((1, model.nq))
         if not prox:
