@@ -28,7 +28,8 @@ Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: upd
 message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
 tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
 |b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
-angles moved less than ``relinearise_rad`` since (exact for linear task maps). In the first
+angles moved less than ``relinearise_rad`` since (exact for linear task maps); the cost of a
+slice within that distance uses the linearisation's first-order prediction of phi. In the first
 sweep there are no backward messages yet: with a warm start its forward pass only passes the
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
@@ -46,8 +47,11 @@ of the new beliefs (the objective AICO minimises) is compared with the last acce
 warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
 it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
-rejection). It stops when a sweep changed the joint angles by less than
-``tolerance`` (max over t of |dq_t|_inf, rad), after ``max_sweeps``, or when lambda exceeds
+rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
+changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad) and lowered
+the cost by less than the fraction ``cost_tolerance``, or a
+rejected one run with lambda <= min_damping did (no small step improves it: a small change under
+heavy damping is not convergence); otherwise after ``max_sweeps``, or when lambda exceeds
 ``max_damping``.
 """
 
@@ -81,9 +85,16 @@ class ScheduledTask:
     rho: np.ndarray
     nu: np.ndarray
     live: bool = False
+    #: for a collision task: (T+1, K) bool, which of its pairs count at each slice
+    pair_masks: np.ndarray | None = None
 
     def active(self, t: int) -> bool:
         return self.rho[t] > 0.0 or self.nu[t] > 0.0
+
+    def prepare(self, t: int) -> None:
+        """Set the task's per-slice state (its pair mask) before evaluating it at slice t."""
+        if self.pair_masks is not None:
+            self.task.pair_mask = self.pair_masks[t]
 
 
 @dataclass
@@ -127,8 +138,9 @@ class AicoParameters:
     alpha: float = 0.7
     repeat_threshold: float = 0.05
     max_repeats: int = 2
-    relinearise_rad: float = 1e-4
+    relinearise_rad: float = 1e-3
     tolerance: float = 1e-3
+    cost_tolerance: float = 1e-2
     max_sweeps: int = 30
     damping: float = 1e4
     min_damping: float = 1e3
@@ -187,11 +199,13 @@ class AicoResult:
 class _Linearisation:
     """Cached (phi, J) of every task active at a slice, at the xhat they were computed at."""
 
-    __slots__ = ("q", "items")
+    __slots__ = ("q", "items", "R", "r")
 
     def __init__(self, q: np.ndarray, items: list):
         self.q = q
         self.items = items
+        self.R: np.ndarray | None = None  # the task message of all tasks, once computed
+        self.r: np.ndarray | None = None
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -242,17 +256,20 @@ class Aico:
         self.Sinv_s[0] = START_PRECISION * problem.x0
 
     # ---------------------------------------------------------------- tasks
-    def linearise(self, t: int) -> _Linearisation:
-        """(phi, J) of the tasks active at t, at xhat_t (cached while xhat_t is unchanged)."""
+    def linearise(self, t: int, exact: bool = False) -> _Linearisation:
+        """(phi, J) of the tasks active at t at xhat_t, reused while xhat_t moved less than
+        ``relinearise_rad`` since (``exact``: only if it did not move at all)."""
         q = self.xhat[t, :self.n]
         lin = self.lin[t]
-        if lin is not None and np.abs(lin.q - q).max() <= self.p.relinearise_rad:
+        tol = 0.0 if exact else self.p.relinearise_rad
+        if lin is not None and np.abs(lin.q - q).max() <= tol:
             return lin
         model = self.prob.model
         model.set_q(q)
         tasks = self.prob.tasks
         items = []
         for k in self.active[t]:
+            tasks[k].prepare(t)
             phi, J = tasks[k].task.evaluate(model)
             items.append((k, phi, J))
         lin = _Linearisation(q.copy(), items)
@@ -294,13 +311,15 @@ class Aico:
         return R, r, cost
 
     def _set_message(self, t: int) -> None:
-        R, r, _ = self.task_message(t)
+        lin = self.linearise(t)
+        if lin.R is None:  # the message depends on the linearisation only: computed once
+            lin.R, lin.r, _ = self.task_message(t)
+        self.R[t] = lin.R
+        self.r[t] = lin.r
         lam = self.damping
         if lam > 0.0:
-            R[self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
-            r = r + lam * self.xref[t]
-        self.R[t] = R
-        self.r[t] = r
+            self.R[t][self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
+            self.r[t] += lam * self.xref[t]
 
     # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
@@ -358,8 +377,13 @@ class Aico:
 
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
-        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t."""
+        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t.
+
+        phi at xhat_t is the linearisation's first-order prediction phi(q0) + J (q - q0) while
+        xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
+        """
         lin = self.linearise(t)
+        dq = self.xhat[t, :self.n] - lin.q
         qd = self.xhat[t, self.n:]
         cost = 0.0
         tasks = self.prob.tasks
@@ -367,7 +391,7 @@ class Aico:
             st = tasks[k]
             rho, nu = st.rho[t], st.nu[t]
             if rho > 0.0:
-                e = st.task.target - phi
+                e = st.task.target - phi - J @ dq
                 cost += rho * float(e @ e)
             if nu > 0.0:
                 ev = st.task.velocity_target - J @ qd
@@ -414,22 +438,26 @@ def solve(problem: Problem, params: AicoParameters | None = None,
         cost = task_c + control_c
         change = float(np.abs(s.b[:, :s.n] - before[:, :s.n]).max())
         accepted = bool(cost <= best_cost or saved is None)
+        used = s.damping
         sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
                             s.damping, change))
         log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping %.3g, %s",
                   k, cost, task_c, control_c, change, s.damping,
                   "accepted" if accepted else "rejected")
         if accepted:
-            best_cost = cost
+            previous, best_cost = best_cost, cost
             saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
                      s.Sinv_s.copy(), list(s.lin))
             s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
-            if (k > 0 or s.warm) and change < p.tolerance:
+            # a small change with a small gain, not a heavily damped step
+            settled = (used <= 10.0 * p.min_damping
+                       and previous - cost <= p.cost_tolerance * abs(previous))
+            if (k > 0 or s.warm) and change < p.tolerance and settled:
                 stop, converged = "converged", True
                 break
         else:
-            if change < p.tolerance:
-                # the trajectory no longer moves: what is left is the cost's noise
+            if change < p.tolerance and used <= p.min_damping:
+                # even a lightly damped sweep neither moves nor improves the trajectory
                 stop, converged = "converged", True
                 b, Vi, Viv, Si, Sis, lin = saved
                 s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv

@@ -15,7 +15,8 @@ Reach and pre-grasp of object o (radius r, centre c):
 
 Place of the held object h onto pile top object p (heights h_h, h_p):
 - COL over all pairs with h's pairs against the world (table, other objects), all along, but
-  h against p only during the first 70 % (at the end h stands on p);
+  h against p only during the first 70 % (at the end h stands on p), and the pairs inside the
+  margin at the start (h on its support, the fingers near it) only after the first 25 %;
 - LIM all along; the hand's joints kept at their posture at the start (the grasp);
 - at the end: h's centre at p's top + h_h/2 + 5 mm above p's axis, h upright (its axis
   vertical: UP1 = UP2 = 0 on the object's frame), zero joint velocity;
@@ -154,11 +155,20 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     prob = Problem(model, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
     gh, gp = model.object_geom(held_id), support_geom(model, onto_id)
-    pairs = [p for p in model.collision_pairs() if set(p) != {gh, gp}]
-    prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
-    support = np.zeros(T + 1)
-    support[: int(0.7 * T)] = 1e7
-    prob.schedule(CollisionCost([(gh, gp)], margin_m), rho=support, live=True)
+    pairs = model.collision_pairs()
+    # one collision task whose pairs switch: h against p only during the first 70 %; the pairs
+    # inside the margin at the start (the grasp's fingers near the support) only once the
+    # object has been lifted, after a quarter of the motion
+    start = {frozenset(model.geom_id(n) for n in p.names)
+             for p in model.proximities(pairs, margin_m, with_jacobians=False)}
+    masks = np.ones((T + 1, len(pairs)), bool)
+    for j, pair in enumerate(pairs):
+        if set(pair) == {gh, gp}:
+            masks[int(0.7 * T):, j] = False
+        elif frozenset(pair) in start:
+            masks[: int(0.25 * T), j] = False
+    col = prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
+    col.pair_masks = masks
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
@@ -192,12 +202,13 @@ def _final_tasks(problem: Problem):
 
 def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
-    slice's tasks, COL and LIM included), joined by minimum-jerk joint paths.
+    slice's tasks, COL and LIM included).
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
     ``info["approach_at"]`` of the horizon), with the hand opened to ``info["preshape"]`` if
-    given, then descends: a reach comes from above with an open hand.
+    given, then descends: a reach comes from above with an open hand. The waypoints are joined
+    by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
     """
     T = problem.T
     final = _final_tasks(problem)
@@ -205,6 +216,7 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     waypoints = [(0, problem.x0[:rm.DOF])]
     rise = problem.info.get("approach_m", 0.0)
     goal_task = problem.info.get("goal_task")
+
     if rise > 0 and goal_task is not None:
         target = goal_task.target.copy()
         goal_task.target = target + np.array([0.0, 0.0, rise])
@@ -217,14 +229,34 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
         waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
     x = _ik(problem, x, final, steps)
     waypoints.append((T, x[:rm.DOF].copy()))
+    return _through(waypoints, T, problem.phase.params.tau_s)
+
+
+def _through(waypoints, T: int, tau: float) -> np.ndarray:
+    """(T+1, 2n): a C1 joint path through ``waypoints`` [(slice, q)], at rest at both ends.
+
+    Cubic Hermite segments; an interior waypoint's velocity is the slope between its two
+    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth).
+    """
+    ts = [t for t, _ in waypoints]
+    qs = [np.asarray(q, float) for _, q in waypoints]
+    vs = [np.zeros(rm.DOF)]
+    for i in range(1, len(qs) - 1):
+        vs.append((qs[i + 1] - qs[i - 1]) / ((ts[i + 1] - ts[i - 1]) * tau))
+    vs.append(np.zeros(rm.DOF))
     out = np.zeros((T + 1, 2 * rm.DOF))
-    tau = problem.phase.params.tau_s
-    for (t0, q0), (t1, q1) in zip(waypoints, waypoints[1:], strict=False):
-        s = np.linspace(0.0, 1.0, t1 - t0 + 1)
-        blend = s**3 * (10 - 15 * s + 6 * s * s)
-        rate = 30 * s**2 * (1 - s) ** 2 / ((t1 - t0) * tau)
-        out[t0:t1 + 1, :rm.DOF] = q0 + blend[:, None] * (q1 - q0)
-        out[t0:t1 + 1, rm.DOF:] = rate[:, None] * (q1 - q0)
+    for i in range(len(qs) - 1):
+        t0, t1 = ts[i], ts[i + 1]
+        dt = (t1 - t0) * tau
+        s = np.linspace(0.0, 1.0, t1 - t0 + 1)[:, None]
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        d00, d10 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1
+        d01, d11 = -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        out[t0:t1 + 1, :rm.DOF] = h00 * qs[i] + h10 * dt * vs[i] + h01 * qs[i + 1] \
+            + h11 * dt * vs[i + 1]
+        out[t0:t1 + 1, rm.DOF:] = (d00 * qs[i] + d01 * qs[i + 1]) / dt + d10 * vs[i] \
+            + d11 * vs[i + 1]
     return out
 
 
