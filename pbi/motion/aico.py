@@ -141,7 +141,7 @@ class AicoParameters:
     relinearise_rad: float = 1e-3
     tolerance: float = 1e-3
     cost_tolerance: float = 1e-2
-    max_sweeps: int = 30
+    max_sweeps: int = 50
     damping: float = 1e4
     min_damping: float = 1e3
     max_damping: float = 1e13

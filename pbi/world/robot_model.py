@@ -103,7 +103,7 @@ class RobotModelOptions:
 #: The home posture: hand high near the table's edge pointing down, fingers open, clear of
 #: every pile position and of the stereo camera's view of the pile region.
 HOME_Q = np.array([0.0, -0.2, 0.0, 1.75, 0.0, 1.59, 0.0,
-                   0.0, -0.35, 0.35, -0.35, 0.35, -0.35, 0.35])
+                   np.pi / 3, -0.35, 0.35, -0.35, 0.35, -0.35, 0.35])
 
 
 _CHAIN = ("robot_base", "link_1", "link_2", "link_3", "link_4", "link_5", "link_6", "link_7",
