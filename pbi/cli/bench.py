@@ -14,6 +14,9 @@ import sys
 
 BENCHMARKS: dict[str, str] = {
     "world": "pbi.bench.world",
+    "control": "pbi.bench.control",
+    "aico": "pbi.bench.aico",
+    "grasp": "pbi.bench.grasp",
     "learn": "pbi.bench.learn",
     "plan": "pbi.bench.plan",
 }

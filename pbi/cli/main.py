@@ -19,11 +19,14 @@ from pbi.errors import PbiError
 COMMAND_MODULES = [
     "pbi.cli.demo",
     "pbi.cli.world",
+    "pbi.cli.control",
+    "pbi.cli.motion",
+    "pbi.cli.grasp",
     "pbi.cli.learn",
     "pbi.cli.rules",
-    "pbi.cli.bench",
     "pbi.cli.plan",
     "pbi.cli.simulate",
+    "pbi.cli.bench",
 ]
 
 

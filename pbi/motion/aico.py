@@ -1,0 +1,483 @@
+"""AICO: approximate inference control (Toussaint, ICML 2009) over t = 0..T.
+
+The same model as Eq. 8 (:mod:`pbi.control.eq8`): x_t = A x_{t-1} + noise of covariance
+W = Q + B H^-1 B^T, and at every slice t a task message (r_t, R_t) from linearising the
+conditioned task variables at the current estimate xhat_t. With
+Shat = (S_{t-1}^-1 + R_{t-1})^-1 and Vhat = (V_{t+1}^-1 + R_{t+1})^-1 the messages are
+
+    forward   s_t = A Shat (S_{t-1}^-1 s_{t-1} + r_{t-1}),      S_t = W + A Shat A^T
+    backward  v_t = A^-1 Vhat (V_{t+1}^-1 v_{t+1} + r_{t+1}),   V_t = A^-1 (W + Vhat) A^-T
+    belief    b_t = (S_t^-1 + V_t^-1 + R_t)^-1 (S_t^-1 s_t + V_t^-1 v_t + r_t)
+
+Both messages are kept in information form (precision P and P times the mean), because
+V_T^-1 = 0 and R_t is usually singular. With P = S_{t-1}^-1 + R_{t-1}, p = S_{t-1}^-1 s_{t-1}
++ r_{t-1} and P' = A^-T P A^-1, p' = A^-T p, the forward update is, by the Woodbury identity
+(valid for singular P'), with K = W^-1 + P':
+
+    S_t^-1 = P' - P' K^-1 P',      S_t^-1 s_t = p' - P' K^-1 p',
+
+and the backward update, with P = V_{t+1}^-1 + R_{t+1}, p = V_{t+1}^-1 v_{t+1} + r_{t+1} and
+K = W^-1 + P (W acts in the space of x_{t+1}, where P lives):
+
+    V_t^-1 = A^T (P - P K^-1 P) A,      V_t^-1 v_t = A^T (p - P K^-1 p).
+
+The start is
+s_0 = x_0 with S_0^-1 = 1e12 I (a very precise start); slice 0 is never moved.
+
+Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: update its
+message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
+tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
+|b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
+angles moved less than ``relinearise_rad`` since (exact for linear task maps); the cost of a
+slice within that distance uses the linearisation's first-order prediction of phi. In the first
+sweep there are no backward messages yet: with a warm start its forward pass only passes the
+messages on (linearised at the warm start); without one it starts every slice at the forward
+message's mean (the greedy Eq. 8 rollout).
+
+A sweep's result is its beliefs b_{0:T}; the next sweep starts with xhat = b.
+
+Damping (Levenberg-Marquardt style). Each slice's task message carries an extra factor
+N(x_t | xref_t, lambda^-1 I) toward the beliefs xref of the last accepted sweep. After a sweep
+the cost
+
+    C = sum_t sum_i [rho_i |y*_i - phi_i(q_t)|^2 + nu_i |ydot*_i - J_i qdot_t|^2]
+        + sum_{t>=1} (x_t - A x_{t-1})^T W^-1 (x_t - A x_{t-1})
+
+of the new beliefs (the objective AICO minimises) is compared with the last accepted one (a
+warm start counts as accepted): if it rose, the sweep is rejected
+(beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
+it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
+rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
+changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad) and lowered
+the cost by less than the fraction ``cost_tolerance``, or a
+rejected one run with lambda <= min_damping did (no small step improves it: a small change under
+heavy damping is not convergence); otherwise after ``max_sweeps``, or when lambda exceeds
+``max_damping``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import lapack
+
+from pbi.belief.internal_model import InternalModel
+from pbi.control.eq8 import BackwardMessage, PhaseSpace
+from pbi.control.tasks.base import TaskVariable
+
+log = logging.getLogger(__name__)
+
+START_PRECISION = 1e12
+
+
+@dataclass
+class ScheduledTask:
+    """A task variable with its precisions per time slice: ``rho`` (T+1,), ``nu`` (T+1,).
+
+    ``live`` tasks (COL, LIM) are evaluated at the current state again when the trajectory is
+    executed; the others' messages along the plan are folded into the feedback law.
+    """
+
+    task: TaskVariable
+    rho: np.ndarray
+    nu: np.ndarray
+    live: bool = False
+    #: for a collision task: (T+1, K) bool, which of its pairs count at each slice
+    pair_masks: np.ndarray | None = None
+
+    def active(self, t: int) -> bool:
+        return self.rho[t] > 0.0 or self.nu[t] > 0.0
+
+    def prepare(self, t: int) -> None:
+        """Set the task's per-slice state (its pair mask) before evaluating it at slice t."""
+        if self.pair_masks is not None:
+            self.task.pair_mask = self.pair_masks[t]
+
+
+@dataclass
+class Problem:
+    """A trajectory problem: start state x0 (2n,), horizon T, scheduled tasks, the model."""
+
+    model: InternalModel
+    x0: np.ndarray
+    T: int
+    tasks: list[ScheduledTask]
+    phase: PhaseSpace
+    name: str = "problem"
+    #: for reports: what the problem is about (object ids, targets)
+    info: dict = field(default_factory=dict)
+
+    def schedule(self, task: TaskVariable, rho=0.0, nu=0.0, live: bool = False) -> ScheduledTask:
+        """Add ``task`` with precisions per slice (scalars or arrays of T+1)."""
+        st = ScheduledTask(task, _profile(rho, self.T), _profile(nu, self.T), live)
+        self.tasks.append(st)
+        return st
+
+
+def _profile(value, T: int) -> np.ndarray:
+    arr = np.asarray(value, float)
+    if arr.ndim == 0:
+        return np.full(T + 1, float(arr))
+    if arr.shape != (T + 1,):
+        raise ValueError(f"precision profile: expected {T + 1} values, got {arr.shape}")
+    return arr.copy()
+
+
+def final_only(value: float, T: int, last: int = 1) -> np.ndarray:
+    """A precision profile that is ``value`` on the last ``last`` slices and 0 before."""
+    p = np.zeros(T + 1)
+    p[T + 1 - last:] = value
+    return p
+
+
+@dataclass(frozen=True)
+class AicoParameters:
+    alpha: float = 0.7
+    repeat_threshold: float = 0.05
+    max_repeats: int = 2
+    relinearise_rad: float = 1e-3
+    tolerance: float = 1e-3
+    cost_tolerance: float = 1e-2
+    max_sweeps: int = 50
+    damping: float = 1e4
+    min_damping: float = 1e3
+    max_damping: float = 1e13
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One sweep: the cost of its trajectory (task and control parts), wall time since the
+    solve started, whether it was accepted, the damping it ran with, and the largest change of
+    a joint angle it made (rad)."""
+
+    index: int
+    cost: float
+    task_cost: float
+    control_cost: float
+    wall_s: float
+    accepted: bool
+    damping: float
+    change: float
+
+
+@dataclass(frozen=True)
+class AicoResult:
+    """Beliefs ``b`` (T+1, 2n); the estimate ``xhat`` (T+1, 2n) they converged to; backward
+    messages in information form ``V_inv`` (T+1, 2n, 2n), ``V_inv_v`` (T+1, 2n); the planned
+    task messages of the non-live tasks ``R_plan`` (T+1, 2n, 2n), ``r_plan`` (T+1, 2n); sweeps;
+    and why it stopped."""
+
+    b: np.ndarray
+    xhat: np.ndarray
+    V_inv: np.ndarray
+    V_inv_v: np.ndarray
+    R_plan: np.ndarray
+    r_plan: np.ndarray
+    sweeps: tuple[Sweep, ...]
+    stop_reason: str
+    converged: bool
+    wall_s: float
+
+    @property
+    def cost(self) -> float:
+        accepted = [s for s in self.sweeps if s.accepted]
+        return accepted[-1].cost if accepted else float("nan")
+
+    def v(self, t: int) -> np.ndarray:
+        """The backward message's mean at t (undefined at T, where V_T^-1 = 0)."""
+        return np.linalg.solve(self.V_inv[t], self.V_inv_v[t])
+
+    def feedback(self, t: int) -> BackwardMessage:
+        """The message Eq. 8 uses at step t of execution: the backward message combined with
+        the planned task message of slice t (its non-live tasks)."""
+        return BackwardMessage(self.V_inv[t] + self.R_plan[t], self.V_inv_v[t] + self.r_plan[t])
+
+
+class _Linearisation:
+    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at."""
+
+    __slots__ = ("q", "items", "R", "r")
+
+    def __init__(self, q: np.ndarray, items: list):
+        self.q = q
+        self.items = items
+        self.R: np.ndarray | None = None  # the task message of all tasks, once computed
+        self.r: np.ndarray | None = None
+
+
+def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
+    c, info = lapack.dpotrf(K, lower=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    x, _ = lapack.dpotrs(c, B, lower=1)
+    return x
+
+
+class Aico:
+    """The solver's state for one problem; :func:`solve` runs it."""
+
+    def __init__(self, problem: Problem, params: AicoParameters | None = None,
+                 init: np.ndarray | None = None):
+        self.p = params or AicoParameters()
+        self.prob = problem
+        ph = problem.phase
+        self.n2 = 2 * ph.n
+        self.n = ph.n
+        T = problem.T
+        self.A, self.A_inv = ph.A, ph.A_inv
+        self.W_inv = ph.S_inv
+        self.W_inv_diag_idx = np.arange(self.n2)
+        self.Sinv = np.zeros((T + 1, self.n2, self.n2))
+        self.Sinv_s = np.zeros((T + 1, self.n2))
+        self.Vinv = np.zeros((T + 1, self.n2, self.n2))
+        self.Vinv_v = np.zeros((T + 1, self.n2))
+        self.R = np.zeros((T + 1, self.n2, self.n2))
+        self.r = np.zeros((T + 1, self.n2))
+        if init is None:
+            self.b = np.repeat(problem.x0[None, :], T + 1, axis=0)
+        else:
+            self.b = np.array(init, float)
+            if self.b.shape != (T + 1, self.n2):
+                raise ValueError(f"init: expected shape {(T + 1, self.n2)}, got {self.b.shape}")
+            self.b[0] = problem.x0
+        self.warm = init is not None
+        self.first_done = False
+        self.xhat = self.b.copy()
+        self.xref = self.xhat.copy()
+        self.lin: list[_Linearisation | None] = [None] * (T + 1)
+        self.damping = self.p.damping
+        #: per slice, the indices of the scheduled tasks active there
+        self.active = [[k for k, st in enumerate(problem.tasks) if st.active(t)]
+                       for t in range(T + 1)]
+        self.Sinv[0] = START_PRECISION * np.eye(self.n2)
+        self.Sinv_s[0] = START_PRECISION * problem.x0
+
+    # ---------------------------------------------------------------- tasks
+    def linearise(self, t: int, exact: bool = False) -> _Linearisation:
+        """(phi, J) of the tasks active at t at xhat_t, reused while xhat_t moved less than
+        ``relinearise_rad`` since (``exact``: only if it did not move at all)."""
+        q = self.xhat[t, :self.n]
+        lin = self.lin[t]
+        tol = 0.0 if exact else self.p.relinearise_rad
+        if lin is not None and np.abs(lin.q - q).max() <= tol:
+            return lin
+        model = self.prob.model
+        model.set_q(q)
+        tasks = self.prob.tasks
+        items = []
+        for k in self.active[t]:
+            tasks[k].prepare(t)
+            phi, J = tasks[k].task.evaluate(model)
+            items.append((k, phi, J))
+        lin = _Linearisation(q.copy(), items)
+        self.lin[t] = lin
+        return lin
+
+    def task_message(self, t: int, which: str = "all") -> tuple[np.ndarray, np.ndarray, float]:
+        """(R_t, r_t, task cost at xhat_t) from the cached linearisation.
+
+        ``which``: "all" tasks, or "plan" (the non-live tasks only, for execution).
+        """
+        n = self.n
+        lin = self.linearise(t)
+        q0 = lin.q
+        qd = self.xhat[t, n:]
+        tasks = self.prob.tasks
+        R = np.zeros((self.n2, self.n2))
+        r = np.zeros(self.n2)
+        Rq, Rv = R[:n, :n], R[n:, n:]
+        cost = 0.0
+        for k, phi, J in lin.items:
+            st = tasks[k]
+            if which == "plan" and st.live:
+                continue
+            task = st.task
+            rho, nu = st.rho[t], st.nu[t]
+            if rho > 0.0:
+                e = task.target - phi
+                cost += rho * float(e @ e)
+                JtW = rho * J.T
+                Rq += JtW @ J
+                r[:n] += JtW @ (e + J @ q0)
+            if nu > 0.0:
+                ev = task.velocity_target - J @ qd
+                cost += nu * float(ev @ ev)
+                JtW = nu * J.T
+                Rv += JtW @ J
+                r[n:] += JtW @ task.velocity_target
+        return R, r, cost
+
+    def _set_message(self, t: int) -> None:
+        lin = self.linearise(t)
+        if lin.R is None:  # the message depends on the linearisation only: computed once
+            lin.R, lin.r, _ = self.task_message(t)
+        self.R[t] = lin.R
+        self.r[t] = lin.r
+        lam = self.damping
+        if lam > 0.0:
+            self.R[t][self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
+            self.r[t] += lam * self.xref[t]
+
+    # ---------------------------------------------------------------- messages
+    def _forward(self, t: int) -> None:
+        P = self.Sinv[t - 1] + self.R[t - 1]
+        p = self.Sinv_s[t - 1] + self.r[t - 1]
+        Ai = self.A_inv
+        Pp = Ai.T @ P @ Ai
+        pp = Ai.T @ p
+        X = _chol_solve(self.W_inv + Pp, np.column_stack([Pp, pp]))
+        M = Pp - Pp @ X[:, :-1]
+        self.Sinv[t] = 0.5 * (M + M.T)
+        self.Sinv_s[t] = pp - Pp @ X[:, -1]
+
+    def _backward(self, t: int) -> None:
+        P = self.Vinv[t + 1] + self.R[t + 1]
+        p = self.Vinv_v[t + 1] + self.r[t + 1]
+        A = self.A
+        X = _chol_solve(self.W_inv + P, np.column_stack([P, p]))
+        M = P - P @ X[:, :-1]
+        M = A.T @ M @ A
+        self.Vinv[t] = 0.5 * (M + M.T)
+        self.Vinv_v[t] = A.T @ (p - P @ X[:, -1])
+
+    def _belief(self, t: int) -> np.ndarray:
+        M = self.Sinv[t] + self.Vinv[t] + self.R[t]
+        h = self.Sinv_s[t] + self.Vinv_v[t] + self.r[t]
+        return _chol_solve(M, h)
+
+    def _update_slice(self, t: int) -> None:
+        p = self.p
+        for _ in range(max(p.max_repeats, 1)):
+            self._set_message(t)
+            b = self._belief(t)
+            self.b[t] = b
+            step = b - self.xhat[t]
+            self.xhat[t] = self.xhat[t] + p.alpha * step
+            if np.linalg.norm(step) <= p.repeat_threshold:
+                break
+
+    def sweep(self, first: bool) -> None:
+        T = self.prob.T
+        for t in range(1, T + 1):
+            self._forward(t)
+            if first and self.warm:
+                # no backward messages yet: keep the warm start, only pass the messages on
+                self._set_message(t)
+                continue
+            if first:
+                # no backward information yet: start the slice at the forward message's mean
+                self.xhat[t] = _chol_solve(self.Sinv[t].copy(), self.Sinv_s[t])
+            self._update_slice(t)
+        for t in range(T - 1, 0, -1):
+            self._backward(t)
+            self._update_slice(t)
+
+    # ---------------------------------------------------------------- cost
+    def task_cost(self, t: int) -> float:
+        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t.
+
+        phi at xhat_t is the linearisation's first-order prediction phi(q0) + J (q - q0) while
+        xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
+        """
+        lin = self.linearise(t)
+        dq = self.xhat[t, :self.n] - lin.q
+        qd = self.xhat[t, self.n:]
+        cost = 0.0
+        tasks = self.prob.tasks
+        for k, phi, J in lin.items:
+            st = tasks[k]
+            rho, nu = st.rho[t], st.nu[t]
+            if rho > 0.0:
+                e = st.task.target - phi - J @ dq
+                cost += rho * float(e @ e)
+            if nu > 0.0:
+                ev = st.task.velocity_target - J @ qd
+                cost += nu * float(ev @ ev)
+        return cost
+
+    def costs(self, x: np.ndarray) -> tuple[float, float]:
+        """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
+        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted."""
+        task = sum(self.task_cost(t) for t in range(1, self.prob.T + 1))
+        d = x[1:] - x[:-1] @ self.A.T
+        control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
+        return task, control
+
+
+def solve(problem: Problem, params: AicoParameters | None = None,
+          init: np.ndarray | None = None) -> AicoResult:
+    """Run AICO sweeps on ``problem`` until convergence (see the module docstring).
+
+    ``init`` (T+1, 2n): an initial trajectory (warm start); without it every slice starts at
+    x0 and the first forward sweep at the forward messages' means.
+    """
+    t0 = time.perf_counter()
+    s = Aico(problem, params, init)
+    p = s.p
+    sweeps: list[Sweep] = []
+    best_cost = np.inf
+    saved = None
+    if s.warm:
+        # a warm start is the first accepted trajectory: a sweep must improve on it
+        best_cost = float(sum(s.costs(s.b)))
+        saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(), s.Sinv_s.copy(),
+                 list(s.lin))
+    stop = "max_sweeps"
+    converged = False
+    for k in range(p.max_sweeps):
+        before = s.b.copy()
+        s.xref = before
+        s.sweep(first=not s.first_done)
+        s.first_done = True
+        # the sweep's result is its beliefs: the next sweep linearises there
+        s.xhat[:] = s.b
+        task_c, control_c = s.costs(s.b)
+        cost = task_c + control_c
+        change = float(np.abs(s.b[:, :s.n] - before[:, :s.n]).max())
+        accepted = bool(cost <= best_cost or saved is None)
+        used = s.damping
+        sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
+                            s.damping, change))
+        log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping %.3g, %s",
+                  k, cost, task_c, control_c, change, s.damping,
+                  "accepted" if accepted else "rejected")
+        if accepted:
+            previous, best_cost = best_cost, cost
+            saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
+                     s.Sinv_s.copy(), list(s.lin))
+            s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
+            # a small change with a small gain, not a heavily damped step
+            settled = (used <= 10.0 * p.min_damping
+                       and previous - cost <= p.cost_tolerance * abs(previous))
+            if (k > 0 or s.warm) and change < p.tolerance and settled:
+                stop, converged = "converged", True
+                break
+        else:
+            if change < p.tolerance and used <= p.min_damping:
+                # even a lightly damped sweep neither moves nor improves the trajectory
+                stop, converged = "converged", True
+                b, Vi, Viv, Si, Sis, lin = saved
+                s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
+                s.xhat[:] = b
+                s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+                break
+            b, Vi, Viv, Si, Sis, lin = saved
+            s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
+            s.xhat[:] = b
+            s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+            s.damping = max(s.damping * 10.0, p.min_damping)
+            s.first_done = True
+            if s.damping > p.max_damping:
+                stop = "damping_exhausted"
+                break
+    # the task messages of the final estimate, for the feedback law
+    T = problem.T
+    R_plan = np.zeros_like(s.R)
+    r_plan = np.zeros_like(s.r)
+    for t in range(T + 1):
+        R_plan[t], r_plan[t], _ = s.task_message(t, which="plan")
+    return AicoResult(s.b.copy(), s.xhat.copy(), s.Vinv.copy(), s.Vinv_v.copy(), R_plan, r_plan,
+                      tuple(sweeps), stop, converged, time.perf_counter() - t0)
