@@ -59,6 +59,7 @@ def _pose_near_object(model):
 
 
 def test_distance_jacobians_match_finite_differences(model):
+    model.model.opt.ccd_tolerance = 1e-10  # the default (1e-6) is noisier than the FD step
     q = _pose_near_object(model)
     # a generic hand posture: parallel faces (knuckle 0) make box-box distances non-smooth
     q[7:] += np.random.default_rng(2).uniform(0.05, 0.2, 7)

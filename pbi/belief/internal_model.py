@@ -16,12 +16,14 @@ an object is held, held object-table and held object-other objects. For each pai
 :meth:`proximities` gives the shortest distance d (``mj_geomDistance``; negative when
 penetrating) with its witness points p1, p2, and the Jacobian of d,
 ``dd/dq = n^T (J(p2) - J(p1))``, n the unit vector from p1 to p2 (flipped when d < 0).
-A bounding-sphere test, vectorised over all pairs, skips pairs farther apart than the query's
-margin before the exact distance is computed.
+A bounding-sphere test (tightened to sphere-against-box where one shape is a box, such as the
+table), vectorised over all pairs, skips pairs farther apart than the query's margin before the
+exact distance is computed. ``pairs`` may be a list or a (K, 2) integer array (cheaper).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from xml.etree import ElementTree as ET
 
@@ -33,6 +35,7 @@ from pbi.world import robot_model as rm
 from pbi.world.model import world_mjcf
 
 MAX_OBJECTS = 12
+_BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,9 @@ class InternalModel:
         self.nq = rm.DOF
         jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
         self._qpos = [[int(m.jnt_qposadr[jid(j)]) for j in rm.JOINT_MAP[n]] for n in rm.JOINTS]
+        #: qpos addresses and the robot joint each one takes its angle from
+        self._qpos_adr = np.array([a for adrs in self._qpos for a in adrs])
+        self._qpos_joint = np.array([k for k, adrs in enumerate(self._qpos) for _ in adrs])
         self.E = np.zeros((m.nv, rm.DOF))
         for k, n in enumerate(rm.JOINTS):
             for j in rm.JOINT_MAP[n]:
@@ -98,6 +104,7 @@ class InternalModel:
         self.palm_body = self.body_id("palm")
         self._held: tuple[str, np.ndarray, np.ndarray] | None = None  # id, pos and mat in palm
         self._jacp = np.zeros((3, m.nv))
+        self._bounds_cache: dict[int, tuple] = {}
         self._build_pairs()
         self.set_q(self.q)
 
@@ -158,20 +165,25 @@ class InternalModel:
         self._robot_geoms = robot_geoms
         self._robot_geom_set = set(robot_geoms)
 
-    def collision_pairs(self, exclude_objects: tuple[str, ...] = ()) -> list[tuple[int, int]]:
+    def collision_pairs(self, exclude_objects: tuple[str, ...] = (),
+                        held_support: str | None = None) -> list[tuple[int, int]]:
         """Geom pairs counted by the collision cost, given the current belief.
 
         ``exclude_objects``: objects whose pairs with the robot are left out (e.g. the object a
         reach is meant to touch at its end). The held object's pairs with the robot are never
-        counted; its pairs with the table and the other objects are.
+        counted; its pairs with the table and the other objects are, except its pair with
+        ``held_support`` (``"table"`` or an object id): what a place sets it down on.
         """
         pairs = list(self._robot_pairs)
         held = self._held[0] if self._held else None
+        table = self.geom_id("table")
         for o in self.objects:
             g = self._object_geom[o.id]
             if o.id == held:
-                pairs.append((g, self.geom_id("table")))
-                pairs += [(g, self._object_geom[p.id]) for p in self.objects if p.id != held]
+                if held_support != "table":
+                    pairs.append((g, table))
+                pairs += [(g, self._object_geom[p.id]) for p in self.objects
+                          if p.id != held and p.id != held_support]
                 continue
             if o.id in exclude_objects:
                 continue
@@ -185,9 +197,7 @@ class InternalModel:
         q = np.asarray(q, float)
         self.q = q.copy()
         d = self.data
-        for k, adrs in enumerate(self._qpos):
-            for a in adrs:
-                d.qpos[a] = q[k]
+        d.qpos[self._qpos_adr] = q[self._qpos_joint]
         mujoco.mj_kinematics(self.model, d)
         if self._held is not None:
             self._update_held_pose()
@@ -264,20 +274,24 @@ class InternalModel:
         return int(self.model.geom_bodyid[g])
 
     # ------------------------------------------------------------------ distances
-    def proximities(self, pairs: list[tuple[int, int]], margin_m: float,
-                    with_jacobians: bool = True) -> list[Proximity]:
-        """Pairs closer than ``margin_m``, with witness points and Jacobians of the distance."""
+    def proximities(self, pairs: list[tuple[int, int]] | np.ndarray, margin_m: float,
+                    with_jacobians: bool = True, active: np.ndarray | None = None
+                    ) -> list[Proximity]:
+        """Pairs closer than ``margin_m``, with witness points and Jacobians of the distance.
+
+        ``active`` (K,) bool: only these of ``pairs`` are queried (one cached pair array can
+        then serve pair sets that change over time).
+        """
         m, d = self.model, self.data
-        if not pairs:
+        idx = pairs if isinstance(pairs, np.ndarray) else np.asarray(pairs, dtype=int)
+        if len(idx) == 0:
             return []
-        idx = np.asarray(pairs)
-        centres = d.geom_xpos
-        rb = m.geom_rbound
-        gap = (np.linalg.norm(centres[idx[:, 0]] - centres[idx[:, 1]], axis=1)
-               - rb[idx[:, 0]] - rb[idx[:, 1]])
+        near = self.lower_bounds(idx) < margin_m
+        if active is not None:
+            near &= active
         out: list[Proximity] = []
         fromto = np.zeros(6)
-        for k in np.flatnonzero(gap < margin_m):
+        for k in np.flatnonzero(near):
             g1, g2 = int(idx[k, 0]), int(idx[k, 1])
             dist = mujoco.mj_geomDistance(m, d, g1, g2, margin_m, fromto)
             if dist >= margin_m:
@@ -286,19 +300,52 @@ class InternalModel:
             J = np.zeros(rm.DOF)
             if with_jacobians:
                 v = p2 - p1
-                nv = np.linalg.norm(v)
+                nv = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
                 if nv > 1e-12:
-                    n = v / nv * (1.0 if dist >= 0 else -1.0)
-                    b1, b2 = self._jac_body(g1), self._jac_body(g2)
-                    J = n @ (self._point_jac_or_zero(b2, p2) - self._point_jac_or_zero(b1, p1))
+                    n = v * ((1.0 if dist >= 0 else -1.0) / nv)
+                    # n^T (J(p2) - J(p1)), projected onto n before mapping to robot joints
+                    g = np.zeros(m.nv)
+                    for body, point, sign in ((self._jac_body(g2), p2, 1.0),
+                                              (self._jac_body(g1), p1, -1.0)):
+                        if body == 0 or m.body_mocapid[body] >= 0:
+                            continue  # the world and free-standing objects do not move
+                        mujoco.mj_jac(m, d, self._jacp, None, point, body)
+                        g += sign * (n @ self._jacp)
+                    J = g @ self.E
             out.append(Proximity(float(dist), p1, p2, J, (self._geom_name[g1],
                                                           self._geom_name[g2])))
         return out
 
-    def _point_jac_or_zero(self, body: int, point: np.ndarray) -> np.ndarray:
-        if body == 0 or self.model.body_mocapid[body] >= 0:
-            return np.zeros((3, rm.DOF))  # the world and free-standing objects do not move
-        return self.point_jacobian(body, point)
+    def lower_bounds(self, idx: np.ndarray) -> np.ndarray:
+        """(K,) lower bounds of the distances of geom pairs ``idx`` (K, 2), vectorised.
+
+        The bounding spheres' gap, tightened where the second geom is a box (the table, the
+        finger segments): the distance from the first geom's bounding sphere to the box. What
+        depends only on the pairs is cached for the last few arrays passed in (each entry keeps
+        its array, so an id cannot be reused while cached). Bounds are for separated shapes: a
+        negative value does not bound a penetration depth.
+        """
+        m, d = self.model, self.data
+        cached = self._bounds_cache.get(id(idx))
+        if cached is None or cached[0] is not idx:
+            a, b = idx[:, 0].copy(), idx[:, 1].copy()
+            rb = m.geom_rbound
+            box = np.flatnonzero(m.geom_type[b] == _BOX)
+            cached = (idx, a, b, rb[a] + rb[b], box, b[box], m.geom_size[b[box]], rb[a[box]])
+            if len(self._bounds_cache) >= 8:
+                self._bounds_cache.clear()
+            self._bounds_cache[id(idx)] = cached
+        _, a, b, rsum, box, bbox, bsize, brad = cached
+        xpos = d.geom_xpos
+        diff = xpos[a] - xpos[b]
+        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - rsum
+        if len(box):
+            R = d.geom_xmat[bbox].reshape(-1, 3, 3)
+            local = np.einsum("kji,kj->ki", R, diff[box])
+            excess = np.maximum(np.abs(local) - bsize, 0.0)
+            gap[box] = np.maximum(gap[box], np.sqrt(np.einsum("ij,ij->i", excess, excess))
+                                  - brad)
+        return gap
 
     def min_distance(self, pairs: list[tuple[int, int]], horizon_m: float = 1.0) -> float:
         """Smallest distance over ``pairs`` (capped at ``horizon_m``)."""

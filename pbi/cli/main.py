@@ -19,13 +19,16 @@ from pbi.errors import PbiError
 COMMAND_MODULES = [
     "pbi.cli.demo",
     "pbi.cli.world",
+    "pbi.cli.control",
+    "pbi.cli.motion",
+    "pbi.cli.grasp",
     "pbi.cli.learn",
     "pbi.cli.rules",
     "pbi.cli.collect",
-    "pbi.cli.agent",
-    "pbi.cli.bench",
     "pbi.cli.plan",
     "pbi.cli.simulate",
+    "pbi.cli.agent",
+    "pbi.cli.bench",
 ]
 
 
