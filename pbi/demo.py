@@ -93,7 +93,9 @@ def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None,
         "commands": robot.command_report(),
         "video": str(video),
     }
-    summary["outputs"] = sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) + [
-        "summary.json"]
+    written = ["left.png", "right.png", "overview.png", "scene.png", "video.mp4", "tactile.png",
+               "summary.json"]
+    summary["outputs"] = [name for name in written
+                          if (out / name).exists() or name == "summary.json"]
     write_json_atomic(out / "summary.json", summary)
     return summary

@@ -146,6 +146,20 @@ def _safe_posture(robot: Robot, model: InternalModel, object_id: str | None,
     _move_hand_centre(robot, model, (0.0, 0.0, p.retract_m), p, None)
 
 
+def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args):
+    """Plan with AICO (``planner(*args)``, timed as compute) and follow the plan with feedback;
+    ``None`` when the plan is not usable. The plan's figures go into ``details``."""
+    plan = clock.plan(planner, *args)
+    details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
+                       "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
+                       "min_clearance_m": round(plan.report.min_clearance_m, 4)}
+    if not _usable(plan.report):
+        return None
+    ex = execute(robot, plan.problem, plan.result)
+    details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
+    return ex
+
+
 def _usable(report) -> bool:
     """A plan can be executed when it reaches its goal within 1 cm and keeps the margin (less
     5 mm of slack), even if AICO used all its sweeps before its change fell below tolerance."""
@@ -226,14 +240,9 @@ def grab(robot: Robot, belief: InternalModel, object_id: str,
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
 
     q0 = robot.read_joints().q
-    plan = clock.plan(plan_reach, belief, q0, object_id, p.horizon)
-    details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
-                       "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
-                       "min_clearance_m": round(plan.report.min_clearance_m, 4)}
-    if not _usable(plan.report):
+    ex = _plan_and_execute(robot, clock, details, plan_reach, belief, q0, object_id, p.horizon)
+    if ex is None:
         return fail("unreachable")
-    ex = execute(robot, plan.problem, plan.result)
-    details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
     if robot.read_tactile().scalars.max() > p.collision_threshold:
         return fail("collision")
     closed = close_hand(robot, belief, object_id, p.tactile)
@@ -285,14 +294,10 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
         if spot is None:
             return fail("unreachable")
         details["table_xy"] = [round(v, 3) for v in spot]
-    plan = clock.plan(plan_place, belief, q0, held, target_id, p.horizon, None, spot)
-    details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
-                       "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
-                       "min_clearance_m": round(plan.report.min_clearance_m, 4)}
-    if not _usable(plan.report):
+    ex = _plan_and_execute(robot, clock, details, plan_place, belief, q0, held, target_id,
+                           p.horizon, None, spot)
+    if ex is None:
         return fail("unreachable")
-    ex = execute(robot, plan.problem, plan.result)
-    details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
     details["place_error_m"] = round(ex.final_error_m, 4)
     if _fingertips_in_contact(robot, p) < p.min_contacts:
         return fail("slip")
