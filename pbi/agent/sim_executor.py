@@ -57,6 +57,21 @@ def _quat_z_to(axis: np.ndarray) -> tuple[float, float, float, float]:
     return (math.cos(angle / 2), float(v[0]), float(v[1]), float(v[2]))
 
 
+def check_dependencies(ground_truth: bool = False) -> None:
+    """Raise a :class:`~pbi.errors.PbiError` naming the layers the executor needs but lacks."""
+    import importlib.util
+
+    from pbi.errors import PbiError
+
+    needed = ["pbi.symbols.abstraction", "pbi.grasp.routines"]
+    if not ground_truth:
+        needed += ["pbi.perception.perceiver", "pbi.perception.fusion"]
+    missing = [m for m in needed if importlib.util.find_spec(m) is None]
+    if missing:
+        raise PbiError(f"the simulation executor needs {', '.join(missing)}, which this "
+                       "installation lacks")
+
+
 def _jsonable(obj):
     """``obj`` with NumPy scalars and arrays turned into JSON types."""
     if isinstance(obj, dict):
@@ -75,6 +90,7 @@ class SimExecutor:
 
     def __init__(self, seed: int = 0, ground_truth: bool = False, video: bool = False,
                  frames: int = 2, move_s: float = 2.0, config=None):
+        check_dependencies(ground_truth)
         self.seed = seed
         self.ground_truth = ground_truth
         self.video = video

@@ -94,6 +94,13 @@ class ExecutorSpec:
         if self.kind == "symbolic" and not self.rules:
             raise InputError("--world-rules", "the symbolic executor needs a rules file")
 
+    def check(self) -> None:
+        """Fail early, with a clear error, when the executor's layers are missing."""
+        if self.kind != "symbolic":
+            from pbi.agent.sim_executor import check_dependencies
+
+            check_dependencies(ground_truth=self.kind == "sim-ground-truth")
+
     def build(self, seed: int):
         if self.kind == "symbolic":
             from pbi.agent.executor import SymbolicExecutor
@@ -280,6 +287,7 @@ def collect(n: int, out: str | os.PathLike, cfg: CollectConfig, workers: int = 1
         raise InputError("--n", f"expected an integer ≥ 1, got {n}")
     if workers < 1:
         raise InputError("--workers", f"expected an integer ≥ 1, got {workers}")
+    cfg.executor.check()
     out = Path(out)
     if out.parent and not out.parent.is_dir():
         raise InputError(str(out), f"folder {out.parent} does not exist")
