@@ -43,7 +43,13 @@ from pbi.control.tasks import (
     up2,
 )
 from pbi.errors import InputError
-from pbi.grasp.tactile import TactileParameters, TactileTrace, close_hand, open_hand
+from pbi.grasp.tactile import (
+    TactileParameters,
+    TactileTrace,
+    close_hand,
+    open_fingers,
+    open_hand,
+)
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_place, plan_reach
 from pbi.motion.problems import PLACE_GAP_M, _support_below
@@ -54,6 +60,8 @@ log = logging.getLogger(__name__)
 
 FAILURE_REASONS = ("unreachable", "no_contact", "slip", "collision", "timeout")
 TABLE = "t"
+#: the hand's open posture (that of the home posture: centric, fingers open)
+OPEN_HAND = np.array(rm.HOME_Q[rm.ARM_DOF:])
 
 
 @dataclass(frozen=True)
@@ -104,7 +112,7 @@ class _Clock:
 
 def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParameters,
                       hold_hand: np.ndarray | None, support: str | None = None,
-                      speed_m_s: float | None = None) -> float:
+                      speed_m_s: float | None = None, exclude: tuple[str, ...] = ()) -> float:
     """Move the hand centre by ``delta`` (3,) with Eq. 8 (straight line, minimum jerk), hand
     vertical, COL and LIM on; the hand's joints held at ``hold_hand`` if given. Returns the
     smallest clearance seen."""
@@ -120,7 +128,7 @@ def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParamet
         eff,
         JointVector(nu=100.0),
         JointVector(HAND_JOINT_INDICES, 1e5, hand_target, name="hand"),
-        CollisionCost(model.collision_pairs(held_support=support), COLLISION_MARGIN_M,
+        CollisionCost(model.collision_pairs(exclude, held_support=support), COLLISION_MARGIN_M,
                       rho=1e8),
         JointLimitCost(model.limits, rho=1e6,
                        indices=tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)),
@@ -143,7 +151,11 @@ def _safe_posture(robot: Robot, model: InternalModel, object_id: str | None,
     if model.held_object is not None:
         model.release_object()
     open_hand(robot, model, object_id, p.tactile)
-    _move_hand_centre(robot, model, (0.0, 0.0, p.retract_m), p, None)
+    open_fingers(robot, model, OPEN_HAND, p.tactile)
+    # the routine's object is not where it was believed (or has just been let go): the arm
+    # rises without regard to that belief
+    _move_hand_centre(robot, model, (0.0, 0.0, p.retract_m), p, OPEN_HAND,
+                      exclude=(object_id,) if object_id else ())
 
 
 def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args):

@@ -34,6 +34,7 @@ from pbi.control.runner import Controller, RunLog, run_controller
 from pbi.control.tasks import (
     ARM_JOINT_INDICES,
     COLLISION_MARGIN_M,
+    HAND_JOINT_INDICES,
     CollisionCost,
     DistalPitch,
     JointLimitCost,
@@ -54,7 +55,8 @@ class TactileParameters:
     """Targets, precisions and timeouts of closing and opening (defaults: pbi's tuning)."""
 
     tip_target: tuple[float, float, float] = (0.2, 0.2, 0.2)  # y units, fingertips f1, f2, f3
-    reached_fraction: float = 0.9  # a tip has reached its target at this fraction of it
+    reached_fraction: float = 0.6  # a tip has reached its target at this fraction of it
+    close_speed_rad_s: float = 0.4  # finger joints close no faster (a gentle first contact)
     settle_s: float = 0.3  # all tips must stay reached this long
     close_timeout_s: float = 6.0
     contact_threshold: float = 0.02  # a tip reading above this is in contact
@@ -115,6 +117,22 @@ def _hold_tasks(model: InternalModel, p: TactileParameters) -> list:
     ]
 
 
+class _SpeedLimited:
+    """The robot, with hand velocity commands clipped to ``vmax`` (rad/s): the fingers meet the
+    object gently, however large the tactile error is before contact."""
+
+    def __init__(self, robot: Robot, vmax: float):
+        self._robot = robot
+        self._vmax = float(vmax)
+
+    def send_hand_velocities(self, qdot_ref) -> None:
+        self._robot.send_hand_velocities(np.clip(np.asarray(qdot_ref, float), -self._vmax,
+                                                 self._vmax))
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+
 class _Recorder:
     """Reads the tactile scalars after every period (for the trace and the stop test)."""
 
@@ -154,8 +172,9 @@ def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
         streak[0] = streak[0] + 1 if np.all(tips >= p.reached_fraction * target) else 0
         return streak[0] >= need
 
-    log = run_controller(robot, ctl, int(round(p.close_timeout_s / CONTROL_PERIOD_S)),
-                         until=done, state="measured")
+    log = run_controller(_SpeedLimited(robot, p.close_speed_rad_s), ctl,
+                         int(round(p.close_timeout_s / CONTROL_PERIOD_S)), until=done,
+                         state="measured")
     trace = rec.trace(log)
     tips = trace.fingertips[-1]
     contact = int(np.sum(tips > p.contact_threshold))
@@ -203,6 +222,30 @@ def open_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
     trace = rec.trace(_concat(logs))
     released = bool(np.all(robot.read_tactile().scalars <= 1e-6))
     return OpenResult(released, bool(clear), float(clearance), trace)
+
+
+def open_fingers(robot: Robot, model: InternalModel, posture: np.ndarray,
+                 params: TactileParameters | None = None, timeout_s: float = 1.5) -> bool:
+    """Drive the hand's joints to ``posture`` (7,) in joint space, the arm held: used after a
+    release or a failed grasp, when nothing is in the hand (opening moves the fingers outward,
+    away from the object and from each other). True when every joint is within 0.05 rad."""
+    p = params or TactileParameters()
+    model.set_q(robot.read_joints().q)
+    q = model.q
+    tasks = [
+        JointVector(ARM_JOINT_INDICES, p.rho_arm, q[list(ARM_JOINT_INDICES)], name="arm"),
+        JointVector(HAND_JOINT_INDICES, 1e5, np.asarray(posture, float), name="hand"),
+        JointVector(nu=p.nu_vel),
+    ]
+    target = np.asarray(posture, float)
+
+    def there(c: Controller, k: int) -> bool:
+        return bool(np.all(np.abs(robot.read_joints().q[rm.ARM_DOF:] - target) < 0.05))
+
+    log = run_controller(robot, Controller(model, tasks, p.params),
+                         int(round(timeout_s / CONTROL_PERIOD_S)), until=there, state="measured")
+    model.set_q(robot.read_joints().q)
+    return log.stop != "max_steps"
 
 
 def _finger_object_pairs(model: InternalModel, object_id: str | None) -> list[tuple[int, int]]:

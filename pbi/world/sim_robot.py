@@ -54,7 +54,7 @@ class SimConfig:
     hand_servo_bandwidth_rad_s: float = 40.0  # compliant fingers: pressure is controllable
     hand_acceleration_rad_s2: float = 6.0
     hand_max_velocity_rad_s: float = 1.2
-    hand_max_lag_rad: float = 0.12
+    hand_max_lag_rad: float = 0.06
     camera_rate_hz: float = 3.0
     joint_noise_rad: float = 0.0
     tactile_noise_mpa: float = 0.0
