@@ -74,23 +74,21 @@ def object_texture(spec: ObjectSpec) -> np.ndarray:
             return (g, g, g)
         return tuple(int(c) for c in rng.integers(0, 256, 3))
 
-    # bold, high-contrast shapes at scales the camera resolves (an object spans ~40 px)
-    for _ in range(int(rng.integers(28, 40))):
+    # dense, bold, high-contrast shapes at scales the camera resolves: an object spans ~40 px
+    # of the image, about 1/6 of the texture's scale, so shapes of 24..70 texture pixels give
+    # corners and blobs of 4..12 image pixels, the scales SIFT keypoints live at
+    for _ in range(int(rng.integers(110, 140))):
         colour = shade()[::-1]  # OpenCV draws in BGR
         x, y = int(rng.integers(0, w)), int(rng.integers(0, h))
-        s = int(rng.integers(25, 90))
+        s = int(rng.integers(24, 70))
         kind = rng.random()
         if kind < 0.3:
-            cv2.circle(img, (x, y), s // 2, colour, -1 if rng.random() < 0.6 else 6)
-        elif kind < 0.55:
-            cv2.rectangle(img, (x, y), (x + s, y + int(rng.integers(15, 70))), colour, -1)
-        elif kind < 0.85:
+            cv2.circle(img, (x, y), s // 2, colour, -1 if rng.random() < 0.7 else 8)
+        elif kind < 0.6:
+            cv2.rectangle(img, (x, y), (x + s, y + int(rng.integers(20, 60))), colour, -1)
+        else:
             pts = np.stack([rng.integers(x - s, x + s, 4), rng.integers(y - s, y + s, 4)], 1)
             cv2.fillPoly(img, [pts.astype(np.int32)], colour)
-        else:
-            cv2.line(img, (x, y), (x + int(rng.integers(-120, 120)),
-                                   y + int(rng.integers(-120, 120))), colour,
-                     int(rng.integers(6, 14)))
     for _ in range(3):  # a few characters, as on a printed label
         text = "".join(chr(int(c)) for c in rng.integers(65, 91, 2))
         cv2.putText(img, text, (int(rng.integers(0, w - 120)), int(rng.integers(60, h))),

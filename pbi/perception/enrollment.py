@@ -1,0 +1,235 @@
+"""Enrollment: sample views of each object, their SIFT descriptors and 3-D surface points.
+
+This is prior knowledge, like photographing every object beforehand: a separate offscreen
+MuJoCo model holds just one object standing on the table, lit like the scene and seen through a
+camera with the stereo rig's intrinsics. The object turns about its axis in ``yaw_steps`` steps
+and the camera looks at it from each elevation and distance, from the rig's side of the table.
+
+For a keypoint at pixel (u, v) of a view with calibration (K, R, t), the viewing ray is
+x(s) = c + s d with c = -R^T t and d = R^T K^-1 (u, v, 1). In the object's frame (yaw psi,
+centre o: p = R_z(-psi)(x - o)) the ray meets the side x^2 + y^2 = r^2 (|z| <= h/2) or the top
+cap z = h/2 (x^2 + y^2 <= r^2); the nearest hit is the keypoint's model point. Keypoints whose
+ray misses the cylinder (table, shadow) or grazes it (|cos| of the incidence below
+``min_incidence``) are dropped: their descriptors would depend on the background.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from dataclasses import asdict, dataclass
+from xml.etree import ElementTree as ET
+
+import mujoco
+import numpy as np
+
+from pbi.perception.features import FeatureDetector, Keypoints, SiftParameters
+from pbi.perception.models import ModelDatabase
+from pbi.world.camera import camera_calibration
+from pbi.world.model import StereoRig
+from pbi.world.objects import ObjectSpec, cylinder_mesh, object_texture, texture_png
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class EnrollmentSettings:
+    """Which sample views are rendered per object."""
+
+    yaw_steps: int = 12
+    elevations_deg: tuple[float, ...] = (30.0, 45.0, 60.0)
+    distances_m: tuple[float, ...] = (0.7, 1.0)
+    #: direction (azimuth, deg) from the objects toward the camera; the rig's side of the table
+    azimuth_deg: float = 123.0
+    min_incidence: float = 0.3
+    sift: SiftParameters = SiftParameters()
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["elevations_deg"] = list(self.elevations_deg)
+        d["distances_m"] = list(self.distances_m)
+        return d
+
+
+def _fmt(v) -> str:
+    return " ".join(f"{x:.9g}" for x in np.atleast_1d(v))
+
+
+def enrollment_mjcf(spec: ObjectSpec, rig: StereoRig) -> tuple[str, dict[str, bytes]]:
+    """MJCF of one object on the table with the scene's lights and a movable camera."""
+    root = ET.Element("mujoco", model=f"enroll_{spec.id}")
+    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
+    vis = ET.SubElement(root, "visual")
+    ET.SubElement(vis, "global", offwidth=str(max(rig.width, 640)),
+                  offheight=str(max(rig.height, 480)))
+    ET.SubElement(vis, "quality", shadowsize="1024", offsamples="0")
+    ET.SubElement(vis, "headlight", ambient="0.35 0.35 0.35", diffuse="0.4 0.4 0.4",
+                  specular="0.05 0.05 0.05")
+    ET.SubElement(vis, "map", znear="0.02", zfar="20")
+    asset = ET.SubElement(root, "asset")
+    ET.SubElement(asset, "texture", name="table_tex", type="2d", builtin="flat",
+                  rgb1="0.78 0.72 0.62", rgb2="0.74 0.68 0.58", mark="random", random="0.02",
+                  markrgb="0.70 0.64 0.55", width="512", height="512")
+    ET.SubElement(asset, "material", name="table_mat", texture="table_tex", texrepeat="2 2",
+                  specular="0.1")
+    assets = {"tex_obj.png": texture_png(object_texture(spec))}
+    ET.SubElement(asset, "texture", name="tex_obj", type="2d", file="tex_obj.png")
+    ET.SubElement(asset, "material", name="mat_obj", texture="tex_obj", specular="0.15",
+                  shininess="0.2")
+    v, f, uv = cylinder_mesh(spec.radius_m, spec.height_m)
+    ET.SubElement(asset, "mesh", name="mesh_obj", vertex=_fmt(v.ravel()),
+                  face=" ".join(str(int(i)) for i in f.ravel()), texcoord=_fmt(uv.ravel()))
+    world = ET.SubElement(root, "worldbody")
+    ET.SubElement(world, "light", name="sun", pos="0.6 -0.3 2.5", dir="-0.1 0.1 -1",
+                  directional="true", castshadow="true", diffuse="0.6 0.6 0.6",
+                  specular="0.1 0.1 0.1")
+    ET.SubElement(world, "geom", name="table", type="box", size="3 3 0.02",
+                  pos="0 0 -0.02", material="table_mat")
+    b = ET.SubElement(world, "body", name="obj", mocap="true", pos=_fmt([0, 0, spec.height_m / 2]))
+    ET.SubElement(b, "geom", name="obj_vis", type="mesh", mesh="mesh_obj", material="mat_obj",
+                  contype="0", conaffinity="0")
+    ET.SubElement(world, "camera", name="enroll", pos="0 -1 1", xyaxes="1 0 0 0 1 1",
+                  fovy=f"{rig.fovy_deg:.6g}")
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode"), assets
+
+
+def ray_cylinder(origin: np.ndarray, direction: np.ndarray, radius: float,
+                 height: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest hits of rays with a closed cylinder centred at 0 with axis z.
+
+    ``origin`` (N, 3), ``direction`` (N, 3) in the cylinder's frame. Returns ``hit`` (N,) bool,
+    ``point`` (N, 3) and the unit outward ``normal`` (N, 3) at the hit.
+    """
+    o, d = np.asarray(origin, float), np.asarray(direction, float)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    hz = height / 2
+    n = len(o)
+    best = np.full(n, np.inf)
+    normal = np.zeros((n, 3))
+    a = d[:, 0] ** 2 + d[:, 1] ** 2
+    b = 2 * (o[:, 0] * d[:, 0] + o[:, 1] * d[:, 1])
+    c = o[:, 0] ** 2 + o[:, 1] ** 2 - radius ** 2
+    disc = b * b - 4 * a * c
+    ok = (disc >= 0) & (a > 1e-12)
+    s_side = np.full(n, np.inf)
+    s_side[ok] = (-b[ok] - np.sqrt(disc[ok])) / (2 * a[ok])
+    z_side = o[:, 2] + s_side * d[:, 2]
+    side = ok & (s_side > 0) & (np.abs(z_side) <= hz)
+    best[side] = s_side[side]
+    for z_cap, sign in ((hz, 1.0), (-hz, -1.0)):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_cap = (z_cap - o[:, 2]) / d[:, 2]
+        p = o + s_cap[:, None] * d
+        cap = (s_cap > 0) & (p[:, 0] ** 2 + p[:, 1] ** 2 <= radius ** 2) & (s_cap < best)
+        best[cap] = s_cap[cap]
+        normal[cap] = (0.0, 0.0, sign)
+    hit = np.isfinite(best)
+    point = o + np.where(hit, best, 0.0)[:, None] * d
+    side_hit = hit & (normal[:, 2] == 0)
+    normal[side_hit, :2] = point[side_hit, :2] / radius
+    return hit, point, normal
+
+
+def _look_at_quat(pos: np.ndarray, target: np.ndarray) -> np.ndarray:
+    f = target - pos
+    f /= np.linalg.norm(f)
+    x = np.cross(f, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(x, f)
+    mat = np.stack([x, y, -f], axis=1)
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat.ravel())
+    return q
+
+
+def enroll_object(spec: ObjectSpec, settings: EnrollmentSettings | None = None,
+                  rig: StereoRig | None = None, detector: FeatureDetector | None = None
+                  ) -> tuple[Keypoints, np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Sample views of one object: (keypoints, model points (N, 3), view index (N,), images)."""
+    settings = settings or EnrollmentSettings()
+    rig = rig or StereoRig()
+    detector = detector or FeatureDetector(settings.sift)
+    xml, assets = enrollment_mjcf(spec, rig)
+    model = mujoco.MjModel.from_xml_string(xml, assets)
+    data = mujoco.MjData(model)
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "enroll")
+    centre = np.array([0.0, 0.0, spec.height_m / 2])
+    renderer = mujoco.Renderer(model, rig.height, rig.width)
+    uvs, descs, scales, points, views, images = [], [], [], [], [], []
+    try:
+        view = 0
+        az = math.radians(settings.azimuth_deg)
+        for k in range(settings.yaw_steps):
+            yaw = 2 * math.pi * k / settings.yaw_steps
+            data.mocap_quat[0] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            rz = np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
+                           [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+            for elev in settings.elevations_deg:
+                el = math.radians(elev)
+                for dist in settings.distances_m:
+                    pos = centre + dist * np.array([math.cos(el) * math.cos(az),
+                                                    math.cos(el) * math.sin(az), math.sin(el)])
+                    model.cam_pos[cam] = pos
+                    model.cam_quat[cam] = _look_at_quat(pos, centre)
+                    mujoco.mj_forward(model, data)
+                    renderer.update_scene(data, camera="enroll")
+                    img = renderer.render().copy()
+                    cal = camera_calibration(model, data, "enroll", rig.width, rig.height)
+                    roi = _silhouette(cal, spec, centre, rig)
+                    kp = detector.detect(img, roi)
+                    if len(kp):
+                        ray = np.c_[kp.uv, np.ones(len(kp))] @ np.linalg.inv(cal.K).T @ cal.R
+                        org = np.repeat(((cal.position - centre) @ rz)[None], len(kp), 0)
+                        hit, pt, nrm = ray_cylinder(org, ray @ rz, spec.radius_m,
+                                                    spec.height_m)
+                        dn = ray @ rz
+                        dn /= np.linalg.norm(dn, axis=1, keepdims=True)
+                        incidence = -(nrm * dn).sum(1)
+                        keep = hit & (incidence >= settings.min_incidence)
+                        uvs.append(kp.uv[keep])
+                        descs.append(kp.desc[keep])
+                        scales.append(kp.scale[keep])
+                        points.append(pt[keep])
+                        views.append(np.full(int(keep.sum()), view))
+                    images.append(img)
+                    view += 1
+    finally:
+        renderer.close()
+    kp_all = Keypoints(np.concatenate(uvs), np.concatenate(descs), np.concatenate(scales))
+    return kp_all, np.concatenate(points), np.concatenate(views), images
+
+
+def _silhouette(cal, spec: ObjectSpec, centre: np.ndarray, rig: StereoRig) -> np.ndarray:
+    """(H, W) bool: the object's projected bounding box, grown by 12 px."""
+    a = np.linspace(0, 2 * math.pi, 24, endpoint=False)
+    ring = np.c_[spec.radius_m * np.cos(a), spec.radius_m * np.sin(a), np.zeros_like(a)]
+    pts = np.concatenate([ring + centre + (0, 0, -spec.height_m / 2),
+                          ring + centre + (0, 0, spec.height_m / 2)])
+    uv = cal.project(pts)
+    mask = np.zeros((rig.height, rig.width), bool)
+    x0, y0 = np.floor(uv.min(0) - 12).astype(int)
+    x1, y1 = np.ceil(uv.max(0) + 12).astype(int)
+    mask[max(y0, 0):min(y1, rig.height), max(x0, 0):min(x1, rig.width)] = True
+    return mask
+
+
+def enroll(objects, settings: EnrollmentSettings | None = None,
+           rig: StereoRig | None = None) -> ModelDatabase:
+    """Enroll every object spec in ``objects`` into one database."""
+    settings = settings or EnrollmentSettings()
+    detector = FeatureDetector(settings.sift)
+    descs, owners, points, views = [], [], [], []
+    specs = tuple(objects)
+    for k, spec in enumerate(specs):
+        kp, pts, view, _ = enroll_object(spec, settings, rig, detector)
+        log.info("enrolled %s: %d descriptors from %d views", spec.id, len(kp), view.max() + 1)
+        descs.append(kp.desc)
+        owners.append(np.full(len(kp), k))
+        points.append(pts)
+        views.append(view)
+    return ModelDatabase(specs, np.concatenate(descs).astype(np.float32),
+                         np.concatenate(owners), np.concatenate(points), np.concatenate(views),
+                         settings.to_json())

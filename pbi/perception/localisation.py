@@ -1,0 +1,353 @@
+"""Identification and 3-D localisation of each enrolled object from one stereo pair.
+
+For an object o, let A be the left keypoints whose descriptors matched o's model and B the
+right ones (:mod:`pbi.perception.matching`). Steps (the paper's Section IV-D, then a geometric
+correction):
+
+1. **Stereo pairs.** Each keypoint of A is matched to the right image's keypoints that lie on
+   its epipolar line (|l_r . x_r| <= ``epipolar_px``, l_r = F x_l, F from the calibration) with a
+   positive disparity, by descriptor distance with a ratio test among those candidates; the
+   same from B into the left image. A pair whose two keypoints both matched o must agree on the
+   model point (within ``pair_point_m``).
+2. **Left-right homography.** RANSAC fits x_r ~ H x_l to the pairs (threshold
+   ``homography_px``); only its inliers are kept. An object's visible surface is small next to
+   its distance, so one homography explains its pairs; mismatches do not fit it.
+3. **Raw position.** For the rectified rig (both eyes share K and R, baseline b along x):
+   depth Z = f b / mean(u_l - u_r) from the mean disparity, the keypoints' centre (u, v) in the
+   left image, and the calibration give the point X = R_l^T (Z K^-1 (u, v, 1) - t_l). This is a
+   point on the visible surface, not the object's centre.
+4. **Known geometry.** Each inlier pair i is triangulated to X_i and carries its model point
+   p_i on the cylinder surface (object frame). First an upright fit, X_i ~ R_z(psi) p_i + c:
+   RANSAC over hypotheses from two pairs (inliers reproject within ``outlier_px`` in both
+   eyes), then 2-D Procrustes for psi on the inliers' centred x/y coordinates,
+   c = mean(X) - R_z(psi) mean(p). Then
+   Gauss-Newton on the reprojection error of c + R p_i in both eyes over the 6-DoF pose
+   (R = exp([w]x) R_0), with pairs beyond ``outlier_px`` removed once. The estimate is the
+   cylinder's centre c and axis R e_z.
+5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
+   with an RMS reprojection error below ``max_rms_px``; its confidence is
+   (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
+   would overlap (x/y distance below 0.9 (r_a + r_b) and vertical overlap) cannot both be right:
+   the one with fewer pairs is dropped. Objects not seen are reported as not seen.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pbi.errors import PbiError
+from pbi.perception.features import Keypoints
+from pbi.perception.matching import ImageMatches
+from pbi.perception.models import ModelDatabase
+from pbi.robot.interface import StereoCalibration
+
+
+@dataclass(frozen=True)
+class LocalisationParameters:
+    epipolar_px: float = 1.5
+    stereo_ratio: float = 0.9
+    pair_point_m: float = 0.015
+    min_depth_m: float = 0.2
+    max_depth_m: float = 3.0
+    homography_px: float = 2.5
+    outlier_px: float = 2.5
+    min_inliers: int = 6
+    max_rms_px: float = 1.5
+    gauss_newton_iterations: int = 6
+
+
+@dataclass(frozen=True)
+class ObjectEstimate:
+    """One object's estimate from a stereo pair.
+
+    ``position`` (3,) the cylinder's centre (world, m); ``axis`` (3,) its unit axis; ``yaw``
+    (rad) the texture seam's direction about the axis; ``raw_point`` (3,) the mean-disparity
+    point before the geometric correction; ``left_uv``, ``right_uv`` (n, 2) the inlier pairs;
+    ``rms_px`` their reprojection error; ``confidence`` in [0, 1].
+    """
+
+    id: str
+    position: np.ndarray
+    axis: np.ndarray
+    yaw: float
+    confidence: float
+    n_pairs: int
+    rms_px: float
+    raw_point: np.ndarray
+    left_uv: np.ndarray
+    right_uv: np.ndarray
+
+    @property
+    def tilt_rad(self) -> float:
+        return float(math.acos(min(1.0, abs(float(self.axis[2])))))
+
+
+def fundamental_matrix(cal: StereoCalibration) -> np.ndarray:
+    """F with x_r^T F x_l = 0 for pixels (homogeneous) of the same world point."""
+    l, r = cal.left, cal.right
+    R = r.R @ l.R.T
+    t = r.t - R @ l.t
+    tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+    return np.linalg.inv(r.K).T @ tx @ R @ np.linalg.inv(l.K)
+
+
+def is_rectified(cal: StereoCalibration, tol: float = 1e-6) -> bool:
+    l, r = cal.left, cal.right
+    dt = r.t - l.t
+    return (np.allclose(l.K, r.K, atol=tol) and np.allclose(l.R, r.R, atol=tol)
+            and abs(dt[1]) < tol and abs(dt[2]) < tol and dt[0] < 0)
+
+
+def _rot(w: np.ndarray) -> np.ndarray:
+    R, _ = cv2.Rodrigues(np.asarray(w, float).reshape(3, 1))
+    return R
+
+
+def _rz(psi: float) -> np.ndarray:
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class StereoLocaliser:
+    """Pairs, RANSAC homography, mean disparity and the cylinder fit, per object."""
+
+    def __init__(self, db: ModelDatabase, cal: StereoCalibration,
+                 params: LocalisationParameters | None = None):
+        if not is_rectified(cal):
+            raise PbiError("stereo calibration: pbi's localisation expects a rectified pair "
+                           "(equal K and R, baseline along x); rectify the images first")
+        self.db = db
+        self.cal = cal
+        self.params = params or LocalisationParameters()
+        self.F = fundamental_matrix(cal)
+        K = cal.left.K
+        self.f = float(K[0, 0])
+        self.Kinv = np.linalg.inv(K)
+        self.baseline = float(np.linalg.norm(cal.left.position - cal.right.position))
+
+    # ------------------------------------------------------------------ geometry
+    def triangulate(self, uv_l: np.ndarray, uv_r: np.ndarray) -> np.ndarray:
+        """Rectified triangulation: (n, 2), (n, 2) pixels -> (n, 3) world points."""
+        d = uv_l[:, 0] - uv_r[:, 0]
+        Z = self.f * self.baseline / d
+        xc = (np.c_[uv_l, np.ones(len(uv_l))] @ self.Kinv.T) * Z[:, None]
+        l = self.cal.left
+        return (xc - l.t) @ l.R
+
+    def raw_point(self, uv_l: np.ndarray, uv_r: np.ndarray) -> np.ndarray:
+        """Mean disparity -> depth, keypoint centre -> pixel, calibration -> world (3,)."""
+        d = float(np.mean(uv_l[:, 0] - uv_r[:, 0]))
+        Z = self.f * self.baseline / d
+        u, v = uv_l.mean(0)
+        xc = self.Kinv @ np.array([u, v, 1.0]) * Z
+        l = self.cal.left
+        return (xc - l.t) @ l.R
+
+    def _project(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.cal.left.project(X), self.cal.right.project(X)
+
+    # ------------------------------------------------------------------ pairs
+    def _pairs_from(self, kp_a: Keypoints, kp_b: Keypoints, sel: np.ndarray,
+                    a_is_left: bool) -> np.ndarray:
+        """(m, 2) index pairs (a, b) for keypoints ``sel`` of image a searched in image b."""
+        p = self.params
+        if len(sel) == 0 or len(kp_b) == 0:
+            return np.zeros((0, 2), int)
+        xa = np.c_[kp_a.uv[sel], np.ones(len(sel))]
+        xb = np.c_[kp_b.uv, np.ones(len(kp_b))]
+        if a_is_left:
+            lines = xa @ self.F.T  # l_r = F x_l
+            disp = kp_a.uv[sel, 0][:, None] - kp_b.uv[None, :, 0]
+        else:
+            lines = xa @ self.F  # l_l = F^T x_r
+            disp = kp_b.uv[None, :, 0] - kp_a.uv[sel, 0][:, None]
+        lines /= np.linalg.norm(lines[:, :2], axis=1, keepdims=True)
+        epi = np.abs(lines @ xb.T)
+        dmin = self.f * self.baseline / p.max_depth_m
+        dmax = self.f * self.baseline / p.min_depth_m
+        cand = (epi <= p.epipolar_px) & (disp >= dmin) & (disp <= dmax)
+        dist = np.sqrt(np.maximum(2.0 - 2.0 * kp_a.desc[sel] @ kp_b.desc.T, 0.0))
+        dist = np.where(cand, dist, np.inf)
+        order = np.argsort(dist, axis=1)[:, :2]
+        rows = np.arange(len(sel))
+        d1 = dist[rows, order[:, 0]]
+        d2 = dist[rows, order[:, 1]] if dist.shape[1] > 1 else np.full(len(sel), np.inf)
+        ok = np.isfinite(d1) & (d1 < p.stereo_ratio * d2)
+        return np.c_[sel[ok], order[ok, 0]]
+
+    def stereo_pairs(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
+                     m_r: ImageMatches, owner: int) -> tuple[np.ndarray, np.ndarray]:
+        """(m, 2) pairs (left kp, right kp) for one object and their model points (m, 3)."""
+        p = self.params
+        ia, ib = m_l.of_object(owner), m_r.of_object(owner)
+        left_pt = {int(k): self.db.points[e] for k, e in zip(m_l.kp[ia], m_l.entry[ia],
+                                                             strict=True)}
+        right_pt = {int(k): self.db.points[e] for k, e in zip(m_r.kp[ib], m_r.entry[ib],
+                                                              strict=True)}
+        from_left = self._pairs_from(kp_l, kp_r, m_l.kp[ia], True)
+        from_right = self._pairs_from(kp_r, kp_l, m_r.kp[ib], False)[:, ::-1]
+        pairs: dict[tuple[int, int], np.ndarray] = {}
+        for a, b in np.concatenate([from_left, from_right]):
+            a, b = int(a), int(b)
+            pa, pb = left_pt.get(a), right_pt.get(b)
+            if pa is not None and pb is not None:
+                if np.linalg.norm(pa - pb) > p.pair_point_m:
+                    continue
+                pt = (pa + pb) / 2
+            else:
+                pt = pa if pa is not None else pb
+            pairs[(a, b)] = pt
+        # one keypoint takes part in one pair only
+        used_l: set[int] = set()
+        used_r: set[int] = set()
+        out, pts = [], []
+        for (a, b), pt in pairs.items():
+            if a in used_l or b in used_r:
+                continue
+            used_l.add(a)
+            used_r.add(b)
+            out.append((a, b))
+            pts.append(pt)
+        if not out:
+            return np.zeros((0, 2), int), np.zeros((0, 3))
+        return np.array(out, int), np.array(pts)
+
+    # ------------------------------------------------------------------ pose
+    def fit_upright(self, X: np.ndarray, P: np.ndarray) -> tuple[float, np.ndarray]:
+        """Least-squares yaw and centre with X ~ R_z(psi) P + c."""
+        Xc, Pc = X - X.mean(0), P - P.mean(0)
+        s = float(np.sum(Pc[:, 0] * Xc[:, 1] - Pc[:, 1] * Xc[:, 0]))
+        c = float(np.sum(Pc[:, 0] * Xc[:, 0] + Pc[:, 1] * Xc[:, 1]))
+        psi = math.atan2(s, c)
+        return psi, X.mean(0) - _rz(psi) @ P.mean(0)
+
+    def ransac_upright(self, X: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                       uv_r: np.ndarray) -> np.ndarray:
+        """Inlier mask (n,) of the best upright pose hypothesis from two pairs.
+
+        Every two pairs (i, j) give psi = angle((X_j - X_i)_xy) - angle((P_j - P_i)_xy) and
+        c = mean over i, j of X - R_z(psi) P; a pair is an inlier of a hypothesis when it
+        reprojects within ``outlier_px`` in both eyes. All combinations are tried (n <= 40), or
+        a fixed, evenly spread subset of them.
+        """
+        n = len(X)
+        i, j = np.triu_indices(n, 1)
+        if len(i) > 800:
+            pick = np.linspace(0, len(i) - 1, 800).astype(int)
+            i, j = i[pick], j[pick]
+        dX, dP = X[j] - X[i], P[j] - P[i]
+        ok = (np.hypot(dP[:, 0], dP[:, 1]) > 1e-3) & (np.hypot(dX[:, 0], dX[:, 1]) > 1e-3)
+        i, j, dX, dP = i[ok], j[ok], dX[ok], dP[ok]
+        if len(i) == 0:
+            return np.zeros(n, bool)
+        psi = np.arctan2(dX[:, 1], dX[:, 0]) - np.arctan2(dP[:, 1], dP[:, 0])
+        cs, sn = np.cos(psi), np.sin(psi)
+        Rz = np.zeros((len(psi), 3, 3))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = cs, -sn, sn, cs, 1.0
+        mX, mP = (X[i] + X[j]) / 2, (P[i] + P[j]) / 2
+        c = mX - np.einsum("hab,hb->ha", Rz, mP)
+        W = np.einsum("hab,nb->hna", Rz, P) + c[:, None, :]  # (H, n, 3)
+        worst = np.zeros(W.shape[:2])
+        for cam, uv in ((self.cal.left, uv_l), (self.cal.right, uv_r)):
+            pc = W @ cam.R.T + cam.t
+            pix = pc @ cam.K.T
+            pix = pix[..., :2] / np.maximum(pix[..., 2:3], 1e-9)
+            worst = np.maximum(worst, np.linalg.norm(pix - uv[None], axis=2))
+        inl = worst <= self.params.outlier_px
+        return inl[int(np.argmax(inl.sum(1)))]
+
+    def _residuals(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                   uv_r: np.ndarray) -> np.ndarray:
+        X = P @ R.T + c
+        pl, pr = self._project(X)
+        return np.concatenate([pl - uv_l, pr - uv_r], axis=1)  # (n, 4)
+
+    def refine(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+               uv_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0."""
+        R, c = R0.copy(), c0.copy()
+        eps = 1e-6
+        for _ in range(self.params.gauss_newton_iterations):
+            r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
+            J = np.empty((len(r0), 6))
+            for j in range(6):
+                dw, dc = np.zeros(3), np.zeros(3)
+                (dw if j < 3 else dc)[j % 3] = eps
+                J[:, j] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
+                           - r0) / eps
+            H = J.T @ J + 1e-6 * np.eye(6)
+            step = -np.linalg.solve(H, J.T @ r0)
+            R = _rot(step[:3]) @ R
+            c = c + step[3:]
+            if np.linalg.norm(step) < 1e-7:
+                break
+        return R, c
+
+    def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
+                 m_r: ImageMatches, owner: int) -> ObjectEstimate | None:
+        p = self.params
+        pairs, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner)
+        if len(pairs) < max(p.min_inliers, 4):
+            return None
+        uv_l, uv_r = kp_l.uv[pairs[:, 0]], kp_r.uv[pairs[:, 1]]
+        H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
+        if H is None:
+            return None
+        keep = mask.ravel().astype(bool)
+        if keep.sum() < p.min_inliers:
+            return None
+        uv_l, uv_r, P = uv_l[keep], uv_r[keep], P[keep]
+        raw = self.raw_point(uv_l, uv_r)
+        X = self.triangulate(uv_l, uv_r)
+        good = self.ransac_upright(X, P, uv_l, uv_r)
+        if good.sum() < p.min_inliers:
+            return None
+        uv_l, uv_r, P, X = uv_l[good], uv_r[good], P[good], X[good]
+        psi, c = self.fit_upright(X, P)
+        R = _rz(psi)
+        for _ in range(2):
+            R, c = self.refine(R, c, P, uv_l, uv_r)
+            res = np.linalg.norm(self._residuals(R, c, P, uv_l, uv_r).reshape(-1, 2, 2),
+                                 axis=2).max(1)
+            good = res <= p.outlier_px
+            if good.all() or good.sum() < p.min_inliers:
+                break
+            uv_l, uv_r, P = uv_l[good], uv_r[good], P[good]
+        res = self._residuals(R, c, P, uv_l, uv_r)
+        rms = float(np.sqrt(np.mean(res ** 2)))
+        n = len(P)
+        if n < p.min_inliers or rms > p.max_rms_px:
+            return None
+        axis = R[:, 2]
+        if axis[2] < 0:  # a cylinder's axis has no sign; report it pointing up
+            axis = -axis
+        x_dir = R[:, 0]
+        yaw = math.atan2(x_dir[1], x_dir[0])
+        conf = (1 - math.exp(-n / 8)) * math.exp(-rms ** 2 / 2)
+        return ObjectEstimate(self.db.objects[owner].id, c, axis, yaw, conf, n, rms, raw,
+                              uv_l, uv_r)
+
+
+def resolve_conflicts(estimates: list[ObjectEstimate], db: ModelDatabase
+                      ) -> list[ObjectEstimate]:
+    """Drop the weaker of any two estimates whose cylinders would overlap."""
+    spec = {o.id: o for o in db.objects}
+    order = sorted(estimates, key=lambda e: (-e.n_pairs, -e.confidence, e.id))
+    kept: list[ObjectEstimate] = []
+    for e in order:
+        a = spec[e.id]
+        clash = False
+        for k in kept:
+            b = spec[k.id]
+            dxy = float(np.linalg.norm(e.position[:2] - k.position[:2]))
+            dz = abs(float(e.position[2] - k.position[2]))
+            if dxy < 0.9 * (a.radius_m + b.radius_m) and dz < 0.9 * (a.height_m + b.height_m) / 2:
+                clash = True
+                break
+        if not clash:
+            kept.append(e)
+    return sorted(kept, key=lambda e: db.ids.index(e.id))
