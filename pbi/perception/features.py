@@ -64,22 +64,25 @@ class FeatureDetector:
     def detect(self, image: np.ndarray, roi: np.ndarray | None = None) -> Keypoints:
         """Keypoints of an RGB (H, W, 3) or grey (H, W) uint8 image.
 
-        ``roi``: optional (H, W) bool mask; keypoints are detected only inside it, on the crop
-        to its bounding box (with a margin so that descriptors near the edge are unchanged).
+        ``roi``: optional (H, W) bool mask; keypoints are detected only inside it. Each
+        connected region is processed on its own crop (its bounding box grown by
+        ``CROP_MARGIN_PX`` so that descriptors near the region's edge are unchanged; crops that
+        would overlap are merged), which saves the pyramid of the pixels outside.
         """
         grey = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)
-        x0 = y0 = 0
-        mask = None
-        if roi is not None:
-            ys, xs = np.nonzero(roi)
-            if len(xs) == 0:
-                return Keypoints.empty()
-            margin = 16
-            h, w = grey.shape
-            x0, x1 = max(int(xs.min()) - margin, 0), min(int(xs.max()) + margin + 1, w)
-            y0, y1 = max(int(ys.min()) - margin, 0), min(int(ys.max()) + margin + 1, h)
-            grey = grey[y0:y1, x0:x1]
+        if roi is None:
+            return self._detect_crop(grey, None, 0, 0)
+        parts = []
+        for x0, y0, x1, y1 in roi_boxes(roi, CROP_MARGIN_PX):
             mask = roi[y0:y1, x0:x1].astype(np.uint8) * 255
+            parts.append(self._detect_crop(grey[y0:y1, x0:x1], mask, x0, y0))
+        if not parts:
+            return Keypoints.empty()
+        return Keypoints(np.concatenate([k.uv for k in parts]),
+                         np.concatenate([k.desc for k in parts]),
+                         np.concatenate([k.scale for k in parts]))
+
+    def _detect_crop(self, grey: np.ndarray, mask, x0: int, y0: int) -> Keypoints:
         kps, desc = self._sift.detectAndCompute(grey, mask)
         if desc is None or not kps:
             return Keypoints.empty()
@@ -88,3 +91,62 @@ class FeatureDetector:
         desc = desc.astype(np.float32)
         desc /= np.maximum(np.linalg.norm(desc, axis=1, keepdims=True), 1e-9)
         return Keypoints(uv, desc, scale)
+
+
+CROP_MARGIN_PX = 16
+
+
+def roi_boxes(roi: np.ndarray, margin: int) -> list[tuple[int, int, int, int]]:
+    """Bounding boxes (x0, y0, x1, y1) of the connected regions of ``roi``, grown by
+    ``margin`` and clipped to the image; overlapping boxes are merged."""
+    h, w = roi.shape
+    n, _, stats, _ = cv2.connectedComponentsWithStats(roi.astype(np.uint8), connectivity=8)
+    boxes = [[max(int(x) - margin, 0), max(int(y) - margin, 0), min(int(x + bw) + margin, w),
+              min(int(y + bh) + margin, h)] for x, y, bw, bh, _ in stats[1:n]]
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(boxes)):
+            for j in range(i + 1, len(boxes)):
+                a, b = boxes[i], boxes[j]
+                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]),
+                                max(a[3], b[3])]
+                    del boxes[j]
+                    merged = True
+                    break
+            if merged:
+                break
+    return [tuple(b) for b in sorted(boxes)]
+
+
+@dataclass(frozen=True)
+class ColourRoi:
+    """Where objects can be: pixels of a label hue (red or green) and enough saturation,
+    grown by ``grow_px`` so that the texture's non-label shapes are inside too.
+
+    Hues on OpenCV's 0..180 scale: red below ``red_hue_max`` or above ``180 - red_hue_max``,
+    green in ``green_hue``; saturation and value on 0..255.
+    """
+
+    red_hue_max: int = 10
+    green_hue: tuple[int, int] = (35, 90)
+    min_saturation: int = 90
+    min_value: int = 35
+    grow_px: int = 10
+    min_area_px: int = 12
+
+    def mask(self, image: np.ndarray) -> np.ndarray:
+        """(H, W) bool region of interest of an RGB image."""
+        hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
+        hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+        label = (((hue <= self.red_hue_max) | (hue >= 180 - self.red_hue_max))
+                 | ((hue >= self.green_hue[0]) & (hue <= self.green_hue[1])))
+        m = (label & (sat >= self.min_saturation) & (val >= self.min_value)).astype(np.uint8)
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        small = np.nonzero(stats[:, cv2.CC_STAT_AREA] < self.min_area_px)[0]
+        m[np.isin(lab, small[small > 0])] = 0
+        k = 2 * self.grow_px + 1
+        m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+        return m.astype(bool)

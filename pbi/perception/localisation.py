@@ -151,12 +151,15 @@ class StereoLocaliser:
         return self.cal.left.project(X), self.cal.right.project(X)
 
     # ------------------------------------------------------------------ pairs
-    def _pairs_from(self, kp_a: Keypoints, kp_b: Keypoints, sel: np.ndarray,
-                    a_is_left: bool) -> np.ndarray:
-        """(m, 2) index pairs (a, b) for keypoints ``sel`` of image a searched in image b."""
+    def epipolar_partners(self, kp_a: Keypoints, kp_b: Keypoints, sel: np.ndarray,
+                          a_is_left: bool) -> np.ndarray:
+        """(len(kp_a),) index of the partner in image b of each keypoint ``sel`` of image a
+        (-1: none), by descriptor distance with a ratio test among the candidates on the
+        epipolar line with a disparity in the depth range."""
         p = self.params
+        out = np.full(len(kp_a), -1, int)
         if len(sel) == 0 or len(kp_b) == 0:
-            return np.zeros((0, 2), int)
+            return out
         xa = np.c_[kp_a.uv[sel], np.ones(len(sel))]
         xb = np.c_[kp_b.uv, np.ones(len(kp_b))]
         if a_is_left:
@@ -166,33 +169,46 @@ class StereoLocaliser:
             lines = xa @ self.F  # l_l = F^T x_r
             disp = kp_b.uv[None, :, 0] - kp_a.uv[sel, 0][:, None]
         lines /= np.linalg.norm(lines[:, :2], axis=1, keepdims=True)
-        epi = np.abs(lines @ xb.T)
         dmin = self.f * self.baseline / p.max_depth_m
         dmax = self.f * self.baseline / p.min_depth_m
-        cand = (epi <= p.epipolar_px) & (disp >= dmin) & (disp <= dmax)
-        dist = np.sqrt(np.maximum(2.0 - 2.0 * kp_a.desc[sel] @ kp_b.desc.T, 0.0))
-        dist = np.where(cand, dist, np.inf)
-        order = np.argsort(dist, axis=1)[:, :2]
-        rows = np.arange(len(sel))
-        d1 = dist[rows, order[:, 0]]
-        d2 = dist[rows, order[:, 1]] if dist.shape[1] > 1 else np.full(len(sel), np.inf)
-        ok = np.isfinite(d1) & (d1 < p.stereo_ratio * d2)
-        return np.c_[sel[ok], order[ok, 0]]
+        cand = (np.abs(lines @ xb.T) <= p.epipolar_px) & (disp >= dmin) & (disp <= dmax)
+        rows, cols = np.nonzero(cand)
+        if len(rows) == 0:
+            return out
+        d = np.sqrt(np.maximum(2.0 - 2.0 * np.einsum("ij,ij->i", kp_a.desc[sel[rows]],
+                                                      kp_b.desc[cols]), 0.0))
+        order = np.lexsort((d, rows))
+        rows, cols, d = rows[order], cols[order], d[order]
+        start = np.r_[0, np.nonzero(np.diff(rows))[0] + 1]
+        count = np.diff(np.r_[start, len(rows)])
+        d1 = d[start]
+        d2 = np.where(count > 1, d[np.minimum(start + 1, len(d) - 1)], np.inf)
+        ok = d1 < p.stereo_ratio * d2
+        out[sel[rows[start[ok]]]] = cols[start[ok]]
+        return out
 
     def stereo_pairs(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
-                     m_r: ImageMatches, owner: int) -> tuple[np.ndarray, np.ndarray]:
-        """(m, 2) pairs (left kp, right kp) for one object and their model points (m, 3)."""
+                     m_r: ImageMatches, owner: int, partner_r: np.ndarray,
+                     partner_l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(m, 2) pairs (left kp, right kp) for one object and their model points (m, 3).
+
+        ``partner_r`` (len(kp_l),) and ``partner_l`` (len(kp_r),) from
+        :meth:`epipolar_partners`, computed once per frame for all matched keypoints.
+        """
         p = self.params
         ia, ib = m_l.of_object(owner), m_r.of_object(owner)
         left_pt = {int(k): self.db.points[e] for k, e in zip(m_l.kp[ia], m_l.entry[ia],
                                                              strict=True)}
         right_pt = {int(k): self.db.points[e] for k, e in zip(m_r.kp[ib], m_r.entry[ib],
                                                               strict=True)}
-        from_left = self._pairs_from(kp_l, kp_r, m_l.kp[ia], True)
-        from_right = self._pairs_from(kp_r, kp_l, m_r.kp[ib], False)[:, ::-1]
-        pairs: dict[tuple[int, int], np.ndarray] = {}
-        for a, b in np.concatenate([from_left, from_right]):
-            a, b = int(a), int(b)
+        cand = [(int(a), int(partner_r[a])) for a in m_l.kp[ia] if partner_r[a] >= 0]
+        cand += [(int(partner_l[b]), int(b)) for b in m_r.kp[ib] if partner_l[b] >= 0]
+        used_l: set[int] = set()
+        used_r: set[int] = set()
+        out, pts = [], []
+        for a, b in cand:
+            if a in used_l or b in used_r:  # one keypoint takes part in one pair only
+                continue
             pa, pb = left_pt.get(a), right_pt.get(b)
             if pa is not None and pb is not None:
                 if np.linalg.norm(pa - pb) > p.pair_point_m:
@@ -200,14 +216,6 @@ class StereoLocaliser:
                 pt = (pa + pb) / 2
             else:
                 pt = pa if pa is not None else pb
-            pairs[(a, b)] = pt
-        # one keypoint takes part in one pair only
-        used_l: set[int] = set()
-        used_r: set[int] = set()
-        out, pts = [], []
-        for (a, b), pt in pairs.items():
-            if a in used_l or b in used_r:
-                continue
             used_l.add(a)
             used_r.add(b)
             out.append((a, b))
@@ -288,9 +296,10 @@ class StereoLocaliser:
         return R, c
 
     def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
-                 m_r: ImageMatches, owner: int) -> ObjectEstimate | None:
+                 m_r: ImageMatches, owner: int, partner_r: np.ndarray,
+                 partner_l: np.ndarray) -> ObjectEstimate | None:
         p = self.params
-        pairs, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner)
+        pairs, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner, partner_r, partner_l)
         if len(pairs) < max(p.min_inliers, 4):
             return None
         uv_l, uv_r = kp_l.uv[pairs[:, 0]], kp_r.uv[pairs[:, 1]]

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from pbi.perception.features import FeatureDetector, Keypoints, SiftParameters
+from pbi.perception.features import ColourRoi, FeatureDetector, Keypoints, SiftParameters
 from pbi.perception.localisation import (
     LocalisationParameters,
     ObjectEstimate,
@@ -36,6 +36,7 @@ class PerceptionParameters:
     matching: MatchParameters = field(default_factory=MatchParameters)
     localisation: LocalisationParameters = field(default_factory=LocalisationParameters)
     threads: int = 2  # OpenCV worker threads
+    roi: ColourRoi | None = field(default_factory=ColourRoi)  # None: the whole image
 
 
 @dataclass(frozen=True)
@@ -87,14 +88,17 @@ class StereoPerception:
     def perceive(self, frame: StereoFrame) -> Percept:
         t0 = time.perf_counter()
         loc = self._localiser(frame.calibration)
-        kp_l = self.detector.detect(frame.left)
-        kp_r = self.detector.detect(frame.right)
+        roi = self.params.roi
+        kp_l = self.detector.detect(frame.left, roi.mask(frame.left) if roi else None)
+        kp_r = self.detector.detect(frame.right, roi.mask(frame.right) if roi else None)
         m_l = self.index.match(kp_l)
         m_r = self.index.match(kp_r)
+        partner_r = loc.epipolar_partners(kp_l, kp_r, np.unique(m_l.kp), True)
+        partner_l = loc.epipolar_partners(kp_r, kp_l, np.unique(m_r.kp), False)
         candidates = np.union1d(m_l.owner, m_r.owner)
         estimates = []
         for owner in candidates:
-            e = loc.localise(kp_l, kp_r, m_l, m_r, int(owner))
+            e = loc.localise(kp_l, kp_r, m_l, m_r, int(owner), partner_r, partner_l)
             if e is not None:
                 estimates.append(e)
         estimates = resolve_conflicts(estimates, self.db)
