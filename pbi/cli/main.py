@@ -19,6 +19,8 @@ from pbi.errors import PbiError
 COMMAND_MODULES = [
     "pbi.cli.demo",
     "pbi.cli.world",
+    "pbi.cli.vision",
+    "pbi.cli.perceive",
     "pbi.cli.bench",
 ]
 

@@ -217,15 +217,26 @@ def _silhouette(cal, spec: ObjectSpec, centre: np.ndarray, rig: StereoRig) -> np
 
 
 def enroll(objects, settings: EnrollmentSettings | None = None,
-           rig: StereoRig | None = None) -> ModelDatabase:
-    """Enroll every object spec in ``objects`` into one database."""
+           rig: StereoRig | None = None, cache: dict | None = None) -> ModelDatabase:
+    """Enroll every object spec in ``objects`` into one database.
+
+    ``cache``: optional dict reused across calls; an object's views depend only on its
+    appearance (size, colour, texture seed, radius, height), not on its id.
+    """
     settings = settings or EnrollmentSettings()
     detector = FeatureDetector(settings.sift)
     descs, owners, points, views = [], [], [], []
     specs = tuple(objects)
     for k, spec in enumerate(specs):
-        kp, pts, view, _ = enroll_object(spec, settings, rig, detector)
-        log.info("enrolled %s: %d descriptors from %d views", spec.id, len(kp), view.max() + 1)
+        key = (spec.size, spec.colour, spec.texture_seed, spec.radius_m, spec.height_m,
+               repr(settings), repr(rig))
+        if cache is not None and key in cache:
+            kp, pts, view = cache[key]
+        else:
+            kp, pts, view, _ = enroll_object(spec, settings, rig, detector)
+            if cache is not None:
+                cache[key] = (kp, pts, view)
+        log.info("enrolled %s: %d descriptors", spec.id, len(kp))
         descs.append(kp.desc)
         owners.append(np.full(len(kp), k))
         points.append(pts)
