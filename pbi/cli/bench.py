@@ -13,6 +13,7 @@ import platform
 import sys
 
 BENCHMARKS: dict[str, str] = {
+    "vision": "pbi.bench.vision",
 }
 
 

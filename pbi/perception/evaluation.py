@@ -5,17 +5,16 @@ Nothing here is used by perception itself: it reads the simulator's hidden state
 shows and how far each estimate is from the truth.
 
 Visibility. An object's *visible fraction* in one eye is the number of pixels of its visual
-geom in a segmentation render, divided by the pixels of its unoccluded silhouette (the convex
-hull of the projected top and bottom rims). An object counts as visible when that fraction is
-at least ``VISIBLE_FRACTION`` in both eyes: stereo localisation needs it in both.
+geom in a segmentation render of the whole world, divided by its pixels in a render of its own
+pile alone (the objects within r_a + r_b of it in x/y): what the objects stacked on it hide is
+not occlusion, what other piles and the robot hide is. An object counts as visible when that
+fraction is at least ``VISIBLE_FRACTION`` in both eyes: stereo localisation needs it in both.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-import cv2
 import mujoco
 import numpy as np
 
@@ -25,38 +24,39 @@ from pbi.world.objects import ObjectSpec
 VISIBLE_FRACTION = 0.75
 
 
-def silhouette_mask(cal, spec: ObjectSpec, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """(H, W) bool: the unoccluded projection of a cylinder with centre ``pos``, rotation
-    ``rot`` (3, 3)."""
-    a = np.linspace(0, 2 * math.pi, 64, endpoint=False)
-    ring = np.c_[spec.radius_m * np.cos(a), spec.radius_m * np.sin(a), np.zeros_like(a)]
-    pts = np.concatenate([ring + (0, 0, -spec.height_m / 2), ring + (0, 0, spec.height_m / 2)])
-    uv = cal.project(pts @ rot.T + pos)
-    mask = np.zeros((cal.height, cal.width), np.uint8)
-    hull = cv2.convexHull(np.round(uv).astype(np.int32))
-    cv2.fillConvexPoly(mask, hull, 1)
-    return mask.astype(bool)
-
-
 def visible_fractions(robot) -> dict[str, tuple[float, float]]:
     """Object id -> (left, right) visible fraction for a :class:`~pbi.world.sim_robot.SimRobot`
     in its current state."""
     model, data = robot.model, robot.data
     cal = robot.calibration
     gt = robot.debug_ground_truth_poses()
+    specs = {o.id: o for o in robot.world.scene.objects}
+    vis_geom = {oid: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"obj_{oid}_vis")
+                for oid in specs}
+    hidden_group = 5
+    option = mujoco.MjvOption()
+    option.geomgroup[hidden_group] = 0
+    saved = model.geom_group.copy()
     renderer = mujoco.Renderer(model, cal.left.height, cal.left.width)
     renderer.enable_segmentation_rendering()
-    out: dict[str, list[float]] = {oid: [] for oid in gt}
+    out: dict[str, list[float]] = {oid: [] for oid in specs}
     try:
-        for cam, c in (("stereo_left", cal.left), ("stereo_right", cal.right)):
+        for cam in ("stereo_left", "stereo_right"):
             renderer.update_scene(data, camera=cam)
             seg = renderer.render()[:, :, 0]
-            for spec in robot.world.scene.objects:
-                g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"obj_{spec.id}_vis")
-                sil = silhouette_mask(c, spec, *gt[spec.id])
-                area = int(sil.sum())
-                out[spec.id].append(float((seg == g).sum()) / area if area else 0.0)
+            for oid, a in specs.items():
+                pile = [b for b, sb in specs.items()
+                        if np.linalg.norm(gt[b][0][:2] - gt[oid][0][:2]) < a.radius_m + sb.radius_m]
+                model.geom_group[:] = hidden_group
+                for b in pile:
+                    model.geom_group[vis_geom[b]] = saved[vis_geom[b]]
+                renderer.update_scene(data, camera=cam, scene_option=option)
+                alone = int((renderer.render()[:, :, 0] == vis_geom[oid]).sum())
+                model.geom_group[:] = saved
+                seen = int((seg == vis_geom[oid]).sum())
+                out[oid].append(min(seen / alone, 1.0) if alone else 0.0)
     finally:
+        model.geom_group[:] = saved
         renderer.close()
     return {k: (v[0], v[1]) for k, v in out.items()}
 
@@ -87,3 +87,48 @@ def score_frame(estimates: tuple[ObjectEstimate, ...] | list[ObjectEstimate],
             ident.append(e.id)
             errs[e.id] = err
     return FrameScore(vis, tuple(ident), tuple(false), errs)
+
+
+@dataclass(frozen=True)
+class SceneResult:
+    """One scene perceived once: its frame score, fractions, the relational states from the
+    estimates and from the ground truth of the identified objects, and perception time."""
+
+    name: str
+    score: FrameScore
+    fractions: dict[str, tuple[float, float]]
+    state: dict
+    truth_state: dict
+    seconds: list[float]
+
+
+def evaluate_scene(scene, perception, repeats: int = 1, robot=None) -> SceneResult:
+    """Render ``scene`` in a fresh :class:`~pbi.world.sim_robot.SimRobot` with the arm in the
+    view posture (or use ``robot``),
+    perceive its stereo pair ``repeats`` times (for timing) and score the result."""
+    from pbi.perception.fusion import VIEW_POSTURE_Q
+    from pbi.symbols.abstraction import ObjectBelief, beliefs, relational_state
+    from pbi.world.sim_robot import SimConfig, SimRobot
+
+    own = robot is None
+    robot = robot or SimRobot(scene, SimConfig(initial_q=tuple(VIEW_POSTURE_Q)))
+    try:
+        frame = robot.capture_stereo()
+        seconds = []
+        for _ in range(max(repeats, 1)):
+            percept = perception.perceive(frame)
+            seconds.append(percept.seconds)
+        fractions = visible_fractions(robot)
+        truth = robot.debug_ground_truth_poses()
+    finally:
+        if own:
+            robot.close()
+    specs = {o.id: o for o in scene.objects}
+    score = score_frame(percept.estimates, fractions, truth, specs)
+    state = relational_state(beliefs(scene.objects, percept.estimates))
+    seen = set(percept.seen)
+    truth_beliefs = [ObjectBelief(o.id, truth[o.id][0], truth[o.id][1][:, 2], o.radius_m,
+                                  o.height_m, o.size_id, o.colour_id)
+                     for o in scene.objects if o.id in seen]
+    return SceneResult(scene.name, score, fractions, state, relational_state(truth_beliefs),
+                       seconds)

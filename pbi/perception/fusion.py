@@ -3,9 +3,10 @@
 The camera stands beside the robot, so the arm can hide objects, and one pile can hide part
 of another. pbi copes in three ways:
 
-1. **View posture.** The agent perceives with the arm in :data:`VIEW_POSTURE_Q` (the home
-   posture: the arm upright beside its base, the hand above the base, out of the camera's view
-   of the table), reached before every perception step.
+1. **View posture.** The agent perceives with the arm in :data:`VIEW_POSTURE_Q`: the home
+   posture turned about the base joint (arm_1 = 2.5 rad) so that the hand stands behind the
+   base, out of both eyes' view (in the home posture itself the hand hides the table's far
+   corner in the right eye). It is reached before every perception step.
 2. **Fusion of frames.** :func:`fuse` combines the percepts of several frames (the camera
    gives 2–4 per second). An object seen in any frame is reported; its position is the
    confidence-weighted mean of its per-frame centres, its axis the weighted mean axis
@@ -32,6 +33,7 @@ from pbi.world.robot_model import HOME_Q
 
 #: (14,) the posture the arm takes before perceiving (rad)
 VIEW_POSTURE_Q = np.array(HOME_Q, float)
+VIEW_POSTURE_Q[0] = 2.5
 
 
 @dataclass(frozen=True)
