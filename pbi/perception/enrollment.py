@@ -122,7 +122,7 @@ def ray_cylinder(origin: np.ndarray, direction: np.ndarray, radius: float,
     for z_cap, sign in ((hz, 1.0), (-hz, -1.0)):
         with np.errstate(divide="ignore", invalid="ignore"):
             s_cap = (z_cap - o[:, 2]) / d[:, 2]
-        p = o + s_cap[:, None] * d
+            p = o + s_cap[:, None] * d
         cap = (s_cap > 0) & (p[:, 0] ** 2 + p[:, 1] ** 2 <= radius ** 2) & (s_cap < best)
         best[cap] = s_cap[cap]
         normal[cap] = (0.0, 0.0, sign)

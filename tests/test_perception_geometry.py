@@ -1,0 +1,115 @@
+"""Stereo geometry of the localisation: rays, epipolar constraint, triangulation, pose fits."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pbi.perception.enrollment import ray_cylinder
+from pbi.perception.localisation import (
+    StereoLocaliser,
+    _rz,
+    fundamental_matrix,
+    is_rectified,
+)
+from pbi.perception.models import ModelDatabase
+from pbi.robot.interface import CameraCalibration, StereoCalibration
+from pbi.world.objects import ObjectSpec
+
+SPEC = ObjectSpec("a", "big", "red", 1, 0.034, 0.10)
+
+
+def rig(baseline=0.12):
+    """A rectified rig looking down at the table from (0.2, 0.6, 0.6) (OpenCV conventions)."""
+    K = np.array([[500.0, 0, 255.5], [0, 500.0, 191.5], [0, 0, 1]])
+    c = np.array([0.2, 0.6, 0.6])
+    f = np.array([0.55, 0.0, 0.05]) - c
+    f /= np.linalg.norm(f)
+    x = np.cross(f, [0, 0, 1.0])
+    x /= np.linalg.norm(x)
+    y = np.cross(f, x)  # image y points down
+    R = np.stack([x, y, f])
+    cl, cr = c - x * baseline / 2, c + x * baseline / 2
+    left = CameraCalibration(512, 384, K, R, -R @ cl)
+    right = CameraCalibration(512, 384, K, R, -R @ cr)
+    return StereoCalibration(left, right, baseline)
+
+
+def localiser(cal=None):
+    db = ModelDatabase((SPEC,), np.zeros((0, 128), np.float32), np.zeros(0, int),
+                       np.zeros((0, 3)), np.zeros(0, int), {})
+    return StereoLocaliser(db, cal or rig())
+
+
+def surface_points(n, seed=0):
+    """Points on the side and top of SPEC (object frame)."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(-1.2, 1.2, n) + 2.6  # the side facing the rig
+    z = rng.uniform(-0.045, 0.045, n)
+    return np.c_[SPEC.radius_m * np.cos(a), SPEC.radius_m * np.sin(a), z]
+
+
+def test_ray_cylinder_hand_computed_hits():
+    o = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.2], [0.5, 0.5, 0.5]])
+    d = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    hit, p, n = ray_cylinder(o, d, 0.1, 0.2)
+    assert hit.tolist() == [True, True, False, False]
+    assert np.allclose(p[0], [0.1, 0, 0]) and np.allclose(n[0], [1, 0, 0])
+    assert np.allclose(p[1], [0, 0, 0.1]) and np.allclose(n[1], [0, 0, 1])
+
+
+def test_ray_cylinder_oblique_side_hit():
+    # from (1, 0.05, 0) toward -x: meets x^2 + y^2 = 0.01 at x = sqrt(0.01 - 0.0025)
+    hit, p, _ = ray_cylinder(np.array([[1.0, 0.05, 0.0]]), np.array([[-1.0, 0, 0]]), 0.1, 0.2)
+    assert hit[0] and p[0, 0] == pytest.approx(math.sqrt(0.0075))
+
+
+def test_epipolar_constraint_and_rectification():
+    cal = rig()
+    assert is_rectified(cal)
+    F = fundamental_matrix(cal)
+    X = np.array([[0.5, 0.0, 0.05], [0.7, -0.3, 0.2], [0.4, 0.2, 0.0]])
+    xl = np.c_[cal.left.project(X), np.ones(3)]
+    xr = np.c_[cal.right.project(X), np.ones(3)]
+    assert np.allclose(np.einsum("ij,jk,ik->i", xr, F, xl), 0, atol=1e-9)
+    assert np.allclose(xl[:, 1], xr[:, 1])  # rectified: same rows
+    assert np.all(xl[:, 0] > xr[:, 0])  # positive disparity
+
+
+def test_rectified_triangulation_and_raw_point():
+    cal = rig()
+    loc = localiser(cal)
+    X = np.array([[0.5, 0.0, 0.05], [0.7, -0.3, 0.2]])
+    uvl, uvr = cal.left.project(X), cal.right.project(X)
+    assert np.allclose(loc.triangulate(uvl, uvr), X, atol=1e-9)
+    # one point: the mean-disparity point is the point itself
+    assert np.allclose(loc.raw_point(uvl[:1], uvr[:1]), X[0], atol=1e-9)
+
+
+def test_upright_fit_recovers_yaw_and_centre():
+    loc = localiser()
+    P = surface_points(12)
+    c, psi = np.array([0.55, -0.1, 0.05]), 0.7
+    X = P @ _rz(psi).T + c
+    psi_hat, c_hat = loc.fit_upright(X, P)
+    assert psi_hat == pytest.approx(psi, abs=1e-9)
+    assert np.allclose(c_hat, c, atol=1e-9)
+
+
+def test_ransac_rejects_outliers_and_refine_reaches_true_pose():
+    cal = rig()
+    loc = localiser(cal)
+    P = surface_points(15, seed=1)
+    tilt = np.array([[1, 0, 0], [0, math.cos(0.03), -math.sin(0.03)],
+                     [0, math.sin(0.03), math.cos(0.03)]])
+    R, c = _rz(-0.4) @ tilt, np.array([0.6, 0.1, 0.12])
+    X = P @ R.T + c
+    uvl, uvr = cal.left.project(X), cal.right.project(X)
+    uvl[[2, 7]] += [[9.0, 4.0], [-12.0, 0.0]]  # two wrong matches
+    Xt = loc.triangulate(uvl, uvr)
+    good = loc.ransac_upright(Xt, P, uvl, uvr)
+    assert not good[2] and not good[7] and good.sum() >= 11
+    psi, c0 = loc.fit_upright(Xt[good], P[good])
+    R_hat, c_hat = loc.refine(_rz(psi), c0, P[good], uvl[good], uvr[good])
+    assert np.allclose(c_hat, c, atol=1e-6)
+    assert np.allclose(R_hat, R, atol=1e-6)  # tilt recovered: the axis is R e_z

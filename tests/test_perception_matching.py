@@ -1,0 +1,62 @@
+"""The ratio test against the database: copies of one feature do not compete, other objects do."""
+
+import numpy as np
+
+from pbi.perception.features import Keypoints
+from pbi.perception.matching import DescriptorIndex, MatchParameters
+from pbi.perception.models import ModelDatabase
+from pbi.world.objects import ObjectSpec
+
+A = ObjectSpec("a", "big", "red", 1, 0.034, 0.1)
+B = ObjectSpec("b", "big", "red", 2, 0.034, 0.1)
+
+
+def unit(v):
+    v = np.asarray(v, np.float32)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def make_db(rng, extra_b=None):
+    base = unit(rng.random((20, 128)))
+    desc = [base, unit(base + 0.02 * rng.random((20, 128)))]  # a second view of a's features
+    owner = [np.zeros(20, int), np.zeros(20, int)]
+    pts = rng.uniform(-0.03, 0.03, (20, 3))
+    points = [pts, pts + 0.001]  # the same surface points (within 8 mm)
+    if extra_b is not None:
+        desc.append(unit(extra_b))
+        owner.append(np.ones(len(extra_b), int))
+        points.append(np.zeros((len(extra_b), 3)))
+    desc = np.concatenate(desc).astype(np.float32)
+    return ModelDatabase((A, B), desc, np.concatenate(owner), np.concatenate(points),
+                         np.zeros(len(desc), int), {}), base
+
+
+def keypoints(desc):
+    return Keypoints(np.zeros((len(desc), 2)), unit(desc), np.ones(len(desc)))
+
+
+def test_copies_of_the_same_feature_do_not_block_a_match():
+    rng = np.random.default_rng(0)
+    db, base = make_db(rng, extra_b=rng.random((20, 128)))
+    m = DescriptorIndex(db, MatchParameters(checks=256)).match(keypoints(base[:5]))
+    assert sorted(m.kp.tolist()) == [0, 1, 2, 3, 4]
+    assert np.all(m.owner == 0)
+
+
+def test_near_identical_feature_of_another_object_blocks_the_match():
+    rng = np.random.default_rng(1)
+    _, base = make_db(np.random.default_rng(1))
+    twin = base[:1] + 0.005 * np.random.default_rng(9).random((1, 128))  # b's copy of a's 0
+    others = np.random.default_rng(7).random((19, 128))
+    db, base = make_db(rng, extra_b=np.concatenate([twin, others]))
+    query = base[:3].copy()
+    query[0] += 0.05 * np.random.default_rng(5).random(128)  # as far from a's 0 as from b's
+    m = DescriptorIndex(db, MatchParameters(checks=256)).match(keypoints(query))
+    assert 0 not in m.kp.tolist()  # ambiguous between a and b: rejected
+    assert {1, 2} <= set(m.kp.tolist())
+
+
+def test_empty_image_gives_no_matches():
+    db, _ = make_db(np.random.default_rng(2))
+    m = DescriptorIndex(db).match(Keypoints.empty())
+    assert len(m.kp) == 0
