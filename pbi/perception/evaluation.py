@@ -7,14 +7,18 @@ shows and how far each estimate is from the truth.
 Visibility. An object's *visible fraction* in one eye is the number of pixels of its visual
 geom in a segmentation render of the whole world, divided by its pixels in a render of its own
 pile alone (the objects within r_a + r_b of it in x/y): what the objects stacked on it hide is
-not occlusion, what other piles and the robot hide is. An object counts as visible when that
-fraction is at least ``VISIBLE_FRACTION`` in both eyes: stereo localisation needs it in both.
+not occlusion, what other piles and the robot hide is; the part of its silhouette (the convex
+hull of its projected rims) outside the image counts as hidden. An object counts as visible
+when that fraction is at least ``VISIBLE_FRACTION`` in both eyes: stereo localisation needs it
+in both.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import cv2
 import mujoco
 import numpy as np
 
@@ -22,6 +26,21 @@ from pbi.perception.localisation import ObjectEstimate
 from pbi.world.objects import ObjectSpec
 
 VISIBLE_FRACTION = 0.75
+
+
+def in_frame_fraction(cal, spec: ObjectSpec, pos: np.ndarray, rot: np.ndarray) -> float:
+    """The fraction of a cylinder's projected silhouette (convex hull of its rims) that lies
+    inside the image."""
+    a = np.linspace(0, 2 * math.pi, 64, endpoint=False)
+    ring = np.c_[spec.radius_m * np.cos(a), spec.radius_m * np.sin(a), np.zeros_like(a)]
+    pts = np.concatenate([ring + (0, 0, -spec.height_m / 2), ring + (0, 0, spec.height_m / 2)])
+    uv = cal.project(pts @ rot.T + pos).astype(np.float32)
+    hull = cv2.convexHull(uv)
+    total = float(cv2.contourArea(hull))
+    box = np.array([[-0.5, -0.5], [cal.width - 0.5, -0.5], [cal.width - 0.5, cal.height - 0.5],
+                    [-0.5, cal.height - 0.5]], np.float32)
+    inside, _ = cv2.intersectConvexConvex(hull, box)
+    return float(inside) / total if total > 0 else 0.0
 
 
 def visible_fractions(robot) -> dict[str, tuple[float, float]]:
@@ -41,7 +60,7 @@ def visible_fractions(robot) -> dict[str, tuple[float, float]]:
     renderer.enable_segmentation_rendering()
     out: dict[str, list[float]] = {oid: [] for oid in specs}
     try:
-        for cam in ("stereo_left", "stereo_right"):
+        for cam, c in (("stereo_left", cal.left), ("stereo_right", cal.right)):
             renderer.update_scene(data, camera=cam)
             seg = renderer.render()[:, :, 0]
             for oid, a in specs.items():
@@ -54,7 +73,8 @@ def visible_fractions(robot) -> dict[str, tuple[float, float]]:
                 alone = int((renderer.render()[:, :, 0] == vis_geom[oid]).sum())
                 model.geom_group[:] = saved
                 seen = int((seg == vis_geom[oid]).sum())
-                out[oid].append(min(seen / alone, 1.0) if alone else 0.0)
+                inside = in_frame_fraction(c, a, *gt[oid])
+                out[oid].append(min(seen / alone, 1.0) * inside if alone else 0.0)
     finally:
         model.geom_group[:] = saved
         renderer.close()

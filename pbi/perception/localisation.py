@@ -6,9 +6,11 @@ correction):
 
 1. **Stereo pairs.** Each keypoint of A is matched to the right image's keypoints that lie on
    its epipolar line (|l_r . x_r| <= ``epipolar_px``, l_r = F x_l, F from the calibration) with a
-   positive disparity, by descriptor distance with a ratio test among those candidates; the
-   same from B into the left image. A pair whose two keypoints both matched o must agree on the
-   model point (within ``pair_point_m``).
+   disparity in the depth range, by descriptor distance with a ratio test among those
+   candidates; a keypoint without such a partner is searched by normalised cross-correlation of
+   its patch along the epipolar row (the right eye often does not detect the same keypoint).
+   The same from B into the left image. A pair found from both sides must agree on the model
+   point (within ``pair_point_m``).
 2. **Left-right homography.** RANSAC fits x_r ~ H x_l to the pairs (threshold
    ``homography_px``); only its inliers are kept. An object's visible surface is small next to
    its distance, so one homography explains its pairs; mismatches do not fit it.
@@ -51,13 +53,16 @@ class LocalisationParameters:
     epipolar_px: float = 1.5
     stereo_ratio: float = 0.9
     pair_point_m: float = 0.015
-    min_depth_m: float = 0.2
-    max_depth_m: float = 3.0
+    min_depth_m: float = 0.3
+    max_depth_m: float = 2.5
     homography_px: float = 2.5
     outlier_px: float = 2.5
     min_inliers: int = 6
     max_rms_px: float = 1.5
     gauss_newton_iterations: int = 6
+    ncc_half_px: int = 5  # 0: no correlation search for keypoints without a partner
+    ncc_min: float = 0.85
+    ncc_margin: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -187,42 +192,108 @@ class StereoLocaliser:
         out[sel[rows[start[ok]]]] = cols[start[ok]]
         return out
 
+    def ncc_partners(self, grey_a: np.ndarray, grey_b: np.ndarray, uv: np.ndarray,
+                     a_is_left: bool) -> np.ndarray:
+        """(n, 2) positions in image b of the points ``uv`` (n, 2) of image a found by
+        normalised cross-correlation along the epipolar row (NaN: none).
+
+        A (2h+1)^2 patch around each point (h = ``ncc_half_px``) is correlated with image b's
+        rows v - 1 .. v + 1 over the disparity range; the peak must exceed ``ncc_min`` and beat
+        every peak more than 2 px away by ``ncc_margin``; a parabola through the peak and its
+        neighbours gives the sub-pixel position.
+        """
+        p = self.params
+        h = p.ncc_half_px
+        out = np.full((len(uv), 2), np.nan)
+        H, W = grey_a.shape
+        dmin = int(math.floor(self.f * self.baseline / p.max_depth_m))
+        dmax = int(math.ceil(self.f * self.baseline / p.min_depth_m))
+        for i, (u, v) in enumerate(uv):
+            ui, vi = int(round(u)), int(round(v))
+            if not (h <= ui < W - h and h + 1 <= vi < H - h - 1):
+                continue
+            tpl = grey_a[vi - h:vi + h + 1, ui - h:ui + h + 1]
+            if float(tpl.std()) < 3.0:
+                continue
+            if a_is_left:
+                x0, x1 = ui - dmax - h, ui - dmin + h + 1
+            else:
+                x0, x1 = ui + dmin - h, ui + dmax + h + 1
+            x0, x1 = max(x0, 0), min(x1, W)
+            if x1 - x0 < 2 * h + 3:
+                continue
+            strip = grey_b[vi - h - 1:vi + h + 2, x0:x1]
+            res = cv2.matchTemplate(strip, tpl, cv2.TM_CCOEFF_NORMED)
+            py, px = np.unravel_index(int(np.argmax(res)), res.shape)
+            best = float(res[py, px])
+            if best < p.ncc_min:
+                continue
+            row = res.max(0)
+            far = np.abs(np.arange(len(row)) - px) > 2
+            if far.any() and float(row[far].max()) > best - p.ncc_margin:
+                continue
+            dx = dy = 0.0
+            if 0 < px < res.shape[1] - 1:
+                l, c, r = res[py, px - 1], res[py, px], res[py, px + 1]
+                den = l - 2 * c + r
+                dx = float(0.5 * (l - r) / den) if den < 0 else 0.0
+            if 0 < py < res.shape[0] - 1:
+                l, c, r = res[py - 1, px], res[py, px], res[py + 1, px]
+                den = l - 2 * c + r
+                dy = float(0.5 * (l - r) / den) if den < 0 else 0.0
+            out[i] = (x0 + px + h + dx + (u - ui), vi - 1 + py + dy + (v - vi))
+        return out
+
+    def partners(self, kp_a: Keypoints, kp_b: Keypoints, grey_a: np.ndarray,
+                 grey_b: np.ndarray, sel: np.ndarray, a_is_left: bool) -> np.ndarray:
+        """(len(kp_a), 2) the stereo partner in image b of each keypoint ``sel`` of image a:
+        the keypoint of b chosen by :meth:`epipolar_partners`, else the correlation peak of
+        :meth:`ncc_partners` (NaN: none)."""
+        out = np.full((len(kp_a), 2), np.nan)
+        idx = self.epipolar_partners(kp_a, kp_b, sel, a_is_left)
+        has = idx >= 0
+        out[has] = kp_b.uv[idx[has]]
+        rest = np.asarray([k for k in sel if not has[k]], int)
+        if len(rest) and self.params.ncc_half_px > 0:
+            out[rest] = self.ncc_partners(grey_a, grey_b, kp_a.uv[rest], a_is_left)
+        return out
+
     def stereo_pairs(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
                      m_r: ImageMatches, owner: int, partner_r: np.ndarray,
-                     partner_l: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(m, 2) pairs (left kp, right kp) for one object and their model points (m, 3).
-
-        ``partner_r`` (len(kp_l),) and ``partner_l`` (len(kp_r),) from
-        :meth:`epipolar_partners`, computed once per frame for all matched keypoints.
+                     partner_l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Left pixels (m, 2), right pixels (m, 2) and model points (m, 3) of one object's
+        stereo pairs: every keypoint matched to the object in either image with its partner
+        in the other (``partner_r`` (len(kp_l), 2), ``partner_l`` (len(kp_r), 2) from
+        :meth:`partners`). A pair found from both sides must agree on the model point (within
+        ``pair_point_m``); pairs within 1.5 px of an earlier one in both images are copies.
         """
         p = self.params
         ia, ib = m_l.of_object(owner), m_r.of_object(owner)
-        left_pt = {int(k): self.db.points[e] for k, e in zip(m_l.kp[ia], m_l.entry[ia],
-                                                             strict=True)}
-        right_pt = {int(k): self.db.points[e] for k, e in zip(m_r.kp[ib], m_r.entry[ib],
-                                                              strict=True)}
-        cand = [(int(a), int(partner_r[a])) for a in m_l.kp[ia] if partner_r[a] >= 0]
-        cand += [(int(partner_l[b]), int(b)) for b in m_r.kp[ib] if partner_l[b] >= 0]
-        used_l: set[int] = set()
-        used_r: set[int] = set()
-        out, pts = [], []
-        for a, b in cand:
-            if a in used_l or b in used_r:  # one keypoint takes part in one pair only
-                continue
-            pa, pb = left_pt.get(a), right_pt.get(b)
-            if pa is not None and pb is not None:
-                if np.linalg.norm(pa - pb) > p.pair_point_m:
-                    continue
-                pt = (pa + pb) / 2
-            else:
-                pt = pa if pa is not None else pb
-            used_l.add(a)
-            used_r.add(b)
-            out.append((a, b))
-            pts.append(pt)
-        if not out:
-            return np.zeros((0, 2), int), np.zeros((0, 3))
-        return np.array(out, int), np.array(pts)
+        cand = []
+        for k, e in zip(m_l.kp[ia], m_l.entry[ia], strict=True):
+            if np.isfinite(partner_r[k, 0]):
+                cand.append((kp_l.uv[k], partner_r[k], self.db.points[e]))
+        for k, e in zip(m_r.kp[ib], m_r.entry[ib], strict=True):
+            if np.isfinite(partner_l[k, 0]):
+                cand.append((partner_l[k], kp_r.uv[k], self.db.points[e]))
+        out_l, out_r, pts = [], [], []
+        drop: set[int] = set()
+        for ul, ur, pt in cand:
+            dup = None
+            for j in range(len(out_l)):
+                if (np.abs(out_l[j] - ul).max() < 1.5 and np.abs(out_r[j] - ur).max() < 1.5):
+                    dup = j
+                    break
+            if dup is None:
+                out_l.append(ul)
+                out_r.append(ur)
+                pts.append(pt)
+            elif np.linalg.norm(pts[dup] - pt) > p.pair_point_m:
+                drop.add(dup)
+        keep = [j for j in range(len(out_l)) if j not in drop]
+        if not keep:
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
+        return (np.array(out_l)[keep], np.array(out_r)[keep], np.array(pts)[keep])
 
     # ------------------------------------------------------------------ pose
     def fit_upright(self, X: np.ndarray, P: np.ndarray) -> tuple[float, np.ndarray]:
@@ -299,10 +370,9 @@ class StereoLocaliser:
                  m_r: ImageMatches, owner: int, partner_r: np.ndarray,
                  partner_l: np.ndarray) -> ObjectEstimate | None:
         p = self.params
-        pairs, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner, partner_r, partner_l)
-        if len(pairs) < max(p.min_inliers, 4):
+        uv_l, uv_r, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner, partner_r, partner_l)
+        if len(P) < max(p.min_inliers, 4):
             return None
-        uv_l, uv_r = kp_l.uv[pairs[:, 0]], kp_r.uv[pairs[:, 1]]
         H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
         if H is None:
             return None

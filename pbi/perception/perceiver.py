@@ -89,12 +89,14 @@ class StereoPerception:
         t0 = time.perf_counter()
         loc = self._localiser(frame.calibration)
         roi = self.params.roi
-        kp_l = self.detector.detect(frame.left, roi.mask(frame.left) if roi else None)
-        kp_r = self.detector.detect(frame.right, roi.mask(frame.right) if roi else None)
+        grey_l = cv2.cvtColor(frame.left, cv2.COLOR_RGB2GRAY)
+        grey_r = cv2.cvtColor(frame.right, cv2.COLOR_RGB2GRAY)
+        kp_l = self.detector.detect(grey_l, roi.mask(frame.left) if roi else None)
+        kp_r = self.detector.detect(grey_r, roi.mask(frame.right) if roi else None)
         m_l = self.index.match(kp_l)
         m_r = self.index.match(kp_r)
-        partner_r = loc.epipolar_partners(kp_l, kp_r, np.unique(m_l.kp), True)
-        partner_l = loc.epipolar_partners(kp_r, kp_l, np.unique(m_r.kp), False)
+        partner_r = loc.partners(kp_l, kp_r, grey_l, grey_r, np.unique(m_l.kp), True)
+        partner_l = loc.partners(kp_r, kp_l, grey_r, grey_l, np.unique(m_r.kp), False)
         candidates = np.union1d(m_l.owner, m_r.owner)
         estimates = []
         for owner in candidates:
