@@ -32,6 +32,7 @@ class MatchParameters:
     same_point_m: float = 0.008
     trees: int = 4
     checks: int = 64
+    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class DescriptorIndex:
         p = self.params
         self._flann = cv2.FlannBasedMatcher({"algorithm": 1, "trees": p.trees},
                                             {"checks": p.checks})
+        cv2.setRNGSeed(self.params.seed)  # FLANN draws its random trees from this generator
         self._flann.add([db.desc])
         self._flann.train()
 
