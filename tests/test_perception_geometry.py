@@ -100,8 +100,8 @@ def test_ransac_rejects_outliers_and_refine_reaches_true_pose():
     cal = rig()
     loc = localiser(cal)
     P = surface_points(15, seed=1)
-    tilt = np.array([[1, 0, 0], [0, math.cos(0.03), -math.sin(0.03)],
-                     [0, math.sin(0.03), math.cos(0.03)]])
+    tilt = np.array([[1, 0, 0], [0, math.cos(0.08), -math.sin(0.08)],
+                     [0, math.sin(0.08), math.cos(0.08)]])
     R, c = _rz(-0.4) @ tilt, np.array([0.6, 0.1, 0.12])
     X = P @ R.T + c
     uvl, uvr = cal.left.project(X), cal.right.project(X)
@@ -110,6 +110,24 @@ def test_ransac_rejects_outliers_and_refine_reaches_true_pose():
     good = loc.ransac_upright(Xt, P, uvl, uvr)
     assert not good[2] and not good[7] and good.sum() >= 11
     psi, c0 = loc.fit_upright(Xt[good], P[good])
-    R_hat, c_hat = loc.refine(_rz(psi), c0, P[good], uvl[good], uvr[good])
+    R_hat, c_hat = loc.fit_pose(_rz(psi), c0, P[good], uvl[good], uvr[good])
     assert np.allclose(c_hat, c, atol=1e-6)
-    assert np.allclose(R_hat, R, atol=1e-6)  # tilt recovered: the axis is R e_z
+    assert np.allclose(R_hat, R, atol=1e-6)  # a clear tilt is recovered: the axis is R e_z
+
+
+def test_small_noisy_tilt_evidence_keeps_the_object_upright():
+    cal = rig()
+    loc = localiser(cal)
+    P = surface_points(10, seed=3)
+    c = np.array([0.6, 0.1, 0.05])
+    X = P @ _rz(0.3).T + c
+    rng = np.random.default_rng(4)
+    uvl = cal.left.project(X) + rng.normal(0, 0.3, (10, 2))
+    uvr = cal.right.project(X) + rng.normal(0, 0.3, (10, 2))
+    uvr[:, 1] = uvl[:, 1]
+    psi, c0 = loc.fit_upright(loc.triangulate(uvl, uvr), P)
+    R_free, _ = loc.refine(_rz(psi), c0, P, uvl, uvr)
+    R_hat, c_hat = loc.fit_pose(_rz(psi), c0, P, uvl, uvr)
+    assert R_free[2, 2] < 1 - 1e-6  # the free fit tilts a little to fit the noise
+    assert R_hat[2, 2] == pytest.approx(1.0)
+    assert np.linalg.norm(c_hat - c) < 0.004

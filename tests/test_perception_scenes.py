@@ -9,6 +9,7 @@ stays fast.
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,11 +21,13 @@ from pbi.perception.models import save_database
 from pbi.perception.perceiver import StereoPerception
 from pbi.world.scene import load_scene, random_scene
 
-from .conftest import REPO
-
 pytestmark = pytest.mark.render
 
-PAPER = REPO / "scenarios" / "paper_clearance.yaml"
+#: misses allowed among the visible objects: the benchmark goal is recall >= 0.98; what pbi
+#: reaches now is about 0.9 (docs/perception.md, "Known weaknesses")
+MAX_MISSED_FRACTION = 0.10
+
+PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
 
 
 def pooled(scene):
@@ -108,7 +111,7 @@ def test_paper_scene_gives_the_shared_example_state(perceived, shared_dir):
 
 
 def test_estimates_carry_confidence_and_unseen_objects_are_not_invented(perceived):
-    for scene, db, r in perceived:
+    for scene, _db, r in perceived:
         ids = set(r.state["objects"]) - {"t"}
         assert ids <= set(scene.ids)
         for oid in scene.ids:

@@ -56,10 +56,12 @@ class LocalisationParameters:
     min_depth_m: float = 0.3
     max_depth_m: float = 2.5
     homography_px: float = 2.5
-    outlier_px: float = 2.5
-    min_inliers: int = 6
+    outlier_px: float = 3.0
+    min_inliers: int = 4
     max_rms_px: float = 1.5
     gauss_newton_iterations: int = 6
+    pixel_noise_px: float = 1.0  # keypoint noise and model-point errors
+    tilt_chi2: float = 13.8  # chi-square, 2 dof, p = 0.001
     ncc_half_px: int = 5  # 0: no correlation search for keypoints without a partner
     ncc_min: float = 0.85
     ncc_margin: float = 0.05
@@ -346,25 +348,44 @@ class StereoLocaliser:
         return np.concatenate([pl - uv_l, pr - uv_r], axis=1)  # (n, 4)
 
     def refine(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
-               uv_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0."""
+               uv_r: np.ndarray, upright: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0;
+        ``upright``: only w_z varies (yaw and centre, the axis stays vertical)."""
         R, c = R0.copy(), c0.copy()
         eps = 1e-6
+        dofs = [2, 3, 4, 5] if upright else list(range(6))
         for _ in range(self.params.gauss_newton_iterations):
             r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
-            J = np.empty((len(r0), 6))
-            for j in range(6):
+            J = np.empty((len(r0), len(dofs)))
+            for col, j in enumerate(dofs):
                 dw, dc = np.zeros(3), np.zeros(3)
                 (dw if j < 3 else dc)[j % 3] = eps
-                J[:, j] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
-                           - r0) / eps
-            H = J.T @ J + 1e-6 * np.eye(6)
-            step = -np.linalg.solve(H, J.T @ r0)
+                J[:, col] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
+                             - r0) / eps
+            H = J.T @ J + 1e-6 * np.eye(len(dofs))
+            step = np.zeros(6)
+            step[dofs] = -np.linalg.solve(H, J.T @ r0)
             R = _rot(step[:3]) @ R
             c = c + step[3:]
             if np.linalg.norm(step) < 1e-7:
                 break
         return R, c
+
+    def fit_pose(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                 uv_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The upright or the tilted pose, by a likelihood-ratio test.
+
+        With sums of squared reprojection errors E_u (upright, 4 parameters) and E_t (6), the
+        tilt is accepted when (E_u - E_t) / sigma^2 exceeds ``tilt_chi2`` (chi-square with 2
+        degrees of freedom; sigma = ``pixel_noise_px``); otherwise the object is upright.
+        """
+        Ru, cu = self.refine(R0, c0, P, uv_l, uv_r, upright=True)
+        Rt, ct = self.refine(Ru, cu, P, uv_l, uv_r)
+        e_u = float(np.sum(self._residuals(Ru, cu, P, uv_l, uv_r) ** 2))
+        e_t = float(np.sum(self._residuals(Rt, ct, P, uv_l, uv_r) ** 2))
+        if (e_u - e_t) / self.params.pixel_noise_px ** 2 > self.params.tilt_chi2:
+            return Rt, ct
+        return Ru, cu
 
     def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
                  m_r: ImageMatches, owner: int, partner_r: np.ndarray,
@@ -389,7 +410,7 @@ class StereoLocaliser:
         psi, c = self.fit_upright(X, P)
         R = _rz(psi)
         for _ in range(2):
-            R, c = self.refine(R, c, P, uv_l, uv_r)
+            R, c = self.fit_pose(R, c, P, uv_l, uv_r)
             res = np.linalg.norm(self._residuals(R, c, P, uv_l, uv_r).reshape(-1, 2, 2),
                                  axis=2).max(1)
             good = res <= p.outlier_px

@@ -27,7 +27,7 @@ from pbi.perception.models import ModelDatabase
 
 @dataclass(frozen=True)
 class MatchParameters:
-    ratio: float = 0.8
+    ratio: float = 0.85
     k: int = 8
     same_point_m: float = 0.008
     trees: int = 4
