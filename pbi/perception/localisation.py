@@ -22,10 +22,13 @@ correction):
    p_i on the cylinder surface (object frame). First an upright fit, X_i ~ R_z(psi) p_i + c:
    RANSAC over hypotheses from two pairs (inliers reproject within ``outlier_px`` in both
    eyes), then 2-D Procrustes for psi on the inliers' centred x/y coordinates,
-   c = mean(X) - R_z(psi) mean(p). Then
-   Gauss-Newton on the reprojection error of c + R p_i in both eyes over the 6-DoF pose
-   (R = exp([w]x) R_0), with pairs beyond ``outlier_px`` removed once. The estimate is the
-   cylinder's centre c and axis R e_z.
+   c = mean(X) - R_z(psi) mean(p). Then Gauss-Newton on the reprojection error of c + R p_i
+   in both eyes (R = exp([w]x) R_0), first upright (w = (0, 0, w_z)), then over the 6-DoF pose;
+   pairs beyond ``outlier_px`` are removed once. Objects stand upright unless the data say
+   otherwise: the tilted pose replaces the upright one only when it lowers the squared
+   reprojection error by more than ``tilt_chi2`` sigma^2 (a likelihood-ratio test, chi-square
+   with 2 degrees of freedom; sigma = ``pixel_noise_px`` covers keypoint noise and model-point
+   errors). The estimate is the cylinder's centre c and axis R e_z.
 5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
    with an RMS reprojection error below ``max_rms_px``; its confidence is
    (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
