@@ -60,3 +60,16 @@ def test_check_covers():
         d.check_covers((ObjectSpec("c", "big", "red", 3, 0.034, 0.1),), "scene.yaml")
     with pytest.raises(InputError, match="different texture"):
         d.check_covers((ObjectSpec("a", "big", "red", 99, 0.034, 0.1),), "scene.yaml")
+
+
+def test_check_covers_refuses_a_changed_texture():
+    from pbi.perception.models import texture_digest
+
+    d = db()
+    good = ModelDatabase(d.objects, d.desc, d.owner, d.points, d.view,
+                         {"texture_sha1": {"a": texture_digest(SPECS[0])}})
+    good.check_covers(SPECS[:1], "scene.yaml")
+    stale = ModelDatabase(d.objects, d.desc, d.owner, d.points, d.view,
+                          {"texture_sha1": {"a": "0" * 40}})
+    with pytest.raises(InputError, match="different texture"):
+        stale.check_covers(SPECS[:1], "scene.yaml")

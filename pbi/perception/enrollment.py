@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from pbi.perception.features import FeatureDetector, Keypoints, SiftParameters
-from pbi.perception.models import ModelDatabase
+from pbi.perception.models import ModelDatabase, texture_digest
 from pbi.world.camera import camera_calibration
 from pbi.world.model import StereoRig
 from pbi.world.objects import ObjectSpec, cylinder_mesh, object_texture, texture_png
@@ -241,6 +241,8 @@ def enroll(objects, settings: EnrollmentSettings | None = None,
         owners.append(np.full(len(kp), k))
         points.append(pts)
         views.append(view)
+    meta = settings.to_json()
+    meta["texture_sha1"] = {s.id: texture_digest(s) for s in specs}
     return ModelDatabase(specs, np.concatenate(descs).astype(np.float32),
                          np.concatenate(owners), np.concatenate(points), np.concatenate(views),
-                         settings.to_json())
+                         meta)

@@ -9,10 +9,13 @@ cylinder's centre and axis rather than a point on its visible surface.
 File format (NumPy ``.npz``, written atomically): ``format`` = "pbi-vision-db/1", ``meta``
 (JSON: object specs in database order, enrollment settings), ``desc`` (N, 128) float32,
 ``owner`` (N,) int32 index into the objects, ``points`` (N, 3) float64 m, ``view`` (N,) int32.
+The settings record the SHA-1 of every enrolled texture (``texture_sha1``), so that a database
+made before a texture changed is refused.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import tempfile
@@ -24,7 +27,7 @@ import numpy as np
 
 from pbi.errors import InputError
 from pbi.perception.features import DESCRIPTOR_SIZE
-from pbi.world.objects import COLOURS, SIZES, ObjectSpec
+from pbi.world.objects import COLOURS, SIZES, ObjectSpec, object_texture
 
 FORMAT = "pbi-vision-db/1"
 
@@ -65,9 +68,16 @@ class ModelDatabase:
                 raise InputError(where, f"object '{o.id}' is not in the vision database "
                                         f"(enrolled: {', '.join(self.ids)})")
             m = mine[o.id]
-            if (m.texture_seed, m.colour, m.size) != (o.texture_seed, o.colour, o.size):
+            digest = self.settings.get("texture_sha1", {}).get(o.id)
+            if ((m.texture_seed, m.colour, m.size) != (o.texture_seed, o.colour, o.size)
+                    or (digest is not None and digest != texture_digest(o))):
                 raise InputError(where, f"object '{o.id}' was enrolled with a different "
                                         "texture, colour or size; enroll again")
+
+
+def texture_digest(spec: ObjectSpec) -> str:
+    """SHA-1 of the object's texture image: a database knows which textures it was made from."""
+    return hashlib.sha1(object_texture(spec).tobytes()).hexdigest()
 
 
 def save_database(db: ModelDatabase, path: str | os.PathLike) -> None:
