@@ -62,7 +62,7 @@ class LocalisationParameters:
     outlier_px: float = 3.0
     min_inliers: int = 4
     max_rms_px: float = 1.5
-    gauss_newton_iterations: int = 6
+    gauss_newton_iterations: int = 5
     pixel_noise_px: float = 1.0  # keypoint noise and model-point errors
     tilt_chi2: float = 13.8  # chi-square, 2 dof, p = 0.001
     ncc_half_px: int = 5  # 0: no correlation search for keypoints without a partner
@@ -281,24 +281,19 @@ class StereoLocaliser:
         for k, e in zip(m_r.kp[ib], m_r.entry[ib], strict=True):
             if np.isfinite(partner_l[k, 0]):
                 cand.append((partner_l[k], kp_r.uv[k], self.db.points[e]))
-        out_l, out_r, pts = [], [], []
-        drop: set[int] = set()
-        for ul, ur, pt in cand:
-            dup = None
-            for j in range(len(out_l)):
-                if (np.abs(out_l[j] - ul).max() < 1.5 and np.abs(out_r[j] - ur).max() < 1.5):
-                    dup = j
-                    break
-            if dup is None:
-                out_l.append(ul)
-                out_r.append(ur)
-                pts.append(pt)
-            elif np.linalg.norm(pts[dup] - pt) > p.pair_point_m:
-                drop.add(dup)
-        keep = [j for j in range(len(out_l)) if j not in drop]
-        if not keep:
+        if not cand:
             return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
-        return (np.array(out_l)[keep], np.array(out_r)[keep], np.array(pts)[keep])
+        L = np.array([c[0] for c in cand])
+        Rr = np.array([c[1] for c in cand])
+        Pt = np.array([c[2] for c in cand])
+        n = len(cand)
+        same = ((np.abs(L[:, None] - L[None]).max(2) < 1.5)
+                & (np.abs(Rr[:, None] - Rr[None]).max(2) < 1.5))
+        first = np.argmax(same, axis=1)  # the earliest pair each one copies (itself if none)
+        keep = first == np.arange(n)
+        far = np.linalg.norm(Pt - Pt[first], axis=1) > p.pair_point_m
+        keep[first[far]] = False  # copies that disagree on the model point: drop the original
+        return L[keep], Rr[keep], Pt[keep]
 
     # ------------------------------------------------------------------ pose
     def fit_upright(self, X: np.ndarray, P: np.ndarray) -> tuple[float, np.ndarray]:
@@ -370,7 +365,7 @@ class StereoLocaliser:
             step[dofs] = -np.linalg.solve(H, J.T @ r0)
             R = _rot(step[:3]) @ R
             c = c + step[3:]
-            if np.linalg.norm(step) < 1e-7:
+            if np.linalg.norm(step) < 1e-6:
                 break
         return R, c
 
