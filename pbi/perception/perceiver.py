@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from pbi.errors import InputError
 from pbi.perception.features import ColourRoi, FeatureDetector, Keypoints, SiftParameters
 from pbi.perception.localisation import (
     LocalisationParameters,
@@ -72,7 +73,11 @@ class StereoPerception:
         self.params = params or PerceptionParameters()
         cv2.setNumThreads(self.params.threads)
         sift = db.settings.get("sift")
-        sp = SiftParameters(**sift) if isinstance(sift, dict) else self.params.sift
+        try:  # images are described exactly as the database's sample views were
+            sp = SiftParameters(**sift) if isinstance(sift, dict) else self.params.sift
+        except TypeError as exc:
+            raise InputError("vision database: meta.settings.sift",
+                             f"unknown SIFT settings: {exc}") from None
         self.detector = FeatureDetector(sp)
         self.index = DescriptorIndex(db, self.params.matching)
         self._localisers: dict[bytes, StereoLocaliser] = {}
