@@ -34,6 +34,9 @@ def write_json(obj, path: str | os.PathLike) -> None:
     with os.fdopen(fd, "w") as f:
         json.dump(obj, f)
         f.write("\n")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
     os.replace(tmp, path)
 
 

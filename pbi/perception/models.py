@@ -96,6 +96,9 @@ def save_database(db: ModelDatabase, path: str | os.PathLike) -> None:
                                 owner=db.owner.astype(np.int32),
                                 points=db.points.astype(np.float64),
                                 view=db.view.astype(np.int32))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
