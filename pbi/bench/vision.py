@@ -12,12 +12,16 @@ keypoints, matching, localisation). Scored against the simulator's ground truth:
 - error_mm_median / error_mm_p95: 3-D centre error of the correct identifications;
 - state_match: fraction of scenes whose relational state from perception equals the one from
   the ground-truth poses of the identified objects;
-- pairs_per_s: perceived stereo pairs per second of perception time.
+- pairs_per_s: perceived stereo pairs per second of perception time (wall clock; other jobs on
+  the machine slow it down, so ``load_average_1min`` is recorded with it);
+- pairs_per_cpu_s: pairs per second of this process's CPU time summed over its threads (what
+  one otherwise idle core delivers; with 2 OpenCV threads on 2 idle cores, wall time is lower).
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import time
 
 import numpy as np
@@ -58,7 +62,7 @@ def run(args) -> dict:
     cache: dict = {}
     n_est = n_false = n_vis = n_vis_hit = n_half = n_half_hit = 0
     n_states = 0
-    errors, seconds = [], []
+    errors, seconds, cpu = [], [], []
     scenes = bench_scenes(args.scenes, args.seed)
     for scene in scenes:
         db = enroll(scene.objects, cache=cache)
@@ -73,6 +77,7 @@ def run(args) -> dict:
         n_half_hit += sum(1 for k in half if k in s.identified)
         errors += list(s.errors_m.values())
         seconds += res.seconds[1:] if len(res.seconds) > 1 else res.seconds
+        cpu += res.cpu_seconds[1:] if len(res.cpu_seconds) > 1 else res.cpu_seconds
         n_states += res.state == res.truth_state
         log.info("%s: visible %s, identified %s, false %s", scene.name, s.visible,
                  s.identified, s.false_ids)
@@ -91,6 +96,8 @@ def run(args) -> dict:
         "error_mm_p95": round(float(np.percentile(err, 95)), 2) if len(err) else None,
         "state_match": round(n_states / len(scenes), 4) if scenes else 1.0,
         "pairs_per_s": round(len(seconds) / float(np.sum(seconds)), 2),
+        "pairs_per_cpu_s": round(len(cpu) / float(np.sum(cpu)), 2),
         "perception_ms_median": round(float(np.median(seconds)) * 1e3, 1),
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "wall_s": round(time.perf_counter() - t0, 1),
     }

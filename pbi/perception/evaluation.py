@@ -16,6 +16,7 @@ in both.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import cv2
@@ -112,7 +113,8 @@ def score_frame(estimates: tuple[ObjectEstimate, ...] | list[ObjectEstimate],
 @dataclass(frozen=True)
 class SceneResult:
     """One scene perceived once: its frame score, fractions, the relational states from the
-    estimates and from the ground truth of the identified objects, and perception time."""
+    estimates and from the ground truth of the identified objects, and perception time (wall
+    clock, and CPU time of this process summed over its threads)."""
 
     name: str
     score: FrameScore
@@ -120,6 +122,7 @@ class SceneResult:
     state: dict
     truth_state: dict
     seconds: list[float]
+    cpu_seconds: list[float]
 
 
 def evaluate_scene(scene, perception, repeats: int = 1, robot=None) -> SceneResult:
@@ -134,9 +137,11 @@ def evaluate_scene(scene, perception, repeats: int = 1, robot=None) -> SceneResu
     robot = robot or SimRobot(scene, SimConfig(initial_q=tuple(VIEW_POSTURE_Q)))
     try:
         frame = robot.capture_stereo()
-        seconds = []
+        seconds, cpu_seconds = [], []
         for _ in range(max(repeats, 1)):
+            c0 = time.process_time()
             percept = perception.perceive(frame)
+            cpu_seconds.append(time.process_time() - c0)
             seconds.append(percept.seconds)
         fractions = visible_fractions(robot)
         truth = robot.debug_ground_truth_poses()
@@ -151,4 +156,4 @@ def evaluate_scene(scene, perception, repeats: int = 1, robot=None) -> SceneResu
                                   o.height_m, o.size_id, o.colour_id)
                      for o in scene.objects if o.id in seen]
     return SceneResult(scene.name, score, fractions, state, relational_state(truth_beliefs),
-                       seconds)
+                       seconds, cpu_seconds)
