@@ -1,7 +1,8 @@
 """Stereo perception: identification precision/recall, 3-D error and stereo pairs per second.
 
-Scenes: the paper's scene and ``--scenes`` random scenes (``random_scene``, 3..8 objects of
-both sizes and colours, piles up to 3 high, seeds from ``--seed``). Each scene's objects are
+Scenes: the paper's scene and ``--scenes`` random scenes (``random_scene``, ``--min-objects``
+to ``--max-objects`` (3..8) objects of both sizes and colours, piles up to 3 high, seeds from
+``--seed``). Each scene's objects are
 enrolled (not timed), its stereo pair rendered once, and perceived ``--repeats`` times (timed:
 keypoints, matching, localisation). Scored against the simulator's ground truth:
 
@@ -31,11 +32,15 @@ log = logging.getLogger(__name__)
 
 def add_arguments(parser) -> None:
     parser.add_argument("--scenes", type=int, default=20, help="random scenes (default 20)")
+    parser.add_argument("--min-objects", type=int, default=3,
+                        help="fewest objects of a random scene (default 3)")
+    parser.add_argument("--max-objects", type=int, default=8,
+                        help="most objects of a random scene (default 8, at most 12)")
     parser.add_argument("--repeats", type=int, default=5,
                         help="perceptions of each stereo pair, for timing (default 5)")
 
 
-def bench_scenes(n_random: int, seed: int):
+def bench_scenes(n_random: int, seed: int, min_objects: int = 3, max_objects: int = 8):
     from pathlib import Path
 
     from pbi.world.scene import load_scene, random_scene
@@ -46,7 +51,8 @@ def bench_scenes(n_random: int, seed: int):
         scenes.append(load_scene(paper))
     rng = np.random.default_rng(seed)
     for k in range(n_random):
-        scenes.append(random_scene(int(rng.integers(3, 9)), int(seed * 1000 + k)))
+        n = int(rng.integers(min_objects, max_objects + 1))
+        scenes.append(random_scene(n, int(seed * 1000 + k)))
     return scenes
 
 
@@ -58,12 +64,15 @@ def run(args) -> dict:
 
     if args.scenes < 0 or args.repeats < 1:
         raise InputError("--scenes/--repeats", "expected --scenes >= 0 and --repeats >= 1")
+    if not 1 <= args.min_objects <= args.max_objects <= 12:
+        raise InputError("--min-objects/--max-objects",
+                         "expected 1 <= --min-objects <= --max-objects <= 12")
     t0 = time.perf_counter()
     cache: dict = {}
     n_est = n_false = n_vis = n_vis_hit = n_half = n_half_hit = 0
     n_states = 0
     errors, seconds, cpu = [], [], []
-    scenes = bench_scenes(args.scenes, args.seed)
+    scenes = bench_scenes(args.scenes, args.seed, args.min_objects, args.max_objects)
     for scene in scenes:
         db = enroll(scene.objects, cache=cache)
         res = evaluate_scene(scene, StereoPerception(db), repeats=args.repeats)
