@@ -197,15 +197,37 @@ class AicoResult:
 
 
 class _Linearisation:
-    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at."""
+    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at, and
+    the same stacked over the tasks: the conditioned rows ``Jq`` with their errors ``eq`` =
+    y* - phi and precisions ``wq``, and the velocity-conditioned rows ``Jv`` with targets ``yv``
+    and precisions ``wv`` (one matrix product per slice instead of one per task)."""
 
-    __slots__ = ("q", "items", "R", "r")
+    __slots__ = ("q", "items", "R", "r", "Jq", "eq", "wq", "Jv", "yv", "wv")
 
-    def __init__(self, q: np.ndarray, items: list):
+    def __init__(self, q: np.ndarray, items: list, tasks: list, t: int):
         self.q = q
         self.items = items
         self.R: np.ndarray | None = None  # the task message of all tasks, once computed
         self.r: np.ndarray | None = None
+        Jq, eq, wq, Jv, yv, wv = [], [], [], [], [], []
+        for k, phi, J in items:
+            st = tasks[k]
+            rho, nu = st.rho[t], st.nu[t]
+            if rho > 0.0:
+                Jq.append(J)
+                eq.append(st.task.target - phi)
+                wq.append(np.full(J.shape[0], rho))
+            if nu > 0.0:
+                Jv.append(J)
+                yv.append(st.task.velocity_target)
+                wv.append(np.full(J.shape[0], nu))
+        n = q.shape[0]
+        self.Jq = np.concatenate(Jq) if Jq else np.zeros((0, n))
+        self.eq = np.concatenate(eq) if eq else np.zeros(0)
+        self.wq = np.concatenate(wq) if wq else np.zeros(0)
+        self.Jv = np.concatenate(Jv) if Jv else np.zeros((0, n))
+        self.yv = np.concatenate(yv) if yv else np.zeros(0)
+        self.wv = np.concatenate(wv) if wv else np.zeros(0)
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -229,7 +251,11 @@ class Aico:
         T = problem.T
         self.A, self.A_inv = ph.A, ph.A_inv
         self.W_inv = ph.S_inv
-        self.W_inv_diag_idx = np.arange(self.n2)
+        self.A_inv_T = np.ascontiguousarray(self.A_inv.T)
+        self.A_T = np.ascontiguousarray(self.A.T)
+        #: right-hand sides of the message updates, [P p] (2n, 2n+1)
+        self._rhs = np.zeros((self.n2, self.n2 + 1))
+        self._eye = np.eye(self.n2)
         self.Sinv = np.zeros((T + 1, self.n2, self.n2))
         self.Sinv_s = np.zeros((T + 1, self.n2))
         self.Vinv = np.zeros((T + 1, self.n2, self.n2))
@@ -272,7 +298,7 @@ class Aico:
             tasks[k].prepare(t)
             phi, J = tasks[k].task.evaluate(model)
             items.append((k, phi, J))
-        lin = _Linearisation(q.copy(), items)
+        lin = _Linearisation(q.copy(), items, tasks, t)
         self.lin[t] = lin
         return lin
 
@@ -285,9 +311,18 @@ class Aico:
         lin = self.linearise(t)
         q0 = lin.q
         qd = self.xhat[t, n:]
-        tasks = self.prob.tasks
         R = np.zeros((self.n2, self.n2))
         r = np.zeros(self.n2)
+        if which == "all":
+            JtW = lin.Jq.T * lin.wq
+            R[:n, :n] = JtW @ lin.Jq
+            r[:n] = JtW @ (lin.eq + lin.Jq @ q0)
+            JtW = lin.Jv.T * lin.wv
+            R[n:, n:] = JtW @ lin.Jv
+            r[n:] = JtW @ lin.yv
+            ev = lin.yv - lin.Jv @ qd
+            return R, r, float(lin.wq @ (lin.eq * lin.eq) + lin.wv @ (ev * ev))
+        tasks = self.prob.tasks
         Rq, Rv = R[:n, :n], R[n:, n:]
         cost = 0.0
         for k, phi, J in lin.items:
@@ -314,21 +349,24 @@ class Aico:
         lin = self.linearise(t)
         if lin.R is None:  # the message depends on the linearisation only: computed once
             lin.R, lin.r, _ = self.task_message(t)
-        self.R[t] = lin.R
-        self.r[t] = lin.r
         lam = self.damping
         if lam > 0.0:
-            self.R[t][self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
-            self.r[t] += lam * self.xref[t]
+            np.add(lin.R, lam * self._eye, out=self.R[t])
+            np.add(lin.r, lam * self.xref[t], out=self.r[t])
+        else:
+            self.R[t] = lin.R
+            self.r[t] = lin.r
 
     # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
         P = self.Sinv[t - 1] + self.R[t - 1]
         p = self.Sinv_s[t - 1] + self.r[t - 1]
-        Ai = self.A_inv
-        Pp = Ai.T @ P @ Ai
-        pp = Ai.T @ p
-        X = _chol_solve(self.W_inv + Pp, np.column_stack([Pp, pp]))
+        Pp = self.A_inv_T @ P @ self.A_inv
+        pp = self.A_inv_T @ p
+        rhs = self._rhs
+        rhs[:, :-1] = Pp
+        rhs[:, -1] = pp
+        X = _chol_solve(self.W_inv + Pp, rhs)
         M = Pp - Pp @ X[:, :-1]
         self.Sinv[t] = 0.5 * (M + M.T)
         self.Sinv_s[t] = pp - Pp @ X[:, -1]
@@ -336,12 +374,13 @@ class Aico:
     def _backward(self, t: int) -> None:
         P = self.Vinv[t + 1] + self.R[t + 1]
         p = self.Vinv_v[t + 1] + self.r[t + 1]
-        A = self.A
-        X = _chol_solve(self.W_inv + P, np.column_stack([P, p]))
-        M = P - P @ X[:, :-1]
-        M = A.T @ M @ A
+        rhs = self._rhs
+        rhs[:, :-1] = P
+        rhs[:, -1] = p
+        X = _chol_solve(self.W_inv + P, rhs)
+        M = self.A_T @ (P - P @ X[:, :-1]) @ self.A
         self.Vinv[t] = 0.5 * (M + M.T)
-        self.Vinv_v[t] = A.T @ (p - P @ X[:, -1])
+        self.Vinv_v[t] = self.A_T @ (p - P @ X[:, -1])
 
     def _belief(self, t: int) -> np.ndarray:
         M = self.Sinv[t] + self.Vinv[t] + self.R[t]
@@ -356,7 +395,7 @@ class Aico:
             self.b[t] = b
             step = b - self.xhat[t]
             self.xhat[t] = self.xhat[t] + p.alpha * step
-            if np.linalg.norm(step) <= p.repeat_threshold:
+            if float(step @ step) <= p.repeat_threshold ** 2:
                 break
 
     def sweep(self, first: bool) -> None:
@@ -383,20 +422,9 @@ class Aico:
         xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
         """
         lin = self.linearise(t)
-        dq = self.xhat[t, :self.n] - lin.q
-        qd = self.xhat[t, self.n:]
-        cost = 0.0
-        tasks = self.prob.tasks
-        for k, phi, J in lin.items:
-            st = tasks[k]
-            rho, nu = st.rho[t], st.nu[t]
-            if rho > 0.0:
-                e = st.task.target - phi - J @ dq
-                cost += rho * float(e @ e)
-            if nu > 0.0:
-                ev = st.task.velocity_target - J @ qd
-                cost += nu * float(ev @ ev)
-        return cost
+        e = lin.eq - lin.Jq @ (self.xhat[t, :self.n] - lin.q)
+        ev = lin.yv - lin.Jv @ self.xhat[t, self.n:]
+        return float(lin.wq @ (e * e) + lin.wv @ (ev * ev))
 
     def costs(self, x: np.ndarray) -> tuple[float, float]:
         """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
