@@ -173,7 +173,7 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
     goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e8, T)).task
-    prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7,
+    prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, lift_at=0.25,
                      support="table" if onto_id == TABLE else onto_id,
                      start_support=_support_below(model, held_id))
     upright = np.full(T + 1, 1e5)
@@ -207,7 +207,11 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
     ``info["approach_at"]`` of the horizon), with the hand opened to ``info["preshape"]`` if
-    given, then descends: a reach comes from above with an open hand. The waypoints are joined
+    given, then descends: a reach comes from above with an open hand. If it also names a lift
+    (``info["lift_at"]``, a place), the path first lifts the goal point straight up from where
+    it starts to the approach's height (the higher of start and target plus the approach
+    height) at that fraction of the horizon, then carries it to above the target: a place
+    lifts the object off its support before moving it. The waypoints are joined
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
     """
     T = problem.T
@@ -219,6 +223,15 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
 
     if rise > 0 and goal_task is not None:
         target = goal_task.target.copy()
+        lift_at = problem.info.get("lift_at")
+        if lift_at is not None:
+            problem.model.set_q(problem.x0[:rm.DOF])
+            start = goal_task.evaluate(problem.model)[0].copy()
+            top = max(start[2], target[2]) + rise
+            goal_task.target = np.array([start[0], start[1], top])
+            x = _ik(problem, x, final, steps)
+            goal_task.target = target
+            waypoints.append((int(lift_at * T), x[:rm.DOF].copy()))
         goal_task.target = target + np.array([0.0, 0.0, rise])
         stage = list(final)
         preshape = problem.info.get("preshape")
