@@ -216,18 +216,24 @@ class _Linearisation:
             if rho > 0.0:
                 Jq.append(J)
                 eq.append(st.task.target - phi)
-                wq.append(np.full(J.shape[0], rho))
+                wq.append(rho)
             if nu > 0.0:
                 Jv.append(J)
                 yv.append(st.task.velocity_target)
-                wv.append(np.full(J.shape[0], nu))
-        n = q.shape[0]
-        self.Jq = np.concatenate(Jq) if Jq else np.zeros((0, n))
-        self.eq = np.concatenate(eq) if eq else np.zeros(0)
-        self.wq = np.concatenate(wq) if wq else np.zeros(0)
-        self.Jv = np.concatenate(Jv) if Jv else np.zeros((0, n))
-        self.yv = np.concatenate(yv) if yv else np.zeros(0)
-        self.wv = np.concatenate(wv) if wv else np.zeros(0)
+                wv.append(nu)
+        self.Jq, self.eq, self.wq = _stack(Jq, eq, wq, q.shape[0])
+        self.Jv, self.yv, self.wv = _stack(Jv, yv, wv, q.shape[0])
+
+
+def _stack(Js: list, ys: list, ws: list, n: int):
+    """The rows of several tasks as one (J, y, w), w repeating each task's precision."""
+    if not Js:
+        return np.zeros((0, n)), np.zeros(0), np.zeros(0)
+    if len(Js) == 1:
+        J = Js[0]
+        return J, ys[0], np.full(J.shape[0], ws[0])
+    return (np.concatenate(Js), np.concatenate(ys),
+            np.repeat(ws, [J.shape[0] for J in Js]))
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
