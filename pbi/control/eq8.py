@@ -115,9 +115,10 @@ def cholesky_inverse(M: np.ndarray) -> np.ndarray:
     c, info = lapack.dpotrf(M, lower=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
-    inv, info = lapack.dpotri(c, lower=1)
-    inv = np.tril(inv) + np.tril(inv, -1).T
-    return inv
+    # solved against the identity: OpenBLAS's potri on a loaded machine wakes its thread pool
+    # (~0.1 s for this 28 x 28 matrix), the triangular solves stay single-threaded
+    inv, info = lapack.dpotrs(c, np.eye(M.shape[0]), lower=1)
+    return 0.5 * (inv + inv.T)
 
 
 def spd_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
