@@ -62,7 +62,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 from pbi.belief.internal_model import InternalModel
 from pbi.control.eq8 import BackwardMessage, PhaseSpace
@@ -244,6 +244,15 @@ def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
     return x
 
 
+def _chol_half_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve)."""
+    c, info = lapack.dpotrf(K, lower=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
+    return blas.dtrsm(1.0, c, B, lower=1)
+
+
 class Aico:
     """The solver's state for one problem; :func:`solve` runs it."""
 
@@ -262,6 +271,7 @@ class Aico:
         #: right-hand sides of the message updates, [P p] (2n, 2n+1)
         self._rhs = np.zeros((self.n2, self.n2 + 1))
         self._eye = np.eye(self.n2)
+        self._lam_eye = (0.0, 0.0 * self._eye)
         self.Sinv = np.zeros((T + 1, self.n2, self.n2))
         self.Sinv_s = np.zeros((T + 1, self.n2))
         self.Vinv = np.zeros((T + 1, self.n2, self.n2))
@@ -357,7 +367,9 @@ class Aico:
             lin.R, lin.r, _ = self.task_message(t)
         lam = self.damping
         if lam > 0.0:
-            np.add(lin.R, lam * self._eye, out=self.R[t])
+            if self._lam_eye[0] != lam:
+                self._lam_eye = (lam, lam * self._eye)
+            np.add(lin.R, self._lam_eye[1], out=self.R[t])
             np.add(lin.r, lam * self.xref[t], out=self.r[t])
         else:
             self.R[t] = lin.R
@@ -372,10 +384,12 @@ class Aico:
         rhs = self._rhs
         rhs[:, :-1] = Pp
         rhs[:, -1] = pp
-        X = _chol_solve(self.W_inv + Pp, rhs)
-        M = Pp - Pp @ X[:, :-1]
+        # Pp K^-1 [Pp pp] = Y^T [Y y] with [Y y] = L^-1 [Pp pp], K = L L^T
+        Y = _chol_half_solve(self.W_inv + Pp, rhs)
+        Yq = Y[:, :-1]
+        M = Pp - Yq.T @ Yq
         self.Sinv[t] = 0.5 * (M + M.T)
-        self.Sinv_s[t] = pp - Pp @ X[:, -1]
+        self.Sinv_s[t] = pp - Yq.T @ Y[:, -1]
 
     def _backward(self, t: int) -> None:
         P = self.Vinv[t + 1] + self.R[t + 1]
@@ -383,10 +397,11 @@ class Aico:
         rhs = self._rhs
         rhs[:, :-1] = P
         rhs[:, -1] = p
-        X = _chol_solve(self.W_inv + P, rhs)
-        M = self.A_T @ (P - P @ X[:, :-1]) @ self.A
+        Y = _chol_half_solve(self.W_inv + P, rhs)
+        Yq = Y[:, :-1]
+        M = self.A_T @ (P - Yq.T @ Yq) @ self.A
         self.Vinv[t] = 0.5 * (M + M.T)
-        self.Vinv_v[t] = self.A_T @ (p - P @ X[:, -1])
+        self.Vinv_v[t] = self.A_T @ (p - Yq.T @ Y[:, -1])
 
     def _belief(self, t: int) -> np.ndarray:
         M = self.Sinv[t] + self.Vinv[t] + self.R[t]
