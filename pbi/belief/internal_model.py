@@ -336,15 +336,21 @@ class InternalModel:
                 self._bounds_cache.clear()
             self._bounds_cache[id(idx)] = cached
         _, a, b, rsum, box, bbox, bsize, brad = cached
+        # take and in-place operations: this runs for every collision evaluation
         xpos = d.geom_xpos
-        diff = xpos[a] - xpos[b]
-        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - rsum
+        diff = xpos.take(a, 0)
+        diff -= xpos.take(b, 0)
+        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        gap -= rsum
         if len(box):
-            R = d.geom_xmat[bbox].reshape(-1, 3, 3)
-            local = np.einsum("kji,kj->ki", R, diff[box])
-            excess = np.maximum(np.abs(local) - bsize, 0.0)
-            gap[box] = np.maximum(gap[box], np.sqrt(np.einsum("ij,ij->i", excess, excess))
-                                  - brad)
+            R = d.geom_xmat.take(bbox, 0).reshape(-1, 3, 3)
+            excess = np.einsum("kji,kj->ki", R, diff.take(box, 0))
+            np.abs(excess, out=excess)
+            excess -= bsize
+            np.maximum(excess, 0.0, out=excess)
+            to_box = np.sqrt(np.einsum("ij,ij->i", excess, excess))
+            to_box -= brad
+            gap[box] = np.maximum(gap[box], to_box)
         return gap
 
     def min_distance(self, pairs: list[tuple[int, int]], horizon_m: float = 1.0) -> float:
