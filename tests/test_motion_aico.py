@@ -16,7 +16,7 @@ from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
 from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
-from pbi.motion.problems import reach_problem
+from pbi.motion.problems import initial_trajectory, place_problem, reach_problem
 from pbi.world import robot_model as rm
 from pbi.world.scene import load_scene
 
@@ -172,3 +172,28 @@ def test_a_covered_object_ends_unconverged_with_a_reason(scene):
                       params=AicoParameters(max_sweeps=6))
     assert not plan.report.converged
     assert "margin violated" in plan.report.reason or "not reached" in plan.report.reason
+
+
+def test_place_warm_start_lifts_the_object_before_carrying_it(reach_plan):
+    """The place's warm start: at a quarter of the horizon the held object stands right above
+    where it started, at the carry height (the higher of start and target plus the approach
+    height); at the end it is at the target."""
+    plan, _ = reach_plan
+    model = internal_model_from_scene(load_scene(PAPER))
+    q = grasp_posture(plan.result.b[-1, :n])
+    model.set_q(q)
+    model.grasp_object("r2")
+    start, _ = model.object_pose("r2")
+    prob = place_problem(model, q, "r2", "r1", T=100)
+    target = np.array(prob.info["target"])
+    init = initial_trajectory(prob)
+    assert init.shape == (101, 2 * n)
+    np.testing.assert_allclose(init[0], prob.x0)
+    model.set_q(init[25, :n])
+    lifted, _ = model.object_pose("r2")
+    assert np.linalg.norm(lifted[:2] - start[:2]) < 0.01
+    top = max(start[2], target[2]) + prob.info["approach_m"]
+    assert abs(lifted[2] - top) < 0.01
+    model.set_q(init[-1, :n])
+    assert np.linalg.norm(model.object_pose("r2")[0] - target) < 0.01
+    np.testing.assert_allclose(init[-1, n:], 0.0, atol=1e-12)
