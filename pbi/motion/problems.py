@@ -190,19 +190,26 @@ def _ik(problem: Problem, x: np.ndarray, tasks, steps: int) -> np.ndarray:
     return x
 
 
+#: the warm start's inverse kinematics weighs LIM this much more than the plan does: a waypoint
+#: pressed against a joint limit (the place's wrist, carrying the object) costs the first sweeps
+#: most of their work to repair (paper-scene place: 18 sweeps with the plan's LIM, 5 with 100x)
+WARM_START_LIMIT_GAIN = 100.0
+
+
 def _final_tasks(problem: Problem):
     T = problem.T
     final = []
     for st in problem.tasks:
         if st.active(T):
-            st.task.rho, st.task.nu = st.rho[T], 0.0
+            gain = WARM_START_LIMIT_GAIN if isinstance(st.task, JointLimitCost) else 1.0
+            st.task.rho, st.task.nu = gain * st.rho[T], 0.0
             final.append(st.task)
     return final + [JointVector(nu=1e2)]
 
 
 def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
-    slice's tasks, COL and LIM included).
+    slice's tasks, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times more).
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
