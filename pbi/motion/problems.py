@@ -207,7 +207,7 @@ def _final_tasks(problem: Problem):
     return final + [JointVector(nu=1e2)]
 
 
-def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
+def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 200) -> np.ndarray:
     """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
     slice's tasks, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times more).
 
@@ -220,6 +220,9 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
     height) at that fraction of the horizon, then carries it to above the target: a place
     lifts the object off its support before moving it. The waypoints are joined
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
+    Each waypoint iterates Eq. 8 ``steps`` times, the final one ``final_steps`` times: the
+    closer the final posture is to the plan's, the fewer sweeps (the paper-scene reach: 6
+    sweeps with 120 steps, 3 with 200).
     """
     T = problem.T
     final = _final_tasks(problem)
@@ -247,7 +250,7 @@ def initial_trajectory(problem: Problem, steps: int = 120) -> np.ndarray:
         x = _ik(problem, x, stage, steps)
         goal_task.target = target
         waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
-    x = _ik(problem, x, final, steps)
+    x = _ik(problem, x, final, final_steps)
     waypoints.append((T, x[:rm.DOF].copy()))
     return _through(waypoints, T, problem.phase.params.tau_s)
 
