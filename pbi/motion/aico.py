@@ -62,7 +62,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 
 from pbi.belief.internal_model import InternalModel
 from pbi.control.eq8 import BackwardMessage, PhaseSpace
@@ -197,15 +197,43 @@ class AicoResult:
 
 
 class _Linearisation:
-    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at."""
+    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at, and
+    the same stacked over the tasks: the conditioned rows ``Jq`` with their errors ``eq`` =
+    y* - phi and precisions ``wq``, and the velocity-conditioned rows ``Jv`` with targets ``yv``
+    and precisions ``wv`` (one matrix product per slice instead of one per task)."""
 
-    __slots__ = ("q", "items", "R", "r")
+    __slots__ = ("q", "items", "R", "r", "Jq", "eq", "wq", "Jv", "yv", "wv")
 
-    def __init__(self, q: np.ndarray, items: list):
+    def __init__(self, q: np.ndarray, items: list, tasks: list, t: int):
         self.q = q
         self.items = items
         self.R: np.ndarray | None = None  # the task message of all tasks, once computed
         self.r: np.ndarray | None = None
+        Jq, eq, wq, Jv, yv, wv = [], [], [], [], [], []
+        for k, phi, J in items:
+            st = tasks[k]
+            rho, nu = st.rho[t], st.nu[t]
+            if rho > 0.0:
+                Jq.append(J)
+                eq.append(st.task.target - phi)
+                wq.append(rho)
+            if nu > 0.0:
+                Jv.append(J)
+                yv.append(st.task.velocity_target)
+                wv.append(nu)
+        self.Jq, self.eq, self.wq = _stack(Jq, eq, wq, q.shape[0])
+        self.Jv, self.yv, self.wv = _stack(Jv, yv, wv, q.shape[0])
+
+
+def _stack(Js: list, ys: list, ws: list, n: int):
+    """The rows of several tasks as one (J, y, w), w repeating each task's precision."""
+    if not Js:
+        return np.zeros((0, n)), np.zeros(0), np.zeros(0)
+    if len(Js) == 1:
+        J = Js[0]
+        return J, ys[0], np.full(J.shape[0], ws[0])
+    return (np.concatenate(Js), np.concatenate(ys),
+            np.repeat(ws, [J.shape[0] for J in Js]))
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -214,6 +242,15 @@ def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
     x, _ = lapack.dpotrs(c, B, lower=1)
     return x
+
+
+def _chol_half_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve)."""
+    c, info = lapack.dpotrf(K, lower=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
+    return blas.dtrsm(1.0, c, B, lower=1)
 
 
 class Aico:
@@ -229,7 +266,12 @@ class Aico:
         T = problem.T
         self.A, self.A_inv = ph.A, ph.A_inv
         self.W_inv = ph.S_inv
-        self.W_inv_diag_idx = np.arange(self.n2)
+        self.A_inv_T = np.ascontiguousarray(self.A_inv.T)
+        self.A_T = np.ascontiguousarray(self.A.T)
+        #: right-hand sides of the message updates, [P p] (2n, 2n+1)
+        self._rhs = np.zeros((self.n2, self.n2 + 1))
+        self._eye = np.eye(self.n2)
+        self._lam_eye = (0.0, 0.0 * self._eye)
         self.Sinv = np.zeros((T + 1, self.n2, self.n2))
         self.Sinv_s = np.zeros((T + 1, self.n2))
         self.Vinv = np.zeros((T + 1, self.n2, self.n2))
@@ -272,7 +314,7 @@ class Aico:
             tasks[k].prepare(t)
             phi, J = tasks[k].task.evaluate(model)
             items.append((k, phi, J))
-        lin = _Linearisation(q.copy(), items)
+        lin = _Linearisation(q.copy(), items, tasks, t)
         self.lin[t] = lin
         return lin
 
@@ -285,9 +327,18 @@ class Aico:
         lin = self.linearise(t)
         q0 = lin.q
         qd = self.xhat[t, n:]
-        tasks = self.prob.tasks
         R = np.zeros((self.n2, self.n2))
         r = np.zeros(self.n2)
+        if which == "all":
+            JtW = lin.Jq.T * lin.wq
+            R[:n, :n] = JtW @ lin.Jq
+            r[:n] = JtW @ (lin.eq + lin.Jq @ q0)
+            JtW = lin.Jv.T * lin.wv
+            R[n:, n:] = JtW @ lin.Jv
+            r[n:] = JtW @ lin.yv
+            ev = lin.yv - lin.Jv @ qd
+            return R, r, float(lin.wq @ (lin.eq * lin.eq) + lin.wv @ (ev * ev))
+        tasks = self.prob.tasks
         Rq, Rv = R[:n, :n], R[n:, n:]
         cost = 0.0
         for k, phi, J in lin.items:
@@ -314,34 +365,43 @@ class Aico:
         lin = self.linearise(t)
         if lin.R is None:  # the message depends on the linearisation only: computed once
             lin.R, lin.r, _ = self.task_message(t)
-        self.R[t] = lin.R
-        self.r[t] = lin.r
         lam = self.damping
         if lam > 0.0:
-            self.R[t][self.W_inv_diag_idx, self.W_inv_diag_idx] += lam
-            self.r[t] += lam * self.xref[t]
+            if self._lam_eye[0] != lam:
+                self._lam_eye = (lam, lam * self._eye)
+            np.add(lin.R, self._lam_eye[1], out=self.R[t])
+            np.add(lin.r, lam * self.xref[t], out=self.r[t])
+        else:
+            self.R[t] = lin.R
+            self.r[t] = lin.r
 
     # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
         P = self.Sinv[t - 1] + self.R[t - 1]
         p = self.Sinv_s[t - 1] + self.r[t - 1]
-        Ai = self.A_inv
-        Pp = Ai.T @ P @ Ai
-        pp = Ai.T @ p
-        X = _chol_solve(self.W_inv + Pp, np.column_stack([Pp, pp]))
-        M = Pp - Pp @ X[:, :-1]
+        Pp = self.A_inv_T @ P @ self.A_inv
+        pp = self.A_inv_T @ p
+        rhs = self._rhs
+        rhs[:, :-1] = Pp
+        rhs[:, -1] = pp
+        # Pp K^-1 [Pp pp] = Y^T [Y y] with [Y y] = L^-1 [Pp pp], K = L L^T
+        Y = _chol_half_solve(self.W_inv + Pp, rhs)
+        Yq = Y[:, :-1]
+        M = Pp - Yq.T @ Yq
         self.Sinv[t] = 0.5 * (M + M.T)
-        self.Sinv_s[t] = pp - Pp @ X[:, -1]
+        self.Sinv_s[t] = pp - Yq.T @ Y[:, -1]
 
     def _backward(self, t: int) -> None:
         P = self.Vinv[t + 1] + self.R[t + 1]
         p = self.Vinv_v[t + 1] + self.r[t + 1]
-        A = self.A
-        X = _chol_solve(self.W_inv + P, np.column_stack([P, p]))
-        M = P - P @ X[:, :-1]
-        M = A.T @ M @ A
+        rhs = self._rhs
+        rhs[:, :-1] = P
+        rhs[:, -1] = p
+        Y = _chol_half_solve(self.W_inv + P, rhs)
+        Yq = Y[:, :-1]
+        M = self.A_T @ (P - Yq.T @ Yq) @ self.A
         self.Vinv[t] = 0.5 * (M + M.T)
-        self.Vinv_v[t] = A.T @ (p - P @ X[:, -1])
+        self.Vinv_v[t] = self.A_T @ (p - Yq.T @ Y[:, -1])
 
     def _belief(self, t: int) -> np.ndarray:
         M = self.Sinv[t] + self.Vinv[t] + self.R[t]
@@ -356,7 +416,7 @@ class Aico:
             self.b[t] = b
             step = b - self.xhat[t]
             self.xhat[t] = self.xhat[t] + p.alpha * step
-            if np.linalg.norm(step) <= p.repeat_threshold:
+            if float(step @ step) <= p.repeat_threshold ** 2:
                 break
 
     def sweep(self, first: bool) -> None:
@@ -383,20 +443,9 @@ class Aico:
         xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
         """
         lin = self.linearise(t)
-        dq = self.xhat[t, :self.n] - lin.q
-        qd = self.xhat[t, self.n:]
-        cost = 0.0
-        tasks = self.prob.tasks
-        for k, phi, J in lin.items:
-            st = tasks[k]
-            rho, nu = st.rho[t], st.nu[t]
-            if rho > 0.0:
-                e = st.task.target - phi - J @ dq
-                cost += rho * float(e @ e)
-            if nu > 0.0:
-                ev = st.task.velocity_target - J @ qd
-                cost += nu * float(ev @ ev)
-        return cost
+        e = lin.eq - lin.Jq @ (self.xhat[t, :self.n] - lin.q)
+        ev = lin.yv - lin.Jv @ self.xhat[t, self.n:]
+        return float(lin.wq @ (e * e) + lin.wv @ (ev * ev))
 
     def costs(self, x: np.ndarray) -> tuple[float, float]:
         """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
