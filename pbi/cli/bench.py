@@ -14,6 +14,7 @@ import sys
 
 BENCHMARKS: dict[str, str] = {
     "world": "pbi.bench.world",
+    "vision": "pbi.bench.vision",
     "control": "pbi.bench.control",
     "aico": "pbi.bench.aico",
     "grasp": "pbi.bench.grasp",

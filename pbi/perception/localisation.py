@@ -1,0 +1,451 @@
+"""Identification and 3-D localisation of each enrolled object from one stereo pair.
+
+For an object o, let A be the left keypoints whose descriptors matched o's model and B the
+right ones (:mod:`pbi.perception.matching`). Steps (the paper's Section IV-D, then a geometric
+correction):
+
+1. **Stereo pairs.** Each keypoint of A is matched to the right image's keypoints that lie on
+   its epipolar line (|l_r . x_r| <= ``epipolar_px``, l_r = F x_l, F from the calibration) with a
+   disparity in the depth range, by descriptor distance with a ratio test among those
+   candidates; a keypoint without such a partner is searched by normalised cross-correlation of
+   its patch along the epipolar row (the right eye often does not detect the same keypoint).
+   The same from B into the left image. A pair found from both sides must agree on the model
+   point (within ``pair_point_m``).
+2. **Left-right homography.** RANSAC fits x_r ~ H x_l to the pairs (threshold
+   ``homography_px``); only its inliers are kept. An object's visible surface is small next to
+   its distance, so one homography explains its pairs; mismatches do not fit it.
+3. **Raw position.** For the rectified rig (both eyes share K and R, baseline b along x):
+   depth Z = f b / mean(u_l - u_r) from the mean disparity, the keypoints' centre (u, v) in the
+   left image, and the calibration give the point X = R_l^T (Z K^-1 (u, v, 1) - t_l). This is a
+   point on the visible surface, not the object's centre.
+4. **Known geometry.** Each inlier pair i is triangulated to X_i and carries its model point
+   p_i on the cylinder surface (object frame). First an upright fit, X_i ~ R_z(psi) p_i + c:
+   RANSAC over hypotheses from two pairs (inliers reproject within ``outlier_px`` in both
+   eyes), then 2-D Procrustes for psi on the inliers' centred x/y coordinates,
+   c = mean(X) - R_z(psi) mean(p). Then Gauss-Newton on the reprojection error of c + R p_i
+   in both eyes (R = exp([w]x) R_0), first upright (w = (0, 0, w_z)), then over the 6-DoF pose;
+   pairs beyond ``outlier_px`` are removed once. Objects stand upright unless the data say
+   otherwise: the tilted pose replaces the upright one only when it lowers the squared
+   reprojection error by more than ``tilt_chi2`` sigma^2 (a likelihood-ratio test, chi-square
+   with 2 degrees of freedom; sigma = ``pixel_noise_px`` covers keypoint noise and model-point
+   errors). The estimate is the cylinder's centre c and axis R e_z.
+5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
+   with an RMS reprojection error below ``max_rms_px``; its confidence is
+   (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
+   would overlap (x/y distance below 0.9 (r_a + r_b) and vertical overlap) cannot both be right:
+   the one with fewer pairs is dropped. Objects not seen are reported as not seen.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pbi.errors import PbiError
+from pbi.perception.features import Keypoints
+from pbi.perception.matching import ImageMatches
+from pbi.perception.models import ModelDatabase
+from pbi.robot.interface import StereoCalibration
+
+
+@dataclass(frozen=True)
+class LocalisationParameters:
+    epipolar_px: float = 1.5
+    stereo_ratio: float = 0.9
+    pair_point_m: float = 0.015
+    min_depth_m: float = 0.3
+    max_depth_m: float = 2.5
+    homography_px: float = 2.5
+    outlier_px: float = 3.0
+    min_inliers: int = 4
+    max_rms_px: float = 1.5
+    gauss_newton_iterations: int = 5
+    pixel_noise_px: float = 1.0  # keypoint noise and model-point errors
+    tilt_chi2: float = 13.8  # chi-square, 2 dof, p = 0.001
+    ncc_half_px: int = 5  # 0: no correlation search for keypoints without a partner
+    ncc_min: float = 0.85
+    ncc_margin: float = 0.05
+
+
+@dataclass(frozen=True)
+class ObjectEstimate:
+    """One object's estimate from a stereo pair.
+
+    ``position`` (3,) the cylinder's centre (world, m); ``axis`` (3,) its unit axis; ``yaw``
+    (rad) the texture seam's direction about the axis; ``raw_point`` (3,) the mean-disparity
+    point before the geometric correction; ``left_uv``, ``right_uv`` (n, 2) the inlier pairs;
+    ``rms_px`` their reprojection error; ``confidence`` in [0, 1].
+    """
+
+    id: str
+    position: np.ndarray
+    axis: np.ndarray
+    yaw: float
+    confidence: float
+    n_pairs: int
+    rms_px: float
+    raw_point: np.ndarray
+    left_uv: np.ndarray
+    right_uv: np.ndarray
+
+    @property
+    def tilt_rad(self) -> float:
+        return float(math.acos(min(1.0, abs(float(self.axis[2])))))
+
+
+def fundamental_matrix(cal: StereoCalibration) -> np.ndarray:
+    """F with x_r^T F x_l = 0 for pixels (homogeneous) of the same world point."""
+    l, r = cal.left, cal.right
+    R = r.R @ l.R.T
+    t = r.t - R @ l.t
+    tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+    return np.linalg.inv(r.K).T @ tx @ R @ np.linalg.inv(l.K)
+
+
+def is_rectified(cal: StereoCalibration, tol: float = 1e-6) -> bool:
+    l, r = cal.left, cal.right
+    dt = r.t - l.t
+    return (np.allclose(l.K, r.K, atol=tol) and np.allclose(l.R, r.R, atol=tol)
+            and abs(dt[1]) < tol and abs(dt[2]) < tol and dt[0] < 0)
+
+
+def _rot(w: np.ndarray) -> np.ndarray:
+    R, _ = cv2.Rodrigues(np.asarray(w, float).reshape(3, 1))
+    return R
+
+
+def _rz(psi: float) -> np.ndarray:
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class StereoLocaliser:
+    """Pairs, RANSAC homography, mean disparity and the cylinder fit, per object."""
+
+    def __init__(self, db: ModelDatabase, cal: StereoCalibration,
+                 params: LocalisationParameters | None = None):
+        if not is_rectified(cal):
+            raise PbiError("stereo calibration: pbi's localisation expects a rectified pair "
+                           "(equal K and R, baseline along x); rectify the images first")
+        self.db = db
+        self.cal = cal
+        self.params = params or LocalisationParameters()
+        self.F = fundamental_matrix(cal)
+        K = cal.left.K
+        self.f = float(K[0, 0])
+        self.Kinv = np.linalg.inv(K)
+        self.baseline = float(np.linalg.norm(cal.left.position - cal.right.position))
+
+    # ------------------------------------------------------------------ geometry
+    def triangulate(self, uv_l: np.ndarray, uv_r: np.ndarray) -> np.ndarray:
+        """Rectified triangulation: (n, 2), (n, 2) pixels -> (n, 3) world points."""
+        d = uv_l[:, 0] - uv_r[:, 0]
+        Z = self.f * self.baseline / d
+        xc = (np.c_[uv_l, np.ones(len(uv_l))] @ self.Kinv.T) * Z[:, None]
+        l = self.cal.left
+        return (xc - l.t) @ l.R
+
+    def raw_point(self, uv_l: np.ndarray, uv_r: np.ndarray) -> np.ndarray:
+        """Mean disparity -> depth, keypoint centre -> pixel, calibration -> world (3,)."""
+        d = float(np.mean(uv_l[:, 0] - uv_r[:, 0]))
+        Z = self.f * self.baseline / d
+        u, v = uv_l.mean(0)
+        xc = self.Kinv @ np.array([u, v, 1.0]) * Z
+        l = self.cal.left
+        return (xc - l.t) @ l.R
+
+    def _project(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.cal.left.project(X), self.cal.right.project(X)
+
+    # ------------------------------------------------------------------ pairs
+    def epipolar_partners(self, kp_a: Keypoints, kp_b: Keypoints, sel: np.ndarray,
+                          a_is_left: bool) -> np.ndarray:
+        """(len(kp_a),) index of the partner in image b of each keypoint ``sel`` of image a
+        (-1: none), by descriptor distance with a ratio test among the candidates on the
+        epipolar line with a disparity in the depth range."""
+        p = self.params
+        out = np.full(len(kp_a), -1, int)
+        if len(sel) == 0 or len(kp_b) == 0:
+            return out
+        xa = np.c_[kp_a.uv[sel], np.ones(len(sel))]
+        xb = np.c_[kp_b.uv, np.ones(len(kp_b))]
+        if a_is_left:
+            lines = xa @ self.F.T  # l_r = F x_l
+            disp = kp_a.uv[sel, 0][:, None] - kp_b.uv[None, :, 0]
+        else:
+            lines = xa @ self.F  # l_l = F^T x_r
+            disp = kp_b.uv[None, :, 0] - kp_a.uv[sel, 0][:, None]
+        lines /= np.linalg.norm(lines[:, :2], axis=1, keepdims=True)
+        dmin = self.f * self.baseline / p.max_depth_m
+        dmax = self.f * self.baseline / p.min_depth_m
+        cand = (np.abs(lines @ xb.T) <= p.epipolar_px) & (disp >= dmin) & (disp <= dmax)
+        rows, cols = np.nonzero(cand)
+        if len(rows) == 0:
+            return out
+        d = np.sqrt(np.maximum(2.0 - 2.0 * np.einsum("ij,ij->i", kp_a.desc[sel[rows]],
+                                                      kp_b.desc[cols]), 0.0))
+        order = np.lexsort((d, rows))
+        rows, cols, d = rows[order], cols[order], d[order]
+        start = np.r_[0, np.nonzero(np.diff(rows))[0] + 1]
+        count = np.diff(np.r_[start, len(rows)])
+        d1 = d[start]
+        d2 = np.where(count > 1, d[np.minimum(start + 1, len(d) - 1)], np.inf)
+        ok = d1 < p.stereo_ratio * d2
+        out[sel[rows[start[ok]]]] = cols[start[ok]]
+        return out
+
+    def ncc_partners(self, grey_a: np.ndarray, grey_b: np.ndarray, uv: np.ndarray,
+                     a_is_left: bool) -> np.ndarray:
+        """(n, 2) positions in image b of the points ``uv`` (n, 2) of image a found by
+        normalised cross-correlation along the epipolar row (NaN: none).
+
+        A (2h+1)^2 patch around each point (h = ``ncc_half_px``) is correlated with image b's
+        rows v - 1 .. v + 1 over the disparity range; the peak must exceed ``ncc_min`` and beat
+        every peak more than 2 px away by ``ncc_margin``; a parabola through the peak and its
+        neighbours gives the sub-pixel position.
+        """
+        p = self.params
+        h = p.ncc_half_px
+        out = np.full((len(uv), 2), np.nan)
+        H, W = grey_a.shape
+        dmin = int(math.floor(self.f * self.baseline / p.max_depth_m))
+        dmax = int(math.ceil(self.f * self.baseline / p.min_depth_m))
+        for i, (u, v) in enumerate(uv):
+            ui, vi = int(round(u)), int(round(v))
+            if not (h <= ui < W - h and h + 1 <= vi < H - h - 1):
+                continue
+            tpl = grey_a[vi - h:vi + h + 1, ui - h:ui + h + 1]
+            if float(tpl.std()) < 3.0:
+                continue
+            if a_is_left:
+                x0, x1 = ui - dmax - h, ui - dmin + h + 1
+            else:
+                x0, x1 = ui + dmin - h, ui + dmax + h + 1
+            x0, x1 = max(x0, 0), min(x1, W)
+            if x1 - x0 < 2 * h + 3:
+                continue
+            strip = grey_b[vi - h - 1:vi + h + 2, x0:x1]
+            res = cv2.matchTemplate(strip, tpl, cv2.TM_CCOEFF_NORMED)
+            py, px = np.unravel_index(int(np.argmax(res)), res.shape)
+            best = float(res[py, px])
+            if best < p.ncc_min:
+                continue
+            row = res.max(0)
+            far = np.abs(np.arange(len(row)) - px) > 2
+            if far.any() and float(row[far].max()) > best - p.ncc_margin:
+                continue
+            dx = dy = 0.0
+            if 0 < px < res.shape[1] - 1:
+                l, c, r = res[py, px - 1], res[py, px], res[py, px + 1]
+                den = l - 2 * c + r
+                dx = float(0.5 * (l - r) / den) if den < 0 else 0.0
+            if 0 < py < res.shape[0] - 1:
+                l, c, r = res[py - 1, px], res[py, px], res[py + 1, px]
+                den = l - 2 * c + r
+                dy = float(0.5 * (l - r) / den) if den < 0 else 0.0
+            out[i] = (x0 + px + h + dx + (u - ui), vi - 1 + py + dy + (v - vi))
+        return out
+
+    def partners(self, kp_a: Keypoints, kp_b: Keypoints, grey_a: np.ndarray,
+                 grey_b: np.ndarray, sel: np.ndarray, a_is_left: bool) -> np.ndarray:
+        """(len(kp_a), 2) the stereo partner in image b of each keypoint ``sel`` of image a:
+        the keypoint of b chosen by :meth:`epipolar_partners`, else the correlation peak of
+        :meth:`ncc_partners` (NaN: none)."""
+        out = np.full((len(kp_a), 2), np.nan)
+        idx = self.epipolar_partners(kp_a, kp_b, sel, a_is_left)
+        has = idx >= 0
+        out[has] = kp_b.uv[idx[has]]
+        rest = np.asarray([k for k in sel if not has[k]], int)
+        if len(rest) and self.params.ncc_half_px > 0:
+            out[rest] = self.ncc_partners(grey_a, grey_b, kp_a.uv[rest], a_is_left)
+        return out
+
+    def stereo_pairs(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
+                     m_r: ImageMatches, owner: int, partner_r: np.ndarray,
+                     partner_l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Left pixels (m, 2), right pixels (m, 2) and model points (m, 3) of one object's
+        stereo pairs: every keypoint matched to the object in either image with its partner
+        in the other (``partner_r`` (len(kp_l), 2), ``partner_l`` (len(kp_r), 2) from
+        :meth:`partners`). A pair found from both sides must agree on the model point (within
+        ``pair_point_m``); pairs within 1.5 px of an earlier one in both images are copies.
+        """
+        p = self.params
+        ia, ib = m_l.of_object(owner), m_r.of_object(owner)
+        cand = []
+        for k, e in zip(m_l.kp[ia], m_l.entry[ia], strict=True):
+            if np.isfinite(partner_r[k, 0]):
+                cand.append((kp_l.uv[k], partner_r[k], self.db.points[e]))
+        for k, e in zip(m_r.kp[ib], m_r.entry[ib], strict=True):
+            if np.isfinite(partner_l[k, 0]):
+                cand.append((partner_l[k], kp_r.uv[k], self.db.points[e]))
+        if not cand:
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
+        L = np.array([c[0] for c in cand])
+        Rr = np.array([c[1] for c in cand])
+        Pt = np.array([c[2] for c in cand])
+        n = len(cand)
+        same = ((np.abs(L[:, None] - L[None]).max(2) < 1.5)
+                & (np.abs(Rr[:, None] - Rr[None]).max(2) < 1.5))
+        first = np.argmax(same, axis=1)  # the earliest pair each one copies (itself if none)
+        keep = first == np.arange(n)
+        far = np.linalg.norm(Pt - Pt[first], axis=1) > p.pair_point_m
+        keep[first[far]] = False  # copies that disagree on the model point: drop the original
+        return L[keep], Rr[keep], Pt[keep]
+
+    # ------------------------------------------------------------------ pose
+    def fit_upright(self, X: np.ndarray, P: np.ndarray) -> tuple[float, np.ndarray]:
+        """Least-squares yaw and centre with X ~ R_z(psi) P + c."""
+        Xc, Pc = X - X.mean(0), P - P.mean(0)
+        s = float(np.sum(Pc[:, 0] * Xc[:, 1] - Pc[:, 1] * Xc[:, 0]))
+        c = float(np.sum(Pc[:, 0] * Xc[:, 0] + Pc[:, 1] * Xc[:, 1]))
+        psi = math.atan2(s, c)
+        return psi, X.mean(0) - _rz(psi) @ P.mean(0)
+
+    def ransac_upright(self, X: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                       uv_r: np.ndarray) -> np.ndarray:
+        """Inlier mask (n,) of the best upright pose hypothesis from two pairs.
+
+        Every two pairs (i, j) give psi = angle((X_j - X_i)_xy) - angle((P_j - P_i)_xy) and
+        c = mean over i, j of X - R_z(psi) P; a pair is an inlier of a hypothesis when it
+        reprojects within ``outlier_px`` in both eyes. All combinations are tried (n <= 40), or
+        a fixed, evenly spread subset of them.
+        """
+        n = len(X)
+        i, j = np.triu_indices(n, 1)
+        if len(i) > 800:
+            pick = np.linspace(0, len(i) - 1, 800).astype(int)
+            i, j = i[pick], j[pick]
+        dX, dP = X[j] - X[i], P[j] - P[i]
+        ok = (np.hypot(dP[:, 0], dP[:, 1]) > 1e-3) & (np.hypot(dX[:, 0], dX[:, 1]) > 1e-3)
+        i, j, dX, dP = i[ok], j[ok], dX[ok], dP[ok]
+        if len(i) == 0:
+            return np.zeros(n, bool)
+        psi = np.arctan2(dX[:, 1], dX[:, 0]) - np.arctan2(dP[:, 1], dP[:, 0])
+        cs, sn = np.cos(psi), np.sin(psi)
+        Rz = np.zeros((len(psi), 3, 3))
+        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = cs, -sn, sn, cs, 1.0
+        mX, mP = (X[i] + X[j]) / 2, (P[i] + P[j]) / 2
+        c = mX - np.einsum("hab,hb->ha", Rz, mP)
+        W = np.einsum("hab,nb->hna", Rz, P) + c[:, None, :]  # (H, n, 3)
+        worst = np.zeros(W.shape[:2])
+        for cam, uv in ((self.cal.left, uv_l), (self.cal.right, uv_r)):
+            pc = W @ cam.R.T + cam.t
+            pix = pc @ cam.K.T
+            pix = pix[..., :2] / np.maximum(pix[..., 2:3], 1e-9)
+            worst = np.maximum(worst, np.linalg.norm(pix - uv[None], axis=2))
+        inl = worst <= self.params.outlier_px
+        return inl[int(np.argmax(inl.sum(1)))]
+
+    def _residuals(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                   uv_r: np.ndarray) -> np.ndarray:
+        X = P @ R.T + c
+        pl, pr = self._project(X)
+        return np.concatenate([pl - uv_l, pr - uv_r], axis=1)  # (n, 4)
+
+    def refine(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+               uv_r: np.ndarray, upright: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0;
+        ``upright``: only w_z varies (yaw and centre, the axis stays vertical)."""
+        R, c = R0.copy(), c0.copy()
+        eps = 1e-6
+        dofs = [2, 3, 4, 5] if upright else list(range(6))
+        for _ in range(self.params.gauss_newton_iterations):
+            r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
+            J = np.empty((len(r0), len(dofs)))
+            for col, j in enumerate(dofs):
+                dw, dc = np.zeros(3), np.zeros(3)
+                (dw if j < 3 else dc)[j % 3] = eps
+                J[:, col] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
+                             - r0) / eps
+            H = J.T @ J + 1e-6 * np.eye(len(dofs))
+            step = np.zeros(6)
+            step[dofs] = -np.linalg.solve(H, J.T @ r0)
+            R = _rot(step[:3]) @ R
+            c = c + step[3:]
+            if np.linalg.norm(step) < 1e-6:
+                break
+        return R, c
+
+    def fit_pose(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                 uv_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The upright or the tilted pose, by a likelihood-ratio test.
+
+        With sums of squared reprojection errors E_u (upright, 4 parameters) and E_t (6), the
+        tilt is accepted when (E_u - E_t) / sigma^2 exceeds ``tilt_chi2`` (chi-square with 2
+        degrees of freedom; sigma = ``pixel_noise_px``); otherwise the object is upright.
+        """
+        Ru, cu = self.refine(R0, c0, P, uv_l, uv_r, upright=True)
+        Rt, ct = self.refine(Ru, cu, P, uv_l, uv_r)
+        e_u = float(np.sum(self._residuals(Ru, cu, P, uv_l, uv_r) ** 2))
+        e_t = float(np.sum(self._residuals(Rt, ct, P, uv_l, uv_r) ** 2))
+        if (e_u - e_t) / self.params.pixel_noise_px ** 2 > self.params.tilt_chi2:
+            return Rt, ct
+        return Ru, cu
+
+    def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
+                 m_r: ImageMatches, owner: int, partner_r: np.ndarray,
+                 partner_l: np.ndarray) -> ObjectEstimate | None:
+        p = self.params
+        uv_l, uv_r, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner, partner_r, partner_l)
+        if len(P) < max(p.min_inliers, 4):
+            return None
+        H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
+        if H is None:
+            return None
+        keep = mask.ravel().astype(bool)
+        if keep.sum() < p.min_inliers:
+            return None
+        uv_l, uv_r, P = uv_l[keep], uv_r[keep], P[keep]
+        raw = self.raw_point(uv_l, uv_r)
+        X = self.triangulate(uv_l, uv_r)
+        good = self.ransac_upright(X, P, uv_l, uv_r)
+        if good.sum() < p.min_inliers:
+            return None
+        uv_l, uv_r, P, X = uv_l[good], uv_r[good], P[good], X[good]
+        psi, c = self.fit_upright(X, P)
+        R = _rz(psi)
+        for _ in range(2):
+            R, c = self.fit_pose(R, c, P, uv_l, uv_r)
+            res = np.linalg.norm(self._residuals(R, c, P, uv_l, uv_r).reshape(-1, 2, 2),
+                                 axis=2).max(1)
+            good = res <= p.outlier_px
+            if good.all() or good.sum() < p.min_inliers:
+                break
+            uv_l, uv_r, P = uv_l[good], uv_r[good], P[good]
+        res = self._residuals(R, c, P, uv_l, uv_r)
+        rms = float(np.sqrt(np.mean(res ** 2)))
+        n = len(P)
+        if n < p.min_inliers or rms > p.max_rms_px:
+            return None
+        axis = R[:, 2]
+        if axis[2] < 0:  # a cylinder's axis has no sign; report it pointing up
+            axis = -axis
+        x_dir = R[:, 0]
+        yaw = math.atan2(x_dir[1], x_dir[0])
+        conf = (1 - math.exp(-n / 8)) * math.exp(-rms ** 2 / 2)
+        return ObjectEstimate(self.db.objects[owner].id, c, axis, yaw, conf, n, rms, raw,
+                              uv_l, uv_r)
+
+
+def resolve_conflicts(estimates: list[ObjectEstimate], db: ModelDatabase
+                      ) -> list[ObjectEstimate]:
+    """Drop the weaker of any two estimates whose cylinders would overlap."""
+    spec = {o.id: o for o in db.objects}
+    order = sorted(estimates, key=lambda e: (-e.n_pairs, -e.confidence, e.id))
+    kept: list[ObjectEstimate] = []
+    for e in order:
+        a = spec[e.id]
+        clash = False
+        for k in kept:
+            b = spec[k.id]
+            dxy = float(np.linalg.norm(e.position[:2] - k.position[:2]))
+            dz = abs(float(e.position[2] - k.position[2]))
+            if dxy < 0.9 * (a.radius_m + b.radius_m) and dz < 0.9 * (a.height_m + b.height_m) / 2:
+                clash = True
+                break
+        if not clash:
+            kept.append(e)
+    return sorted(kept, key=lambda e: db.ids.index(e.id))
