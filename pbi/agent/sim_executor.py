@@ -8,7 +8,8 @@ model as belief, returns to the view posture and observes again.
 
 Observing: ``frames`` stereo frames at the camera's rate are perceived and fused
 (:func:`pbi.perception.fusion.fuse`), kept in a :class:`~pbi.perception.fusion.PerceptionMemory`
-(objects hidden now keep their last estimate), written into the internal model (objects not in
+(objects hidden now keep their last estimate; the object in hand is forgotten, so that after a
+slip it is not remembered on its old pile), written into the internal model (objects not in
 hand), and abstracted to a relational state with the tactile scalars and the internal model's
 fingertip positions (:func:`pbi.symbols.abstraction.relational_state`). Only the robot interface
 is used — joints, tactile, stereo images.
@@ -226,6 +227,8 @@ class SimExecutor:
                     for _ in range(period_steps):
                         robot.step()
                 percepts.append(self.perception.perceive(robot.capture_stereo()))
+            if held is not None:  # its remembered pose is where it stood before the grasp
+                self.memory.forget(held)
             estimates = self.memory.update(fuse(percepts), robot.time_s())
             estimates = [e for e in estimates if e.id != held]
             objs = beliefs(self.scene.objects, estimates, self.belief)
