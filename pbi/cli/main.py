@@ -26,8 +26,10 @@ COMMAND_MODULES = [
     "pbi.cli.grasp",
     "pbi.cli.learn",
     "pbi.cli.rules",
+    "pbi.cli.collect",
     "pbi.cli.plan",
     "pbi.cli.simulate",
+    "pbi.cli.agent",
     "pbi.cli.bench",
 ]
 
