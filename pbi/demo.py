@@ -1,101 +1,64 @@
 """The main job behind ``make demo``: the most complete end-to-end run pbi has.
 
-In the paper's scene the robot grabs r1 from the top of the pile (g1, r1) and puts it on r2:
-AICO plans the reach/pre-grasp on the internal model, Eq. 8 follows the plan with its backward
-messages, the hand closes by the tactile task variable, the arm lifts, AICO plans the place,
-the hand releases and the arm retracts — all through the robot interface. It writes under the
-output folder:
+The agent clears up the paper's scene (``scenarios/paper_clearance.yaml``: the clearance goal,
+every colour in one single-coloured pile): it perceives the table with the stereo camera,
+abstracts what it sees into a relational state, plans with PRADA over the NID rules learned in
+simulation (``rules/blocksworld.json``), executes the chosen grab/puton with AICO, Eq. 8 and
+tactile feedback, perceives again and replans, until the goal holds on what it perceives or
+the step budget is spent. It writes under the output folder:
 
-- ``video.mp4`` (overview camera), ``left.png``, ``right.png``, ``overview.png``, and
-  ``scene.png`` (the left eye and the overview side by side, before the motion);
-- ``tactile.png``: the fingertip tactile signals while closing and releasing (the paper's
-  Fig. 5);
-- ``summary.json``: what ran, with timings and the motor routines' results.
+- ``left.png``, ``right.png``, ``overview.png``, ``scene.png`` (the left eye and the overview
+  side by side) of the scene before the run;
+- the agent's ``steps.jsonl`` (state, decision, motor result and timings of every step),
+  ``video.mp4`` and ``summary.json`` (see docs/agent.md).
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import os
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
+from pbi.files import write_json_atomic
 from pbi.world.scene import PAPER_SCENE, load_scene
-from pbi.world.sim_robot import SimConfig, SimRobot
-from pbi.world.video import VideoRecorder
+from pbi.world.sim_robot import SimRobot
 
 log = logging.getLogger(__name__)
 
 REPO = Path(__file__).resolve().parents[1]
+LEARNED_RULES = REPO / "rules" / "blocksworld.json"
 
 
-def write_json_atomic(path: Path, obj) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=2)
-        f.write("\n")
-    os.replace(tmp, path)
+def write_scene_images(scene, out: Path, seed: int) -> None:
+    """What the stereo camera and the overview camera see before anything moves."""
+    import imageio.v3 as iio
+
+    robot = SimRobot(scene, seed=seed)
+    try:
+        frame = robot.capture_stereo()
+        overview = robot.render("overview")
+    finally:
+        robot.close()
+    iio.imwrite(out / "left.png", frame.left)
+    iio.imwrite(out / "right.png", frame.right)
+    iio.imwrite(out / "overview.png", overview)
+    iio.imwrite(out / "scene.png", np.hstack([frame.left, overview]))
 
 
 def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None,
-             grab_id: str = "r1", onto_id: str = "r2") -> dict:
-    import imageio.v3 as iio
-
-    from pbi.cli.grasp import result_summary
-    from pbi.control.prior import internal_model_from_scene
-    from pbi.grasp.plots import plot_closing
-    from pbi.grasp.routines import MotorParameters, grab, puton
+             max_steps: int = 8) -> int:
+    """Run the demo; returns the agent's exit status (0 when the goal was reached)."""
+    from pbi.cli.main import build_parser
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    scene = load_scene(scenario or PAPER_SCENE)
-    t_wall = time.perf_counter()
-    robot = SimRobot(scene, SimConfig(), seed=seed)
-    recorder = VideoRecorder("overview", fps=25)
-    robot.step_callbacks.append(recorder)
-    results = []
-    try:
-        frame = robot.capture_stereo()
-        iio.imwrite(out / "left.png", frame.left)
-        iio.imwrite(out / "right.png", frame.right)
-        overview = robot.render("overview")
-        iio.imwrite(out / "overview.png", overview)
-        iio.imwrite(out / "scene.png", np.hstack([frame.left, overview]))
-
-        belief = internal_model_from_scene(scene)
-        params = MotorParameters()
-        g = grab(robot, belief, grab_id, params)
-        results.append(g)
-        u = puton(robot, belief, onto_id, params) if g.success else None
-        if u is not None:
-            results.append(u)
-        for _ in range(50):  # let the video show the result
-            robot.step()
-        video = recorder.save(out / "video.mp4")
-        if g.tactile is not None:
-            plot_closing(g.tactile, params.tactile.tip_target, out / "tactile.png",
-                         release=u.tactile if u is not None else None,
-                         title=f"closing on {grab_id}: fingertip tactile signals")
-    finally:
-        robot.close()
-    summary = {
-        "scenario": str(Path(scenario) if scenario else PAPER_SCENE.relative_to(REPO)),
-        "seed": seed,
-        "actions": [result_summary(r) for r in results],
-        "success": all(r.success for r in results) and len(results) == 2,
-        "simulated_s": round(robot.time_s(), 3),
-        "wall_s": round(time.perf_counter() - t_wall, 3),
-        "commands": robot.command_report(),
-        "video": str(video),
-    }
-    written = ["left.png", "right.png", "overview.png", "scene.png", "video.mp4", "tactile.png",
-               "summary.json"]
-    summary["outputs"] = [name for name in written
-                          if (out / name).exists() or name == "summary.json"]
-    write_json_atomic(out / "summary.json", summary)
-    return summary
+    scenario = str(scenario or PAPER_SCENE)
+    write_scene_images(load_scene(scenario), out, seed)
+    goal = out / "goal.json"
+    write_json_atomic(goal, {"builtin": "clearance"})
+    args = build_parser().parse_args([
+        "agent", "--scenario", scenario, "--goal", str(goal), "--rules", str(LEARNED_RULES),
+        "--out", str(out), "--seed", str(seed), "--max-steps", str(max_steps)])
+    return int(args.func(args) or 0)

@@ -1,9 +1,9 @@
-"""``pbi demo``: the main end-to-end run (what ``make demo`` calls)."""
+"""``pbi demo``: the main end-to-end run (what ``make demo`` calls): the agent clears up the
+paper's scene."""
 
 from __future__ import annotations
 
 import argparse
-import json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -11,13 +11,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--scenario", help="scene file (default scenarios/paper_clearance.yaml)")
+    p.add_argument("--max-steps", type=int, default=8, help="action budget (default 8)")
     p.set_defaults(func=cmd_demo)
 
 
 def cmd_demo(args) -> int:
     from pbi.demo import run_demo
 
-    summary = run_demo(args.out, seed=args.seed, scenario=args.scenario)
-    print(json.dumps(summary, indent=2))
-    print(f"outputs in {args.out}/")
+    status = run_demo(args.out, seed=args.seed, scenario=args.scenario,
+                      max_steps=args.max_steps)
+    outcome = "the goal holds" if status == 0 else "the goal does not hold (see summary.json)"
+    print(f"demo finished: {outcome}; outputs in {args.out}/")
     return 0

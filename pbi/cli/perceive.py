@@ -4,13 +4,11 @@ state it implies (and, optionally, the overlay picture)."""
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
-import tempfile
-from pathlib import Path
 
 from pbi.errors import InputError
+from pbi.files import write_json_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,16 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def write_json(obj, path: str | os.PathLike) -> None:
     """Write one JSON object (and a newline) atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f)
-        f.write("\n")
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files
-    os.replace(tmp, path)
+    write_json_atomic(path, obj, indent=None)
 
 
 def cmd_perceive(args) -> int:

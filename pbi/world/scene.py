@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +19,7 @@ import numpy as np
 import yaml
 
 from pbi.errors import InputError
+from pbi.files import write_text_atomic
 from pbi.world.objects import COLOURS, SIZES, ObjectSpec
 
 #: the paper's test scene, shipped with pbi
@@ -290,11 +290,7 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> None:
     path = Path(path)
     header = "# pbi scene file; see docs/scenarios.md\n"
     text = header + yaml.safe_dump(scene.to_dict(), sort_keys=False, default_flow_style=None)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    write_text_atomic(path, text)
 
 
 def random_scene(n_objects: int, seed: int, max_height: int = 3) -> Scene:
