@@ -1,4 +1,5 @@
-"""Writing files atomically: a temporary file beside the target, then a rename.
+"""Reading JSON files with clear errors, and writing files atomically: a temporary file beside
+the target, then a rename.
 
 An interrupted run never leaves a half-written file behind: readers see the old file or the new
 one. The new file gets the permissions an ordinary ``open(path, "w")`` would give it (the
@@ -36,6 +37,21 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def read_json(path: str | os.PathLike):
+    """The JSON document in ``path``; errors name the file (and the line of a syntax error)."""
+    from pbi.errors import InputError
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise InputError(str(p), f"cannot read: {exc.strerror}") from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}:{exc.lineno}", f"not valid JSON: {exc.msg}") from exc
 
 
 def write_json_atomic(path: str | os.PathLike, obj, indent: int | None = 2) -> None:

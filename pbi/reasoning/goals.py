@@ -49,13 +49,13 @@ Rewards (used per time step by every planner; the same function on exact states 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pbi.errors import InputError
+from pbi.files import read_json
 from pbi.symbols.literal import Atom, Comparison, Literal, parse_literal
 from pbi.symbols.state import State
 
@@ -116,14 +116,7 @@ def goal_from_json(obj: object, where: str = "") -> Goal:
 
 
 def load_goal(path: str | Path) -> Goal:
-    p = Path(path)
-    try:
-        obj = json.loads(p.read_text())
-    except OSError as exc:
-        raise InputError(str(p), f"cannot read: {exc.strerror}") from exc
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p}:{exc.lineno}", f"not valid JSON: {exc.msg}") from exc
-    return goal_from_json(obj, str(p))
+    return goal_from_json(read_json(path), str(path))
 
 
 def _colours(state: State) -> dict[str, int]:
@@ -146,21 +139,29 @@ def clearance_holds(state: State) -> bool:
     groups: dict[int, list[str]] = {}
     for x, c in colour.items():
         groups.setdefault(c, []).append(x)
-    for c, members in groups.items():
+    return piles_sorted(groups.items(), colour, below, above, tables)
+
+
+def piles_sorted(groups, colour_of: dict, below: dict, above: dict, tables: set) -> bool:
+    """Every colour group stands in one pile: each member rests on exactly one thing, either a
+    member of its own colour or (exactly one member per group) a table, and carries at most one
+    object, of its own colour. ``groups``: (colour, members) pairs; ``below``/``above``: what
+    each object stands on / carries."""
+    for c, members in groups:
         bottoms = 0
         for x in members:
             under = below.get(x, [])
             if len(under) != 1:
                 return False
             y = under[0]
-            if colour.get(y) == c:
+            if colour_of.get(y) == c:
                 pass
             elif y in tables:
                 bottoms += 1
             else:
                 return False
             on_top = above.get(x, [])
-            if len(on_top) > 1 or any(colour.get(z) != c for z in on_top):
+            if len(on_top) > 1 or any(colour_of.get(z) != c for z in on_top):
                 return False
         if bottoms != 1:
             return False
@@ -210,26 +211,7 @@ class GroundGoal:
             if bits >> a & 1:
                 below.setdefault(x, []).append(y)
                 above.setdefault(y, []).append(x)
-        tables = set(self.tables)
-        for c, g in enumerate(self.groups):
-            bottoms = 0
-            for x in g:
-                under = below.get(x, [])
-                if len(under) != 1:
-                    return False
-                y = under[0]
-                if colour_of.get(y) == c:
-                    pass
-                elif y in tables:
-                    bottoms += 1
-                else:
-                    return False
-                on_top = above.get(x, [])
-                if len(on_top) > 1 or any(colour_of.get(z) != c for z in on_top):
-                    return False
-            if bottoms != 1:
-                return False
-        return True
+        return piles_sorted(enumerate(self.groups), colour_of, below, above, set(self.tables))
 
     def reward_bits(self, model, bits: int) -> float:
         if self.kind == "literals" and self.impossible:

@@ -26,9 +26,9 @@ import json
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 from pbi.errors import InputError
+from pbi.files import read_json
 from pbi.symbols.literal import Atom, Comparison, Literal, is_variable, parse_atom, parse_literal
 from pbi.symbols.state import (
     DERIVED_FUNCTIONS,
@@ -234,16 +234,7 @@ def _probability(v: object, where: str) -> float:
 
 def load_rules(path: str | os.PathLike) -> RuleSet:
     """Read a "pbi-rules/1" file; errors name the file and field (``rules[2].outcomes[0].p``)."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise InputError(str(p), f"cannot read: {exc.strerror}") from exc
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p}:{exc.lineno}", f"not valid JSON: {exc.msg}") from exc
-    return RuleSet.from_json(obj, str(p))
+    return RuleSet.from_json(read_json(path), str(path))
 
 
 def dumps_rules(rules: RuleSet) -> str:

@@ -19,10 +19,9 @@ import os
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 
 from pbi.errors import InputError
-from pbi.files import write_text_atomic
+from pbi.files import read_json, write_text_atomic
 from pbi.symbols.literal import (
     TERM_RE,
     Atom,
@@ -247,16 +246,7 @@ def _check_ground(atom: Atom, objects: set[str], where: str) -> None:
 
 def load_state(path: str | os.PathLike) -> State:
     """Read a state JSON file; errors name the file and field."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise InputError(str(p), f"cannot read: {exc.strerror}") from exc
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p}:{exc.lineno}", f"not valid JSON: {exc.msg}") from exc
-    return State.from_json(obj, str(p))
+    return State.from_json(read_json(path), str(path))
 
 
 def write_atomically(path: str | os.PathLike, text: str) -> None:
