@@ -27,8 +27,14 @@ import numpy as np
 from pbi.perception.features import FeatureDetector, Keypoints, SiftParameters
 from pbi.perception.models import ModelDatabase, texture_digest
 from pbi.world.camera import camera_calibration
-from pbi.world.model import StereoRig
-from pbi.world.objects import ObjectSpec, cylinder_mesh, object_texture, texture_png
+from pbi.world.model import (
+    StereoRig,
+    add_object_assets,
+    add_sun,
+    add_table_material,
+    add_visual_settings,
+)
+from pbi.world.objects import ObjectSpec
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 log = logging.getLogger(__name__)
@@ -61,30 +67,13 @@ def enrollment_mjcf(spec: ObjectSpec, rig: StereoRig) -> tuple[str, dict[str, by
     """MJCF of one object on the table with the scene's lights and a movable camera."""
     root = ET.Element("mujoco", model=f"enroll_{spec.id}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    vis = ET.SubElement(root, "visual")
-    ET.SubElement(vis, "global", offwidth=str(max(rig.width, 640)),
-                  offheight=str(max(rig.height, 480)))
-    ET.SubElement(vis, "quality", shadowsize="1024", offsamples="0")
-    ET.SubElement(vis, "headlight", ambient="0.35 0.35 0.35", diffuse="0.4 0.4 0.4",
-                  specular="0.05 0.05 0.05")
-    ET.SubElement(vis, "map", znear="0.02", zfar="20")
+    add_visual_settings(root, rig)
     asset = ET.SubElement(root, "asset")
-    ET.SubElement(asset, "texture", name="table_tex", type="2d", builtin="flat",
-                  rgb1="0.78 0.72 0.62", rgb2="0.74 0.68 0.58", mark="random", random="0.02",
-                  markrgb="0.70 0.64 0.55", width="512", height="512")
-    ET.SubElement(asset, "material", name="table_mat", texture="table_tex", texrepeat="2 2",
-                  specular="0.1")
-    assets = {"tex_obj.png": texture_png(object_texture(spec))}
-    ET.SubElement(asset, "texture", name="tex_obj", type="2d", file="tex_obj.png")
-    ET.SubElement(asset, "material", name="mat_obj", texture="tex_obj", specular="0.15",
-                  shininess="0.2")
-    v, f, uv = cylinder_mesh(spec.radius_m, spec.height_m)
-    ET.SubElement(asset, "mesh", name="mesh_obj", vertex=_fmt(v.ravel()),
-                  face=" ".join(str(int(i)) for i in f.ravel()), texcoord=_fmt(uv.ravel()))
+    add_table_material(asset)
+    assets: dict[str, bytes] = {}
+    add_object_assets(asset, assets, spec, "obj")
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", name="sun", pos="0.6 -0.3 2.5", dir="-0.1 0.1 -1",
-                  directional="true", castshadow="true", diffuse="0.6 0.6 0.6",
-                  specular="0.1 0.1 0.1")
+    add_sun(world)
     ET.SubElement(world, "geom", name="table", type="box", size="3 3 0.02",
                   pos="0 0 -0.02", material="table_mat")
     b = ET.SubElement(world, "body", name="obj", mocap="true", pos=_fmt([0, 0, spec.height_m / 2]))

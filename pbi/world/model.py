@@ -63,6 +63,45 @@ def _fmt(v) -> str:
     return " ".join(f"{x:.9g}" for x in np.atleast_1d(v))
 
 
+def add_visual_settings(root: ET.Element, rig: StereoRig) -> None:
+    """Offscreen buffer, shadows, headlight and clipping shared by every rendered model."""
+    vis = ET.SubElement(root, "visual")
+    ET.SubElement(vis, "global", offwidth=str(max(rig.width, 640)),
+                  offheight=str(max(rig.height, 480)))
+    ET.SubElement(vis, "quality", shadowsize="1024", offsamples="0")
+    ET.SubElement(vis, "headlight", ambient="0.35 0.35 0.35", diffuse="0.4 0.4 0.4",
+                  specular="0.05 0.05 0.05")
+    ET.SubElement(vis, "map", znear="0.02", zfar="20")
+
+
+def add_table_material(asset: ET.Element) -> None:
+    ET.SubElement(asset, "texture", name="table_tex", type="2d", builtin="flat",
+                  rgb1="0.78 0.72 0.62", rgb2="0.74 0.68 0.58", mark="random", random="0.02",
+                  markrgb="0.70 0.64 0.55", width="512", height="512")
+    ET.SubElement(asset, "material", name="table_mat", texture="table_tex", texrepeat="2 2",
+                  specular="0.1")
+
+
+def add_object_assets(asset: ET.Element, assets: dict[str, bytes], spec: ObjectSpec,
+                      name: str) -> None:
+    """The printed texture, its material ``mat_<name>`` and the UV-mapped mesh
+    ``mesh_<name>`` of an object (what the camera sees of it)."""
+    fname = f"tex_{name}.png"
+    assets[fname] = texture_png(object_texture(spec))
+    ET.SubElement(asset, "texture", name=f"tex_{name}", type="2d", file=fname)
+    ET.SubElement(asset, "material", name=f"mat_{name}", texture=f"tex_{name}",
+                  specular="0.15", shininess="0.2")
+    v, f, uv = cylinder_mesh(spec.radius_m, spec.height_m)
+    ET.SubElement(asset, "mesh", name=f"mesh_{name}", vertex=_fmt(v.ravel()),
+                  face=" ".join(str(int(i)) for i in f.ravel()), texcoord=_fmt(uv.ravel()))
+
+
+def add_sun(world: ET.Element) -> None:
+    ET.SubElement(world, "light", name="sun", pos="0.6 -0.3 2.5", dir="-0.1 0.1 -1",
+                  directional="true", castshadow="true", diffuse="0.6 0.6 0.6",
+                  specular="0.1 0.1 0.1")
+
+
 def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
                options: rm.RobotModelOptions | None = None,
                overview_camera: bool = True,
@@ -75,13 +114,7 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
     opt = ET.SubElement(root, "option", timestep=f"{TIMESTEP_S}", integrator="implicitfast",
                         cone="elliptic", impratio="10")
     ET.SubElement(opt, "flag", multiccd="enable")
-    vis = ET.SubElement(root, "visual")
-    ET.SubElement(vis, "global", offwidth=str(max(rig.width, 640)),
-                  offheight=str(max(rig.height, 480)))
-    ET.SubElement(vis, "quality", shadowsize="1024", offsamples="0")
-    ET.SubElement(vis, "headlight", ambient="0.35 0.35 0.35", diffuse="0.4 0.4 0.4",
-                  specular="0.05 0.05 0.05")
-    ET.SubElement(vis, "map", znear="0.02", zfar="20")
+    add_visual_settings(root, rig)
     default = ET.SubElement(root, "default")
     rm.robot_defaults(default)
     obj_def = ET.SubElement(default, "default", **{"class": "object"})
@@ -93,26 +126,13 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
     ET.SubElement(asset, "texture", name="floor_tex", type="2d", builtin="checker",
                   rgb1="0.32 0.33 0.36", rgb2="0.28 0.29 0.32", width="256", height="256")
     ET.SubElement(asset, "material", name="floor_mat", texture="floor_tex", texrepeat="6 6")
-    ET.SubElement(asset, "texture", name="table_tex", type="2d", builtin="flat",
-                  rgb1="0.78 0.72 0.62", rgb2="0.74 0.68 0.58", mark="random", random="0.02",
-                  markrgb="0.70 0.64 0.55", width="512", height="512")
-    ET.SubElement(asset, "material", name="table_mat", texture="table_tex", texrepeat="2 2",
-                  specular="0.1")
+    add_table_material(asset)
     objects: tuple[ObjectSpec, ...] = scene.objects if scene else ()
     for o in objects:
-        fname = f"tex_{o.id}.png"
-        assets[fname] = texture_png(object_texture(o))
-        ET.SubElement(asset, "texture", name=f"tex_{o.id}", type="2d", file=fname)
-        ET.SubElement(asset, "material", name=f"mat_{o.id}", texture=f"tex_{o.id}",
-                      specular="0.15", shininess="0.2")
-        v, f, uv = cylinder_mesh(o.radius_m, o.height_m)
-        ET.SubElement(asset, "mesh", name=f"mesh_{o.id}", vertex=_fmt(v.ravel()),
-                      face=" ".join(str(int(i)) for i in f.ravel()), texcoord=_fmt(uv.ravel()))
+        add_object_assets(asset, assets, o, o.id)
 
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", name="sun", pos="0.6 -0.3 2.5", dir="-0.1 0.1 -1",
-                  directional="true", castshadow="true", diffuse="0.6 0.6 0.6",
-                  specular="0.1 0.1 0.1")
+    add_sun(world)
     ET.SubElement(world, "geom", name="floor", type="plane", size="3 3 0.1",
                   pos=f"0 0 {-TABLE_HEIGHT_M}", material="floor_mat", contype="1",
                   conaffinity="1", group="0")
