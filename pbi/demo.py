@@ -10,7 +10,9 @@ the step budget is spent. It writes under the output folder:
 - ``left.png``, ``right.png``, ``overview.png``, ``scene.png`` (the left eye and the overview
   side by side) of the scene before the run;
 - the agent's ``steps.jsonl`` (state, decision, motor result and timings of every step),
-  ``video.mp4`` and ``summary.json`` (see docs/agent.md).
+  ``video.mp4`` and ``summary.json`` (see docs/agent.md);
+- ``final.png`` (the video's last frame) and ``before_after.png`` (the overview before the run
+  beside it).
 """
 
 from __future__ import annotations
@@ -61,4 +63,28 @@ def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None,
     args = build_parser().parse_args([
         "agent", "--scenario", scenario, "--goal", str(goal), "--rules", str(LEARNED_RULES),
         "--out", str(out), "--seed", str(seed), "--max-steps", str(max_steps)])
-    return int(args.func(args) or 0)
+    status = int(args.func(args) or 0)
+    write_before_after(out)
+    return status
+
+
+def write_before_after(out: Path) -> None:
+    """``final.png``: the video's last frame; ``before_after.png``: the overview before the run
+    beside it."""
+    import imageio.v3 as iio
+
+    video = out / "video.mp4"
+    if not video.exists():
+        return
+    import imageio.v2 as imageio
+
+    final = None
+    with imageio.get_reader(video) as reader:
+        for frame in reader:
+            final = frame
+    if final is None:
+        return
+    iio.imwrite(out / "final.png", final)
+    before = iio.imread(out / "overview.png")
+    if before.shape == final.shape:
+        iio.imwrite(out / "before_after.png", np.hstack([before, final]))

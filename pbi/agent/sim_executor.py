@@ -119,6 +119,7 @@ class SimExecutor:
         self.belief = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m)
                                      for o in scene.objects])
         self.memory = PerceptionMemory()
+        self.lost: set[str] = set()  # dropped by a slip and not seen since
         self.perception = None
         if not self.ground_truth:
             from pbi.perception.enrollment import enroll
@@ -164,6 +165,9 @@ class SimExecutor:
             log.warning("%s: the robot refused a command: %s", action, exc)
             motor = {"action": str(action), "success": False, "reason": "collision",
                      "compute_s": 0.0, "execution_s": 0.0, "error": str(exc)}
+        if not motor["success"] and motor["reason"] == "slip":
+            # the object left the hand somewhere unknown: no belief of its pose survives
+            self.lost.add(held if held is not None else action.args[0])
         self._move_to(self.view_q)
         t0 = time.perf_counter()
         state = self._observe()
@@ -231,11 +235,18 @@ class SimExecutor:
                 self.memory.forget(held)
             estimates = self.memory.update(fuse(percepts), robot.time_s())
             estimates = [e for e in estimates if e.id != held]
-            objs = beliefs(self.scene.objects, estimates, self.belief)
+            self.lost -= {e.id for e in estimates}  # seen again
+            objs = [o for o in beliefs(self.scene.objects, estimates, self.belief)
+                    if o.id not in self.lost]
         for o in objs:
             if o.id != held:
                 self.belief.set_object_pose(o.id, np.asarray(o.position, float),
                                             _quat_z_to(o.axis))
         tactile = robot.read_tactile()
         obj = relational_state(objs, tactile.scalars, fingertip_positions(self.belief))
+        for o in self.scene.objects:  # lost and not seen again: off the table, as far as known
+            if o.id in self.lost and o.id not in obj["objects"]:
+                obj["objects"].append(o.id)
+                obj["facts"] = sorted(obj["facts"] + [f"block({o.id})", f"out({o.id})"])
+                obj["values"].update({f"size({o.id})": o.size_id, f"colour({o.id})": o.colour_id})
         return State.from_json(obj, "perceived state")
