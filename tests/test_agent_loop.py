@@ -126,3 +126,26 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
         runs[name] = json.loads((out / "summary.json").read_text())
     assert runs["service"]["actions"] == runs["inproc"]["actions"]
     assert runs["service"]["outcome"] == "goal_reached"
+
+
+def test_an_object_lost_by_a_slip_is_out_and_breaks_clearance():
+    from pbi.agent.sim_executor import with_lost_objects
+    from pbi.reasoning.goals import clearance_holds
+    from pbi.symbols.state import State
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    scene = load_scene(PAPER_SCENE)
+    sorted_piles = {"objects": ["t", "r1", "r2", "g1", "g2"],
+                    "facts": ["table(t)", "block(r1)", "block(r2)", "block(g1)", "block(g2)",
+                              "on(r2,t)", "on(r1,r2)", "on(g1,t)", "on(g2,g1)"],
+                    "values": {"colour(r1)": 1, "colour(r2)": 1, "colour(g1)": 2,
+                               "colour(g2)": 2, "size(r1)": 2, "size(r2)": 2, "size(g1)": 2,
+                               "size(g2)": 2}}
+    assert clearance_holds(State.from_json(sorted_piles))  # r3 simply missing: looks sorted
+    state = State.from_json(with_lost_objects(sorted_piles, scene.objects, {"r3"}))
+    assert "r3" in state.objects
+    assert any(str(a) == "out(r3)" for a in state.facts)
+    assert not clearance_holds(state)
+    # nothing lost: unchanged
+    assert with_lost_objects(sorted_piles, scene.objects, set())["objects"] == \
+        sorted_piles["objects"]

@@ -244,9 +244,19 @@ class SimExecutor:
                                             _quat_z_to(o.axis))
         tactile = robot.read_tactile()
         obj = relational_state(objs, tactile.scalars, fingertip_positions(self.belief))
-        for o in self.scene.objects:  # lost and not seen again: off the table, as far as known
-            if o.id in self.lost and o.id not in obj["objects"]:
-                obj["objects"].append(o.id)
-                obj["facts"] = sorted(obj["facts"] + [f"block({o.id})", f"out({o.id})"])
-                obj["values"].update({f"size({o.id})": o.size_id, f"colour({o.id})": o.colour_id})
-        return State.from_json(obj, "perceived state")
+        return State.from_json(with_lost_objects(obj, self.scene.objects, self.lost),
+                               "perceived state")
+
+
+def with_lost_objects(state: dict, specs, lost: set[str]) -> dict:
+    """The relational state (formats.md JSON) with each lost object that perception did not
+    report added as ``out(x)``: off the table as far as the robot knows, on nothing."""
+    out = {"objects": list(state["objects"]), "facts": list(state["facts"]),
+           "values": dict(state["values"])}
+    for o in specs:
+        if o.id in lost and o.id not in out["objects"]:
+            out["objects"].append(o.id)
+            out["facts"] += [f"block({o.id})", f"out({o.id})"]
+            out["values"].update({f"size({o.id})": o.size_id, f"colour({o.id})": o.colour_id})
+    out["facts"] = sorted(out["facts"])
+    return out
