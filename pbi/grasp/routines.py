@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pbi.belief.internal_model import InternalModel
+from pbi.control.reach import LIMITED_JOINTS, min_jerk
 from pbi.control.runner import Controller, run_controller
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
@@ -116,8 +117,6 @@ def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParamet
     """Move the hand centre by ``delta`` (3,) with Eq. 8 (straight line, minimum jerk), hand
     vertical, COL and LIM on; the hand's joints held at ``hold_hand`` if given. Returns the
     smallest clearance seen."""
-    from pbi.control.reach import min_jerk
-
     model.set_q(robot.read_joints().q)
     start = model.site_pos("hand_centre")
     goal = start + np.asarray(delta, float)
@@ -130,8 +129,7 @@ def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParamet
         JointVector(HAND_JOINT_INDICES, 1e5, hand_target, name="hand"),
         CollisionCost(model.collision_pairs(exclude, held_support=support), COLLISION_MARGIN_M,
                       rho=1e8),
-        JointLimitCost(model.limits, rho=1e6,
-                       indices=tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)),
+        JointLimitCost(model.limits, rho=1e6, indices=LIMITED_JOINTS),
         up1(rho=1e4),
         up2(rho=1e4),
     ]

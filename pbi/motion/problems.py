@@ -31,6 +31,7 @@ import numpy as np
 
 from pbi.belief.internal_model import InternalModel
 from pbi.control.eq8 import ControlParameters, PhaseSpace, eq8_step
+from pbi.control.reach import LIMITED_JOINTS
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
     HAND_JOINT_INDICES,
@@ -51,8 +52,6 @@ from pbi.world import robot_model as rm
 HORIZON = 400
 #: the table's constant in relational states and actions (puton(t))
 TABLE = "t"
-#: joints LIM keeps inside their ranges (all but the knuckle)
-LIMITED_JOINTS = tuple(k for k in range(rm.DOF) if k != rm.ARM_DOF)
 PLACE_GAP_M = 0.005
 #: the grip point (EFF's target and the fingertips' height) above the object's centre: the
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
