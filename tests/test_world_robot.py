@@ -121,25 +121,30 @@ def test_commands_clipped_counted_and_bad_ones_refused():
     assert np.allclose(r.read_joints().q[:7], q, atol=2e-3)
 
 
-@pytest.mark.parametrize("segment", rm.SEGMENTS)
-def test_tactile_array_responds_when_its_segment_presses(segment):
-    """A fixed cylinder just in front of one pad; closing that segment's joint presses it."""
-    hand = [0.0, 0.0, -0.5, 0.0, -0.5, 0.0, -0.5] if segment.endswith("prox") else \
-        [0.0, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3]
+def _pressing_probe(segment: str, hand) -> SimRobot:
+    """A robot with a fixed cylinder (axis across the finger) just in front of ``segment``'s pad."""
     config = SimConfig(initial_q=tuple(rm.HOME_Q[:7]) + tuple(hand), settle_s=0.0)
     probe = SimRobot(None, config)
     pad = probe.data.site(f"{segment}_pad")
     R = pad.xmat.reshape(3, 3)
     normal, across = R[:, 0], R[:, 1]
     centre = pad.xpos + normal * (0.012 + 0.004)
-    z = across  # cylinder axis across the finger
+    z = across
     x = np.cross(z, [0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0, 0])
     x /= np.linalg.norm(x)
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.stack([x, np.cross(z, x), z], axis=1).ravel())
     probe.close()
-    r = SimRobot(None, config, fixtures=(Fixture("probe", 0.012, 0.03, tuple(centre),
-                                                 tuple(quat)),))
+    return SimRobot(None, config, fixtures=(Fixture("probe", 0.012, 0.03, tuple(centre),
+                                                    tuple(quat)),))
+
+
+@pytest.mark.parametrize("segment", rm.SEGMENTS)
+def test_tactile_array_responds_when_its_segment_presses(segment):
+    """A fixed cylinder just in front of one pad; closing that segment's joint presses it."""
+    hand = [0.0, 0.0, -0.5, 0.0, -0.5, 0.0, -0.5] if segment.endswith("prox") else \
+        [0.0, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3]
+    r = _pressing_probe(segment, hand)
     r.step()
     assert np.all(r.read_tactile().scalars == 0)
     v = np.zeros(7)
@@ -155,6 +160,26 @@ def test_tactile_array_responds_when_its_segment_presses(segment):
     assert np.all(t.scalars[others] == 0), t.scalars
     r.close()
 
+
+
+@pytest.mark.parametrize("segment", [rm.SEGMENTS[k] for k in rm.FINGERTIPS])
+def test_tactile_reading_holds_while_a_fingertip_keeps_pressing(segment):
+    """Once a fingertip presses the probe and keeps pressing, no reading falls back to zero:
+    a cell reports the mean over its sampling period, not one physics step's contact."""
+    r = _pressing_probe(segment, [0.0, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3])
+    v = np.zeros(7)
+    v[rm.HAND_JOINTS.index(segment)] = 0.2
+    k = rm.SEGMENTS.index(segment)
+    y = []
+    for _ in range(80):
+        r.send_hand_velocities(v)
+        r.step()
+        y.append(r.read_tactile().scalars[k])
+    r.close()
+    y = np.array(y)
+    first = int(np.argmax(y > 0))
+    assert y[first] > 0, "never touched the probe"
+    assert np.all(y[first:] > 0), np.round(y[first:], 3)
 
 def _trajectory(seed: int, config: SimConfig) -> np.ndarray:
     scene = Scene("det", (ObjectSpec("a", "big", "red", 1, 0.034, 0.1),),

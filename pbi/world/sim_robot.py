@@ -13,8 +13,12 @@ Hardware behaviour that the simulation reproduces (see :mod:`pbi.robot.interface
   against an object builds its force gradually, as the SDH's fingers do). Like a
   current-limited motor, the reference never runs more than ``hand_max_lag_rad`` ahead of a
   blocked finger, and the torque is limited.
-- **Sensors.** Joint and tactile readings with optional Gaussian noise and a latency of whole
-  control periods; stereo frames at ``camera_rate_hz`` (a new frame at most that often).
+- **Sensors.** A tactile cell integrates over its sampling period: it reports the mean of the
+  normal force over the physics steps of the last control period (a contact between two stiff
+  bodies makes and breaks from one 2 ms physics step to the next; a real array's charge
+  integration smooths that out). Joint and tactile readings with optional Gaussian noise and a
+  latency of whole control periods; stereo frames at ``camera_rate_hz`` (a new frame at most
+  that often).
 
 Anything named ``debug_ground_truth_*`` reads the simulator's hidden state: for tests and
 debugging only, never for the layers above the robot interface.
@@ -113,6 +117,7 @@ class SimRobot:
         self._hand_pos_ref = q0[7:].copy()
         self._apply_ctrl()
         self._substeps = int(round(CONTROL_PERIOD_S / self.model.opt.timestep))
+        self._touch_mean = self.data.sensordata[self.world.tactile_adr].copy()
         self._history: collections.deque = collections.deque(
             maxlen=self.config.latency_periods + 1)
         self._renderer: StereoRenderer | None = None
@@ -161,6 +166,7 @@ class SimRobot:
         amax = self.config.hand_acceleration_rad_s2 * dt
         lo, hi = self.limits[7:, 0], self.limits[7:, 1]
         lag = self.config.hand_max_lag_rad
+        touch = np.zeros(np.shape(self.world.tactile_adr))
         for _ in range(self._substeps):
             self._arm_filtered = self._arm_ref + (self._arm_filtered - self._arm_ref) * decay
             self._hand_v += np.clip(self._hand_vref - self._hand_v, -amax, amax)
@@ -170,10 +176,12 @@ class SimRobot:
                                          np.minimum(hi, q_hand + lag))
             self._apply_ctrl()
             mujoco.mj_step(m, d)
+            touch += d.sensordata[self.world.tactile_adr]
+        self._touch_mean = touch / self._substeps
 
     def _record_sensors(self) -> None:
         d = self.data
-        cells = d.sensordata[self.world.tactile_adr] / self._cell_area / 1e6
+        cells = self._touch_mean / self._cell_area / 1e6
         self._history.append((float(d.time), self.world.robot_q(d), self.world.robot_qdot(d),
                               cells))
 
