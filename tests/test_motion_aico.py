@@ -16,7 +16,14 @@ from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
 from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
-from pbi.motion.problems import initial_trajectory, place_problem, reach_problem
+from pbi.motion.problems import (
+    DESCENT_TOLERANCE_M,
+    PLACE_DESCENT_AT,
+    PLACE_DESCENT_M,
+    initial_trajectory,
+    place_problem,
+    reach_problem,
+)
 from pbi.world import robot_model as rm
 from pbi.world.scene import load_scene
 
@@ -157,6 +164,14 @@ def test_place_keeps_the_held_object_upright(reach_plan):
     assert place.report.max_tilt_rad < 0.05
     assert place.report.final_error_m < 0.01
     assert place.report.min_clearance_m >= 0.02
+    # the descent: from PLACE_DESCENT_AT on, the object is lowered from right above its place
+    assert place.report.descent_offset_m <= DESCENT_TOLERANCE_M
+    k = int(PLACE_DESCENT_AT * place.problem.T)
+    model.set_q(place.result.b[k, :n])
+    above, _ = model.object_pose("r2")
+    target = np.array(place.problem.info["target"])
+    assert np.hypot(*(above - target)[:2]) < 0.01
+    assert abs(above[2] - target[2] - PLACE_DESCENT_M) < 0.01
 
 
 def test_unknown_object_is_an_input_error(scene):

@@ -1,9 +1,16 @@
 """Scene files: validation with errors that name the field, round trips, random scenes."""
 
+import numpy as np
 import pytest
 
 from pbi.errors import InputError
-from pbi.world.scene import load_scene, random_scene, save_scene, scene_from_dict
+from pbi.world.scene import (
+    PILE_REACH_M,
+    load_scene,
+    random_scene,
+    save_scene,
+    scene_from_dict,
+)
 from tests.conftest import REPO
 
 PAPER = REPO / "scenarios" / "paper_clearance.yaml"
@@ -72,6 +79,14 @@ def test_piles_too_close():
         scene_from_dict(d, "x.yaml")
 
 
+def test_pile_beyond_the_arms_reach():
+    """(0.72, 0.3) lies in the table's pile region but 0.78 m from the robot's base axis."""
+    d = base()
+    d["piles"] = [{"at": [0.72, 0.3], "objects": ["a", "b"]}]
+    with pytest.raises(InputError, match=r"piles\[0\].at.*at most 0.64 m from the robot's base"):
+        scene_from_dict(d, "x.yaml")
+
+
 def test_yaml_syntax_error_names_line(tmp_path):
     f = tmp_path / "s.yaml"
     f.write_text("objects:\n  - {id: a, size: big\npiles: []\n")
@@ -98,6 +113,7 @@ def test_random_scenes_are_valid_and_round_trip(seed, tmp_path):
     s = random_scene(n, seed)
     assert len(s.objects) == n
     assert max(len(p.objects) for p in s.piles) <= 3
+    assert all(np.hypot(*p.xy) <= PILE_REACH_M for p in s.piles)
     f = tmp_path / "r.yaml"
     save_scene(s, f)
     s2 = load_scene(f)

@@ -53,7 +53,7 @@ from pbi.grasp.tactile import (
 )
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_place, plan_reach
-from pbi.motion.problems import PLACE_GAP_M, _support_below
+from pbi.motion.problems import DESCENT_TOLERANCE_M, PLACE_GAP_M, _support_below
 from pbi.robot.interface import CONTROL_PERIOD_S, Robot
 from pbi.world import robot_model as rm
 
@@ -76,6 +76,7 @@ class MotorParameters:
     contact_threshold: float = 0.02  # tactile scalar above which a tip is in contact
     collision_threshold: float = 0.05  # a reading above this before closing is a collision
     horizon: int = 400
+    rho_upright: float = 1e6  # the hand axis kept vertical while lifting, lowering, retracting
     tactile: TactileParameters = field(default_factory=TactileParameters)
 
 
@@ -130,8 +131,8 @@ def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParamet
         CollisionCost(model.collision_pairs(exclude, held_support=support), COLLISION_MARGIN_M,
                       rho=1e8),
         JointLimitCost(model.limits, rho=1e6, indices=LIMITED_JOINTS),
-        up1(rho=1e4),
-        up2(rho=1e4),
+        up1(rho=p.rho_upright),
+        up2(rho=p.rho_upright),
     ]
 
     def move(c: Controller, k: int) -> None:
@@ -171,10 +172,12 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args
 
 
 def _usable(report) -> bool:
-    """A plan can be executed when it reaches its goal within 1 cm and keeps the margin (less
-    5 mm of slack), even if AICO used all its sweeps before its change fell below tolerance."""
+    """A plan can be executed when it reaches its goal within 1 cm, keeps the margin (less
+    5 mm of slack) and (a place) lowers the object vertically, even if AICO used all
+    its sweeps before its change fell below tolerance."""
     return report.converged or (report.final_error_m <= 0.01
-                                and report.min_clearance_m >= COLLISION_MARGIN_M - 0.005)
+                                and report.min_clearance_m >= COLLISION_MARGIN_M - 0.005
+                                and report.descent_offset_m <= DESCENT_TOLERANCE_M)
 
 
 def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
@@ -183,10 +186,10 @@ def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
 
 
 def free_table_spot(model: InternalModel, held_id: str,
-                    prefer=(0.6, 0.0)) -> tuple[float, float] | None:
+                    prefer=(0.55, 0.0)) -> tuple[float, float] | None:
     """A free place on the table for ``held_id``: in the scene region where piles may stand,
     with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
-    from pbi.world.scene import MIN_PILE_GAP_M, PILE_REGION
+    from pbi.world.scene import MIN_PILE_GAP_M, PILE_REGION, in_pile_region
 
     shapes = {o.id: o for o in model.objects}
     r = shapes[held_id].radius_m
@@ -196,7 +199,8 @@ def free_table_spot(model: InternalModel, held_id: str,
     best, best_d = None, np.inf
     for x in np.arange(x0, x1 + 1e-9, 0.02):
         for y in np.arange(y0, y1 + 1e-9, 0.02):
-            if all(np.hypot(x - c[0], y - c[1]) >= r + ro + MIN_PILE_GAP_M for c, ro in others):
+            if in_pile_region((x, y)) and all(
+                    np.hypot(x - c[0], y - c[1]) >= r + ro + MIN_PILE_GAP_M for c, ro in others):
                 d = np.hypot(x - prefer[0], y - prefer[1])
                 if d < best_d - 1e-12:
                     best, best_d = (float(x), float(y)), d

@@ -15,11 +15,13 @@ Reach and pre-grasp of object o (radius r, centre c):
 
 Place of the held object h onto pile top object p (heights h_h, h_p):
 - COL over all pairs with h's pairs against the world (table, other objects), all along, but
-  h against p only during the first 70 % (at the end h stands on p), and the pairs inside the
+  h against p only during the first 80 % (at the end h stands on p), and the pairs inside the
   margin at the start (h on its support, the fingers near it) only after the first 25 %;
 - LIM all along; the hand's joints kept at their posture at the start (the grasp);
 - at the end: h's centre at p's top + h_h/2 + 5 mm above p's axis, h upright (its axis
   vertical: UP1 = UP2 = 0 on the object's frame), zero joint velocity;
+- at 80 % of the horizon: h's centre 4 cm right above its final place (the descent: the object
+  is lowered vertically onto p, never swept in sideways);
 - h upright with a lower precision all along.
 """
 
@@ -53,6 +55,12 @@ HORIZON = 400
 #: the table's constant in relational states and actions (puton(t))
 TABLE = "t"
 PLACE_GAP_M = 0.005
+#: a place lowers the object vertically by this much over the last part of its horizon,
+#: from this fraction on (until then the object keeps the margin from its support)
+PLACE_DESCENT_M = 0.04
+PLACE_DESCENT_AT = 0.8
+#: how far (horizontally) from right above its place the object may be during the descent
+DESCENT_TOLERANCE_M = 0.02
 #: the grip point (EFF's target and the fingertips' height) above the object's centre: the
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
 GRIP_ABOVE_CENTRE_M = 0.03
@@ -62,6 +70,9 @@ PRESHAPE = np.array([np.pi / 3, -1.2, 1.2, -1.0, 1.0, -1.2, 1.2])
 #: the cylinder (with the parallel grip, 0, two fingers press the cylinder off its axis and
 #: wedge it against the knuckle's stop)
 GRIP_KNUCKLE_RAD = np.pi / 3
+#: precision of the pre-grasp's vertical hand axis (UP1 = UP2 = 0): a hand tilted by 0.1 rad
+#: pushes the object over as the fingers close, and tilts it in the grasp
+UPRIGHT_RHO = 3e5
 #: the pre-grasp's fingertips stand this much beyond the margin from the object's surface
 PREGRASP_SLACK_M = 0.003
 
@@ -90,8 +101,8 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
-    prob.schedule(up1(), rho=final_only(1e5, T))
-    prob.schedule(up2(), rho=final_only(1e5, T))
+    prob.schedule(up1(), rho=final_only(UPRIGHT_RHO, T))
+    prob.schedule(up2(), rho=final_only(UPRIGHT_RHO, T))
     prob.schedule(JointVector([rm.ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
                   rho=final_only(1e4, T))
     radius = next(o.radius_m for o in model.objects if o.id == object_id)
@@ -163,7 +174,7 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     masks = np.ones((T + 1, len(pairs)), bool)
     for j, pair in enumerate(pairs):
         if set(pair) == {gh, gp}:
-            masks[int(0.7 * T):, j] = False
+            masks[int(PLACE_DESCENT_AT * T):, j] = False
         elif frozenset(pair) in start:
             masks[: int(0.25 * T), j] = False
     col = prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
@@ -172,6 +183,13 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
     goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e8, T)).task
+    # the descent: at PLACE_DESCENT_AT of the horizon the object hangs right above its place,
+    # so the last part of the motion lowers it vertically instead of sweeping it in sideways
+    above = np.zeros(T + 1)
+    above[int(PLACE_DESCENT_AT * T)] = 1e8
+    descent = HeldObjectPosition(held_id, target=target + [0.0, 0.0, PLACE_DESCENT_M])
+    descent.name = f"above({held_id})"
+    prob.schedule(descent, rho=above)
     prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, lift_at=0.25,
                      support="table" if onto_id == TABLE else onto_id,
                      start_support=_support_below(model, held_id))
@@ -292,7 +310,9 @@ class PlanReport:
     pairs with its support at the start (while lifting off) and at the end (where it is set
     down), and during the first quarter the pairs already inside the margin at the start;
     ``max_tilt_rad``: the held object's largest tilt (place only, else 0);
-    ``converged`` and ``reason``: AICO's convergence and the checks below.
+    ``descent_offset_m``: a place's largest horizontal offset of the object from right above its
+    place during the descent (else 0);
+    ``converged`` and ``reason``: AICO's convergence and the checks of :func:`assess`.
     """
 
     converged: bool
@@ -300,12 +320,15 @@ class PlanReport:
     final_error_m: float
     min_clearance_m: float
     max_tilt_rad: float
+    descent_offset_m: float = 0.0
 
 
 def assess(problem: Problem, result, tolerance_m: float = 0.01,
            margin_slack_m: float = 0.005) -> PlanReport:
-    """Check a solved plan: converged, goal reached within ``tolerance_m``, and no pair closer
-    than the margin minus ``margin_slack_m``; otherwise ``converged`` is false with a reason."""
+    """Check a solved plan: converged, goal reached within ``tolerance_m``, no pair closer
+    than the margin minus ``margin_slack_m``, and for a place, the object within
+    :data:`DESCENT_TOLERANCE_M` of right above its place all through the descent; otherwise
+    ``converged`` is false with a reason."""
     model = problem.model
     T = problem.T
     b = result.b
@@ -319,7 +342,7 @@ def assess(problem: Problem, result, tolerance_m: float = 0.01,
         start = problem.info["start_support"]
         gs = model.geom_id("table") if start == "table" else model.object_geom(start)
         ge = support_geom(model, problem.info["support"])
-        lift, land = int(0.25 * T), int(0.7 * T)
+        lift, land = int(0.25 * T), int(PLACE_DESCENT_AT * T)
         steady = [p for p in pairs if set(p) != {gh, gs} and set(p) != {gh, ge}]
         def pairs_at(t: int) -> list:
             if gs == ge:  # lifted off and set down on the same support (the table)
@@ -338,8 +361,12 @@ def assess(problem: Problem, result, tolerance_m: float = 0.01,
     lift = int(0.25 * T)
     clearance = np.inf
     tilt = 0.0
+    sideways = 0.0  # a place's largest horizontal offset from its place during the descent
+    descent = int(PLACE_DESCENT_AT * T) if "support" in problem.info else T + 1
     for t in range(T + 1):
         model.set_q(b[t, :rm.DOF])
+        if t >= descent:
+            sideways = max(sideways, float(np.hypot(*(goal.evaluate(model)[0] - goal.target)[:2])))
         now = pairs_at(t)
         if t <= lift and start_contacts:
             now = [p for p in now if frozenset(p) not in start_contacts]
@@ -354,5 +381,8 @@ def assess(problem: Problem, result, tolerance_m: float = 0.01,
         reasons.append(f"target not reached: final error {err:.3f} m")
     if clearance < margin - margin_slack_m:
         reasons.append(f"margin violated: clearance {clearance:.3f} m < {margin:.3f} m")
+    if sideways > DESCENT_TOLERANCE_M:
+        reasons.append(f"not lowered vertically: {sideways:.3f} m sideways during the descent")
     ok = not reasons
-    return PlanReport(ok, "converged" if ok else "; ".join(reasons), err, float(clearance), tilt)
+    return PlanReport(ok, "converged" if ok else "; ".join(reasons), err, float(clearance), tilt,
+                      sideways)

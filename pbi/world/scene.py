@@ -27,13 +27,16 @@ PAPER_SCENE = Path(__file__).resolve().parents[2] / "scenarios" / "paper_clearan
 
 #: where piles may stand (world x, y ranges, m): the part of the table the arm reaches well
 PILE_REGION = ((0.35, 0.75), (-0.38, 0.38))
+#: and no farther than this from the robot's base axis (the world's z axis), m: a vertical top
+#: grasp of a pile's top, or a place on it, needs the wrist 0.37 m above the hand centre, and
+#: beyond about 0.64 m the arm reaches that only fully stretched (or not at all for high piles)
+PILE_REACH_M = 0.64
 #: the table top (x range, y range, m); its surface is z = 0
 TABLE_EXTENT = ((0.15, 1.05), (-0.70, 0.70))
 MIN_PILE_GAP_M = 0.10  # free space between the rims of neighbouring piles
 #: pile positions used when a pile gives no ``at``, in order
 DEFAULT_SLOTS = ((0.55, -0.25), (0.55, 0.0), (0.55, 0.25), (0.40, -0.12), (0.40, 0.12),
-                 (0.70, -0.12), (0.70, 0.12), (0.40, 0.34), (0.70, 0.34), (0.40, -0.34),
-                 (0.70, -0.34))
+                 (0.40, 0.34), (0.40, -0.34))
 
 
 @dataclass(frozen=True)
@@ -225,10 +228,11 @@ def scene_from_dict(data, source: str = "<scene>") -> Scene:
             if not isinstance(at, list) or len(at) != 2:
                 raise InputError(f"{where}.at", f"expected [x, y] in metres, got {at!r}")
             xy = (_number(f"{where}.at[0]", at[0]), _number(f"{where}.at[1]", at[1]))
-            (x0, x1), (y0, y1) = PILE_REGION
-            if not (x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1):
+            if not in_pile_region(xy):
+                (x0, x1), (y0, y1) = PILE_REGION
                 raise InputError(f"{where}.at", f"{list(xy)} is outside the reachable region "
-                                                f"x in [{x0}, {x1}], y in [{y0}, {y1}]")
+                                                f"x in [{x0}, {x1}], y in [{y0}, {y1}], at most "
+                                                f"{PILE_REACH_M} m from the robot's base")
         else:
             if k >= len(DEFAULT_SLOTS):
                 raise InputError(f"{where}.at", "required when there are more than "
@@ -293,10 +297,17 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> None:
     write_text_atomic(path, text)
 
 
+def in_pile_region(xy) -> bool:
+    """Whether a pile may stand at ``xy``: inside :data:`PILE_REGION` and within
+    :data:`PILE_REACH_M` of the robot's base axis."""
+    (x0, x1), (y0, y1) = PILE_REGION
+    return bool(x0 <= xy[0] <= x1 and y0 <= xy[1] <= y1 and math.hypot(*xy) <= PILE_REACH_M)
+
+
 def random_scene(n_objects: int, seed: int, max_height: int = 3) -> Scene:
     """A random valid scene of ``n_objects`` (both sizes and colours, piles up to ``max_height``).
 
-    Pile positions are drawn in :data:`PILE_REGION` by rejection so that neighbouring piles leave
+    Pile positions are drawn in :func:`in_pile_region` by rejection so that neighbouring piles leave
     room for the fingers.
     """
     if not 1 <= n_objects <= 12:
@@ -325,7 +336,8 @@ def random_scene(n_objects: int, seed: int, max_height: int = 3) -> Scene:
             r = max(by_id[i].radius_m for i in ids)
             for _ in range(500):
                 xy = (float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)))
-                if all(math.dist(xy, q) >= r + 0.045 + MIN_PILE_GAP_M for q in xys):
+                if in_pile_region(xy) and all(
+                        math.dist(xy, q) >= r + 0.045 + MIN_PILE_GAP_M for q in xys):
                     xys.append(xy)
                     break
             else:
