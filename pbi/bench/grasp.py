@@ -1,4 +1,12 @@
-"""grab + puton success over randomised trials (jittered poses, both sizes, different piles)."""
+"""grab + puton success over randomised trials (jittered poses, both sizes, different piles).
+
+Trial k (seed s): a random scene of 3-5 objects (``random_scene``), every object's pose off by
+``--jitter-m`` and 0.3 rad of yaw from what the robot believes; grab the top of a random pile,
+then put it on the top of another pile (one that stays within the scene's highest pile,
+``MAX_PILE_HEIGHT_M``, with it) or on the table. ``success``: both routines report success;
+``placed``: judged from the simulator's ground truth, the object stands on its target within
+1 cm and 0.05 rad.
+"""
 
 from __future__ import annotations
 
@@ -20,7 +28,7 @@ def _trial(k: int, seed: int, jitter: float) -> dict:
     from dataclasses import replace
 
     from pbi.control.prior import internal_model_from_scene
-    from pbi.world.scene import PoseNoise, random_scene, scene_from_dict
+    from pbi.world.scene import MAX_PILE_HEIGHT_M, PoseNoise, random_scene, scene_from_dict
     from pbi.world.sim_robot import SimRobot
 
     rng = np.random.default_rng([seed, k])
@@ -29,7 +37,9 @@ def _trial(k: int, seed: int, jitter: float) -> dict:
     scene = scene_from_dict(scene.to_dict(), scene.name)
     tops = [p.objects[-1] for p in scene.piles]
     x = str(rng.choice(tops))
-    targets = [t for t in tops if t != x] + [TABLE]
+    held = scene.object(x).height_m
+    targets = [p.objects[-1] for p in scene.piles if p.objects[-1] != x and held + sum(
+        scene.object(o).height_m for o in p.objects) <= MAX_PILE_HEIGHT_M] + [TABLE]
     y = str(rng.choice(targets))
     robot = SimRobot(scene, seed=seed + k)
     belief = internal_model_from_scene(scene)  # nominal poses: the jitter is unknown

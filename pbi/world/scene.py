@@ -33,6 +33,8 @@ PILE_REGION = ((0.35, 0.75), (-0.38, 0.38))
 PILE_REACH_M = 0.64
 #: the table top (x range, y range, m); its surface is z = 0
 TABLE_EXTENT = ((0.15, 1.05), (-0.70, 0.70))
+#: the highest pile (m) a scene may hold, and a benchmark may build
+MAX_PILE_HEIGHT_M = 0.35
 MIN_PILE_GAP_M = 0.10  # free space between the rims of neighbouring piles
 #: pile positions used when a pile gives no ``at``, in order
 DEFAULT_SLOTS = ((0.55, -0.25), (0.55, 0.0), (0.55, 0.25), (0.40, -0.12), (0.40, 0.12),
@@ -239,8 +241,9 @@ def scene_from_dict(data, source: str = "<scene>") -> Scene:
                                                 f"{len(DEFAULT_SLOTS)} piles")
             xy = DEFAULT_SLOTS[k]
         height = sum(by_id[i].height_m for i in ids)
-        if height > 0.35:
-            raise InputError(f"{where}.objects", f"pile is {height:.2f} m high; at most 0.35 m")
+        if height > MAX_PILE_HEIGHT_M:
+            raise InputError(f"{where}.objects",
+                             f"pile is {height:.2f} m high; at most {MAX_PILE_HEIGHT_M} m")
         piles.append(Pile(tuple(ids), xy))
     missing = [o.id for o in objects if o.id not in placed]
     if missing:
