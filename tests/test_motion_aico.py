@@ -15,7 +15,7 @@ from pbi.control.prior import internal_model_from_scene
 from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
 from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
-from pbi.motion.planner import grasp_posture, plan_place, plan_reach
+from pbi.motion.planner import grasp_posture, plan_place, plan_posture, plan_reach
 from pbi.motion.problems import (
     DESCENT_TOLERANCE_M,
     PLACE_DESCENT_AT,
@@ -212,3 +212,17 @@ def test_place_warm_start_lifts_the_object_before_carrying_it(reach_plan):
     model.set_q(init[-1, :n])
     assert np.linalg.norm(model.object_pose("r2")[0] - target) < 0.01
     np.testing.assert_allclose(init[-1, n:], 0.0, atol=1e-12)
+
+
+def test_posture_move_from_a_pre_grasp_keeps_the_margin(reach_plan, scene):
+    """From the pre-grasp of r2 back to home: the arm's joints end at home at rest, and no
+    pair but those inside the margin at the start (the fingers around r2) comes closer than
+    the margin along the way."""
+    reach, _ = reach_plan
+    model = internal_model_from_scene(scene)
+    q0 = reach.result.b[-1, :n]
+    plan = plan_posture(model, q0, rm.HOME_Q, T=150)
+    assert plan.report.converged, plan.report.reason
+    assert plan.report.min_clearance_m >= 0.025
+    np.testing.assert_allclose(plan.result.b[-1, :rm.ARM_DOF], rm.HOME_Q[:rm.ARM_DOF], atol=0.01)
+    np.testing.assert_allclose(plan.result.b[-1, n:], 0.0, atol=0.02)

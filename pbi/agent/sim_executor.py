@@ -21,7 +21,11 @@ the state is observed again (experience collection takes such actions on purpose
 ``ground_truth=True`` abstracts the simulator's true object poses instead of perception
 (``debug_ground_truth_poses``): **for debugging only**; it says so in every report.
 
-Moves between postures are joint-space min-jerk interpolations at 100 Hz,
+Moves between postures (home before a routine, the view posture after it) are planned with
+AICO on the internal model (:func:`pbi.motion.planner.plan_posture`: COL and LIM all along, a
+held object included, the arm's joints at the posture at the end) and followed with feedback;
+a blind joint-space move swung the arm through neighbouring piles. Only when no plan keeps the
+margin does the arm fall back to a joint-space min-jerk interpolation at 100 Hz,
 q(s) = q_0 + (q_1 − q_0)(10 s³ − 15 s⁴ + 6 s⁵), s = t / T, with the hand held still.
 """
 
@@ -190,12 +194,29 @@ class SimExecutor:
         return "sim-ground-truth (debugging only)" if self.ground_truth else "sim"
 
     def _move_to(self, q_target: np.ndarray) -> None:
-        """Min-jerk joint-space move of the arm to ``q_target[:7]``, the hand held still."""
+        """Move the arm to ``q_target[:7]``, the hand held still: an AICO plan on the internal
+        model (COL and LIM, a held object included) followed with feedback; when no plan keeps
+        the margin (the arm starts inside it), a min-jerk joint-space move."""
+        from pbi.motion.execution import execute
+        from pbi.motion.planner import plan_posture
+
+        robot = self.robot
+        q = robot.read_joints().q
+        q1 = np.asarray(q_target, float)[:7]
+        if np.max(np.abs(q1 - q[:7])) < 1e-3:
+            return
+        self.belief.set_q(q)
+        plan = plan_posture(self.belief, q, q1, max(int(round(self.move_s / 0.01)), 1))
+        if plan.report.usable:
+            execute(robot, plan.problem, plan.result, settle_steps=30)
+            return
+        log.warning("no collision-free plan to the posture (%s): moving in joint space",
+                    plan.report.reason)
+        self._move_joint_space(q1)
+
+    def _move_joint_space(self, q1: np.ndarray) -> None:
         robot = self.robot
         q0 = robot.read_joints().q[:7].copy()
-        q1 = np.asarray(q_target, float)[:7]
-        if np.max(np.abs(q1 - q0)) < 1e-3:
-            return
         steps = max(int(round(self.move_s / 0.01)), 1)
         robot.send_hand_velocities(np.zeros(7))
         for k in range(1, steps + 1):

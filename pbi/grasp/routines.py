@@ -53,7 +53,7 @@ from pbi.grasp.tactile import (
 )
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_place, plan_reach
-from pbi.motion.problems import DESCENT_TOLERANCE_M, PLACE_GAP_M, _support_below
+from pbi.motion.problems import PLACE_GAP_M, _support_below
 from pbi.robot.interface import CONTROL_PERIOD_S, Robot
 from pbi.world import robot_model as rm
 
@@ -164,20 +164,11 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4)}
-    if not _usable(plan.report):
+    if not plan.report.usable:
         return None
     ex = execute(robot, plan.problem, plan.result)
     details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
     return ex
-
-
-def _usable(report) -> bool:
-    """A plan can be executed when it reaches its goal within 1 cm, keeps the margin (less
-    5 mm of slack) and (a place) lowers the object vertically, even if AICO used all
-    its sweeps before its change fell below tolerance."""
-    return report.converged or (report.final_error_m <= 0.01
-                                and report.min_clearance_m >= COLLISION_MARGIN_M - 0.005
-                                and report.descent_offset_m <= DESCENT_TOLERANCE_M)
 
 
 def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:

@@ -20,6 +20,7 @@ from pbi.motion.problems import (
     assess,
     initial_trajectory,
     place_problem,
+    posture_problem,
     reach_problem,
 )
 from pbi.world import robot_model as rm
@@ -64,3 +65,9 @@ def plan_place(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
         model.set_q(q0)
         model.grasp_object(held_id)
     return _solve(place_problem(model, q0, held_id, onto_id, T, table_xy=table_xy), params)
+
+
+def plan_posture(model: InternalModel, q0: np.ndarray, q_target: np.ndarray, T: int = 200,
+                 params: AicoParameters | None = None) -> Plan:
+    """A collision-free move of the arm from q0 to the arm posture ``q_target[:7]``."""
+    return _solve(posture_problem(model, q0, q_target, T), params)

@@ -115,6 +115,29 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     return prob
 
 
+def posture_problem(model: InternalModel, q0: np.ndarray, q_target: np.ndarray,
+                    T: int = 200, params: ControlParameters | None = None,
+                    margin_m: float = COLLISION_MARGIN_M) -> Problem:
+    """Move the arm from rest at q0 (14,) to the arm posture ``q_target[:7]`` at rest, the hand
+    held as it is: COL (all pairs, a held object included) and LIM all along, the arm's joints
+    at the target at T (the agent's moves between the home and the view posture)."""
+    phase = PhaseSpace(params)
+    q0 = np.asarray(q0, float)
+    x0 = np.r_[q0, np.zeros(rm.DOF)]
+    target = np.asarray(q_target, float)[:rm.ARM_DOF]
+    prob = Problem(model, x0, T, [], phase, name="posture", info={"target": target.tolist()})
+    model.set_q(q0)
+    prob.schedule(CollisionCost(model.collision_pairs(), margin_m), rho=1e6, live=True)
+    prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
+    arm = tuple(range(rm.ARM_DOF))
+    goal = prob.schedule(JointVector(arm, target=target, name="posture"),
+                         rho=final_only(1e5, T)).task
+    prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
+                              name="hand"), rho=1e4)
+    prob.schedule(JointVector(), nu=final_only(1e5, T))
+    prob.info["goal_task"] = goal
+    return prob
+
 def _support_below(model: InternalModel, held_id: str) -> str:
     """What the held object stands on at the start: the object right below it, or the table."""
     shapes = {o.id: o for o in model.objects}
@@ -322,6 +345,15 @@ class PlanReport:
     max_tilt_rad: float
     descent_offset_m: float = 0.0
 
+    @property
+    def usable(self) -> bool:
+        """Whether the plan can be executed: converged, or it reaches its goal within 1 cm,
+        keeps the margin (less 5 mm of slack) and (a place) lowers the object vertically even
+        though AICO used all its sweeps before its change fell below tolerance."""
+        return self.converged or (self.final_error_m <= 0.01
+                                  and self.min_clearance_m >= COLLISION_MARGIN_M - 0.005
+                                  and self.descent_offset_m <= DESCENT_TOLERANCE_M)
+
 
 def assess(problem: Problem, result, tolerance_m: float = 0.01,
            margin_slack_m: float = 0.005) -> PlanReport:
@@ -348,8 +380,8 @@ def assess(problem: Problem, result, tolerance_m: float = 0.01,
             if gs == ge:  # lifted off and set down on the same support (the table)
                 return steady + ([(gh, gs)] if lift < t < land else [])
             return steady + ([(gh, gs)] if t > lift else []) + ([(gh, ge)] if t < land else [])
-    else:
-        g = model.object_geom(problem.info["object"])
+    else:  # a reach excludes its target object; a posture move counts every pair
+        g = model.object_geom(problem.info["object"]) if "object" in problem.info else None
         steady = [p for p in pairs if g not in p]
         pairs_at = lambda t: steady  # noqa: E731
     margin = min(st.task.margin_m for st in problem.tasks if isinstance(st.task, CollisionCost))
