@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbi.belief.internal_model import InternalModel
-from pbi.control.eq8 import ControlParameters, PhaseSpace, eq8_step
+from pbi.control.eq8 import ControlParameters, PhaseSpace
 from pbi.control.reach import LIMITED_JOINTS
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
@@ -183,32 +183,68 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     return prob
 
 
-def _ik(problem: Problem, x: np.ndarray, tasks, steps: int) -> np.ndarray:
-    for _ in range(steps):
-        x = eq8_step(problem.phase, tasks, problem.model, x, linearise_at="prediction")
-    return x
-
-
 #: the warm start's inverse kinematics weighs LIM this much more than the plan does: a waypoint
 #: pressed against a joint limit (the place's wrist, carrying the object) costs the first sweeps
 #: most of their work to repair (paper-scene place: 18 sweeps with the plan's LIM, 5 with 100x)
 WARM_START_LIMIT_GAIN = 100.0
+#: the inverse kinematics' pull toward the posture it starts from (per rad^2): it picks the
+#: nearest solution in the null space and keeps a step within its linearisation
+IK_REGULARISER = 1e3
+#: the largest change of a joint angle in one inverse-kinematics step, rad
+IK_MAX_STEP_RAD = 0.3
 
 
-def _final_tasks(problem: Problem):
+def _ik(model: InternalModel, q: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
+    """Damped Gauss-Newton inverse kinematics from q (14,) on ``tasks`` [(task, rho, scheduled)].
+
+    Minimises sum_i rho_i |y*_i - phi_i(q)|^2 + mu |q - q_start|^2 (mu =
+    :data:`IK_REGULARISER`): each step solves the linearisation at the current q,
+    (sum_i rho_i J_i^T J_i + mu I) dq = sum_i rho_i J_i^T e_i - mu (q - q_start), scaled down
+    to at most :data:`IK_MAX_STEP_RAD` per joint; it stops after ``steps`` or when no joint
+    moves by more than 1e-5 rad. ``scheduled``: the task's :class:`ScheduledTask` (or None),
+    which sets the task's state of slice ``t`` (a collision task's pair mask).
+    """
+    n = rm.DOF
+    q_start = np.array(q, float)
+    q = q_start.copy()
+    mu = IK_REGULARISER
+    for _ in range(steps):
+        model.set_q(q)
+        H = mu * np.eye(n)
+        g = -mu * (q - q_start)
+        for task, rho, scheduled in tasks:
+            if scheduled is not None:
+                scheduled.prepare(t)
+            phi, J = task.evaluate(model)
+            JtW = rho * J.T
+            H += JtW @ J
+            g += JtW @ (task.target - phi)
+        dq = np.linalg.solve(H, g)
+        largest = float(np.abs(dq).max())
+        if largest > IK_MAX_STEP_RAD:
+            dq *= IK_MAX_STEP_RAD / largest
+        q += dq
+        if largest < 1e-5:
+            break
+    return q
+
+
+def _final_tasks(problem: Problem) -> list:
+    """The tasks conditioned at T with their precisions there [(task, rho, scheduled task)],
+    LIM weighted :data:`WARM_START_LIMIT_GAIN` times more."""
     T = problem.T
     final = []
     for st in problem.tasks:
-        if st.active(T):
+        if st.rho[T] > 0.0:
             gain = WARM_START_LIMIT_GAIN if isinstance(st.task, JointLimitCost) else 1.0
-            st.task.rho, st.task.nu = gain * st.rho[T], 0.0
-            final.append(st.task)
-    return final + [JointVector(nu=1e2)]
+            final.append((st.task, gain * st.rho[T], st))
+    return final
 
 
-def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 200) -> np.ndarray:
-    """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
-    slice's tasks, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times more).
+def initial_trajectory(problem: Problem, steps: int = 20, final_steps: int = 40) -> np.ndarray:
+    """A warm start (T+1, 2n) through inverse-kinematics waypoints (:func:`_ik` on the tasks
+    conditioned at the final slice, COL and LIM included, LIM weighted
+    :data:`WARM_START_LIMIT_GAIN` times more).
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
@@ -219,14 +255,14 @@ def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 20
     height) at that fraction of the horizon, then carries it to above the target: a place
     lifts the object off its support before moving it. The waypoints are joined
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
-    Each waypoint iterates Eq. 8 ``steps`` times, the final one ``final_steps`` times: the
-    closer the final posture is to the plan's, the fewer sweeps (the paper-scene reach: 6
-    sweeps with 120 steps, 3 with 200).
+    Each waypoint's inverse kinematics starts at the previous waypoint and runs at most
+    ``steps`` Gauss-Newton steps, the final one ``final_steps``.
     """
     T = problem.T
+    model = problem.model
     final = _final_tasks(problem)
-    x = problem.x0.copy()
-    waypoints = [(0, problem.x0[:rm.DOF])]
+    q = problem.x0[:rm.DOF].copy()
+    waypoints = [(0, q.copy())]
     rise = problem.info.get("approach_m", 0.0)
     goal_task = problem.info.get("goal_task")
 
@@ -234,23 +270,24 @@ def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 20
         target = goal_task.target.copy()
         lift_at = problem.info.get("lift_at")
         if lift_at is not None:
-            problem.model.set_q(problem.x0[:rm.DOF])
-            start = goal_task.evaluate(problem.model)[0].copy()
+            model.set_q(q)
+            start = goal_task.evaluate(model)[0].copy()
             top = max(start[2], target[2]) + rise
             goal_task.target = np.array([start[0], start[1], top])
-            x = _ik(problem, x, final, steps)
+            q = _ik(model, q, final, steps, T)
             goal_task.target = target
-            waypoints.append((int(lift_at * T), x[:rm.DOF].copy()))
+            waypoints.append((int(lift_at * T), q.copy()))
         goal_task.target = target + np.array([0.0, 0.0, rise])
         stage = list(final)
         preshape = problem.info.get("preshape")
         if preshape is not None:  # open the hand on the way, so that it descends open
-            stage.append(JointVector(HAND_JOINT_INDICES, 1e4, preshape, name="preshape"))
-        x = _ik(problem, x, stage, steps)
+            opened = JointVector(HAND_JOINT_INDICES, target=preshape, name="preshape")
+            stage.append((opened, 1e4, None))
+        q = _ik(model, q, stage, steps, T)
         goal_task.target = target
-        waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
-    x = _ik(problem, x, final, final_steps)
-    waypoints.append((T, x[:rm.DOF].copy()))
+        waypoints.append((int(problem.info.get("approach_at", 0.6) * T), q.copy()))
+    q = _ik(model, q, final, final_steps, T)
+    waypoints.append((T, q.copy()))
     return _through(waypoints, T, problem.phase.params.tau_s)
 
 
@@ -258,9 +295,15 @@ def _through(waypoints, T: int, tau: float) -> np.ndarray:
     """(T+1, 2n): a C1 joint path through ``waypoints`` [(slice, q)], at rest at both ends.
 
     Cubic Hermite segments; an interior waypoint's velocity is the slope between its two
-    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth).
+    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth). The
+    path arrives at the last waypoint at T - 1 and stays there. The velocities are the joint
+    angles' backward differences, qdot_t = (q_t - q_{t-1}) / tau, as in the model's dynamics
+    (x_t = A x_{t-1} + B u gives q_t = q_{t-1} + tau qdot_t): the path's own derivative differs
+    from them by O(tau^2 qddot) in q_t - A x_{t-1}, which W^-1 (position variance ~1e-7)
+    prices at thousands (the paper-scene reach's warm start: control cost 362 against 14).
     """
     ts = [t for t, _ in waypoints]
+    ts[-1] = T - 1
     qs = [np.asarray(q, float) for _, q in waypoints]
     vs = [np.zeros(rm.DOF)]
     for i in range(1, len(qs) - 1):
@@ -273,12 +316,10 @@ def _through(waypoints, T: int, tau: float) -> np.ndarray:
         s = np.linspace(0.0, 1.0, t1 - t0 + 1)[:, None]
         h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
         h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        d00, d10 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1
-        d01, d11 = -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
         out[t0:t1 + 1, :rm.DOF] = h00 * qs[i] + h10 * dt * vs[i] + h01 * qs[i + 1] \
             + h11 * dt * vs[i + 1]
-        out[t0:t1 + 1, rm.DOF:] = (d00 * qs[i] + d01 * qs[i + 1]) / dt + d10 * vs[i] \
-            + d11 * vs[i + 1]
+    out[T, :rm.DOF] = qs[-1]
+    out[1:, rm.DOF:] = (out[1:, :rm.DOF] - out[:-1, :rm.DOF]) / tau
     return out
 
 
