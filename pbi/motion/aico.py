@@ -197,18 +197,27 @@ class AicoResult:
 
 
 class _Linearisation:
-    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at, and
-    the same stacked over the tasks: the conditioned rows ``Jq`` with their errors ``eq`` =
-    y* - phi and precisions ``wq``, and the velocity-conditioned rows ``Jv`` with targets ``yv``
-    and precisions ``wv`` (one matrix product per slice instead of one per task)."""
+    """The tasks active at a slice linearised at q0 (the xhat they were computed at).
 
-    __slots__ = ("q", "items", "R", "r", "Jq", "eq", "wq", "Jv", "yv", "wv")
+    ``items``: (k, phi, J) per task. The conditioned rows of all tasks stacked, J_q with
+    errors e = y* - phi(q0) and precisions w (each task's rho repeated over its rows), give
+    the quadratic model of the state part of the task cost at q = q0 + dq,
+
+        sum_i rho_i |e_i - J_i dq|^2 = c_q - 2 g_q . dq + dq^T H_q dq,
+        H_q = J_q^T W J_q,  g_q = J_q^T W e,  c_q = e^T W e,
+
+    and the velocity-conditioned rows J_v with targets y_v and precisions w_v that of the
+    velocity part, c_v - 2 g_v . qdot + qdot^T H_v qdot (H_v = J_v^T W_v J_v, g_v = J_v^T W_v
+    y_v, c_v = y_v^T W_v y_v). The task message is R = blockdiag(H_q, H_v),
+    r = (g_q + H_q q0, g_v). One matrix product per block instead of one per task.
+    """
+
+    __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
 
     def __init__(self, q: np.ndarray, items: list, tasks: list, t: int):
+        n = q.shape[0]
         self.q = q
         self.items = items
-        self.R: np.ndarray | None = None  # the task message of all tasks, once computed
-        self.r: np.ndarray | None = None
         Jq, eq, wq, Jv, yv, wv = [], [], [], [], [], []
         for k, phi, J in items:
             st = tasks[k]
@@ -221,19 +230,56 @@ class _Linearisation:
                 Jv.append(J)
                 yv.append(st.task.velocity_target)
                 wv.append(nu)
-        self.Jq, self.eq, self.wq = _stack(Jq, eq, wq, q.shape[0])
-        self.Jv, self.yv, self.wv = _stack(Jv, yv, wv, q.shape[0])
+        #: [R r] (2n, 2n+1), as the message updates take it
+        self.Ra = Ra = np.zeros((2 * n, 2 * n + 1))
+        R, r = Ra[:, :-1], Ra[:, -1]
+        Hq, Hv = R[:n, :n], R[n:, n:]
+        if Jq:
+            J, e, w = _stack(Jq, eq, wq)
+            JtW = J.T * w
+            np.matmul(JtW, J, out=Hq)
+            self.gq = JtW @ e
+            self.cq = float(w @ (e * e))
+            r[:n] = self.gq + Hq @ q
+        else:
+            self.gq, self.cq = np.zeros(n), 0.0
+            r[:n] = 0.0
+        if Jv:
+            J, y, w = _stack(Jv, yv, wv)
+            JtW = J.T * w
+            np.matmul(JtW, J, out=Hv)
+            self.gv = JtW @ y
+            self.cv = float(w @ (y * y))
+            r[n:] = self.gv
+        else:
+            self.gv, self.cv = np.zeros(n), 0.0
+            r[n:] = 0.0
+        self.R, self.r = R, r
+        self.Hq, self.Hv = Hq, Hv
+
+    def cost(self, x: np.ndarray) -> float:
+        """The linearised task cost at x = (q, qdot) (2n,)."""
+        n = self.q.shape[0]
+        dq, qd = x[:n] - self.q, x[n:]
+        return float(self.cq - 2.0 * self.gq @ dq + dq @ self.Hq @ dq
+                     + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
 
 
-def _stack(Js: list, ys: list, ws: list, n: int):
+def _stack(Js: list, ys: list, ws: list):
     """The rows of several tasks as one (J, y, w), w repeating each task's precision."""
-    if not Js:
-        return np.zeros((0, n)), np.zeros(0), np.zeros(0)
     if len(Js) == 1:
         J = Js[0]
         return J, ys[0], np.full(J.shape[0], ws[0])
     return (np.concatenate(Js), np.concatenate(ys),
             np.repeat(ws, [J.shape[0] for J in Js]))
+
+
+def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
+    """out = [(P + P^T)/2  p] for M = [P p] (2n, 2n+1): rounding leaves P slightly asymmetric."""
+    P = M[:, :-1]
+    np.add(P, P.T, out=out[:, :-1])
+    out[:, :-1] *= 0.5
+    out[:, -1] = M[:, -1]
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -270,14 +316,17 @@ class Aico:
         self.A_T = np.ascontiguousarray(self.A.T)
         #: right-hand sides of the message updates, [P p] (2n, 2n+1)
         self._rhs = np.zeros((self.n2, self.n2 + 1))
+        self._sq = np.zeros((self.n2, self.n2))
         self._eye = np.eye(self.n2)
         self._lam_eye = (0.0, 0.0 * self._eye)
-        self.Sinv = np.zeros((T + 1, self.n2, self.n2))
-        self.Sinv_s = np.zeros((T + 1, self.n2))
-        self.Vinv = np.zeros((T + 1, self.n2, self.n2))
-        self.Vinv_v = np.zeros((T + 1, self.n2))
-        self.R = np.zeros((T + 1, self.n2, self.n2))
-        self.r = np.zeros((T + 1, self.n2))
+        # messages and task messages in information form, each stored as one augmented array
+        # [P p] (T+1, 2n, 2n+1) so that an update adds and multiplies precision and
+        # precision-times-mean together; Sinv, Sinv_s, ... are views of them
+        aug = (T + 1, self.n2, self.n2 + 1)
+        self.Sa, self.Va, self.Ra = np.zeros(aug), np.zeros(aug), np.zeros(aug)
+        self.Sinv, self.Sinv_s = self.Sa[:, :, :-1], self.Sa[:, :, -1]
+        self.Vinv, self.Vinv_v = self.Va[:, :, :-1], self.Va[:, :, -1]
+        self.R, self.r = self.Ra[:, :, :-1], self.Ra[:, :, -1]
         if init is None:
             self.b = np.repeat(problem.x0[None, :], T + 1, axis=0)
         else:
@@ -325,19 +374,12 @@ class Aico:
         """
         n = self.n
         lin = self.linearise(t)
+        if which == "all":
+            return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
         q0 = lin.q
         qd = self.xhat[t, n:]
         R = np.zeros((self.n2, self.n2))
         r = np.zeros(self.n2)
-        if which == "all":
-            JtW = lin.Jq.T * lin.wq
-            R[:n, :n] = JtW @ lin.Jq
-            r[:n] = JtW @ (lin.eq + lin.Jq @ q0)
-            JtW = lin.Jv.T * lin.wv
-            R[n:, n:] = JtW @ lin.Jv
-            r[n:] = JtW @ lin.yv
-            ev = lin.yv - lin.Jv @ qd
-            return R, r, float(lin.wq @ (lin.eq * lin.eq) + lin.wv @ (ev * ev))
         tasks = self.prob.tasks
         Rq, Rv = R[:n, :n], R[n:, n:]
         cost = 0.0
@@ -363,50 +405,42 @@ class Aico:
 
     def _set_message(self, t: int) -> None:
         lin = self.linearise(t)
-        if lin.R is None:  # the message depends on the linearisation only: computed once
-            lin.R, lin.r, _ = self.task_message(t)
         lam = self.damping
         if lam > 0.0:
             if self._lam_eye[0] != lam:
-                self._lam_eye = (lam, lam * self._eye)
-            np.add(lin.R, self._lam_eye[1], out=self.R[t])
-            np.add(lin.r, lam * self.xref[t], out=self.r[t])
+                lam_aug = np.zeros((self.n2, self.n2 + 1))
+                lam_aug[:, :-1] = lam * self._eye
+                self._lam_eye = (lam, lam_aug)
+            Ra = self.Ra[t]
+            np.add(lin.Ra, self._lam_eye[1], out=Ra)
+            Ra[:, -1] += lam * self.xref[t]
         else:
-            self.R[t] = lin.R
-            self.r[t] = lin.r
+            self.Ra[t] = lin.Ra
 
     # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
-        P = self.Sinv[t - 1] + self.R[t - 1]
-        p = self.Sinv_s[t - 1] + self.r[t - 1]
-        Pp = self.A_inv_T @ P @ self.A_inv
-        pp = self.A_inv_T @ p
+        P = self.Sa[t - 1] + self.Ra[t - 1]  # [P p]
+        Pp = self.A_inv_T @ P  # [A^-T P  p'], then P' = A^-T P A^-1
         rhs = self._rhs
-        rhs[:, :-1] = Pp
-        rhs[:, -1] = pp
-        # Pp K^-1 [Pp pp] = Y^T [Y y] with [Y y] = L^-1 [Pp pp], K = L L^T
-        Y = _chol_half_solve(self.W_inv + Pp, rhs)
-        Yq = Y[:, :-1]
-        M = Pp - Yq.T @ Yq
-        self.Sinv[t] = 0.5 * (M + M.T)
-        self.Sinv_s[t] = pp - Yq.T @ Y[:, -1]
+        np.matmul(Pp[:, :-1], self.A_inv, out=self._sq)
+        rhs[:, :-1] = self._sq
+        rhs[:, -1] = Pp[:, -1]
+        # P' K^-1 [P' p'] = Y^T [Y y] with [Y y] = L^-1 [P' p'], K = L L^T
+        Y = _chol_half_solve(self.W_inv + self._sq, rhs)
+        _symmetric_into(self.Sa[t], rhs - Y[:, :-1].T @ Y)
 
     def _backward(self, t: int) -> None:
-        P = self.Vinv[t + 1] + self.R[t + 1]
-        p = self.Vinv_v[t + 1] + self.r[t + 1]
-        rhs = self._rhs
-        rhs[:, :-1] = P
-        rhs[:, -1] = p
-        Y = _chol_half_solve(self.W_inv + P, rhs)
-        Yq = Y[:, :-1]
-        M = self.A_T @ (P - Yq.T @ Yq) @ self.A
-        self.Vinv[t] = 0.5 * (M + M.T)
-        self.Vinv_v[t] = self.A_T @ (p - Yq.T @ Y[:, -1])
+        P = self.Va[t + 1] + self.Ra[t + 1]  # [P p]
+        Y = _chol_half_solve(self.W_inv + P[:, :-1], P)
+        M = self.A_T @ (P - Y[:, :-1].T @ Y)  # A^T [P - P K^-1 P  p - P K^-1 p]
+        np.matmul(M[:, :-1], self.A, out=self._sq)
+        M[:, :-1] = self._sq
+        _symmetric_into(self.Va[t], M)
 
     def _belief(self, t: int) -> np.ndarray:
-        M = self.Sinv[t] + self.Vinv[t] + self.R[t]
-        h = self.Sinv_s[t] + self.Vinv_v[t] + self.r[t]
-        return _chol_solve(M, h)
+        M = self.Sa[t] + self.Va[t]
+        M += self.Ra[t]
+        return _chol_solve(M[:, :-1], M[:, -1])
 
     def _update_slice(self, t: int) -> None:
         p = self.p
@@ -442,15 +476,33 @@ class Aico:
         phi at xhat_t is the linearisation's first-order prediction phi(q0) + J (q - q0) while
         xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
         """
-        lin = self.linearise(t)
-        e = lin.eq - lin.Jq @ (self.xhat[t, :self.n] - lin.q)
-        ev = lin.yv - lin.Jv @ self.xhat[t, self.n:]
-        return float(lin.wq @ (e * e) + lin.wv @ (ev * ev))
+        return self.linearise(t).cost(self.xhat[t])
 
     def costs(self, x: np.ndarray) -> tuple[float, float]:
         """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
-        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted."""
-        task = sum(self.task_cost(t) for t in range(1, self.prob.T + 1))
+        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted.
+
+        The slices that moved more than ``relinearise_rad`` since their linearisation are
+        linearised again; then every slice's :meth:`_Linearisation.cost` is evaluated at once,
+        stacked over the slices.
+        """
+        T, n = self.prob.T, self.n
+        tol = self.p.relinearise_rad
+        lins = self.lin
+        for t in range(1, T + 1):
+            lin = lins[t]
+            if lin is None or np.abs(lin.q - self.xhat[t, :n]).max() > tol:
+                self.linearise(t)
+        lins = lins[1:]
+        dq = x[1:, :n] - np.array([lin.q for lin in lins])
+        qd = x[1:, n:]
+        Hq = np.array([lin.Hq for lin in lins])
+        Hv = np.array([lin.Hv for lin in lins])
+        gq = np.array([lin.gq for lin in lins])
+        gv = np.array([lin.gv for lin in lins])
+        const = sum(lin.cq + lin.cv for lin in lins)
+        task = float(const - 2.0 * (np.einsum("ti,ti->", gq, dq) + np.einsum("ti,ti->", gv, qd))
+                     + np.einsum("ti,tij,tj->", dq, Hq, dq) + np.einsum("ti,tij,tj->", qd, Hv, qd))
         d = x[1:] - x[:-1] @ self.A.T
         control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
         return task, control

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbi.belief.internal_model import InternalModel
-from pbi.control.eq8 import ControlParameters, PhaseSpace
+from pbi.control.eq8 import ControlParameters, PhaseSpace, eq8_step
 from pbi.control.reach import LIMITED_JOINTS
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
@@ -173,6 +173,7 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
                               name="hand"), rho=1e4)
     goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e8, T)).task
     prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, lift_at=0.25,
+                     warm_start_ik="gauss-newton",
                      support="table" if onto_id == TABLE else onto_id,
                      start_support=_support_below(model, held_id))
     upright = np.full(T + 1, 1e5)
@@ -194,8 +195,9 @@ IK_REGULARISER = 1e3
 IK_MAX_STEP_RAD = 0.3
 
 
-def _ik(model: InternalModel, q: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
-    """Damped Gauss-Newton inverse kinematics from q (14,) on ``tasks`` [(task, rho, scheduled)].
+def _ik_gauss_newton(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
+    """Damped Gauss-Newton inverse kinematics from x = (q, qdot) on ``tasks``
+    [(task, rho, scheduled)]; returns (q, 0).
 
     Minimises sum_i rho_i |y*_i - phi_i(q)|^2 + mu |q - q_start|^2 (mu =
     :data:`IK_REGULARISER`): each step solves the linearisation at the current q,
@@ -205,7 +207,8 @@ def _ik(model: InternalModel, q: np.ndarray, tasks, steps: int, t: int) -> np.nd
     which sets the task's state of slice ``t`` (a collision task's pair mask).
     """
     n = rm.DOF
-    q_start = np.array(q, float)
+    model = problem.model
+    q_start = np.array(x[:n], float)
     q = q_start.copy()
     mu = IK_REGULARISER
     for _ in range(steps):
@@ -226,7 +229,28 @@ def _ik(model: InternalModel, q: np.ndarray, tasks, steps: int, t: int) -> np.nd
         q += dq
         if largest < 1e-5:
             break
-    return q
+    return np.r_[q, np.zeros(n)]
+
+
+def _ik_eq8(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
+    """Inverse kinematics as Eq. 8 iterated ``steps`` times from x = (q, qdot) on ``tasks``
+    [(task, rho, scheduled)], with all joint velocities damped (nu = 1e2): the controller's
+    motion toward the tasks, which ends where it comes to rest."""
+    active = []
+    for task, rho, scheduled in tasks:
+        if scheduled is not None:
+            scheduled.prepare(t)
+        task.rho, task.nu = rho, 0.0
+        active.append(task)
+    active.append(JointVector(nu=1e2))
+    for _ in range(steps):
+        x = eq8_step(problem.phase, active, problem.model, x, linearise_at="prediction")
+    return x
+
+
+#: the warm start's inverse kinematics by name (``problem.info["warm_start_ik"]``) with its
+#: default numbers of steps for the interior and the final waypoints
+WARM_START_IK = {"eq8": (_ik_eq8, 120, 200), "gauss-newton": (_ik_gauss_newton, 20, 40)}
 
 
 def _final_tasks(problem: Problem) -> list:
@@ -241,10 +265,11 @@ def _final_tasks(problem: Problem) -> list:
     return final
 
 
-def initial_trajectory(problem: Problem, steps: int = 20, final_steps: int = 40) -> np.ndarray:
-    """A warm start (T+1, 2n) through inverse-kinematics waypoints (:func:`_ik` on the tasks
-    conditioned at the final slice, COL and LIM included, LIM weighted
-    :data:`WARM_START_LIMIT_GAIN` times more).
+def initial_trajectory(problem: Problem, steps: int | None = None,
+                       final_steps: int | None = None) -> np.ndarray:
+    """A warm start (T+1, 2n) through inverse-kinematics waypoints on the tasks conditioned at
+    the final slice, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times
+    more.
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
@@ -255,14 +280,21 @@ def initial_trajectory(problem: Problem, steps: int = 20, final_steps: int = 40)
     height) at that fraction of the horizon, then carries it to above the target: a place
     lifts the object off its support before moving it. The waypoints are joined
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
-    Each waypoint's inverse kinematics starts at the previous waypoint and runs at most
-    ``steps`` Gauss-Newton steps, the final one ``final_steps``.
+    Each waypoint's inverse kinematics starts where the previous one ended and runs ``steps``
+    steps, the final one ``final_steps`` (defaults: :data:`WARM_START_IK`): Eq. 8 iterated
+    (:func:`_ik_eq8`, the default) or, if ``info["warm_start_ik"]`` says "gauss-newton",
+    :func:`_ik_gauss_newton` (the place: 3-8 ms instead of 60-120 ms for the same number of
+    sweeps; the reach keeps Eq. 8, whose waypoints lead the short (T = 150) reach to a plan
+    of cost 765 against 930 from Gauss-Newton's).
     """
     T = problem.T
     model = problem.model
     final = _final_tasks(problem)
-    q = problem.x0[:rm.DOF].copy()
-    waypoints = [(0, q.copy())]
+    ik, default_steps, default_final = WARM_START_IK[problem.info.get("warm_start_ik", "eq8")]
+    steps = default_steps if steps is None else steps
+    final_steps = default_final if final_steps is None else final_steps
+    x = problem.x0.copy()
+    waypoints = [(0, x[:rm.DOF].copy())]
     rise = problem.info.get("approach_m", 0.0)
     goal_task = problem.info.get("goal_task")
 
@@ -270,24 +302,24 @@ def initial_trajectory(problem: Problem, steps: int = 20, final_steps: int = 40)
         target = goal_task.target.copy()
         lift_at = problem.info.get("lift_at")
         if lift_at is not None:
-            model.set_q(q)
+            model.set_q(x[:rm.DOF])
             start = goal_task.evaluate(model)[0].copy()
             top = max(start[2], target[2]) + rise
             goal_task.target = np.array([start[0], start[1], top])
-            q = _ik(model, q, final, steps, T)
+            x = ik(problem, x, final, steps, T)
             goal_task.target = target
-            waypoints.append((int(lift_at * T), q.copy()))
+            waypoints.append((int(lift_at * T), x[:rm.DOF].copy()))
         goal_task.target = target + np.array([0.0, 0.0, rise])
         stage = list(final)
         preshape = problem.info.get("preshape")
         if preshape is not None:  # open the hand on the way, so that it descends open
             opened = JointVector(HAND_JOINT_INDICES, target=preshape, name="preshape")
             stage.append((opened, 1e4, None))
-        q = _ik(model, q, stage, steps, T)
+        x = ik(problem, x, stage, steps, T)
         goal_task.target = target
-        waypoints.append((int(problem.info.get("approach_at", 0.6) * T), q.copy()))
-    q = _ik(model, q, final, final_steps, T)
-    waypoints.append((T, q.copy()))
+        waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
+    x = ik(problem, x, final, final_steps, T)
+    waypoints.append((T, x[:rm.DOF].copy()))
     return _through(waypoints, T, problem.phase.params.tau_s)
 
 
