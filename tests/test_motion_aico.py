@@ -197,3 +197,126 @@ def test_place_warm_start_lifts_the_object_before_carrying_it(reach_plan):
     model.set_q(init[-1, :n])
     assert np.linalg.norm(model.object_pose("r2")[0] - target) < 0.01
     np.testing.assert_allclose(init[-1, n:], 0.0, atol=1e-12)
+
+
+def _linear_problem(seed: int, T: int = 12) -> Problem:
+    rng = np.random.default_rng(seed)
+    x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
+    prob = Problem(InternalModel([]), x0, T, [], PhaseSpace())
+    prob.schedule(LinearMap(rng.normal(size=(3, n)), rng.normal(size=3),
+                            target=rng.normal(size=3), velocity_target=rng.normal(size=3)),
+                  rho=rng.uniform(0, 10, T + 1), nu=final_only(1e3, T))
+    prob.schedule(LinearMap(rng.normal(size=(2, n)), np.zeros(2), target=rng.normal(size=2)),
+                  rho=final_only(1e4, T))
+    return prob
+
+
+def _exact_task_cost(prob: Problem, x: np.ndarray) -> float:
+    total = 0.0
+    for st in prob.tasks:
+        C, d = st.task.C, st.task.d
+        for t in range(1, prob.T + 1):
+            e = st.task.target - (C @ x[t, :n] + d)
+            ev = st.task.velocity_target - C @ x[t, n:]
+            total += st.rho[t] * float(e @ e) + st.nu[t] * float(ev @ ev)
+    return total
+
+
+def test_the_stacked_trajectory_cost_is_the_sum_of_the_slices_costs():
+    """costs(): the quadratic model of every slice's linearisation, evaluated stacked over the
+    slices, equals the task cost summed slice by slice (exact for linear maps, also away from
+    the linearisation point), and the control cost is sum_t (x_t - A x_{t-1})^T W^-1 (...)."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(3)
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.2
+    x[0] = prob.x0
+    s = Aico(prob, AicoParameters(relinearise_rad=10.0), init=x)  # one linearisation per slice
+    task, control = s.costs(s.xhat)
+    assert task == pytest.approx(_exact_task_cost(prob, x), rel=1e-10)
+    # move the estimate (within relinearise_rad): the cached linearisations predict the cost
+    s.xhat[1:] += rng.normal(size=(prob.T, 2 * n)) * 0.05
+    task2, _ = s.costs(s.xhat)
+    assert task2 == pytest.approx(_exact_task_cost(prob, s.xhat), rel=1e-10)
+    assert task2 == pytest.approx(sum(s.task_cost(t) for t in range(1, prob.T + 1)), rel=1e-12)
+    W_inv = np.linalg.inv(prob.phase.S)
+    d = x[1:] - x[:-1] @ prob.phase.A.T
+    assert control == pytest.approx(sum(float(v @ W_inv @ v) for v in d), rel=1e-8)
+
+
+def test_the_message_updates_equal_their_moment_forms():
+    """The forward and backward updates in information form ([P p] arrays) against the
+    moment forms s_t = A Shat (S^-1 s + r), S_t = W + A Shat A^T, Shat = (S^-1 + R)^-1 and
+    v_t = A^-1 Vhat (V^-1 v + r), V_t = A^-1 (W + Vhat) A^-T, Vhat = (V^-1 + R)^-1."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(5)
+    s = Aico(prob, AicoParameters(damping=0.0, min_damping=0.0))
+    ph = prob.phase
+    rng = np.random.default_rng(6)
+
+    def spd():
+        G = rng.normal(size=(2 * n, 2 * n))
+        return G @ G.T + np.eye(2 * n)
+
+    t = 5
+    for P_prev, R_prev in ((spd(), spd()), (spd(), np.zeros((2 * n, 2 * n)))):
+        m, r = rng.normal(size=2 * n), rng.normal(size=2 * n)
+        s.Sinv[t - 1], s.Sinv_s[t - 1] = P_prev, P_prev @ m
+        s.R[t - 1], s.r[t - 1] = R_prev, r
+        s._forward(t)
+        S_hat = np.linalg.inv(P_prev + R_prev)
+        S_t = ph.S + ph.A @ S_hat @ ph.A.T
+        s_t = ph.A @ S_hat @ (P_prev @ m + r)
+        np.testing.assert_allclose(np.linalg.inv(s.Sinv[t]), S_t, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(s.Sinv[t], s.Sinv_s[t]), s_t, rtol=1e-7,
+                                   atol=1e-9)
+        s.Vinv[t + 1], s.Vinv_v[t + 1] = P_prev, P_prev @ m
+        s.R[t + 1], s.r[t + 1] = R_prev, r
+        s._backward(t)
+        V_hat = np.linalg.inv(P_prev + R_prev)
+        V_t = ph.A_inv @ (ph.S + V_hat) @ ph.A_inv.T
+        v_t = ph.A_inv @ V_hat @ (P_prev @ m + r)
+        np.testing.assert_allclose(np.linalg.inv(s.Vinv[t]), V_t, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(s.Vinv[t], s.Vinv_v[t]), v_t, rtol=1e-7,
+                                   atol=1e-9)
+
+
+def test_gauss_newton_ik_solves_the_regularised_least_squares_problem():
+    """On a linear map the damped Gauss-Newton inverse kinematics is the minimiser of
+    rho |y* - C q - d|^2 + mu |q - q_start|^2 (one step; the next ones do not move)."""
+    from pbi.motion import problems
+
+    rng = np.random.default_rng(7)
+    C, d, y = rng.normal(size=(3, n)) * 0.1, rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.01
+    task = LinearMap(C, d, target=y)
+    prob = Problem(InternalModel([]), np.zeros(2 * n), 10, [], PhaseSpace())
+    q_start = rng.normal(size=n) * 0.1
+    rho, mu = 1e5, problems.IK_REGULARISER
+    x = problems._ik_gauss_newton(prob, np.r_[q_start, np.ones(n)], [(task, rho, None)], 5, 10)
+    exact = np.linalg.solve(rho * C.T @ C + mu * np.eye(n), rho * C.T @ (y - d) + mu * q_start)
+    np.testing.assert_allclose(x[:n], exact, atol=1e-10)
+    np.testing.assert_array_equal(x[n:], 0.0)
+
+
+def test_the_warm_start_path_follows_the_model_dynamics():
+    """_through: the velocities are the joint angles' backward differences, so that
+    x_t - A x_{t-1} = B u for some u (its position part is tau times its velocity part); the
+    path passes its waypoints, is at rest at both ends and holds the last waypoint."""
+    from pbi.motion.problems import _through
+
+    rng = np.random.default_rng(8)
+    T, tau = 60, 0.01
+    wps = [(0, rng.normal(size=n)), (20, rng.normal(size=n)), (45, rng.normal(size=n)),
+           (T, rng.normal(size=n))]
+    x = _through(wps, T, tau)
+    A = PhaseSpace().A
+    res = x[1:] - x[:-1] @ A.T
+    np.testing.assert_allclose(res[:, :n], tau * res[:, n:], atol=1e-12)
+    for t, q in wps[:-1]:
+        np.testing.assert_allclose(x[t, :n], q, atol=1e-12)
+    np.testing.assert_allclose(x[T, :n], wps[-1][1], atol=1e-12)
+    np.testing.assert_allclose(x[T - 1, :n], wps[-1][1], atol=1e-12)
+    np.testing.assert_array_equal(x[T, n:], 0.0)
+    np.testing.assert_array_equal(x[0, n:], 0.0)
