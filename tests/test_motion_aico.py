@@ -73,8 +73,9 @@ def direct_solution(prob: Problem) -> np.ndarray:
     return np.linalg.solve(M.T @ M, M.T @ y).reshape(T + 1, 2 * n)
 
 
+@pytest.mark.parametrize("schedule", ["sequential", "parallel"])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_linear_task_maps_equal_the_direct_solution(seed):
+def test_linear_task_maps_equal_the_direct_solution(seed, schedule):
     rng = np.random.default_rng(seed)
     T = 25
     x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
@@ -86,8 +87,8 @@ def test_linear_task_maps_equal_the_direct_solution(seed):
     prob.schedule(LinearMap(rng.normal(size=(5, n)), np.zeros(5),
                             target=rng.normal(size=5) * 0.1,
                             velocity_target=rng.normal(size=5) * 0.05), rho=sparse, nu=1.0)
-    res = solve(prob, AicoParameters(tolerance=1e-9, max_sweeps=10, damping=0.0,
-                                     min_damping=0.0))
+    res = solve(prob, AicoParameters(schedule=schedule, tolerance=1e-9, max_sweeps=10,
+                                     damping=0.0, min_damping=0.0))
     assert res.converged
     exact = direct_solution(prob)
     assert np.abs(res.b - exact).max() < 1e-6
@@ -130,12 +131,14 @@ def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
     assert thumb @ others < 0
 
 
-def test_damping_never_lets_the_accepted_cost_rise(scene):
+@pytest.mark.parametrize("schedule", ["sequential", "parallel"])
+def test_damping_never_lets_the_accepted_cost_rise(scene, schedule):
     """A cold start (no warm start, undamped at first) on a short reach: sweeps get rejected,
     each rejection raises the damping, and the accepted cost never rises."""
     model = internal_model_from_scene(scene)
     prob = reach_problem(model, rm.HOME_Q, "r2", T=60)
-    res = solve(prob, AicoParameters(damping=0.0, min_damping=1e3, max_sweeps=12))
+    res = solve(prob, AicoParameters(schedule=schedule, damping=0.0, min_damping=1e3,
+                                     max_sweeps=12))
     sweeps = res.sweeps
     accepted = [s.cost for s in sweeps if s.accepted]
     assert all(b <= a for a, b in zip(accepted, accepted[1:], strict=False))
@@ -320,3 +323,9 @@ def test_the_warm_start_path_follows_the_model_dynamics():
     np.testing.assert_allclose(x[T - 1, :n], wps[-1][1], atol=1e-12)
     np.testing.assert_array_equal(x[T, n:], 0.0)
     np.testing.assert_array_equal(x[0, n:], 0.0)
+
+
+def test_an_unknown_schedule_is_an_error():
+    prob = _linear_problem(9)
+    with pytest.raises(ValueError, match="schedule"):
+        solve(prob, AicoParameters(schedule="random"))

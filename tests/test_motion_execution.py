@@ -57,5 +57,6 @@ def test_cli_plan_writes_the_figure(tmp_path, capsys):
     assert out.is_file() and out.stat().st_size > 10_000
     plan = summary["plans"][0]
     assert rc == (0 if plan["converged"] else 1)
-    assert plan["sweeps"] == len(plan["sweep_costs"]) >= 2
+    # a warm start the first sweep barely changes converges in that one sweep
+    assert plan["sweeps"] == len(plan["sweep_costs"]) >= 1
     assert np.isfinite(plan["cost"])

@@ -135,6 +135,11 @@ def final_only(value: float, T: int, last: int = 1) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AicoParameters:
+    """The solver's settings (see the module docstring); ``schedule``: "sequential" or
+    "parallel"; ``alpha``, ``repeat_threshold`` and ``max_repeats`` apply to the sequential
+    schedule only."""
+
+    schedule: str = "sequential"
     alpha: float = 0.7
     repeat_threshold: float = 0.05
     max_repeats: int = 2
@@ -454,6 +459,9 @@ class Aico:
                 break
 
     def sweep(self, first: bool) -> None:
+        if self.p.schedule == "parallel":
+            self._sweep_parallel()
+            return
         T = self.prob.T
         for t in range(1, T + 1):
             self._forward(t)
@@ -468,6 +476,21 @@ class Aico:
         for t in range(T - 1, 0, -1):
             self._backward(t)
             self._update_slice(t)
+
+    def _sweep_parallel(self) -> None:
+        """All task messages at xhat, the forward and the backward messages with them, then all
+        beliefs at once (one batched solve of the (T, 2n, 2n) systems)."""
+        T = self.prob.T
+        for t in range(1, T + 1):
+            self._set_message(t)
+        for t in range(1, T + 1):
+            self._forward(t)
+        for t in range(T - 1, 0, -1):
+            self._backward(t)
+        M = self.Sa[1:] + self.Va[1:]
+        M += self.Ra[1:]
+        self.b[1:] = np.linalg.solve(M[:, :, :-1], M[:, :, -1:])[:, :, 0]
+        self.xhat[1:] = self.b[1:]
 
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
@@ -518,6 +541,8 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     t0 = time.perf_counter()
     s = Aico(problem, params, init)
     p = s.p
+    if p.schedule not in ("sequential", "parallel"):
+        raise ValueError(f"schedule: expected 'sequential' or 'parallel', got {p.schedule!r}")
     sweeps: list[Sweep] = []
     best_cost = np.inf
     saved = None

@@ -4,6 +4,14 @@
 (:func:`pbi.motion.problems.initial_trajectory`), run AICO and assess the result; a place
 plan starts where a reach plan ended, with the object grasped in the internal model (the
 fingers closed by ``close_rad`` on each proximal and distal joint, as the tactile grasp would).
+
+Unless given other parameters, the plans run AICO with :data:`PLAN_PARAMETERS`: the parallel
+schedule (all task messages at the estimate, then the forward and backward messages, then all
+beliefs) started at the damping floor. On the paper scene that is as good a plan as the
+sequential schedule's (reach cost 514.8 against 515.0, place 94.8 against 96.1, the same
+clearances and final errors) in fewer sweeps (reach 1 against 3, place 5 against 5-6) that
+cost less each (every moved slice is linearised once per sweep, the beliefs are one batched
+solve); see docs/motion.md.
 """
 
 from __future__ import annotations
@@ -24,6 +32,9 @@ from pbi.motion.problems import (
 )
 from pbi.world import robot_model as rm
 
+#: the planner's AICO settings (see the module docstring)
+PLAN_PARAMETERS = AicoParameters(schedule="parallel", damping=1e3)
+
 
 @dataclass(frozen=True)
 class Plan:
@@ -39,7 +50,7 @@ class Plan:
 def _solve(prob: Problem, params: AicoParameters | None) -> Plan:
     t0 = time.perf_counter()
     init = initial_trajectory(prob)
-    res = solve(prob, params, init=init)
+    res = solve(prob, params or PLAN_PARAMETERS, init=init)
     elapsed = time.perf_counter() - t0
     return Plan(prob, res, assess(prob, res), elapsed)
 
