@@ -329,3 +329,25 @@ def test_an_unknown_schedule_is_an_error():
     prob = _linear_problem(9)
     with pytest.raises(ValueError, match="schedule"):
         solve(prob, AicoParameters(schedule="random"))
+
+
+def test_the_planned_task_message_leaves_the_live_tasks_out():
+    """task_message(t, "plan"): the message of the non-live tasks only, for linear maps
+    R = blockdiag(rho C^T C, nu C^T C), r = (rho C^T (y* - d), nu C^T ydot*)."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(10)
+    prob.tasks[1].live = True
+    s = Aico(prob)
+    t = prob.T
+    R, r, _ = s.task_message(t, which="plan")
+    st = prob.tasks[0]
+    C, d, task = st.task.C, st.task.d, st.task
+    R_exp = np.zeros((2 * n, 2 * n))
+    R_exp[:n, :n] = st.rho[t] * C.T @ C
+    R_exp[n:, n:] = st.nu[t] * C.T @ C
+    r_exp = np.r_[st.rho[t] * C.T @ (task.target - d), st.nu[t] * C.T @ task.velocity_target]
+    np.testing.assert_allclose(R, R_exp, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r, r_exp, rtol=1e-10, atol=1e-10)
+    R_all, _, _ = s.task_message(t)
+    assert not np.allclose(R_all, R_exp)

@@ -377,36 +377,15 @@ class Aico:
 
         ``which``: "all" tasks, or "plan" (the non-live tasks only, for execution).
         """
-        n = self.n
         lin = self.linearise(t)
         if which == "all":
             return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
-        q0 = lin.q
-        qd = self.xhat[t, n:]
-        R = np.zeros((self.n2, self.n2))
-        r = np.zeros(self.n2)
         tasks = self.prob.tasks
-        Rq, Rv = R[:n, :n], R[n:, n:]
-        cost = 0.0
-        for k, phi, J in lin.items:
-            st = tasks[k]
-            if which == "plan" and st.live:
-                continue
-            task = st.task
-            rho, nu = st.rho[t], st.nu[t]
-            if rho > 0.0:
-                e = task.target - phi
-                cost += rho * float(e @ e)
-                JtW = rho * J.T
-                Rq += JtW @ J
-                r[:n] += JtW @ (e + J @ q0)
-            if nu > 0.0:
-                ev = task.velocity_target - J @ qd
-                cost += nu * float(ev @ ev)
-                JtW = nu * J.T
-                Rv += JtW @ J
-                r[n:] += JtW @ task.velocity_target
-        return R, r, cost
+        planned = [(k, phi, J) for k, phi, J in lin.items if not tasks[k].live]
+        if len(planned) == len(lin.items):
+            return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
+        plan = _Linearisation(lin.q, planned, tasks, t)
+        return plan.R.copy(), plan.r.copy(), plan.cost(self.xhat[t])
 
     def _set_message(self, t: int) -> None:
         lin = self.linearise(t)
