@@ -21,10 +21,12 @@ K = W^-1 + P (W acts in the space of x_{t+1}, where P lives):
 
     V_t^-1 = A^T (P - P K^-1 P) A,      V_t^-1 v_t = A^T (p - P K^-1 p).
 
-The start is
+Precision and precision-times-mean are stored side by side as one (2n, 2n+1) array [P p], so
+that each update adds and transforms both with one operation. The start is
 s_0 = x_0 with S_0^-1 = 1e12 I (a very precise start); slice 0 is never moved.
 
-Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: update its
+Sweeps, ``schedule="sequential"`` (Toussaint's sweeps with local iterations).
+Forward over t = 1..T, then backward over t = T-1..1. At each slice: update its
 message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
 tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
 |b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
@@ -33,6 +35,14 @@ slice within that distance uses the linearisation's first-order prediction of ph
 sweep there are no backward messages yet: with a warm start its forward pass only passes the
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
+
+``schedule="parallel"``: every slice's task message at xhat_t, then the forward messages over
+t = 1..T and the backward messages over t = T-1..1 with these task messages fixed, then all
+beliefs at once (one batched solve of the T systems). With the linearisations fixed this is
+the exact solution of the linearised (and damped) whole-trajectory problem, a Gauss-Newton
+(Levenberg-Marquardt with the damping below) step; ``alpha`` and the repeats do not apply.
+Every slice that moved is linearised once per sweep (at the beliefs, when their cost is
+evaluated), where the sequential schedule linearises it up to twice per visit.
 
 A sweep's result is its beliefs b_{0:T}; the next sweep starts with xhat = b.
 
@@ -43,8 +53,9 @@ the cost
     C = sum_t sum_i [rho_i |y*_i - phi_i(q_t)|^2 + nu_i |ydot*_i - J_i qdot_t|^2]
         + sum_{t>=1} (x_t - A x_{t-1})^T W^-1 (x_t - A x_{t-1})
 
-of the new beliefs (the objective AICO minimises) is compared with the last accepted one (a
-warm start counts as accepted): if it rose, the sweep is rejected
+of the new beliefs (the objective AICO minimises; each slice's task part from its
+linearisation's quadratic model, evaluated stacked over the slices) is compared with the last
+accepted one (a warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
 it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
 rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
