@@ -351,3 +351,29 @@ def test_the_planned_task_message_leaves_the_live_tasks_out():
     np.testing.assert_allclose(r, r_exp, rtol=1e-10, atol=1e-10)
     R_all, _, _ = s.task_message(t)
     assert not np.allclose(R_all, R_exp)
+
+
+def test_the_unrolled_beliefs_equal_those_of_the_forward_and_backward_messages():
+    """For fixed task messages, b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t +
+    r_t) from b_0 = x_0 (the parallel schedule) equals (S_t^-1 + V_t^-1 + R_t)^-1 (S_t^-1 s_t +
+    V_t^-1 v_t + r_t) of the forward and backward messages, at every slice."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(11, T=20)
+    rng = np.random.default_rng(12)
+    x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.1
+    x[0] = prob.x0
+    s = Aico(prob, AicoParameters(damping=1e2), init=x)
+    T = prob.T
+    for t in range(1, T + 1):
+        s._set_message(t)
+    for t in range(1, T + 1):
+        s._forward(t)
+    for t in range(T - 1, 0, -1):
+        s._backward(t)
+    messages = np.array([s._belief(t) for t in range(1, T + 1)])
+    s._unroll()
+    # the forward messages start at N(x_0, 1e-12 I), which the chain moves by ~1e-7; the
+    # unrolled beliefs start at x_0 exactly (as the direct solution's tolerance, 1e-6)
+    np.testing.assert_allclose(s.b[1:], messages, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(s.b[0], prob.x0)

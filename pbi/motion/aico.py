@@ -36,11 +36,15 @@ sweep there are no backward messages yet: with a warm start its forward pass onl
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
 
-``schedule="parallel"``: every slice's task message at xhat_t, then the forward messages over
-t = 1..T and the backward messages over t = T-1..1 with these task messages fixed, then all
-beliefs at once (one batched solve of the T systems). With the linearisations fixed this is
-the exact solution of the linearised (and damped) whole-trajectory problem, a Gauss-Newton
-(Levenberg-Marquardt with the damping below) step; ``alpha`` and the repeats do not apply.
+``schedule="parallel"``: every slice's task message at xhat_t, then the backward messages over
+t = T-1..1 with these task messages fixed, then the beliefs forward from b_0 = x_0,
+
+    b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t),
+
+the most likely x_t given b_{t-1} and everything after t (see :meth:`Aico._unroll`; the
+forward messages are not needed). With the linearisations fixed this is the exact solution of
+the linearised (and damped) whole-trajectory problem, a Gauss-Newton (Levenberg-Marquardt with
+the damping below) step; ``alpha`` and the repeats do not apply.
 Every slice that moved is linearised once per sweep (at the beliefs, when their cost is
 evaluated), where the sequential schedule linearises it up to twice per visit.
 
@@ -333,6 +337,8 @@ class Aico:
         #: right-hand sides of the message updates, [P p] (2n, 2n+1)
         self._rhs = np.zeros((self.n2, self.n2 + 1))
         self._sq = np.zeros((self.n2, self.n2))
+        self._belief_buf = np.zeros((self.n2, self.n2 + 1))
+        self._W_inv_A = self.W_inv @ self.A
         self._eye = np.eye(self.n2)
         self._lam_eye = (0.0, 0.0 * self._eye)
         # messages and task messages in information form, each stored as one augmented array
@@ -468,19 +474,36 @@ class Aico:
             self._update_slice(t)
 
     def _sweep_parallel(self) -> None:
-        """All task messages at xhat, the forward and the backward messages with them, then all
-        beliefs at once (one batched solve of the (T, 2n, 2n) systems)."""
+        """All task messages at xhat, the backward messages with them, then the beliefs
+        forward from b_0 (:meth:`_unroll`)."""
         T = self.prob.T
         for t in range(1, T + 1):
             self._set_message(t)
-        for t in range(1, T + 1):
-            self._forward(t)
         for t in range(T - 1, 0, -1):
             self._backward(t)
-        M = self.Sa[1:] + self.Va[1:]
-        M += self.Ra[1:]
-        self.b[1:] = np.linalg.solve(M[:, :, :-1], M[:, :, -1:])[:, :, 0]
+        self._unroll()
         self.xhat[1:] = self.b[1:]
+
+    def _unroll(self) -> None:
+        """b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t), t = 1..T, from
+        b_0 = x_0: the most likely x_t given b_{t-1}, the backward and the task messages.
+
+        For fixed task messages the posterior over x_{0:T} is Gaussian, its mode is the vector
+        of its marginal means, and given the mode's x_{t-1} the mode's x_t maximises the
+        factors that involve x_t and later slices: the transition from x_{t-1}, the task
+        message and the backward message (everything after t). So these b_t equal the beliefs
+        of the forward and backward messages, (S_t^-1 + V_t^-1 + R_t)^-1 (...), without the
+        forward messages.
+        """
+        WA = self._W_inv_A
+        b = self.b
+        b[0] = self.prob.x0
+        M = self._belief_buf
+        for t in range(1, self.prob.T + 1):
+            np.add(self.Va[t], self.Ra[t], out=M)
+            M[:, :-1] += self.W_inv
+            M[:, -1] += WA @ b[t - 1]
+            b[t] = _chol_solve(M[:, :-1], M[:, -1])
 
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
