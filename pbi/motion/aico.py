@@ -505,6 +505,21 @@ class Aico:
             M[:, -1] += WA @ b[t - 1]
             b[t] = _chol_solve(M[:, :-1], M[:, -1])
 
+    def snapshot(self) -> tuple:
+        """The beliefs, messages and linearisations, for :meth:`restore` (a rejected sweep);
+        the parallel schedule keeps no forward messages."""
+        forward = self.Sa.copy() if self.p.schedule == "sequential" else None
+        return self.b.copy(), self.Va.copy(), forward, list(self.lin)
+
+    def restore(self, saved: tuple) -> None:
+        b, Va, Sa, lin = saved
+        self.b[:] = b
+        self.xhat[:] = b
+        self.Va[:] = Va
+        if Sa is not None:
+            self.Sa[:] = Sa
+        self.lin = list(lin)
+
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
         """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t.
@@ -562,8 +577,7 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     if s.warm:
         # a warm start is the first accepted trajectory: a sweep must improve on it
         best_cost = float(sum(s.costs(s.b)))
-        saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(), s.Sinv_s.copy(),
-                 list(s.lin))
+        saved = s.snapshot()
     stop = "max_sweeps"
     converged = False
     for k in range(p.max_sweeps):
@@ -585,8 +599,7 @@ def solve(problem: Problem, params: AicoParameters | None = None,
                   "accepted" if accepted else "rejected")
         if accepted:
             previous, best_cost = best_cost, cost
-            saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
-                     s.Sinv_s.copy(), list(s.lin))
+            saved = s.snapshot()
             s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
             # a small change with a small gain, not a heavily damped step
             settled = (used <= 10.0 * p.min_damping
@@ -598,15 +611,9 @@ def solve(problem: Problem, params: AicoParameters | None = None,
             if change < p.tolerance and used <= p.min_damping:
                 # even a lightly damped sweep neither moves nor improves the trajectory
                 stop, converged = "converged", True
-                b, Vi, Viv, Si, Sis, lin = saved
-                s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
-                s.xhat[:] = b
-                s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+                s.restore(saved)
                 break
-            b, Vi, Viv, Si, Sis, lin = saved
-            s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
-            s.xhat[:] = b
-            s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+            s.restore(saved)
             s.damping = max(s.damping * 10.0, p.min_damping)
             s.first_done = True
             if s.damping > p.max_damping:

@@ -6,12 +6,12 @@ plan starts where a reach plan ended, with the object grasped in the internal mo
 fingers closed by ``close_rad`` on each proximal and distal joint, as the tactile grasp would).
 
 Unless given other parameters, the plans run AICO with :data:`PLAN_PARAMETERS`: the parallel
-schedule (all task messages at the estimate, then the forward and backward messages, then all
-beliefs) started at the damping floor. On the paper scene that is as good a plan as the
+schedule (all task messages at the estimate, then the backward messages, then the beliefs
+unrolled forward) started at the damping floor. On the paper scene that is as good a plan as the
 sequential schedule's (reach cost 514.8 against 515.0, place 94.8 against 96.1, the same
 clearances and final errors) in fewer sweeps (reach 1 against 3, place 5 against 5-6) that
-cost less each (every moved slice is linearised once per sweep, the beliefs are one batched
-solve); see docs/motion.md.
+cost less each (every moved slice is linearised once per sweep, no forward messages); see
+docs/motion.md.
 """
 
 from __future__ import annotations
