@@ -12,6 +12,7 @@ import pytest
 from pbi.belief.internal_model import InternalModel
 from pbi.control.eq8 import PhaseSpace
 from pbi.control.prior import internal_model_from_scene
+from pbi.control.tasks import CollisionCost
 from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
 from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
@@ -377,3 +378,44 @@ def test_the_unrolled_beliefs_equal_those_of_the_forward_and_backward_messages()
     # unrolled beliefs start at x_0 exactly (as the direct solution's tolerance, 1e-6)
     np.testing.assert_allclose(s.b[1:], messages, rtol=0, atol=1e-6)
     np.testing.assert_array_equal(s.b[0], prob.x0)
+
+
+@pytest.mark.parametrize("which", ["reach", "place", "place held still"])
+def test_linearising_many_slices_at_once_equals_one_by_one(scene, reach_plan, which):
+    """linearise_many (each task evaluated for all slices in one go, the linearisations of
+    slices with the same tasks stacked) gives every slice the linearisation that linearise
+    gives it alone: the same task values, Jacobians, task message and quadratic model. Held
+    still at the start of a place, the object stands on its support: once the first quarter
+    is over, that pair is inside the margin and COL is evaluated exactly there."""
+    from pbi.motion.aico import Aico
+
+    model = internal_model_from_scene(scene)
+    if which == "reach":
+        prob = reach_problem(model, rm.HOME_Q, "r2", T=60)
+    else:
+        q = grasp_posture(reach_plan[0].result.b[-1, :n])
+        model.set_q(q)
+        model.grasp_object("r2")
+        prob = place_problem(model, q, "r2", "r1", T=60)
+    if which == "place held still":
+        init = np.repeat(prob.x0[None, :], prob.T + 1, axis=0)
+    else:
+        init = initial_trajectory(prob)
+    batched, single = Aico(prob, init=init), Aico(prob, init=init)
+    ts = list(range(1, prob.T + 1))
+    batched.linearise_many(ts)
+    col = next(k for k, st in enumerate(prob.tasks) if isinstance(st.task, CollisionCost))
+    touching = 0
+    for t in ts:
+        a, b = batched.lin[t], single.linearise(t)
+        assert [k for k, _, _ in a.items] == [k for k, _, _ in b.items]
+        for (k, phi_a, J_a), (_, phi_b, J_b) in zip(a.items, b.items, strict=True):
+            np.testing.assert_allclose(phi_a, phi_b, rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(J_a, J_b, rtol=1e-12, atol=1e-15)
+            touching += k == col and phi_a[0] > 0.0
+        np.testing.assert_allclose(a.Ra, b.Ra, rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(a.gq, b.gq, rtol=1e-10, atol=1e-8)
+        assert a.cq == pytest.approx(b.cq, rel=1e-10, abs=1e-12)
+        assert a.cv == pytest.approx(b.cv, rel=1e-10, abs=1e-12)
+    if which == "place held still":
+        assert touching > 0

@@ -325,17 +325,8 @@ class InternalModel:
         its array, so an id cannot be reused while cached). Bounds are for separated shapes: a
         negative value does not bound a penetration depth.
         """
-        m, d = self.model, self.data
-        cached = self._bounds_cache.get(id(idx))
-        if cached is None or cached[0] is not idx:
-            a, b = idx[:, 0].copy(), idx[:, 1].copy()
-            rb = m.geom_rbound
-            box = np.flatnonzero(m.geom_type[b] == _BOX)
-            cached = (idx, a, b, rb[a] + rb[b], box, b[box], m.geom_size[b[box]], rb[a[box]])
-            if len(self._bounds_cache) >= 8:
-                self._bounds_cache.clear()
-            self._bounds_cache[id(idx)] = cached
-        _, a, b, rsum, box, bbox, bsize, brad = cached
+        d = self.data
+        _, a, b, rsum, box, bbox, bsize, brad = self._pair_arrays(idx)
         # take and in-place operations: this runs for every collision evaluation
         xpos = d.geom_xpos
         diff = xpos.take(a, 0)
@@ -351,6 +342,35 @@ class InternalModel:
             to_box = np.sqrt(np.einsum("ij,ij->i", excess, excess))
             to_box -= brad
             gap[box] = np.maximum(gap[box], to_box)
+        return gap
+
+    def _pair_arrays(self, idx: np.ndarray) -> tuple:
+        m = self.model
+        cached = self._bounds_cache.get(id(idx))
+        if cached is None or cached[0] is not idx:
+            a, b = idx[:, 0].copy(), idx[:, 1].copy()
+            rb = m.geom_rbound
+            box = np.flatnonzero(m.geom_type[b] == _BOX)
+            cached = (idx, a, b, rb[a] + rb[b], box, b[box], m.geom_size[b[box]], rb[a[box]])
+            if len(self._bounds_cache) >= 8:
+                self._bounds_cache.clear()
+            self._bounds_cache[id(idx)] = cached
+        return cached
+
+    def lower_bounds_many(self, idx: np.ndarray, geom_xpos: np.ndarray,
+                          geom_xmat: np.ndarray) -> np.ndarray:
+        """(S, K) :meth:`lower_bounds` of pairs ``idx`` (K, 2) in S stored configurations:
+        ``geom_xpos`` (S, ngeom, 3) and ``geom_xmat`` (S, ngeom, 9), copies of the data's
+        arrays after :meth:`set_q` (one vectorised evaluation instead of S)."""
+        _, a, b, rsum, box, bbox, bsize, brad = self._pair_arrays(idx)
+        diff = geom_xpos[:, a] - geom_xpos[:, b]
+        gap = np.sqrt(np.einsum("skj,skj->sk", diff, diff)) - rsum
+        if len(box):
+            R = geom_xmat[:, bbox].reshape(len(geom_xpos), -1, 3, 3)
+            excess = np.abs(np.einsum("skji,skj->ski", R, diff[:, box])) - bsize
+            np.maximum(excess, 0.0, out=excess)
+            to_box = np.sqrt(np.einsum("ski,ski->sk", excess, excess)) - brad
+            gap[:, box] = np.maximum(gap[:, box], to_box)
         return gap
 
     def min_distance(self, pairs: list[tuple[int, int]], horizon_m: float = 1.0) -> float:

@@ -277,6 +277,51 @@ class _Linearisation:
         self.R, self.r = R, r
         self.Hq, self.Hv = Hq, Hv
 
+    @classmethod
+    def many(cls, qs: np.ndarray, items: list[list], tasks: list, ts: list[int]) -> list:
+        """The linearisations of several slices ``ts`` at qs (S, n) with items [(k, phi, J)]
+        each, whose tasks and precisions agree (the same k, rho and nu in the same order): the
+        same quantities as the constructor's, computed stacked over the slices."""
+        S, n = qs.shape
+        t0 = ts[0]
+        Ra = np.zeros((S, 2 * n, 2 * n + 1))
+        parts = {}
+        for half, weight in (("q", "rho"), ("v", "nu")):
+            Js, ys, ws = [], [], []
+            for j, (k, _, J0) in enumerate(items[0]):
+                st = tasks[k]
+                w = getattr(st, weight)[t0]
+                if w <= 0.0:
+                    continue
+                Js.append(np.array([it[j][2] for it in items]))
+                if half == "q":
+                    ys.append(st.task.target - np.array([it[j][1] for it in items]))
+                else:
+                    ys.append(np.broadcast_to(st.task.velocity_target, (S, J0.shape[0])))
+                ws.append(np.full(J0.shape[0], w))
+            if not Js:
+                parts[half] = (np.zeros((S, n)), np.zeros(S))
+                continue
+            J, y, w = np.concatenate(Js, 1), np.concatenate(ys, 1), np.concatenate(ws)
+            JtW = np.swapaxes(J, 1, 2) * w
+            sl = slice(0, n) if half == "q" else slice(n, 2 * n)
+            Ra[:, sl, sl] = JtW @ J
+            g = np.einsum("sij,sj->si", JtW, y)
+            parts[half] = (g, np.einsum("j,sj,sj->s", w, y, y))
+        gq, cq = parts["q"]
+        gv, cv = parts["v"]
+        Ra[:, :n, -1] = gq + np.einsum("sij,sj->si", Ra[:, :n, :n], qs)
+        Ra[:, n:, -1] = gv
+        out = []
+        for i in range(S):
+            lin = cls.__new__(cls)
+            lin.q, lin.items, lin.Ra = qs[i].copy(), items[i], Ra[i]
+            lin.R, lin.r = Ra[i, :, :-1], Ra[i, :, -1]
+            lin.Hq, lin.Hv = lin.R[:n, :n], lin.R[n:, n:]
+            lin.gq, lin.cq, lin.gv, lin.cv = gq[i], float(cq[i]), gv[i], float(cv[i])
+            out.append(lin)
+        return out
+
     def cost(self, x: np.ndarray) -> float:
         """The linearised task cost at x = (q, qdot) (2n,)."""
         n = self.q.shape[0]
@@ -388,6 +433,43 @@ class Aico:
         lin = _Linearisation(q.copy(), items, tasks, t)
         self.lin[t] = lin
         return lin
+
+    def linearise_many(self, ts: list[int]) -> None:
+        """Linearise the slices ``ts`` at xhat, as :meth:`linearise` does one by one, with each
+        task evaluated at all of them in one go (:meth:`TaskVariable.gather` at each slice's
+        forward kinematics, then :meth:`TaskVariable.evaluate_gathered`): the collision task's
+        distance bounds and the joint limits are then computed for all slices at once."""
+        if not ts:
+            return
+        model, tasks, n = self.prob.model, self.prob.tasks, self.n
+        gathered: dict[int, list] = {}
+        for t in ts:
+            model.set_q(self.xhat[t, :n])
+            for k in self.active[t]:
+                tasks[k].prepare(t)
+                gathered.setdefault(k, []).append((t, tasks[k].task.gather(model)))
+        values: dict[tuple[int, int], tuple] = {}
+        for k, entries in gathered.items():
+            st = tasks[k]
+
+            def redo(i: int, entries=entries, st=st) -> None:
+                t = entries[i][0]
+                model.set_q(self.xhat[t, :n])
+                st.prepare(t)
+
+            results = st.task.evaluate_gathered(model, [g for _, g in entries], redo)
+            for (t, _), (phi, J) in zip(entries, results, strict=True):
+                values[t, k] = (phi, J)
+        # slices with the same tasks and precisions get their linearisations stacked
+        groups: dict[tuple, list[int]] = {}
+        for t in ts:
+            key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k in self.active[t])
+            groups.setdefault(key, []).append(t)
+        for group in groups.values():
+            items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
+            lins = _Linearisation.many(self.xhat[group, :n], items, tasks, group)
+            for t, lin in zip(group, lins, strict=True):
+                self.lin[t] = lin
 
     def task_message(self, t: int, which: str = "all") -> tuple[np.ndarray, np.ndarray, float]:
         """(R_t, r_t, task cost at xhat_t) from the cached linearisation.
@@ -540,10 +622,9 @@ class Aico:
         T, n = self.prob.T, self.n
         tol = self.p.relinearise_rad
         lins = self.lin
-        for t in range(1, T + 1):
-            lin = lins[t]
-            if lin is None or np.abs(lin.q - self.xhat[t, :n]).max() > tol:
-                self.linearise(t)
+        moved = [t for t in range(1, T + 1)
+                 if lins[t] is None or np.abs(lins[t].q - self.xhat[t, :n]).max() > tol]
+        self.linearise_many(moved)
         lins = lins[1:]
         dq = x[1:, :n] - np.array([lin.q for lin in lins])
         qd = x[1:, n:]

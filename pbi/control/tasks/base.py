@@ -57,6 +57,18 @@ class TaskVariable(abc.ABC):
     def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
         """(phi (dim,), J (dim, 14)) at the model's current configuration."""
 
+    def gather(self, model: InternalModel):
+        """What :meth:`evaluate_gathered` needs of the model's current configuration, for
+        evaluating the task at many configurations in one go (AICO's cost of a trajectory).
+        By default the evaluation itself."""
+        return self.evaluate(model)
+
+    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
+        """(phi, J) at each configuration whose :meth:`gather` is in ``gathered``; ``redo(i)``
+        sets the model (and the task's per-configuration state) to configuration i again, for
+        tasks that need it. By default the gathered evaluations."""
+        return gathered
+
     def error(self, model: InternalModel) -> np.ndarray:
         """y* - phi(q) at the model's current configuration."""
         return self.target - self.evaluate(model)[0]

@@ -62,6 +62,31 @@ class CollisionCost(TaskVariable):
         root = np.sqrt(phi)
         return np.array([root]), J / (2.0 * root)
 
+    def gather(self, model: InternalModel):
+        """The geoms' poses and the current pair mask (the exact distances come later, only
+        where a bound says a pair may be inside the margin)."""
+        return model.data.geom_xpos.copy(), model.data.geom_xmat.copy(), self.pair_mask
+
+    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
+        """The distance bounds of every configuration at once
+        (:meth:`InternalModel.lower_bounds_many`); a configuration with no active pair bounded
+        inside the margin has phi = 0, J = 0 (what :meth:`evaluate` gives it), the others are
+        evaluated again at their configuration."""
+        if not gathered:
+            return []
+        bounds = model.lower_bounds_many(self.pairs, np.array([g[0] for g in gathered]),
+                                         np.array([g[1] for g in gathered]))
+        near = bounds < self.margin_m
+        out = []
+        for i, (_, _, mask) in enumerate(gathered):
+            row = near[i] if mask is None else near[i] & mask
+            if row.any():
+                redo(i)
+                out.append(self.evaluate(model))
+            else:
+                out.append((np.zeros(1), np.zeros((1, model.nq))))
+        return out
+
     def min_distance(self) -> float:
         """Smallest distance among the pairs inside the margin at the last evaluation."""
         return min((p.d for p in self.last_proximities), default=self.margin_m)

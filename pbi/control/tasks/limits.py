@@ -36,6 +36,26 @@ class JointLimitCost(TaskVariable):
         """(14,) distance of each joint to its nearer limit, rad."""
         return np.minimum(q - self.limits[:, 0], self.limits[:, 1] - q)
 
+    def gather(self, model: InternalModel):
+        return model.q
+
+    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
+        """:meth:`evaluate` of every gathered q at once."""
+        if not gathered:
+            return []
+        Q = np.array(gathered)
+        lo, hi = Q - self.limits[:, 0], self.limits[:, 1] - Q
+        viol = np.where(self.mask, np.maximum(self.margin_rad - np.minimum(lo, hi), 0.0), 0.0)
+        J = -2.0 * viol * np.where(lo <= hi, 1.0, -1.0)
+        phi = np.einsum("sj,sj->s", viol, viol)
+        if self.form == "norm":
+            root = np.sqrt(phi)
+            inside = phi > 0.0
+            J[inside] /= 2.0 * root[inside, None]
+            J[~inside] = 0.0
+            phi = root
+        return [(phi[i:i + 1], J[i:i + 1]) for i in range(len(Q))]
+
     def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
         q = model.q
         lo, hi = q - self.limits[:, 0], self.limits[:, 1] - q
