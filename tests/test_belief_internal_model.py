@@ -129,3 +129,26 @@ def test_unknown_object_is_an_error(model):
 
     with pytest.raises(InputError, match="zz"):
         model.set_object_pose("zz", [0, 0, 0])
+
+
+def test_bounds_of_many_stored_configurations_equal_those_of_each(model):
+    """lower_bounds_many over stored geom poses equals lower_bounds at each configuration,
+    and every bound is below the exact distance of its (separated) pair."""
+    rng = np.random.default_rng(5)
+    pairs = np.asarray(model.collision_pairs(), dtype=int)
+    qs = np.array(rm.HOME_Q) + rng.normal(0, 0.4, (6, 14))
+    xpos, xmat, single = [], [], []
+    for q in qs:
+        model.set_q(q)
+        xpos.append(model.data.geom_xpos.copy())
+        xmat.append(model.data.geom_xmat.copy())
+        single.append(model.lower_bounds(pairs))
+    many = model.lower_bounds_many(pairs, np.array(xpos), np.array(xmat))
+    np.testing.assert_allclose(many, np.array(single), rtol=1e-12, atol=1e-12)
+    model.set_q(qs[-1])
+    for p in model.proximities(pairs, 1.0, with_jacobians=False):
+        if p.d <= 0.0:
+            continue  # bounds are for separated shapes
+        k = next(j for j, (a, b) in enumerate(pairs)
+                 if {model.geom_name(a), model.geom_name(b)} == set(p.names))
+        assert many[-1, k] <= p.d + 1e-9
