@@ -406,6 +406,7 @@ class Aico:
         self.xhat = self.b.copy()
         self.xref = self.xhat.copy()
         self.lin: list[_Linearisation | None] = [None] * (T + 1)
+        self._stack: dict | None = None
         self.damping = self.p.damping
         #: per slice, the indices of the scheduled tasks active there
         self.active = [[k for k, st in enumerate(problem.tasks) if st.active(t)]
@@ -611,6 +612,25 @@ class Aico:
         """
         return self.linearise(t).cost(self.xhat[t])
 
+    def _stacked(self) -> dict:
+        """The slices' linearisations stacked (q, Hq, Hv, gq, gv, c = c_q + c_v); a row is
+        refreshed when its slice's linearisation is another object than the one it holds."""
+        T, n = self.prob.T, self.n
+        st = self._stack
+        if st is None:
+            st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
+                                "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
+                                "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
+                                "c": np.zeros(T + 1)}
+        held = st["lin"]
+        for t in range(1, T + 1):
+            lin = self.lin[t]
+            if lin is not held[t] and lin is not None:
+                held[t] = lin
+                st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
+                st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
+        return st
+
     def costs(self, x: np.ndarray) -> tuple[float, float]:
         """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
         (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted.
@@ -620,21 +640,18 @@ class Aico:
         stacked over the slices.
         """
         T, n = self.prob.T, self.n
-        tol = self.p.relinearise_rad
-        lins = self.lin
-        moved = [t for t in range(1, T + 1)
-                 if lins[t] is None or np.abs(lins[t].q - self.xhat[t, :n]).max() > tol]
+        st = self._stacked()
+        far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
+        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
         self.linearise_many(moved)
-        lins = lins[1:]
-        dq = x[1:, :n] - np.array([lin.q for lin in lins])
+        st = self._stacked()
+        dq = x[1:, :n] - st["q"][1:]
         qd = x[1:, n:]
-        Hq = np.array([lin.Hq for lin in lins])
-        Hv = np.array([lin.Hv for lin in lins])
-        gq = np.array([lin.gq for lin in lins])
-        gv = np.array([lin.gv for lin in lins])
-        const = sum(lin.cq + lin.cv for lin in lins)
-        task = float(const - 2.0 * (np.einsum("ti,ti->", gq, dq) + np.einsum("ti,ti->", gv, qd))
-                     + np.einsum("ti,tij,tj->", dq, Hq, dq) + np.einsum("ti,tij,tj->", qd, Hv, qd))
+        task = float(st["c"][1:].sum()
+                     - 2.0 * (np.einsum("ti,ti->", st["gq"][1:], dq)
+                              + np.einsum("ti,ti->", st["gv"][1:], qd))
+                     + np.einsum("ti,tij,tj->", dq, st["Hq"][1:], dq)
+                     + np.einsum("ti,tij,tj->", qd, st["Hv"][1:], qd))
         d = x[1:] - x[:-1] @ self.A.T
         control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
         return task, control
