@@ -352,6 +352,12 @@ def test_the_planned_task_message_leaves_the_live_tasks_out():
     np.testing.assert_allclose(r, r_exp, rtol=1e-10, atol=1e-10)
     R_all, _, _ = s.task_message(t)
     assert not np.allclose(R_all, R_exp)
+    # all slices at once (what the result carries for execution): the same messages
+    R_plan, r_plan = s.planned_messages()
+    for t in range(prob.T + 1):
+        R_t, r_t, _ = s.task_message(t, which="plan")
+        np.testing.assert_allclose(R_plan[t], R_t, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(r_plan[t], r_t, rtol=1e-12, atol=1e-12)
 
 
 def test_the_unrolled_beliefs_equal_those_of_the_forward_and_backward_messages():

@@ -487,6 +487,28 @@ class Aico:
         plan = _Linearisation(lin.q, planned, tasks, t)
         return plan.R.copy(), plan.r.copy(), plan.cost(self.xhat[t])
 
+    def planned_messages(self) -> tuple[np.ndarray, np.ndarray]:
+        """(R, r) (T+1, 2n, 2n), (T+1, 2n) of the non-live tasks at every slice, linearised at
+        xhat: :meth:`task_message` (t, "plan") for all slices, the slices with the same tasks
+        and precisions stacked."""
+        T, n, tasks = self.prob.T, self.n, self.prob.tasks
+        Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
+        self.linearise_many([t for t in range(T + 1) if self.lin[t] is None
+                             or np.abs(self.lin[t].q - self.xhat[t, :n]).max()
+                             > self.p.relinearise_rad])
+        groups: dict[tuple, list[int]] = {}
+        planned: dict[int, list] = {}
+        for t in range(T + 1):
+            planned[t] = [it for it in self.lin[t].items if not tasks[it[0]].live]
+            if planned[t]:
+                key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
+                groups.setdefault(key, []).append(t)
+        for group in groups.values():
+            qs = np.array([self.lin[t].q for t in group])
+            lins = _Linearisation.many(qs, [planned[t] for t in group], tasks, group)
+            Ra[group] = [lin.Ra for lin in lins]
+        return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
+
     def _set_message(self, t: int) -> None:
         lin = self.linearise(t)
         lam = self.damping
@@ -559,9 +581,18 @@ class Aico:
     def _sweep_parallel(self) -> None:
         """All task messages at xhat, the backward messages with them, then the beliefs
         forward from b_0 (:meth:`_unroll`)."""
-        T = self.prob.T
-        for t in range(1, T + 1):
-            self._set_message(t)
+        T, n = self.prob.T, self.n
+        st = self._stacked()
+        far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
+        self.linearise_many([t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]])
+        st = self._stacked()
+        # every slice's task message with the damping factor, as _set_message, all at once
+        lam = self.damping
+        self.Ra[1:] = st["Ra"][1:]
+        if lam > 0.0:
+            idx = np.arange(2 * n)
+            self.Ra[1:, idx, idx] += lam
+            self.Ra[1:, :, -1] += lam * self.xref[1:]
         for t in range(T - 1, 0, -1):
             self._backward(t)
         self._unroll()
@@ -613,7 +644,8 @@ class Aico:
         return self.linearise(t).cost(self.xhat[t])
 
     def _stacked(self) -> dict:
-        """The slices' linearisations stacked (q, Hq, Hv, gq, gv, c = c_q + c_v); a row is
+        """The slices' linearisations stacked (q, Hq, Hv, gq, gv, c = c_q + c_v, the task
+        message [R r]); a row is
         refreshed when its slice's linearisation is another object than the one it holds."""
         T, n = self.prob.T, self.n
         st = self._stack
@@ -621,7 +653,8 @@ class Aico:
             st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
                                 "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
                                 "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
-                                "c": np.zeros(T + 1)}
+                                "c": np.zeros(T + 1),
+                                "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
         held = st["lin"]
         for t in range(1, T + 1):
             lin = self.lin[t]
@@ -629,6 +662,7 @@ class Aico:
                 held[t] = lin
                 st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
                 st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
+                st["Ra"][t] = lin.Ra
         return st
 
     def costs(self, x: np.ndarray) -> tuple[float, float]:
@@ -718,10 +752,6 @@ def solve(problem: Problem, params: AicoParameters | None = None,
                 stop = "damping_exhausted"
                 break
     # the task messages of the final estimate, for the feedback law
-    T = problem.T
-    R_plan = np.zeros_like(s.R)
-    r_plan = np.zeros_like(s.r)
-    for t in range(T + 1):
-        R_plan[t], r_plan[t], _ = s.task_message(t, which="plan")
+    R_plan, r_plan = s.planned_messages()
     return AicoResult(s.b.copy(), s.xhat.copy(), s.Vinv.copy(), s.Vinv_v.copy(), R_plan, r_plan,
                       tuple(sweeps), stop, converged, time.perf_counter() - t0)
