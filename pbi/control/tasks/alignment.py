@@ -80,6 +80,21 @@ class AxisAlignment(TaskVariable):
         Jw = _rot_jacobian(model, body)
         return np.array([self.world @ u]), (_cross(u, self.world) @ Jw)[None, :]
 
+    def gather(self, model: InternalModel):
+        """The frame's axis u and its rotation Jacobian J_w."""
+        R, body = _frame(model, self.frame)
+        return R[:, self.axis].copy(), _rot_jacobian(model, body)
+
+    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
+        """:meth:`evaluate` of every gathered (u, J_w) at once."""
+        if not gathered:
+            return []
+        U = np.array([g[0] for g in gathered])
+        Jw = np.array([g[1] for g in gathered])
+        phi = U @ self.world
+        J = np.einsum("si,sij->sj", np.cross(U, self.world), Jw)
+        return [(phi[i:i + 1], J[i:i + 1]) for i in range(len(U))]
+
 
 def up1(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
     """UP1: the frame's z axis along world x (0 when the axis has no tilt toward x)."""
