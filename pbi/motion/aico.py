@@ -382,7 +382,6 @@ class Aico:
         #: right-hand sides of the message updates, [P p] (2n, 2n+1)
         self._rhs = np.zeros((self.n2, self.n2 + 1))
         self._sq = np.zeros((self.n2, self.n2))
-        self._belief_buf = np.zeros((self.n2, self.n2 + 1))
         self._W_inv_A = self.W_inv @ self.A
         self._eye = np.eye(self.n2)
         self._lam_eye = (0.0, 0.0 * self._eye)
@@ -616,12 +615,10 @@ class Aico:
         WA = self._W_inv_A
         b = self.b
         b[0] = self.prob.x0
-        M = self._belief_buf
+        M = self.Va + self.Ra  # all slices' [V^-1 + R  V^-1 v + r] at once
+        M[:, :, :-1] += self.W_inv
         for t in range(1, self.prob.T + 1):
-            np.add(self.Va[t], self.Ra[t], out=M)
-            M[:, :-1] += self.W_inv
-            M[:, -1] += WA @ b[t - 1]
-            b[t] = _chol_solve(M[:, :-1], M[:, -1])
+            b[t] = _chol_solve(M[t, :, :-1], M[t, :, -1] + WA @ b[t - 1])
 
     def snapshot(self) -> tuple:
         """The beliefs, messages and linearisations, for :meth:`restore` (a rejected sweep);

@@ -55,9 +55,21 @@ _SITE_IDS: dict[tuple[int, str], int] = {}
 
 
 def _rot_jacobian(model: InternalModel, body: int) -> np.ndarray:
+    """The body's rotation Jacobian at the model's configuration (read-only: UP1 and UP2 of
+    one frame share it; kept while the model's q is the same object, which set_q replaces)."""
     if body == 0:
         return np.zeros((3, model.nq))
-    return model.body_rot_jacobian(body)
+    cached = _ROT_JACOBIANS.get(id(model))
+    if cached is not None and cached[0] is model.q and cached[1] == body:
+        return cached[2]
+    Jw = model.body_rot_jacobian(body)
+    _ROT_JACOBIANS[id(model)] = (model.q, body, Jw)
+    return Jw
+
+
+#: id(model) -> (the model's q when computed, body, rotation Jacobian); holding q keeps its
+#: identity unique while cached
+_ROT_JACOBIANS: dict[int, tuple] = {}
 
 
 class AxisAlignment(TaskVariable):
