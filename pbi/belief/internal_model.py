@@ -363,14 +363,18 @@ class InternalModel:
         ``geom_xpos`` (S, ngeom, 3) and ``geom_xmat`` (S, ngeom, 9), copies of the data's
         arrays after :meth:`set_q` (one vectorised evaluation instead of S)."""
         _, a, b, rsum, box, bbox, bsize, brad = self._pair_arrays(idx)
-        diff = geom_xpos[:, a] - geom_xpos[:, b]
-        gap = np.sqrt(np.einsum("skj,skj->sk", diff, diff)) - rsum
+        # coordinate by coordinate on (S, K) arrays: einsum over the short axes is slower
+        d = [geom_xpos[:, a, j] - geom_xpos[:, b, j] for j in range(3)]
+        gap = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - rsum
         if len(box):
-            R = geom_xmat[:, bbox].reshape(len(geom_xpos), -1, 3, 3)
-            excess = np.abs(np.einsum("skji,skj->ski", R, diff[:, box])) - bsize
-            np.maximum(excess, 0.0, out=excess)
-            to_box = np.sqrt(np.einsum("ski,ski->sk", excess, excess)) - brad
-            gap[:, box] = np.maximum(gap[:, box], to_box)
+            R = geom_xmat[:, bbox]  # (S, B, 9), row-major 3 x 3
+            db = [dj[:, box] for dj in d]
+            total = 0.0
+            for i in range(3):  # the i-th coordinate in the box's frame: (R^T d)_i
+                e = R[:, :, i] * db[0] + R[:, :, 3 + i] * db[1] + R[:, :, 6 + i] * db[2]
+                e = np.maximum(np.abs(e) - bsize[:, i], 0.0)
+                total = total + e * e
+            gap[:, box] = np.maximum(gap[:, box], np.sqrt(total) - brad)
         return gap
 
     def min_distance(self, pairs: list[tuple[int, int]], horizon_m: float = 1.0) -> float:
