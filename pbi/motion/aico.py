@@ -347,19 +347,27 @@ def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
     out[:, -1] = M[:, -1]
 
 
-def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
-    c, info = lapack.dpotrf(K, lower=1, clean=0)
+def _factor(K: np.ndarray, scratch: bool) -> np.ndarray:
+    """The Cholesky factor of symmetric K; a C-contiguous ``scratch`` K is factored in place
+    as its transpose (Fortran order, no copy: 0.8 against 2.9 us here)."""
+    if scratch and K.flags.c_contiguous:
+        c, info = lapack.dpotrf(K.T, lower=1, clean=0, overwrite_a=1)
+    else:
+        c, info = lapack.dpotrf(K, lower=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    return c
+
+
+def _chol_solve(K: np.ndarray, B: np.ndarray, scratch: bool = False) -> np.ndarray:
+    c = _factor(K, scratch)
     x, _ = lapack.dpotrs(c, B, lower=1)
     return x
 
 
 def _chol_half_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve)."""
-    c, info = lapack.dpotrf(K, lower=1, clean=0)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve); K is scratch."""
+    c = _factor(K, True)
     # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
     return blas.dtrsm(1.0, c, B, lower=1)
 
@@ -615,10 +623,11 @@ class Aico:
         WA = self._W_inv_A
         b = self.b
         b[0] = self.prob.x0
-        M = self.Va + self.Ra  # all slices' [V^-1 + R  V^-1 v + r] at once
-        M[:, :, :-1] += self.W_inv
+        K = self.Vinv + self.R  # all slices' V^-1 + R + W^-1 and V^-1 v + r at once
+        K += self.W_inv
+        h = self.Vinv_v + self.r
         for t in range(1, self.prob.T + 1):
-            b[t] = _chol_solve(M[t, :, :-1], M[t, :, -1] + WA @ b[t - 1])
+            b[t] = _chol_solve(K[t], h[t] + WA @ b[t - 1], scratch=True)
 
     def snapshot(self) -> tuple:
         """The beliefs, messages and linearisations, for :meth:`restore` (a rejected sweep);
