@@ -418,6 +418,10 @@ class Aico:
         #: per slice, the indices of the scheduled tasks active there
         self.active = [[k for k, st in enumerate(problem.tasks) if st.active(t)]
                        for t in range(T + 1)]
+        #: per slice, its tasks with their precisions (slices that agree are linearised
+        #: together by linearise_many)
+        self._layout = [tuple((k, problem.tasks[k].rho[t], problem.tasks[k].nu[t])
+                              for k in self.active[t]) for t in range(T + 1)]
         self.Sinv[0] = START_PRECISION * np.eye(self.n2)
         self.Sinv_s[0] = START_PRECISION * problem.x0
 
@@ -450,14 +454,19 @@ class Aico:
         if not ts:
             return
         model, tasks, n = self.prob.model, self.prob.tasks, self.n
-        gathered: dict[int, list] = {}
+        gathered: dict[int, list] = {k: [] for k in range(len(tasks))}
+        xhat, set_q, active = self.xhat, model.set_q, self.active
         for t in ts:
-            model.set_q(self.xhat[t, :n])
-            for k in self.active[t]:
-                tasks[k].prepare(t)
-                gathered.setdefault(k, []).append((t, tasks[k].task.gather(model)))
+            set_q(xhat[t, :n])
+            for k in active[t]:
+                st = tasks[k]
+                if st.pair_masks is not None:
+                    st.prepare(t)
+                gathered[k].append((t, st.task.gather(model)))
         values: dict[tuple[int, int], tuple] = {}
         for k, entries in gathered.items():
+            if not entries:
+                continue
             st = tasks[k]
 
             def redo(i: int, entries=entries, st=st) -> None:
@@ -471,8 +480,7 @@ class Aico:
         # slices with the same tasks and precisions get their linearisations stacked
         groups: dict[tuple, list[int]] = {}
         for t in ts:
-            key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k in self.active[t])
-            groups.setdefault(key, []).append(t)
+            groups.setdefault(self._layout[t], []).append(t)
         for group in groups.values():
             items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
             lins = _Linearisation.many(self.xhat[group, :n], items, tasks, group)
