@@ -347,29 +347,35 @@ def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
     out[:, -1] = M[:, -1]
 
 
-def _factor(K: np.ndarray, scratch: bool) -> np.ndarray:
-    """The Cholesky factor of symmetric K; a C-contiguous ``scratch`` K is factored in place
-    as its transpose (Fortran order, no copy: 0.8 against 2.9 us here)."""
+def _factor(K: np.ndarray, scratch: bool) -> tuple[np.ndarray, int]:
+    """A Cholesky factor of symmetric K from its lower triangle, and which triangle of the
+    returned array holds it (1: lower, L; 0: upper, L^T). A C-contiguous ``scratch`` K is
+    factored in place: its transpose is the same matrix in Fortran order, whose upper triangle
+    is K's lower one (no copy: 0.8 against 2.9 us here)."""
     if scratch and K.flags.c_contiguous:
-        c, info = lapack.dpotrf(K.T, lower=1, clean=0, overwrite_a=1)
+        c, info = lapack.dpotrf(K.T, lower=0, clean=0, overwrite_a=1)
+        lower = 0
     else:
         c, info = lapack.dpotrf(K, lower=1, clean=0)
+        lower = 1
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
-    return c
+    return c, lower
 
 
 def _chol_solve(K: np.ndarray, B: np.ndarray, scratch: bool = False) -> np.ndarray:
-    c = _factor(K, scratch)
-    x, _ = lapack.dpotrs(c, B, lower=1)
+    c, lower = _factor(K, scratch)
+    x, _ = lapack.dpotrs(c, B, lower=lower)
     return x
 
 
 def _chol_half_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
     """L^-1 B for the Cholesky factor K = L L^T (one triangular solve); K is scratch."""
-    c = _factor(K, True)
+    c, lower = _factor(K, True)
     # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
-    return blas.dtrsm(1.0, c, B, lower=1)
+    if lower:
+        return blas.dtrsm(1.0, c, B, lower=1)
+    return blas.dtrsm(1.0, c, B, lower=0, trans_a=1)  # c = L^T: L^-1 B = (L^T)^-T B
 
 
 class Aico:
