@@ -609,8 +609,10 @@ class Aico:
         T, n = self.prob.T, self.n
         st = self._stacked()
         far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
-        self.linearise_many([t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]])
-        st = self._stacked()
+        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
+        if moved:
+            self.linearise_many(moved)
+            st = self._stacked(moved)
         # every slice's task message with the damping factor, as _set_message, all at once
         lam = self.damping
         self.Ra[1:] = st["Ra"][1:]
@@ -667,10 +669,11 @@ class Aico:
         """
         return self.linearise(t).cost(self.xhat[t])
 
-    def _stacked(self) -> dict:
+    def _stacked(self, rows: list[int] | None = None) -> dict:
         """The slices' linearisations stacked (q, Hq, Hv, gq, gv, c = c_q + c_v, the task
         message [R r]); a row is
-        refreshed when its slice's linearisation is another object than the one it holds."""
+        refreshed when its slice's linearisation is another object than the one it holds
+        (checked for ``rows`` only, if given)."""
         T, n = self.prob.T, self.n
         st = self._stack
         if st is None:
@@ -680,7 +683,7 @@ class Aico:
                                 "c": np.zeros(T + 1),
                                 "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
         held = st["lin"]
-        for t in range(1, T + 1):
+        for t in range(1, T + 1) if rows is None else rows:
             lin = self.lin[t]
             if lin is not held[t] and lin is not None:
                 held[t] = lin
@@ -702,7 +705,7 @@ class Aico:
         far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
         moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
         self.linearise_many(moved)
-        st = self._stacked()
+        st = self._stacked(moved)
         dq = x[1:, :n] - st["q"][1:]
         qd = x[1:, n:]
         task = float(st["c"][1:].sum()

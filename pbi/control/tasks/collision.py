@@ -77,14 +77,19 @@ class CollisionCost(TaskVariable):
         bounds = model.lower_bounds_many(self.pairs, np.array([g[0] for g in gathered]),
                                          np.array([g[1] for g in gathered]))
         near = bounds < self.margin_m
+        masks = [g[2] for g in gathered]
+        if all(m is not None for m in masks):
+            near &= np.array(masks)
+        elif any(m is not None for m in masks):
+            near &= np.array([np.ones(len(self.pairs), bool) if m is None else m for m in masks])
+        far = (np.zeros(1), np.zeros((1, model.nq)))  # shared, read-only
         out = []
-        for i, (_, _, mask) in enumerate(gathered):
-            row = near[i] if mask is None else near[i] & mask
-            if row.any():
+        for i, any_near in enumerate(near.any(axis=1)):
+            if any_near:
                 redo(i)
                 out.append(self.evaluate(model))
             else:
-                out.append((np.zeros(1), np.zeros((1, model.nq))))
+                out.append(far)
         return out
 
     def min_distance(self) -> float:
