@@ -12,6 +12,7 @@ import pytest
 from pbi.belief.internal_model import InternalModel
 from pbi.control.eq8 import PhaseSpace
 from pbi.control.prior import internal_model_from_scene
+from pbi.control.tasks import CollisionCost
 from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
 from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
@@ -80,8 +81,9 @@ def direct_solution(prob: Problem) -> np.ndarray:
     return np.linalg.solve(M.T @ M, M.T @ y).reshape(T + 1, 2 * n)
 
 
+@pytest.mark.parametrize("schedule", ["sequential", "parallel"])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_linear_task_maps_equal_the_direct_solution(seed):
+def test_linear_task_maps_equal_the_direct_solution(seed, schedule):
     rng = np.random.default_rng(seed)
     T = 25
     x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
@@ -93,8 +95,8 @@ def test_linear_task_maps_equal_the_direct_solution(seed):
     prob.schedule(LinearMap(rng.normal(size=(5, n)), np.zeros(5),
                             target=rng.normal(size=5) * 0.1,
                             velocity_target=rng.normal(size=5) * 0.05), rho=sparse, nu=1.0)
-    res = solve(prob, AicoParameters(tolerance=1e-9, max_sweeps=10, damping=0.0,
-                                     min_damping=0.0))
+    res = solve(prob, AicoParameters(schedule=schedule, tolerance=1e-9, max_sweeps=10,
+                                     damping=0.0, min_damping=0.0))
     assert res.converged
     exact = direct_solution(prob)
     assert np.abs(res.b - exact).max() < 1e-6
@@ -137,12 +139,14 @@ def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
     assert thumb @ others < 0
 
 
-def test_damping_never_lets_the_accepted_cost_rise(scene):
+@pytest.mark.parametrize("schedule", ["sequential", "parallel"])
+def test_damping_never_lets_the_accepted_cost_rise(scene, schedule):
     """A cold start (no warm start, undamped at first) on a short reach: sweeps get rejected,
     each rejection raises the damping, and the accepted cost never rises."""
     model = internal_model_from_scene(scene)
     prob = reach_problem(model, rm.HOME_Q, "r2", T=60)
-    res = solve(prob, AicoParameters(damping=0.0, min_damping=1e3, max_sweeps=12))
+    res = solve(prob, AicoParameters(schedule=schedule, damping=0.0, min_damping=1e3,
+                                     max_sweeps=12))
     sweeps = res.sweeps
     accepted = [s.cost for s in sweeps if s.accepted]
     assert all(b <= a for a, b in zip(accepted, accepted[1:], strict=False))
@@ -226,3 +230,227 @@ def test_posture_move_from_a_pre_grasp_keeps_the_margin(reach_plan, scene):
     assert plan.report.min_clearance_m >= 0.025
     np.testing.assert_allclose(plan.result.b[-1, :rm.ARM_DOF], rm.HOME_Q[:rm.ARM_DOF], atol=0.01)
     np.testing.assert_allclose(plan.result.b[-1, n:], 0.0, atol=0.02)
+
+
+def _linear_problem(seed: int, T: int = 12) -> Problem:
+    rng = np.random.default_rng(seed)
+    x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
+    prob = Problem(InternalModel([]), x0, T, [], PhaseSpace())
+    prob.schedule(LinearMap(rng.normal(size=(3, n)), rng.normal(size=3),
+                            target=rng.normal(size=3), velocity_target=rng.normal(size=3)),
+                  rho=rng.uniform(0, 10, T + 1), nu=final_only(1e3, T))
+    prob.schedule(LinearMap(rng.normal(size=(2, n)), np.zeros(2), target=rng.normal(size=2)),
+                  rho=final_only(1e4, T))
+    return prob
+
+
+def _exact_task_cost(prob: Problem, x: np.ndarray) -> float:
+    total = 0.0
+    for st in prob.tasks:
+        C, d = st.task.C, st.task.d
+        for t in range(1, prob.T + 1):
+            e = st.task.target - (C @ x[t, :n] + d)
+            ev = st.task.velocity_target - C @ x[t, n:]
+            total += st.rho[t] * float(e @ e) + st.nu[t] * float(ev @ ev)
+    return total
+
+
+def test_the_stacked_trajectory_cost_is_the_sum_of_the_slices_costs():
+    """costs(): the quadratic model of every slice's linearisation, evaluated stacked over the
+    slices, equals the task cost summed slice by slice (exact for linear maps, also away from
+    the linearisation point), and the control cost is sum_t (x_t - A x_{t-1})^T W^-1 (...)."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(3)
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.2
+    x[0] = prob.x0
+    s = Aico(prob, AicoParameters(relinearise_rad=10.0), init=x)  # one linearisation per slice
+    task, control = s.costs(s.xhat)
+    assert task == pytest.approx(_exact_task_cost(prob, x), rel=1e-10)
+    # move the estimate (within relinearise_rad): the cached linearisations predict the cost
+    s.xhat[1:] += rng.normal(size=(prob.T, 2 * n)) * 0.05
+    task2, _ = s.costs(s.xhat)
+    assert task2 == pytest.approx(_exact_task_cost(prob, s.xhat), rel=1e-10)
+    assert task2 == pytest.approx(sum(s.task_cost(t) for t in range(1, prob.T + 1)), rel=1e-12)
+    W_inv = np.linalg.inv(prob.phase.S)
+    d = x[1:] - x[:-1] @ prob.phase.A.T
+    assert control == pytest.approx(sum(float(v @ W_inv @ v) for v in d), rel=1e-8)
+
+
+def test_the_message_updates_equal_their_moment_forms():
+    """The forward and backward updates in information form ([P p] arrays) against the
+    moment forms s_t = A Shat (S^-1 s + r), S_t = W + A Shat A^T, Shat = (S^-1 + R)^-1 and
+    v_t = A^-1 Vhat (V^-1 v + r), V_t = A^-1 (W + Vhat) A^-T, Vhat = (V^-1 + R)^-1."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(5)
+    s = Aico(prob, AicoParameters(damping=0.0, min_damping=0.0))
+    ph = prob.phase
+    rng = np.random.default_rng(6)
+
+    def spd():
+        G = rng.normal(size=(2 * n, 2 * n))
+        return G @ G.T + np.eye(2 * n)
+
+    t = 5
+    for P_prev, R_prev in ((spd(), spd()), (spd(), np.zeros((2 * n, 2 * n)))):
+        m, r = rng.normal(size=2 * n), rng.normal(size=2 * n)
+        s.Sinv[t - 1], s.Sinv_s[t - 1] = P_prev, P_prev @ m
+        s.R[t - 1], s.r[t - 1] = R_prev, r
+        s._forward(t)
+        S_hat = np.linalg.inv(P_prev + R_prev)
+        S_t = ph.S + ph.A @ S_hat @ ph.A.T
+        s_t = ph.A @ S_hat @ (P_prev @ m + r)
+        np.testing.assert_allclose(np.linalg.inv(s.Sinv[t]), S_t, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(s.Sinv[t], s.Sinv_s[t]), s_t, rtol=1e-7,
+                                   atol=1e-9)
+        s.Vinv[t + 1], s.Vinv_v[t + 1] = P_prev, P_prev @ m
+        s.R[t + 1], s.r[t + 1] = R_prev, r
+        s._backward(t)
+        V_hat = np.linalg.inv(P_prev + R_prev)
+        V_t = ph.A_inv @ (ph.S + V_hat) @ ph.A_inv.T
+        v_t = ph.A_inv @ V_hat @ (P_prev @ m + r)
+        np.testing.assert_allclose(np.linalg.inv(s.Vinv[t]), V_t, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.solve(s.Vinv[t], s.Vinv_v[t]), v_t, rtol=1e-7,
+                                   atol=1e-9)
+
+
+def test_gauss_newton_ik_solves_the_regularised_least_squares_problem():
+    """On a linear map the damped Gauss-Newton inverse kinematics is the minimiser of
+    rho |y* - C q - d|^2 + mu |q - q_start|^2 (one step; the next ones do not move)."""
+    from pbi.motion import problems
+
+    rng = np.random.default_rng(7)
+    C, d, y = rng.normal(size=(3, n)) * 0.1, rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.01
+    task = LinearMap(C, d, target=y)
+    prob = Problem(InternalModel([]), np.zeros(2 * n), 10, [], PhaseSpace())
+    q_start = rng.normal(size=n) * 0.1
+    rho, mu = 1e5, problems.IK_REGULARISER
+    x = problems._ik_gauss_newton(prob, np.r_[q_start, np.ones(n)], [(task, rho, None)], 5, 10)
+    exact = np.linalg.solve(rho * C.T @ C + mu * np.eye(n), rho * C.T @ (y - d) + mu * q_start)
+    np.testing.assert_allclose(x[:n], exact, atol=1e-10)
+    np.testing.assert_array_equal(x[n:], 0.0)
+
+
+def test_the_warm_start_path_follows_the_model_dynamics():
+    """_through: the velocities are the joint angles' backward differences, so that
+    x_t - A x_{t-1} = B u for some u (its position part is tau times its velocity part); the
+    path passes its waypoints, is at rest at both ends and holds the last waypoint."""
+    from pbi.motion.problems import _through
+
+    rng = np.random.default_rng(8)
+    T, tau = 60, 0.01
+    wps = [(0, rng.normal(size=n)), (20, rng.normal(size=n)), (45, rng.normal(size=n)),
+           (T, rng.normal(size=n))]
+    x = _through(wps, T, tau)
+    A = PhaseSpace().A
+    res = x[1:] - x[:-1] @ A.T
+    np.testing.assert_allclose(res[:, :n], tau * res[:, n:], atol=1e-12)
+    for t, q in wps[:-1]:
+        np.testing.assert_allclose(x[t, :n], q, atol=1e-12)
+    np.testing.assert_allclose(x[T, :n], wps[-1][1], atol=1e-12)
+    np.testing.assert_allclose(x[T - 1, :n], wps[-1][1], atol=1e-12)
+    np.testing.assert_array_equal(x[T, n:], 0.0)
+    np.testing.assert_array_equal(x[0, n:], 0.0)
+
+
+def test_an_unknown_schedule_is_an_error():
+    prob = _linear_problem(9)
+    with pytest.raises(ValueError, match="schedule"):
+        solve(prob, AicoParameters(schedule="random"))
+
+
+def test_the_planned_task_message_leaves_the_live_tasks_out():
+    """task_message(t, "plan"): the message of the non-live tasks only, for linear maps
+    R = blockdiag(rho C^T C, nu C^T C), r = (rho C^T (y* - d), nu C^T ydot*)."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(10)
+    prob.tasks[1].live = True
+    s = Aico(prob)
+    t = prob.T
+    R, r, _ = s.task_message(t, which="plan")
+    st = prob.tasks[0]
+    C, d, task = st.task.C, st.task.d, st.task
+    R_exp = np.zeros((2 * n, 2 * n))
+    R_exp[:n, :n] = st.rho[t] * C.T @ C
+    R_exp[n:, n:] = st.nu[t] * C.T @ C
+    r_exp = np.r_[st.rho[t] * C.T @ (task.target - d), st.nu[t] * C.T @ task.velocity_target]
+    np.testing.assert_allclose(R, R_exp, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r, r_exp, rtol=1e-10, atol=1e-10)
+    R_all, _, _ = s.task_message(t)
+    assert not np.allclose(R_all, R_exp)
+    # all slices at once (what the result carries for execution): the same messages
+    R_plan, r_plan = s.planned_messages()
+    for t in range(prob.T + 1):
+        R_t, r_t, _ = s.task_message(t, which="plan")
+        np.testing.assert_allclose(R_plan[t], R_t, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(r_plan[t], r_t, rtol=1e-12, atol=1e-12)
+
+
+def test_the_unrolled_beliefs_equal_those_of_the_forward_and_backward_messages():
+    """For fixed task messages, b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t +
+    r_t) from b_0 = x_0 (the parallel schedule) equals (S_t^-1 + V_t^-1 + R_t)^-1 (S_t^-1 s_t +
+    V_t^-1 v_t + r_t) of the forward and backward messages, at every slice."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(11, T=20)
+    rng = np.random.default_rng(12)
+    x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.1
+    x[0] = prob.x0
+    s = Aico(prob, AicoParameters(damping=1e2), init=x)
+    T = prob.T
+    for t in range(1, T + 1):
+        s._set_message(t)
+    for t in range(1, T + 1):
+        s._forward(t)
+    for t in range(T - 1, 0, -1):
+        s._backward(t)
+    messages = np.array([s._belief(t) for t in range(1, T + 1)])
+    s._unroll()
+    # the forward messages start at N(x_0, 1e-12 I), which the chain moves by ~1e-7; the
+    # unrolled beliefs start at x_0 exactly (as the direct solution's tolerance, 1e-6)
+    np.testing.assert_allclose(s.b[1:], messages, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(s.b[0], prob.x0)
+
+
+@pytest.mark.parametrize("which", ["reach", "place", "place held still"])
+def test_linearising_many_slices_at_once_equals_one_by_one(scene, reach_plan, which):
+    """linearise_many (each task evaluated for all slices in one go, the linearisations of
+    slices with the same tasks stacked) gives every slice the linearisation that linearise
+    gives it alone: the same task values, Jacobians, task message and quadratic model. Held
+    still at the start of a place, the object stands on its support: once the first quarter
+    is over, that pair is inside the margin and COL is evaluated exactly there."""
+    from pbi.motion.aico import Aico
+
+    model = internal_model_from_scene(scene)
+    if which == "reach":
+        prob = reach_problem(model, rm.HOME_Q, "r2", T=60)
+    else:
+        q = grasp_posture(reach_plan[0].result.b[-1, :n])
+        model.set_q(q)
+        model.grasp_object("r2")
+        prob = place_problem(model, q, "r2", "r1", T=60)
+    if which == "place held still":
+        init = np.repeat(prob.x0[None, :], prob.T + 1, axis=0)
+    else:
+        init = initial_trajectory(prob)
+    batched, single = Aico(prob, init=init), Aico(prob, init=init)
+    ts = list(range(1, prob.T + 1))
+    batched.linearise_many(ts)
+    col = next(k for k, st in enumerate(prob.tasks) if isinstance(st.task, CollisionCost))
+    touching = 0
+    for t in ts:
+        a, b = batched.lin[t], single.linearise(t)
+        assert [k for k, _, _ in a.items] == [k for k, _, _ in b.items]
+        for (k, phi_a, J_a), (_, phi_b, J_b) in zip(a.items, b.items, strict=True):
+            np.testing.assert_allclose(phi_a, phi_b, rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(J_a, J_b, rtol=1e-12, atol=1e-15)
+            touching += k == col and phi_a[0] > 0.0
+        np.testing.assert_allclose(a.Ra, b.Ra, rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(a.gq, b.gq, rtol=1e-10, atol=1e-8)
+        assert a.cq == pytest.approx(b.cq, rel=1e-10, abs=1e-12)
+        assert a.cv == pytest.approx(b.cv, rel=1e-10, abs=1e-12)
+    if which == "place held still":
+        assert touching > 0

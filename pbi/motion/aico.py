@@ -21,10 +21,12 @@ K = W^-1 + P (W acts in the space of x_{t+1}, where P lives):
 
     V_t^-1 = A^T (P - P K^-1 P) A,      V_t^-1 v_t = A^T (p - P K^-1 p).
 
-The start is
+Precision and precision-times-mean are stored side by side as one (2n, 2n+1) array [P p], so
+that each update adds and transforms both with one operation. The start is
 s_0 = x_0 with S_0^-1 = 1e12 I (a very precise start); slice 0 is never moved.
 
-Sweeps. Forward over t = 1..T, then backward over t = T-1..1. At each slice: update its
+Sweeps, ``schedule="sequential"`` (Toussaint's sweeps with local iterations).
+Forward over t = 1..T, then backward over t = T-1..1. At each slice: update its
 message from the neighbour just visited, then repeat up to ``max_repeats`` times: linearise the
 tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
 |b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
@@ -33,6 +35,18 @@ slice within that distance uses the linearisation's first-order prediction of ph
 sweep there are no backward messages yet: with a warm start its forward pass only passes the
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
+
+``schedule="parallel"``: every slice's task message at xhat_t, then the backward messages over
+t = T-1..1 with these task messages fixed, then the beliefs forward from b_0 = x_0,
+
+    b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t),
+
+the most likely x_t given b_{t-1} and everything after t (see :meth:`Aico._unroll`; the
+forward messages are not needed). With the linearisations fixed this is the exact solution of
+the linearised (and damped) whole-trajectory problem, a Gauss-Newton (Levenberg-Marquardt with
+the damping below) step; ``alpha`` and the repeats do not apply.
+Every slice that moved is linearised once per sweep (at the beliefs, when their cost is
+evaluated), where the sequential schedule linearises it up to twice per visit.
 
 A sweep's result is its beliefs b_{0:T}; the next sweep starts with xhat = b.
 
@@ -43,8 +57,9 @@ the cost
     C = sum_t sum_i [rho_i |y*_i - phi_i(q_t)|^2 + nu_i |ydot*_i - J_i qdot_t|^2]
         + sum_{t>=1} (x_t - A x_{t-1})^T W^-1 (x_t - A x_{t-1})
 
-of the new beliefs (the objective AICO minimises) is compared with the last accepted one (a
-warm start counts as accepted): if it rose, the sweep is rejected
+of the new beliefs (the objective AICO minimises; each slice's task part from its
+linearisation's quadratic model, evaluated stacked over the slices) is compared with the last
+accepted one (a warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
 it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
 rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
@@ -135,6 +150,11 @@ def final_only(value: float, T: int, last: int = 1) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AicoParameters:
+    """The solver's settings (see the module docstring); ``schedule``: "sequential" or
+    "parallel"; ``alpha``, ``repeat_threshold`` and ``max_repeats`` apply to the sequential
+    schedule only."""
+
+    schedule: str = "sequential"
     alpha: float = 0.7
     repeat_threshold: float = 0.05
     max_repeats: int = 2
@@ -197,18 +217,27 @@ class AicoResult:
 
 
 class _Linearisation:
-    """Cached (phi, J) of every task active at a slice, at the xhat they were computed at, and
-    the same stacked over the tasks: the conditioned rows ``Jq`` with their errors ``eq`` =
-    y* - phi and precisions ``wq``, and the velocity-conditioned rows ``Jv`` with targets ``yv``
-    and precisions ``wv`` (one matrix product per slice instead of one per task)."""
+    """The tasks active at a slice linearised at q0 (the xhat they were computed at).
 
-    __slots__ = ("q", "items", "R", "r", "Jq", "eq", "wq", "Jv", "yv", "wv")
+    ``items``: (k, phi, J) per task. The conditioned rows of all tasks stacked, J_q with
+    errors e = y* - phi(q0) and precisions w (each task's rho repeated over its rows), give
+    the quadratic model of the state part of the task cost at q = q0 + dq,
+
+        sum_i rho_i |e_i - J_i dq|^2 = c_q - 2 g_q . dq + dq^T H_q dq,
+        H_q = J_q^T W J_q,  g_q = J_q^T W e,  c_q = e^T W e,
+
+    and the velocity-conditioned rows J_v with targets y_v and precisions w_v that of the
+    velocity part, c_v - 2 g_v . qdot + qdot^T H_v qdot (H_v = J_v^T W_v J_v, g_v = J_v^T W_v
+    y_v, c_v = y_v^T W_v y_v). The task message is R = blockdiag(H_q, H_v),
+    r = (g_q + H_q q0, g_v). One matrix product per block instead of one per task.
+    """
+
+    __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
 
     def __init__(self, q: np.ndarray, items: list, tasks: list, t: int):
+        n = q.shape[0]
         self.q = q
         self.items = items
-        self.R: np.ndarray | None = None  # the task message of all tasks, once computed
-        self.r: np.ndarray | None = None
         Jq, eq, wq, Jv, yv, wv = [], [], [], [], [], []
         for k, phi, J in items:
             st = tasks[k]
@@ -221,14 +250,88 @@ class _Linearisation:
                 Jv.append(J)
                 yv.append(st.task.velocity_target)
                 wv.append(nu)
-        self.Jq, self.eq, self.wq = _stack(Jq, eq, wq, q.shape[0])
-        self.Jv, self.yv, self.wv = _stack(Jv, yv, wv, q.shape[0])
+        #: [R r] (2n, 2n+1), as the message updates take it
+        self.Ra = Ra = np.zeros((2 * n, 2 * n + 1))
+        R, r = Ra[:, :-1], Ra[:, -1]
+        Hq, Hv = R[:n, :n], R[n:, n:]
+        if Jq:
+            J, e, w = _stack(Jq, eq, wq)
+            JtW = J.T * w
+            np.matmul(JtW, J, out=Hq)
+            self.gq = JtW @ e
+            self.cq = float(w @ (e * e))
+            r[:n] = self.gq + Hq @ q
+        else:
+            self.gq, self.cq = np.zeros(n), 0.0
+            r[:n] = 0.0
+        if Jv:
+            J, y, w = _stack(Jv, yv, wv)
+            JtW = J.T * w
+            np.matmul(JtW, J, out=Hv)
+            self.gv = JtW @ y
+            self.cv = float(w @ (y * y))
+            r[n:] = self.gv
+        else:
+            self.gv, self.cv = np.zeros(n), 0.0
+            r[n:] = 0.0
+        self.R, self.r = R, r
+        self.Hq, self.Hv = Hq, Hv
+
+    @classmethod
+    def many(cls, qs: np.ndarray, items: list[list], tasks: list, ts: list[int]) -> list:
+        """The linearisations of several slices ``ts`` at qs (S, n) with items [(k, phi, J)]
+        each, whose tasks and precisions agree (the same k, rho and nu in the same order): the
+        same quantities as the constructor's, computed stacked over the slices."""
+        S, n = qs.shape
+        t0 = ts[0]
+        Ra = np.zeros((S, 2 * n, 2 * n + 1))
+        parts = {}
+        for half, weight in (("q", "rho"), ("v", "nu")):
+            Js, ys, ws = [], [], []
+            for j, (k, _, J0) in enumerate(items[0]):
+                st = tasks[k]
+                w = getattr(st, weight)[t0]
+                if w <= 0.0:
+                    continue
+                Js.append(np.array([it[j][2] for it in items]))
+                if half == "q":
+                    ys.append(st.task.target - np.array([it[j][1] for it in items]))
+                else:
+                    ys.append(np.broadcast_to(st.task.velocity_target, (S, J0.shape[0])))
+                ws.append(np.full(J0.shape[0], w))
+            if not Js:
+                parts[half] = (np.zeros((S, n)), np.zeros(S))
+                continue
+            J, y, w = np.concatenate(Js, 1), np.concatenate(ys, 1), np.concatenate(ws)
+            JtW = np.swapaxes(J, 1, 2) * w
+            sl = slice(0, n) if half == "q" else slice(n, 2 * n)
+            Ra[:, sl, sl] = JtW @ J
+            g = np.einsum("sij,sj->si", JtW, y)
+            parts[half] = (g, np.einsum("j,sj,sj->s", w, y, y))
+        gq, cq = parts["q"]
+        gv, cv = parts["v"]
+        Ra[:, :n, -1] = gq + np.einsum("sij,sj->si", Ra[:, :n, :n], qs)
+        Ra[:, n:, -1] = gv
+        out = []
+        for i in range(S):
+            lin = cls.__new__(cls)
+            lin.q, lin.items, lin.Ra = qs[i].copy(), items[i], Ra[i]
+            lin.R, lin.r = Ra[i, :, :-1], Ra[i, :, -1]
+            lin.Hq, lin.Hv = lin.R[:n, :n], lin.R[n:, n:]
+            lin.gq, lin.cq, lin.gv, lin.cv = gq[i], float(cq[i]), gv[i], float(cv[i])
+            out.append(lin)
+        return out
+
+    def cost(self, x: np.ndarray) -> float:
+        """The linearised task cost at x = (q, qdot) (2n,)."""
+        n = self.q.shape[0]
+        dq, qd = x[:n] - self.q, x[n:]
+        return float(self.cq - 2.0 * self.gq @ dq + dq @ self.Hq @ dq
+                     + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
 
 
-def _stack(Js: list, ys: list, ws: list, n: int):
+def _stack(Js: list, ys: list, ws: list):
     """The rows of several tasks as one (J, y, w), w repeating each task's precision."""
-    if not Js:
-        return np.zeros((0, n)), np.zeros(0), np.zeros(0)
     if len(Js) == 1:
         J = Js[0]
         return J, ys[0], np.full(J.shape[0], ws[0])
@@ -236,21 +339,43 @@ def _stack(Js: list, ys: list, ws: list, n: int):
             np.repeat(ws, [J.shape[0] for J in Js]))
 
 
-def _chol_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
-    c, info = lapack.dpotrf(K, lower=1, clean=0)
+def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
+    """out = [(P + P^T)/2  p] for M = [P p] (2n, 2n+1): rounding leaves P slightly asymmetric."""
+    P = M[:, :-1]
+    np.add(P, P.T, out=out[:, :-1])
+    out[:, :-1] *= 0.5
+    out[:, -1] = M[:, -1]
+
+
+def _factor(K: np.ndarray, scratch: bool) -> tuple[np.ndarray, int]:
+    """A Cholesky factor of symmetric K from its lower triangle, and which triangle of the
+    returned array holds it (1: lower, L; 0: upper, L^T). A C-contiguous ``scratch`` K is
+    factored in place: its transpose is the same matrix in Fortran order, whose upper triangle
+    is K's lower one (no copy: 0.8 against 2.9 us here)."""
+    if scratch and K.flags.c_contiguous:
+        c, info = lapack.dpotrf(K.T, lower=0, clean=0, overwrite_a=1)
+        lower = 0
+    else:
+        c, info = lapack.dpotrf(K, lower=1, clean=0)
+        lower = 1
     if info != 0:
         raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
-    x, _ = lapack.dpotrs(c, B, lower=1)
+    return c, lower
+
+
+def _chol_solve(K: np.ndarray, B: np.ndarray, scratch: bool = False) -> np.ndarray:
+    c, lower = _factor(K, scratch)
+    x, _ = lapack.dpotrs(c, B, lower=lower)
     return x
 
 
 def _chol_half_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve)."""
-    c, info = lapack.dpotrf(K, lower=1, clean=0)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve); K is scratch."""
+    c, lower = _factor(K, True)
     # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
-    return blas.dtrsm(1.0, c, B, lower=1)
+    if lower:
+        return blas.dtrsm(1.0, c, B, lower=1)
+    return blas.dtrsm(1.0, c, B, lower=0, trans_a=1)  # c = L^T: L^-1 B = (L^T)^-T B
 
 
 class Aico:
@@ -270,14 +395,18 @@ class Aico:
         self.A_T = np.ascontiguousarray(self.A.T)
         #: right-hand sides of the message updates, [P p] (2n, 2n+1)
         self._rhs = np.zeros((self.n2, self.n2 + 1))
+        self._sq = np.zeros((self.n2, self.n2))
+        self._W_inv_A = self.W_inv @ self.A
         self._eye = np.eye(self.n2)
         self._lam_eye = (0.0, 0.0 * self._eye)
-        self.Sinv = np.zeros((T + 1, self.n2, self.n2))
-        self.Sinv_s = np.zeros((T + 1, self.n2))
-        self.Vinv = np.zeros((T + 1, self.n2, self.n2))
-        self.Vinv_v = np.zeros((T + 1, self.n2))
-        self.R = np.zeros((T + 1, self.n2, self.n2))
-        self.r = np.zeros((T + 1, self.n2))
+        # messages and task messages in information form, each stored as one augmented array
+        # [P p] (T+1, 2n, 2n+1) so that an update adds and multiplies precision and
+        # precision-times-mean together; Sinv, Sinv_s, ... are views of them
+        aug = (T + 1, self.n2, self.n2 + 1)
+        self.Sa, self.Va, self.Ra = np.zeros(aug), np.zeros(aug), np.zeros(aug)
+        self.Sinv, self.Sinv_s = self.Sa[:, :, :-1], self.Sa[:, :, -1]
+        self.Vinv, self.Vinv_v = self.Va[:, :, :-1], self.Va[:, :, -1]
+        self.R, self.r = self.Ra[:, :, :-1], self.Ra[:, :, -1]
         if init is None:
             self.b = np.repeat(problem.x0[None, :], T + 1, axis=0)
         else:
@@ -290,10 +419,15 @@ class Aico:
         self.xhat = self.b.copy()
         self.xref = self.xhat.copy()
         self.lin: list[_Linearisation | None] = [None] * (T + 1)
+        self._stack: dict | None = None
         self.damping = self.p.damping
         #: per slice, the indices of the scheduled tasks active there
         self.active = [[k for k, st in enumerate(problem.tasks) if st.active(t)]
                        for t in range(T + 1)]
+        #: per slice, its tasks with their precisions (slices that agree are linearised
+        #: together by linearise_many)
+        self._layout = [tuple((k, problem.tasks[k].rho[t], problem.tasks[k].nu[t])
+                              for k in self.active[t]) for t in range(T + 1)]
         self.Sinv[0] = START_PRECISION * np.eye(self.n2)
         self.Sinv_s[0] = START_PRECISION * problem.x0
 
@@ -318,95 +452,126 @@ class Aico:
         self.lin[t] = lin
         return lin
 
+    def linearise_many(self, ts: list[int]) -> None:
+        """Linearise the slices ``ts`` at xhat, as :meth:`linearise` does one by one, with each
+        task evaluated at all of them in one go (:meth:`TaskVariable.gather` at each slice's
+        forward kinematics, then :meth:`TaskVariable.evaluate_gathered`): the collision task's
+        distance bounds and the joint limits are then computed for all slices at once."""
+        if not ts:
+            return
+        model, tasks, n = self.prob.model, self.prob.tasks, self.n
+        gathered: dict[int, list] = {k: [] for k in range(len(tasks))}
+        xhat, set_q, active = self.xhat, model.set_q, self.active
+        for t in ts:
+            set_q(xhat[t, :n])
+            for k in active[t]:
+                st = tasks[k]
+                if st.pair_masks is not None:
+                    st.prepare(t)
+                gathered[k].append((t, st.task.gather(model)))
+        values: dict[tuple[int, int], tuple] = {}
+        for k, entries in gathered.items():
+            if not entries:
+                continue
+            st = tasks[k]
+
+            def redo(i: int, entries=entries, st=st) -> None:
+                t = entries[i][0]
+                model.set_q(self.xhat[t, :n])
+                st.prepare(t)
+
+            results = st.task.evaluate_gathered(model, [g for _, g in entries], redo)
+            for (t, _), (phi, J) in zip(entries, results, strict=True):
+                values[t, k] = (phi, J)
+        # slices with the same tasks and precisions get their linearisations stacked
+        groups: dict[tuple, list[int]] = {}
+        for t in ts:
+            groups.setdefault(self._layout[t], []).append(t)
+        for group in groups.values():
+            items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
+            lins = _Linearisation.many(self.xhat[group, :n], items, tasks, group)
+            for t, lin in zip(group, lins, strict=True):
+                self.lin[t] = lin
+
     def task_message(self, t: int, which: str = "all") -> tuple[np.ndarray, np.ndarray, float]:
         """(R_t, r_t, task cost at xhat_t) from the cached linearisation.
 
         ``which``: "all" tasks, or "plan" (the non-live tasks only, for execution).
         """
-        n = self.n
         lin = self.linearise(t)
-        q0 = lin.q
-        qd = self.xhat[t, n:]
-        R = np.zeros((self.n2, self.n2))
-        r = np.zeros(self.n2)
         if which == "all":
-            JtW = lin.Jq.T * lin.wq
-            R[:n, :n] = JtW @ lin.Jq
-            r[:n] = JtW @ (lin.eq + lin.Jq @ q0)
-            JtW = lin.Jv.T * lin.wv
-            R[n:, n:] = JtW @ lin.Jv
-            r[n:] = JtW @ lin.yv
-            ev = lin.yv - lin.Jv @ qd
-            return R, r, float(lin.wq @ (lin.eq * lin.eq) + lin.wv @ (ev * ev))
+            return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
         tasks = self.prob.tasks
-        Rq, Rv = R[:n, :n], R[n:, n:]
-        cost = 0.0
-        for k, phi, J in lin.items:
-            st = tasks[k]
-            if which == "plan" and st.live:
-                continue
-            task = st.task
-            rho, nu = st.rho[t], st.nu[t]
-            if rho > 0.0:
-                e = task.target - phi
-                cost += rho * float(e @ e)
-                JtW = rho * J.T
-                Rq += JtW @ J
-                r[:n] += JtW @ (e + J @ q0)
-            if nu > 0.0:
-                ev = task.velocity_target - J @ qd
-                cost += nu * float(ev @ ev)
-                JtW = nu * J.T
-                Rv += JtW @ J
-                r[n:] += JtW @ task.velocity_target
-        return R, r, cost
+        planned = [(k, phi, J) for k, phi, J in lin.items if not tasks[k].live]
+        if len(planned) == len(lin.items):
+            return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
+        plan = _Linearisation(lin.q, planned, tasks, t)
+        return plan.R.copy(), plan.r.copy(), plan.cost(self.xhat[t])
+
+    def planned_messages(self) -> tuple[np.ndarray, np.ndarray]:
+        """(R, r) (T+1, 2n, 2n), (T+1, 2n) of the non-live tasks at every slice, linearised at
+        xhat: :meth:`task_message` (t, "plan") for all slices, the slices with the same tasks
+        and precisions stacked."""
+        T, n, tasks = self.prob.T, self.n, self.prob.tasks
+        Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
+        self.linearise_many([t for t in range(T + 1) if self.lin[t] is None
+                             or np.abs(self.lin[t].q - self.xhat[t, :n]).max()
+                             > self.p.relinearise_rad])
+        groups: dict[tuple, list[int]] = {}
+        planned: dict[int, list] = {}
+        for t in range(T + 1):
+            planned[t] = [it for it in self.lin[t].items if not tasks[it[0]].live]
+            if planned[t]:
+                key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
+                groups.setdefault(key, []).append(t)
+        for group in groups.values():
+            qs = np.array([self.lin[t].q for t in group])
+            lins = _Linearisation.many(qs, [planned[t] for t in group], tasks, group)
+            Ra[group] = [lin.Ra for lin in lins]
+        return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
 
     def _set_message(self, t: int) -> None:
         lin = self.linearise(t)
-        if lin.R is None:  # the message depends on the linearisation only: computed once
-            lin.R, lin.r, _ = self.task_message(t)
         lam = self.damping
         if lam > 0.0:
             if self._lam_eye[0] != lam:
-                self._lam_eye = (lam, lam * self._eye)
-            np.add(lin.R, self._lam_eye[1], out=self.R[t])
-            np.add(lin.r, lam * self.xref[t], out=self.r[t])
+                lam_aug = np.zeros((self.n2, self.n2 + 1))
+                lam_aug[:, :-1] = lam * self._eye
+                self._lam_eye = (lam, lam_aug)
+            Ra = self.Ra[t]
+            np.add(lin.Ra, self._lam_eye[1], out=Ra)
+            Ra[:, -1] += lam * self.xref[t]
         else:
-            self.R[t] = lin.R
-            self.r[t] = lin.r
+            self.Ra[t] = lin.Ra
 
     # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
-        P = self.Sinv[t - 1] + self.R[t - 1]
-        p = self.Sinv_s[t - 1] + self.r[t - 1]
-        Pp = self.A_inv_T @ P @ self.A_inv
-        pp = self.A_inv_T @ p
+        P = self.Sa[t - 1] + self.Ra[t - 1]  # [P p]
+        Pp = self.A_inv_T @ P  # [A^-T P  p'], then P' = A^-T P A^-1
         rhs = self._rhs
-        rhs[:, :-1] = Pp
-        rhs[:, -1] = pp
-        # Pp K^-1 [Pp pp] = Y^T [Y y] with [Y y] = L^-1 [Pp pp], K = L L^T
-        Y = _chol_half_solve(self.W_inv + Pp, rhs)
-        Yq = Y[:, :-1]
-        M = Pp - Yq.T @ Yq
-        self.Sinv[t] = 0.5 * (M + M.T)
-        self.Sinv_s[t] = pp - Yq.T @ Y[:, -1]
+        np.matmul(Pp[:, :-1], self.A_inv, out=self._sq)
+        rhs[:, :-1] = self._sq
+        rhs[:, -1] = Pp[:, -1]
+        # P' K^-1 [P' p'] = Y^T [Y y] with [Y y] = L^-1 [P' p'], K = L L^T
+        Y = _chol_half_solve(self.W_inv + self._sq, rhs)
+        _symmetric_into(self.Sa[t], rhs - Y[:, :-1].T @ Y)
 
     def _backward(self, t: int) -> None:
-        P = self.Vinv[t + 1] + self.R[t + 1]
-        p = self.Vinv_v[t + 1] + self.r[t + 1]
-        rhs = self._rhs
-        rhs[:, :-1] = P
-        rhs[:, -1] = p
-        Y = _chol_half_solve(self.W_inv + P, rhs)
-        Yq = Y[:, :-1]
-        M = self.A_T @ (P - Yq.T @ Yq) @ self.A
-        self.Vinv[t] = 0.5 * (M + M.T)
-        self.Vinv_v[t] = self.A_T @ (p - Yq.T @ Y[:, -1])
+        """V_t^-1, V_t^-1 v_t from slice t+1. Not symmetrised here: the asymmetry rounding
+        leaves stays below 1e-13 relative over 400 slices (paper-scene reach and place), and
+        the Cholesky factorisations read one triangle; :func:`solve` symmetrises what it
+        returns."""
+        P = self.Va[t + 1] + self.Ra[t + 1]  # [P p]
+        Y = _chol_half_solve(self.W_inv + P[:, :-1], P)
+        M = self.A_T @ (P - Y[:, :-1].T @ Y)  # A^T [P - P K^-1 P  p - P K^-1 p]
+        out = self.Va[t]
+        np.matmul(M[:, :-1], self.A, out=out[:, :-1])
+        out[:, -1] = M[:, -1]
 
     def _belief(self, t: int) -> np.ndarray:
-        M = self.Sinv[t] + self.Vinv[t] + self.R[t]
-        h = self.Sinv_s[t] + self.Vinv_v[t] + self.r[t]
-        return _chol_solve(M, h)
+        M = self.Sa[t] + self.Va[t]
+        M += self.Ra[t]
+        return _chol_solve(M[:, :-1], M[:, -1])
 
     def _update_slice(self, t: int) -> None:
         p = self.p
@@ -420,6 +585,9 @@ class Aico:
                 break
 
     def sweep(self, first: bool) -> None:
+        if self.p.schedule == "parallel":
+            self._sweep_parallel()
+            return
         T = self.prob.T
         for t in range(1, T + 1):
             self._forward(t)
@@ -435,6 +603,63 @@ class Aico:
             self._backward(t)
             self._update_slice(t)
 
+    def _sweep_parallel(self) -> None:
+        """All task messages at xhat, the backward messages with them, then the beliefs
+        forward from b_0 (:meth:`_unroll`)."""
+        T, n = self.prob.T, self.n
+        st = self._stacked()
+        far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
+        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
+        if moved:
+            self.linearise_many(moved)
+            st = self._stacked(moved)
+        # every slice's task message with the damping factor, as _set_message, all at once
+        lam = self.damping
+        self.Ra[1:] = st["Ra"][1:]
+        if lam > 0.0:
+            idx = np.arange(2 * n)
+            self.Ra[1:, idx, idx] += lam
+            self.Ra[1:, :, -1] += lam * self.xref[1:]
+        for t in range(T - 1, 0, -1):
+            self._backward(t)
+        self._unroll()
+        self.xhat[1:] = self.b[1:]
+
+    def _unroll(self) -> None:
+        """b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t), t = 1..T, from
+        b_0 = x_0: the most likely x_t given b_{t-1}, the backward and the task messages.
+
+        For fixed task messages the posterior over x_{0:T} is Gaussian, its mode is the vector
+        of its marginal means, and given the mode's x_{t-1} the mode's x_t maximises the
+        factors that involve x_t and later slices: the transition from x_{t-1}, the task
+        message and the backward message (everything after t). So these b_t equal the beliefs
+        of the forward and backward messages, (S_t^-1 + V_t^-1 + R_t)^-1 (...), without the
+        forward messages.
+        """
+        WA = self._W_inv_A
+        b = self.b
+        b[0] = self.prob.x0
+        K = self.Vinv + self.R  # all slices' V^-1 + R + W^-1 and V^-1 v + r at once
+        K += self.W_inv
+        h = self.Vinv_v + self.r
+        for t in range(1, self.prob.T + 1):
+            b[t] = _chol_solve(K[t], h[t] + WA @ b[t - 1], scratch=True)
+
+    def snapshot(self) -> tuple:
+        """The beliefs, messages and linearisations, for :meth:`restore` (a rejected sweep);
+        the parallel schedule keeps no forward messages."""
+        forward = self.Sa.copy() if self.p.schedule == "sequential" else None
+        return self.b.copy(), self.Va.copy(), forward, list(self.lin)
+
+    def restore(self, saved: tuple) -> None:
+        b, Va, Sa, lin = saved
+        self.b[:] = b
+        self.xhat[:] = b
+        self.Va[:] = Va
+        if Sa is not None:
+            self.Sa[:] = Sa
+        self.lin = list(lin)
+
     # ---------------------------------------------------------------- cost
     def task_cost(self, t: int) -> float:
         """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t.
@@ -442,15 +667,52 @@ class Aico:
         phi at xhat_t is the linearisation's first-order prediction phi(q0) + J (q - q0) while
         xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
         """
-        lin = self.linearise(t)
-        e = lin.eq - lin.Jq @ (self.xhat[t, :self.n] - lin.q)
-        ev = lin.yv - lin.Jv @ self.xhat[t, self.n:]
-        return float(lin.wq @ (e * e) + lin.wv @ (ev * ev))
+        return self.linearise(t).cost(self.xhat[t])
+
+    def _stacked(self, rows: list[int] | None = None) -> dict:
+        """The slices' linearisations stacked (q, Hq, Hv, gq, gv, c = c_q + c_v, the task
+        message [R r]); a row is
+        refreshed when its slice's linearisation is another object than the one it holds
+        (checked for ``rows`` only, if given)."""
+        T, n = self.prob.T, self.n
+        st = self._stack
+        if st is None:
+            st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
+                                "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
+                                "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
+                                "c": np.zeros(T + 1),
+                                "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
+        held = st["lin"]
+        for t in range(1, T + 1) if rows is None else rows:
+            lin = self.lin[t]
+            if lin is not held[t] and lin is not None:
+                held[t] = lin
+                st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
+                st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
+                st["Ra"][t] = lin.Ra
+        return st
 
     def costs(self, x: np.ndarray) -> tuple[float, float]:
         """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
-        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted."""
-        task = sum(self.task_cost(t) for t in range(1, self.prob.T + 1))
+        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted.
+
+        The slices that moved more than ``relinearise_rad`` since their linearisation are
+        linearised again; then every slice's :meth:`_Linearisation.cost` is evaluated at once,
+        stacked over the slices.
+        """
+        T, n = self.prob.T, self.n
+        st = self._stacked()
+        far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
+        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
+        self.linearise_many(moved)
+        st = self._stacked(moved)
+        dq = x[1:, :n] - st["q"][1:]
+        qd = x[1:, n:]
+        task = float(st["c"][1:].sum()
+                     - 2.0 * (np.einsum("ti,ti->", st["gq"][1:], dq)
+                              + np.einsum("ti,ti->", st["gv"][1:], qd))
+                     + np.einsum("ti,tij,tj->", dq, st["Hq"][1:], dq)
+                     + np.einsum("ti,tij,tj->", qd, st["Hv"][1:], qd))
         d = x[1:] - x[:-1] @ self.A.T
         control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
         return task, control
@@ -466,14 +728,15 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     t0 = time.perf_counter()
     s = Aico(problem, params, init)
     p = s.p
+    if p.schedule not in ("sequential", "parallel"):
+        raise ValueError(f"schedule: expected 'sequential' or 'parallel', got {p.schedule!r}")
     sweeps: list[Sweep] = []
     best_cost = np.inf
     saved = None
     if s.warm:
         # a warm start is the first accepted trajectory: a sweep must improve on it
         best_cost = float(sum(s.costs(s.b)))
-        saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(), s.Sinv_s.copy(),
-                 list(s.lin))
+        saved = s.snapshot()
     stop = "max_sweeps"
     converged = False
     for k in range(p.max_sweeps):
@@ -495,8 +758,7 @@ def solve(problem: Problem, params: AicoParameters | None = None,
                   "accepted" if accepted else "rejected")
         if accepted:
             previous, best_cost = best_cost, cost
-            saved = (s.b.copy(), s.Vinv.copy(), s.Vinv_v.copy(), s.Sinv.copy(),
-                     s.Sinv_s.copy(), list(s.lin))
+            saved = s.snapshot()
             s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
             # a small change with a small gain, not a heavily damped step
             settled = (used <= 10.0 * p.min_damping
@@ -508,25 +770,16 @@ def solve(problem: Problem, params: AicoParameters | None = None,
             if change < p.tolerance and used <= p.min_damping:
                 # even a lightly damped sweep neither moves nor improves the trajectory
                 stop, converged = "converged", True
-                b, Vi, Viv, Si, Sis, lin = saved
-                s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
-                s.xhat[:] = b
-                s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+                s.restore(saved)
                 break
-            b, Vi, Viv, Si, Sis, lin = saved
-            s.b[:], s.Vinv[:], s.Vinv_v[:] = b, Vi, Viv
-            s.xhat[:] = b
-            s.Sinv[:], s.Sinv_s[:], s.lin = Si, Sis, list(lin)
+            s.restore(saved)
             s.damping = max(s.damping * 10.0, p.min_damping)
             s.first_done = True
             if s.damping > p.max_damping:
                 stop = "damping_exhausted"
                 break
     # the task messages of the final estimate, for the feedback law
-    T = problem.T
-    R_plan = np.zeros_like(s.R)
-    r_plan = np.zeros_like(s.r)
-    for t in range(T + 1):
-        R_plan[t], r_plan[t], _ = s.task_message(t, which="plan")
-    return AicoResult(s.b.copy(), s.xhat.copy(), s.Vinv.copy(), s.Vinv_v.copy(), R_plan, r_plan,
+    R_plan, r_plan = s.planned_messages()
+    V_inv = 0.5 * (s.Vinv + np.swapaxes(s.Vinv, 1, 2))
+    return AicoResult(s.b.copy(), s.xhat.copy(), V_inv, s.Vinv_v.copy(), R_plan, r_plan,
                       tuple(sweeps), stop, converged, time.perf_counter() - t0)

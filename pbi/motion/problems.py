@@ -213,7 +213,8 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     descent = HeldObjectPosition(held_id, target=target + [0.0, 0.0, PLACE_DESCENT_M])
     descent.name = f"above({held_id})"
     prob.schedule(descent, rho=above)
-    prob.info.update(goal_task=goal, approach_m=0.08, approach_at=0.7, lift_at=0.25,
+    prob.info.update(goal_task=goal, approach_m=PLACE_DESCENT_M, approach_at=PLACE_DESCENT_AT, lift_at=0.25,
+                     warm_start_ik="gauss-newton",
                      support="table" if onto_id == TABLE else onto_id,
                      start_support=_support_below(model, held_id))
     upright = np.full(T + 1, 1e5)
@@ -224,32 +225,92 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     return prob
 
 
-def _ik(problem: Problem, x: np.ndarray, tasks, steps: int) -> np.ndarray:
-    for _ in range(steps):
-        x = eq8_step(problem.phase, tasks, problem.model, x, linearise_at="prediction")
-    return x
-
-
 #: the warm start's inverse kinematics weighs LIM this much more than the plan does: a waypoint
 #: pressed against a joint limit (the place's wrist, carrying the object) costs the first sweeps
 #: most of their work to repair (paper-scene place: 18 sweeps with the plan's LIM, 5 with 100x)
 WARM_START_LIMIT_GAIN = 100.0
+#: the inverse kinematics' pull toward the posture it starts from (per rad^2): it picks the
+#: nearest solution in the null space and keeps a step within its linearisation
+IK_REGULARISER = 1e3
+#: the largest change of a joint angle in one inverse-kinematics step, rad
+IK_MAX_STEP_RAD = 0.3
 
 
-def _final_tasks(problem: Problem):
+def _ik_gauss_newton(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
+    """Damped Gauss-Newton inverse kinematics from x = (q, qdot) on ``tasks``
+    [(task, rho, scheduled)]; returns (q, 0).
+
+    Minimises sum_i rho_i |y*_i - phi_i(q)|^2 + mu |q - q_start|^2 (mu =
+    :data:`IK_REGULARISER`): each step solves the linearisation at the current q,
+    (sum_i rho_i J_i^T J_i + mu I) dq = sum_i rho_i J_i^T e_i - mu (q - q_start), scaled down
+    to at most :data:`IK_MAX_STEP_RAD` per joint; it stops after ``steps`` or when no joint
+    moves by more than 1e-5 rad. ``scheduled``: the task's :class:`ScheduledTask` (or None),
+    which sets the task's state of slice ``t`` (a collision task's pair mask).
+    """
+    n = rm.DOF
+    model = problem.model
+    q_start = np.array(x[:n], float)
+    q = q_start.copy()
+    mu = IK_REGULARISER
+    for _ in range(steps):
+        model.set_q(q)
+        H = mu * np.eye(n)
+        g = -mu * (q - q_start)
+        for task, rho, scheduled in tasks:
+            if scheduled is not None:
+                scheduled.prepare(t)
+            phi, J = task.evaluate(model)
+            JtW = rho * J.T
+            H += JtW @ J
+            g += JtW @ (task.target - phi)
+        dq = np.linalg.solve(H, g)
+        largest = float(np.abs(dq).max())
+        if largest > IK_MAX_STEP_RAD:
+            dq *= IK_MAX_STEP_RAD / largest
+        q += dq
+        if largest < 1e-5:
+            break
+    return np.r_[q, np.zeros(n)]
+
+
+def _ik_eq8(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
+    """Inverse kinematics as Eq. 8 iterated ``steps`` times from x = (q, qdot) on ``tasks``
+    [(task, rho, scheduled)], with all joint velocities damped (nu = 1e2): the controller's
+    motion toward the tasks, which ends where it comes to rest."""
+    active = []
+    for task, rho, scheduled in tasks:
+        if scheduled is not None:
+            scheduled.prepare(t)
+        task.rho, task.nu = rho, 0.0
+        active.append(task)
+    active.append(JointVector(nu=1e2))
+    for _ in range(steps):
+        x = eq8_step(problem.phase, active, problem.model, x, linearise_at="prediction")
+    return x
+
+
+#: the warm start's inverse kinematics by name (``problem.info["warm_start_ik"]``) with its
+#: default numbers of steps for the interior and the final waypoints
+WARM_START_IK = {"eq8": (_ik_eq8, 120, 200), "gauss-newton": (_ik_gauss_newton, 20, 40)}
+
+
+def _final_tasks(problem: Problem) -> list:
+    """The tasks conditioned at T with their precisions there [(task, rho, scheduled task)],
+    LIM weighted :data:`WARM_START_LIMIT_GAIN` times more."""
     T = problem.T
     final = []
     for st in problem.tasks:
-        if st.active(T):
+        if st.rho[T] > 0.0:
             gain = WARM_START_LIMIT_GAIN if isinstance(st.task, JointLimitCost) else 1.0
-            st.task.rho, st.task.nu = gain * st.rho[T], 0.0
-            final.append(st.task)
-    return final + [JointVector(nu=1e2)]
+            final.append((st.task, gain * st.rho[T], st))
+    return final
 
 
-def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 200) -> np.ndarray:
-    """A warm start (T+1, 2n) through inverse-kinematics waypoints (Eq. 8 iterated on the final
-    slice's tasks, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times more).
+def initial_trajectory(problem: Problem, steps: int | None = None,
+                       final_steps: int | None = None) -> np.ndarray:
+    """A warm start (T+1, 2n) through inverse-kinematics waypoints on the tasks conditioned at
+    the final slice, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times
+    more.
 
     If the problem names an approach height (``info["approach_m"]``), the path first goes to
     the posture with the end-effector target raised by that height (fraction
@@ -260,14 +321,21 @@ def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 20
     height) at that fraction of the horizon, then carries it to above the target: a place
     lifts the object off its support before moving it. The waypoints are joined
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
-    Each waypoint iterates Eq. 8 ``steps`` times, the final one ``final_steps`` times: the
-    closer the final posture is to the plan's, the fewer sweeps (the paper-scene reach: 6
-    sweeps with 120 steps, 3 with 200).
+    Each waypoint's inverse kinematics starts where the previous one ended and runs ``steps``
+    steps, the final one ``final_steps`` (defaults: :data:`WARM_START_IK`): Eq. 8 iterated
+    (:func:`_ik_eq8`, the default) or, if ``info["warm_start_ik"]`` says "gauss-newton",
+    :func:`_ik_gauss_newton` (the place: 3-8 ms instead of 60-120 ms for the same number of
+    sweeps; the reach keeps Eq. 8, whose waypoints lead the short (T = 150) reach to a plan
+    of cost 765 against 930 from Gauss-Newton's).
     """
     T = problem.T
+    model = problem.model
     final = _final_tasks(problem)
+    ik, default_steps, default_final = WARM_START_IK[problem.info.get("warm_start_ik", "eq8")]
+    steps = default_steps if steps is None else steps
+    final_steps = default_final if final_steps is None else final_steps
     x = problem.x0.copy()
-    waypoints = [(0, problem.x0[:rm.DOF])]
+    waypoints = [(0, x[:rm.DOF].copy())]
     rise = problem.info.get("approach_m", 0.0)
     goal_task = problem.info.get("goal_task")
 
@@ -275,22 +343,23 @@ def initial_trajectory(problem: Problem, steps: int = 120, final_steps: int = 20
         target = goal_task.target.copy()
         lift_at = problem.info.get("lift_at")
         if lift_at is not None:
-            problem.model.set_q(problem.x0[:rm.DOF])
-            start = goal_task.evaluate(problem.model)[0].copy()
+            model.set_q(x[:rm.DOF])
+            start = goal_task.evaluate(model)[0].copy()
             top = max(start[2], target[2]) + rise
             goal_task.target = np.array([start[0], start[1], top])
-            x = _ik(problem, x, final, steps)
+            x = ik(problem, x, final, steps, T)
             goal_task.target = target
             waypoints.append((int(lift_at * T), x[:rm.DOF].copy()))
         goal_task.target = target + np.array([0.0, 0.0, rise])
         stage = list(final)
         preshape = problem.info.get("preshape")
         if preshape is not None:  # open the hand on the way, so that it descends open
-            stage.append(JointVector(HAND_JOINT_INDICES, 1e4, preshape, name="preshape"))
-        x = _ik(problem, x, stage, steps)
+            opened = JointVector(HAND_JOINT_INDICES, target=preshape, name="preshape")
+            stage.append((opened, 1e4, None))
+        x = ik(problem, x, stage, steps, T)
         goal_task.target = target
         waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:rm.DOF].copy()))
-    x = _ik(problem, x, final, final_steps)
+    x = ik(problem, x, final, final_steps, T)
     waypoints.append((T, x[:rm.DOF].copy()))
     return _through(waypoints, T, problem.phase.params.tau_s)
 
@@ -299,9 +368,15 @@ def _through(waypoints, T: int, tau: float) -> np.ndarray:
     """(T+1, 2n): a C1 joint path through ``waypoints`` [(slice, q)], at rest at both ends.
 
     Cubic Hermite segments; an interior waypoint's velocity is the slope between its two
-    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth).
+    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth). The
+    path arrives at the last waypoint at T - 1 and stays there. The velocities are the joint
+    angles' backward differences, qdot_t = (q_t - q_{t-1}) / tau, as in the model's dynamics
+    (x_t = A x_{t-1} + B u gives q_t = q_{t-1} + tau qdot_t): the path's own derivative differs
+    from them by O(tau^2 qddot) in q_t - A x_{t-1}, which W^-1 (position variance ~1e-7)
+    prices at thousands (the paper-scene reach's warm start: control cost 362 against 14).
     """
     ts = [t for t, _ in waypoints]
+    ts[-1] = T - 1
     qs = [np.asarray(q, float) for _, q in waypoints]
     vs = [np.zeros(rm.DOF)]
     for i in range(1, len(qs) - 1):
@@ -314,12 +389,10 @@ def _through(waypoints, T: int, tau: float) -> np.ndarray:
         s = np.linspace(0.0, 1.0, t1 - t0 + 1)[:, None]
         h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
         h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        d00, d10 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1
-        d01, d11 = -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
         out[t0:t1 + 1, :rm.DOF] = h00 * qs[i] + h10 * dt * vs[i] + h01 * qs[i + 1] \
             + h11 * dt * vs[i + 1]
-        out[t0:t1 + 1, rm.DOF:] = (d00 * qs[i] + d01 * qs[i + 1]) / dt + d10 * vs[i] \
-            + d11 * vs[i + 1]
+    out[T, :rm.DOF] = qs[-1]
+    out[1:, rm.DOF:] = (out[1:, :rm.DOF] - out[:-1, :rm.DOF]) / tau
     return out
 
 

@@ -55,9 +55,21 @@ _SITE_IDS: dict[tuple[int, str], int] = {}
 
 
 def _rot_jacobian(model: InternalModel, body: int) -> np.ndarray:
+    """The body's rotation Jacobian at the model's configuration (read-only: UP1 and UP2 of
+    one frame share it; kept while the model's q is the same object, which set_q replaces)."""
     if body == 0:
         return np.zeros((3, model.nq))
-    return model.body_rot_jacobian(body)
+    cached = _ROT_JACOBIANS.get(id(model))
+    if cached is not None and cached[0] is model.q and cached[1] == body:
+        return cached[2]
+    Jw = model.body_rot_jacobian(body)
+    _ROT_JACOBIANS[id(model)] = (model.q, body, Jw)
+    return Jw
+
+
+#: id(model) -> (the model's q when computed, body, rotation Jacobian); holding q keeps its
+#: identity unique while cached
+_ROT_JACOBIANS: dict[int, tuple] = {}
 
 
 class AxisAlignment(TaskVariable):
@@ -79,6 +91,21 @@ class AxisAlignment(TaskVariable):
         u = R[:, self.axis]
         Jw = _rot_jacobian(model, body)
         return np.array([self.world @ u]), (_cross(u, self.world) @ Jw)[None, :]
+
+    def gather(self, model: InternalModel):
+        """The frame's axis u and its rotation Jacobian J_w."""
+        R, body = _frame(model, self.frame)
+        return R[:, self.axis].copy(), _rot_jacobian(model, body)
+
+    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
+        """:meth:`evaluate` of every gathered (u, J_w) at once."""
+        if not gathered:
+            return []
+        U = np.array([g[0] for g in gathered])
+        Jw = np.array([g[1] for g in gathered])
+        phi = U @ self.world
+        J = np.einsum("si,sij->sj", np.cross(U, self.world), Jw)
+        return [(phi[i:i + 1], J[i:i + 1]) for i in range(len(U))]
 
 
 def up1(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
