@@ -93,7 +93,7 @@ def test_held_object_tasks(model):
         model.set_q(q)
         model.set_object_pose("a", model.site_pos("hand_centre"), (0.9, 0.1, 0.3, 0.2))
         model.grasp_object("a")
-        for task in (T.HeldObjectPosition("a", offset=(0.0, 0.0, -0.05)),
+        for task in (T.HeldObjectPosition("a", offset=(0.0, 0.0, -0.05)), T.HeldObjectAbove("a"),
                      T.up1("object:a"), T.up2("object:a")):
             assert_jacobian(task, model, q)
     model.release_object()

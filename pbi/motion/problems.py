@@ -20,8 +20,8 @@ Place of the held object h onto pile top object p (heights h_h, h_p):
 - LIM all along; the hand's joints kept at their posture at the start (the grasp);
 - at the end: h's centre at p's top + h_h/2 + 5 mm above p's axis, h upright (its axis
   vertical: UP1 = UP2 = 0 on the object's frame), zero joint velocity;
-- at 80 % of the horizon: h's centre 4 cm right above its final place (the descent: the object
-  is lowered vertically onto p, never swept in sideways);
+- at 80 % of the horizon: h's centre 4 cm right above its final place, and from then on right
+  above it (the descent: the object is lowered vertically onto p, never swept in sideways);
 - h upright with a lower precision all along.
 """
 
@@ -41,6 +41,7 @@ from pbi.control.tasks import (
     CollisionCost,
     EndEffectorPosition,
     FingerAlignment,
+    HeldObjectAbove,
     HeldObjectPosition,
     JointLimitCost,
     JointVector,
@@ -211,9 +212,13 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     above = np.zeros(T + 1)
     above[int(PLACE_DESCENT_AT * T)] = 1e8
     descent = HeldObjectPosition(held_id, target=target + [0.0, 0.0, PLACE_DESCENT_M])
-    descent.name = f"above({held_id})"
+    descent.name = f"descent({held_id})"
     prob.schedule(descent, rho=above)
-    prob.info.update(goal_task=goal, approach_m=PLACE_DESCENT_M, approach_at=PLACE_DESCENT_AT, lift_at=0.25,
+    vertical = np.zeros(T + 1)
+    vertical[int(PLACE_DESCENT_AT * T) + 1:T] = 1e7
+    prob.schedule(HeldObjectAbove(held_id, target=target[:2]), rho=vertical)
+    prob.info.update(goal_task=goal, approach_m=PLACE_DESCENT_M, approach_at=PLACE_DESCENT_AT,
+                     lift_at=0.25,
                      warm_start_ik="gauss-newton",
                      support="table" if onto_id == TABLE else onto_id,
                      start_support=_support_below(model, held_id))

@@ -17,6 +17,7 @@ from pbi.control.tasks.position import (
     AxisDistance,
     EndEffectorPosition,
     FingertipPosition,
+    HeldObjectAbove,
     HeldObjectPosition,
     ObjectRelativePosition,
     PointPosition,
@@ -27,7 +28,8 @@ __all__ = [
     "ARM_JOINT_INDICES", "COLLISION_MARGIN_M", "HAND_JOINT_INDICES", "LIMIT_MARGIN_RAD",
     "TACTILE_GAIN_PER_M", "AxisAlignment", "AxisDistance", "CollisionCost", "DistalPitch",
     "EndEffectorPosition",
-    "FingerAlignment", "FingertipPosition", "HeldObjectPosition", "JointLimitCost",
+    "FingerAlignment", "FingertipPosition", "HeldObjectAbove", "HeldObjectPosition",
+    "JointLimitCost",
     "JointVector", "ObjectRelativePosition", "PointPosition", "TaskVariable", "Tactile", "up1",
     "up2",
 ]

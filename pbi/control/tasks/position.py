@@ -105,6 +105,20 @@ class HeldObjectPosition(TaskVariable):
         return p, model.point_jacobian(model.palm_body, p)
 
 
+class HeldObjectAbove(HeldObjectPosition):
+    """phi = the held object's centre's horizontal position (x, y), world frame: conditioned
+    over a place's descent, the object is lowered vertically."""
+
+    dim = 2
+
+    def __init__(self, object_id: str, rho: float = 0.0, target=None):
+        super().__init__(object_id, rho=rho, target=target)
+        self.name = f"above({object_id})"
+
+    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+        p, J = super().evaluate(model)
+        return p[:2], J[:2]
+
 class AxisDistance(TaskVariable):
     """phi = (horizontal distance of a robot site from an upright object's axis, the site's
     height above the object's centre) (2,).
