@@ -1,0 +1,303 @@
+"""The robot, table and objects in the ``.g`` format of the rai library (``robotic`` on PyPI).
+
+The export reads the MJCF that :mod:`pbi.world.robot_model` generates (the same text the
+internal model compiles: no tactile cells, no actuators), so both libraries see one set of
+primitives and parameters. Every MJCF body becomes frames of a rai kinematic tree:
+
+- a body without a joint: one frame ``B(parent) { Q: [p, q] }``, (p, q) the body's position and
+  unit quaternion (w, x, y, z) relative to its parent (``X`` for a root frame: its world pose);
+- a body with a hinge of axis a: ``B_origin(parent) { Q: [p, q (x) r_a] }``, the joint frame
+  ``J(B_origin) { joint: hingeZ }`` and ``B(J) { Q: [0, r_a^-1] }``, r_a the rotation taking
+  z onto a. In world terms X_B = X_parent T(p, q) R_a R_z(theta) R_a^T = X_parent T(p, q)
+  R(a, theta): MuJoCo's hinge about a. A hinge that repeats another robot joint (the knuckle is
+  two hinges, :data:`pbi.world.robot_model.JOINT_MAP`) ``mimic``-s the first one.
+
+Joint frames take the robot joint's name (``arm_1`` ... ``f3_dist``, ``knuckle``), so rai's
+joint names are :data:`pbi.world.robot_model.JOINTS`; a body frame named like its joint (the
+finger segments) is ``<body>_body``. Geoms and sites keep their MJCF names as child frames of
+their body: a capsule or cylinder given by
+``fromto`` (a, b) sits at (a + b)/2 with its z along b - a, rai size [|b - a|, r]; a box of half
+sizes h is an ``ssBox`` [2h, 0]; a site is a frame without a shape. Collision geoms
+(contype or conaffinity set) carry ``contact: 1``.
+
+:func:`parse_g` reads the subset written here back and :func:`frame_poses` evaluates the
+tree's forward kinematics, so the export can be checked against MuJoCo without rai.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from xml.etree import ElementTree as ET
+
+import numpy as np
+
+from pbi.errors import InputError
+from pbi.world import robot_model as rm
+from pbi.world.model import world_mjcf
+
+#: world geoms exported with the robot: what pbi's collision model counts (the table)
+WORLD_GEOMS = ("table",)
+
+
+@dataclass(frozen=True)
+class GFrame:
+    """One frame of a ``.g`` file.
+
+    ``pos`` (3,) and ``quat`` (4,, w first) relative to ``parent``; ``joint`` a rai joint type
+    (only ``"hingeZ"`` is written) with ``limits`` (lo, hi) rad or ``mimic`` (the joint frame it
+    repeats); ``shape`` and ``size`` as rai reads them; ``contact`` whether it collides.
+    """
+
+    name: str
+    parent: str | None = None
+    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    joint: str | None = None
+    limits: tuple[float, float] | None = None
+    mimic: str | None = None
+    shape: str | None = None
+    size: tuple[float, ...] | None = None
+    contact: bool = False
+
+
+# ---------------------------------------------------------------------- rotations
+def quat_mul(a, b) -> np.ndarray:
+    """Hamilton product a b of quaternions (w, x, y, z)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def quat_matrix(q) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion (w, x, y, z), normalised first."""
+    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def quat_z_to(v) -> np.ndarray:
+    """The shortest rotation (w, x, y, z) taking the z axis onto the direction of v."""
+    v = np.asarray(v, float)
+    v = v / np.linalg.norm(v)
+    c = float(v[2])
+    if c < -1.0 + 1e-12:
+        return np.array([0.0, 1.0, 0.0, 0.0])  # half a turn about x
+    axis = np.array([-v[1], v[0], 0.0])  # z x v
+    q = np.r_[1.0 + c, axis]
+    return q / np.linalg.norm(q)
+
+
+def _conj(q) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _floats(text: str | None, n: int | None = None, default=None) -> np.ndarray:
+    if text is None:
+        return np.asarray(default, float)
+    out = np.array([float(t) for t in text.split()])
+    if n is not None and len(out) != n:
+        raise InputError("robot MJCF", f"expected {n} numbers, got {text!r}")
+    return out
+
+
+# ---------------------------------------------------------------------- MJCF -> frames
+def _geom_frames(geom: ET.Element, body: str) -> GFrame:
+    name = geom.get("name")
+    kind = geom.get("type", "sphere")
+    size = _floats(geom.get("size"))
+    contact = geom.get("contype", "1") != "0" or geom.get("conaffinity", "1") != "0"
+    if geom.get("class") in ("robot", "finger"):
+        contact = True  # the robot's default classes set contype = conaffinity = 1
+    fromto = geom.get("fromto")
+    if fromto is not None:
+        if kind not in ("capsule", "cylinder"):
+            raise InputError(f"robot MJCF: geom {name}", f"fromto on a {kind}")
+        ft = _floats(fromto, 6)
+        a, b = ft[:3], ft[3:]
+        pos, quat = (a + b) / 2, quat_z_to(b - a)
+        dims = (float(np.linalg.norm(b - a)), float(size[0]))
+    else:
+        pos = _floats(geom.get("pos"), 3, (0.0, 0.0, 0.0))
+        quat = _floats(geom.get("quat"), 4, (1.0, 0.0, 0.0, 0.0))
+        if kind in ("capsule", "cylinder"):
+            dims = (2 * float(size[1]), float(size[0]))
+        elif kind == "box":
+            dims = tuple(2 * float(s) for s in size[:3]) + (0.0,)
+        else:
+            raise InputError(f"robot MJCF: geom {name}", f"unsupported geom type {kind!r}")
+    shape = "ssBox" if kind == "box" else kind
+    return GFrame(name, body, tuple(pos), tuple(quat), shape=shape, size=dims, contact=contact)
+
+
+def _mujoco_to_robot_joint() -> dict[str, str]:
+    return {mj: j for j, mjs in rm.JOINT_MAP.items() for mj in mjs}
+
+
+def _body_frames(body: ET.Element, parent: str | None, out: list[GFrame]) -> None:
+    name = body.get("name")
+    pos = _floats(body.get("pos"), 3, (0.0, 0.0, 0.0))
+    quat = _floats(body.get("quat"), 4, (1.0, 0.0, 0.0, 0.0))
+    joints = body.findall("joint")
+    if len(joints) > 1:
+        raise InputError(f"robot MJCF: body {name}", "more than one joint")
+    if joints:
+        j = joints[0]
+        if j.get("type", "hinge") != "hinge":
+            raise InputError(f"robot MJCF: joint {j.get('name')}", "only hinges are exported")
+        if j.get("pos") is not None and np.any(_floats(j.get("pos"), 3) != 0):
+            raise InputError(f"robot MJCF: joint {j.get('name')}", "a hinge off the body origin")
+        ra = quat_z_to(_floats(j.get("axis"), 3, (0.0, 0.0, 1.0)))
+        mj = j.get("name")
+        robot_joint = _mujoco_to_robot_joint().get(mj, mj)
+        first = rm.JOINT_MAP.get(robot_joint, (mj,))[0]
+        origin = f"{name}_origin"
+        out.append(GFrame(origin, parent, tuple(pos), tuple(quat_mul(quat, ra))))
+        if first == mj:
+            rng = _floats(j.get("range"), 2)
+            out.append(GFrame(robot_joint, origin, joint="hingeZ",
+                              limits=(float(rng[0]), float(rng[1]))))
+            jframe = robot_joint
+        else:
+            out.append(GFrame(mj, origin, joint="hingeZ", mimic=robot_joint))
+            jframe = mj
+        if name == jframe:  # a finger segment's body and joint share the name
+            name = f"{name}_body"
+        out.append(GFrame(name, jframe, quat=tuple(_conj(ra))))
+    else:
+        out.append(GFrame(name, parent, tuple(pos), tuple(quat)))
+    for geom in body.findall("geom"):
+        out.append(_geom_frames(geom, name))
+    for site in body.findall("site"):
+        out.append(GFrame(site.get("name"), name,
+                          tuple(_floats(site.get("pos"), 3, (0.0, 0.0, 0.0))),
+                          tuple(_floats(site.get("quat"), 4, (1.0, 0.0, 0.0, 0.0)))))
+    for child in body.findall("body"):
+        _body_frames(child, name, out)
+
+
+def robot_frames(params: rm.RobotParameters | None = None,
+                 world_geoms: tuple[str, ...] = WORLD_GEOMS) -> list[GFrame]:
+    """The robot (and the named world geoms) as frames, from the internal model's MJCF."""
+    options = rm.RobotModelOptions(tactile_sites=False, actuators=False,
+                                   params=params or rm.RobotParameters())
+    xml, _ = world_mjcf(None, options=options, overview_camera=False)
+    world = ET.fromstring(xml).find("worldbody")
+    out: list[GFrame] = []
+    for geom in world.findall("geom"):
+        if geom.get("name") in world_geoms:
+            out.append(_geom_frames(geom, None))
+    base = world.find("body[@name='robot_base']")
+    _body_frames(base, None, out)
+    return out
+
+
+def object_frames(model) -> list[GFrame]:
+    """The internal model's objects (``pbi.belief.internal_model.InternalModel``) at their
+    current poses: a body frame ``obj_<id>`` and its cylinder ``obj_<id>_col``."""
+    import mujoco
+
+    out = []
+    for o in model.objects:
+        pos, R = model.object_pose(o.id)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, R.ravel())
+        body = f"obj_{o.id}"
+        out.append(GFrame(body, None, tuple(pos), tuple(quat)))
+        out.append(GFrame(f"{body}_col", body, shape="cylinder",
+                          size=(o.height_m, o.radius_m), contact=True))
+    return out
+
+
+def world_frames(model) -> list[GFrame]:
+    """Robot, table and the internal model's objects: the collision world of a motion problem."""
+    return robot_frames() + object_frames(model)
+
+
+# ---------------------------------------------------------------------- text
+def _num(x: float) -> str:
+    return f"{x + 0.0:.12g}"  # + 0.0: no "-0"
+
+
+def _list(values) -> str:
+    return "[" + ", ".join(_num(v) for v in values) + "]"
+
+
+def to_text(frames: list[GFrame]) -> str:
+    """The frames as ``.g`` text, one frame a line, parents before children."""
+    lines = ["# pbi robot and scene, generated by pbi.world.rai_export"]
+    for f in frames:
+        attrs = []
+        if f.pos != (0.0, 0.0, 0.0) or f.quat != (1.0, 0.0, 0.0, 0.0):
+            key = "Q" if f.parent else "X"  # rai: a root frame's pose is absolute
+            attrs.append(f"{key}: {_list(tuple(f.pos) + tuple(f.quat))}")
+        if f.joint:
+            attrs.append(f"joint: {f.joint}")
+        if f.limits is not None:
+            attrs.append(f"limits: {_list(f.limits)}")
+        if f.mimic:
+            attrs.append(f'mimic: "{f.mimic}"')
+        if f.shape:
+            attrs.append(f"shape: {f.shape}, size: {_list(f.size)}")
+        if f.contact:
+            attrs.append("contact: 1")
+        head = f"{f.name}({f.parent})" if f.parent else f.name
+        lines.append(f"{head}: {{ {', '.join(attrs)} }}")
+    return "\n".join(lines) + "\n"
+
+
+_LINE = re.compile(r"^(?P<name>[A-Za-z0-9_]+)(\((?P<parent>[A-Za-z0-9_]+)\))?:\s*\{(?P<body>.*)\}$")
+_ATTR = re.compile(r"(?P<key>[A-Za-z_]+):\s*(?P<value>\[[^\]]*\]|\"[^\"]*\"|[^,\s]+)")
+
+
+def parse_g(text: str, where: str = ".g") -> list[GFrame]:
+    """Read back the ``.g`` subset that :func:`to_text` writes (one frame a line)."""
+    frames = []
+    for k, raw in enumerate(text.splitlines(), 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        m = _LINE.match(line)
+        if m is None:
+            raise InputError(f"{where}: line {k}", f"expected 'name(parent): {{ ... }}', got "
+                                                   f"{line[:60]!r}")
+        attrs = {a["key"]: a["value"] for a in _ATTR.finditer(m["body"])}
+        vec = lambda s: tuple(float(v) for v in s.strip("[]").split(","))  # noqa: E731
+        key = "Q" if m["parent"] else "X"
+        q = vec(attrs[key]) if key in attrs else (0, 0, 0, 1, 0, 0, 0)
+        if len(q) != 7:
+            raise InputError(f"{where}: line {k}: {key}", f"expected 7 numbers, got {len(q)}")
+        frames.append(GFrame(
+            m["name"], m["parent"], tuple(q[:3]), tuple(q[3:]), attrs.get("joint"),
+            vec(attrs["limits"]) if "limits" in attrs else None,
+            attrs["mimic"].strip('"') if "mimic" in attrs else None, attrs.get("shape"),
+            vec(attrs["size"]) if "size" in attrs else None, attrs.get("contact") == "1"))
+    return frames
+
+
+def frame_poses(frames: list[GFrame], joints: dict[str, float]) -> dict[str, tuple]:
+    """World (position (3,), rotation (3, 3)) of every frame for joint angles ``joints``
+    (joint frame name -> rad; a mimic joint takes its source's angle; missing joints are 0)."""
+    poses: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for f in frames:
+        if f.parent is None:
+            p0, R0 = np.zeros(3), np.eye(3)
+        elif f.parent in poses:
+            p0, R0 = poses[f.parent]
+        else:
+            raise InputError(f"frame {f.name}", f"parent {f.parent!r} is not defined before it")
+        R = R0 @ quat_matrix(f.quat)
+        p = p0 + R0 @ np.asarray(f.pos, float)
+        if f.joint is not None:
+            if f.joint != "hingeZ":
+                raise InputError(f"frame {f.name}", f"unsupported joint {f.joint!r}")
+            theta = joints.get(f.mimic or f.name, 0.0)
+            c, s = math.cos(theta), math.sin(theta)
+            R = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        poses[f.name] = (p, R)
+    return poses

@@ -1,0 +1,118 @@
+"""The rai ``.g`` export of the robot and scene against the internal model's MuJoCo kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.errors import InputError
+from pbi.world import rai_export as rx
+from pbi.world import robot_model as rm
+
+SITES = ("hand_centre", "palm_face", "f1_tip", "f2_tip", "f3_tip", "f1_dist_pad", "f3_prox_pad")
+
+
+@pytest.fixture(scope="module")
+def model() -> InternalModel:
+    im = InternalModel([ObjectShape("a", 0.035, 0.08), ObjectShape("b", 0.025, 0.05)])
+    im.set_object_pose("a", (0.5, 0.1, 0.04))
+    im.set_object_pose("b", (0.45, -0.2, 0.025), (np.cos(0.3), 0.0, 0.0, np.sin(0.3)))
+    return im
+
+
+def _random_qs(model: InternalModel, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(n, rm.DOF))
+
+
+def test_quaternion_helpers() -> None:
+    # a quarter turn about x takes z onto -y
+    q = rx.quat_z_to([0.0, -1.0, 0.0])
+    np.testing.assert_allclose(rx.quat_matrix(q) @ [0, 0, 1], [0, -1, 0], atol=1e-12)
+    np.testing.assert_allclose(q, [np.sqrt(0.5), np.sqrt(0.5), 0, 0], atol=1e-12)
+    np.testing.assert_allclose(rx.quat_matrix(rx.quat_z_to([0, 0, -1])) @ [0, 0, 1],
+                               [0, 0, -1], atol=1e-12)
+    a, b = rx.quat_z_to([1, 2, 3]), rx.quat_z_to([-1, 0.5, 0.2])
+    np.testing.assert_allclose(rx.quat_matrix(rx.quat_mul(a, b)),
+                               rx.quat_matrix(a) @ rx.quat_matrix(b), atol=1e-12)
+
+
+def test_text_round_trip_keeps_every_frame(model: InternalModel) -> None:
+    frames = rx.world_frames(model)
+    back = rx.parse_g(rx.to_text(frames))
+    assert [f.name for f in back] == [f.name for f in frames]
+    assert len({f.name for f in frames}) == len(frames)  # rai needs unique names
+    for f, g in zip(frames, back, strict=True):
+        assert (g.parent, g.joint, g.mimic, g.shape, g.contact) == \
+            (f.parent, f.joint, f.mimic, f.shape, f.contact)
+        np.testing.assert_allclose(g.pos + g.quat, f.pos + f.quat, atol=1e-11)
+
+
+def test_joints_are_the_robot_joints_with_their_limits(model: InternalModel) -> None:
+    frames = rx.robot_frames()
+    joints = [f for f in frames if f.joint and not f.mimic]
+    assert tuple(f.name for f in joints) == rm.JOINTS
+    np.testing.assert_allclose([f.limits for f in joints], rm.RobotParameters().limits(),
+                               atol=1e-5)
+    mimics = [f for f in frames if f.mimic]
+    assert [(f.name, f.mimic) for f in mimics] == [("knuckle_3", "knuckle")]
+
+
+def test_forward_kinematics_matches_mujoco(model: InternalModel) -> None:
+    frames = rx.parse_g(rx.to_text(rx.world_frames(model)))
+    for q in _random_qs(model, 6, seed=3):
+        model.set_q(q)
+        poses = rx.frame_poses(frames, dict(zip(rm.JOINTS, q, strict=True)))
+        for s in SITES:
+            np.testing.assert_allclose(poses[s][0], model.site_pos(s), atol=1e-9)
+            np.testing.assert_allclose(poses[s][1], model.site_xmat(s), atol=1e-9)
+        # every collision shape sits where MuJoCo's geom does, its z on the geom's axis
+        for f in frames:
+            if not f.contact or f.name.startswith("obj_"):
+                continue
+            g = model.geom_id(f.name)
+            np.testing.assert_allclose(poses[f.name][0], model.data.geom_xpos[g], atol=1e-9)
+    model.set_q(rm.HOME_Q)
+
+
+def test_shapes_have_the_mujoco_dimensions(model: InternalModel) -> None:
+    frames = {f.name: f for f in rx.world_frames(model)}
+    p = rm.RobotParameters()
+    # palm: cylinder radius 0.045, length 0.07; a proximal segment: box 2 x half sizes
+    assert frames["palm_geom"].shape == "cylinder"
+    np.testing.assert_allclose(frames["palm_geom"].size, (p.palm_length_m, p.palm_radius_m))
+    np.testing.assert_allclose(frames["f1_prox_geom"].size,
+                               (2 * p.finger_half_thickness_m, 2 * p.finger_half_width_m,
+                                p.proximal_m, 0.0))
+    # the upper arm's capsule: the segment between its fromto ends, radius 0.055
+    r = p.arm_radius_m[2]
+    np.testing.assert_allclose(frames["link_3_geom"].size,
+                               (p.upper_arm_m - 2 * 0.9 * r, r), atol=1e-9)
+    np.testing.assert_allclose(frames["obj_a_col"].size, (0.08, 0.035))
+    np.testing.assert_allclose(frames["obj_b"].pos, (0.45, -0.2, 0.025))
+    assert frames["table"].parent is None and frames["table"].contact
+
+
+def test_parse_rejects_a_malformed_line() -> None:
+    with pytest.raises(InputError, match="line 2"):
+        rx.parse_g("a: { }\nthis is not a frame\n", "x.g")
+    with pytest.raises(InputError, match="Q"):
+        rx.parse_g("a: { }\nb(a): { Q: [1, 2] }\n", "x.g")
+
+
+def test_robotic_loads_the_export_with_the_same_kinematics(model: InternalModel,
+                                                           tmp_path) -> None:
+    ry = pytest.importorskip("robotic")
+    path = tmp_path / "world.g"
+    path.write_text(rx.to_text(rx.world_frames(model)))
+    C = ry.Config()
+    C.addFile(str(path))
+    assert C.getJointDimension() == rm.DOF
+    for q in _random_qs(model, 5, seed=11):
+        model.set_q(q)
+        C.setJointState(q, list(rm.JOINTS))
+        for s in ("hand_centre", "f1_tip", "f2_tip", "f3_tip"):
+            np.testing.assert_allclose(C.getFrame(s).getPosition(), model.site_pos(s),
+                                       atol=1e-6)
+    model.set_q(rm.HOME_Q)
