@@ -9,7 +9,7 @@ export PYOPENGL_PLATFORM ?= egl
 # Debian packages needed for headless rendering (EGL on Mesa's llvmpipe) and video encoding.
 DEB_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglib2.0-0
 
-.PHONY: setup demo test lint bench clean system-packages
+.PHONY: setup setup-komo demo test lint bench clean system-packages
 
 setup: system-packages $(VENV)/.installed
 
@@ -29,6 +29,21 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e ".[dev]"
 	@touch $@
+
+# The optional KOMO peer of `pbi bench aico --peer komo`: the `robotic` package (rai) and the
+# LAPACK it links against. Nothing else in pbi needs either.
+KOMO_DEB_PACKAGES := liblapack3
+
+setup-komo: setup
+	@missing=""; for p in $(KOMO_DEB_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=""; [ "$$(id -u)" -ne 0 ] && SUDO=sudo; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
+	$(PY) -m pip install -q -e ".[komo]"
 
 demo: setup
 	$(PBI) demo --out runs/demo

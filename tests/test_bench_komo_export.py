@@ -116,3 +116,46 @@ def test_robotic_loads_the_export_with_the_same_kinematics(model: InternalModel,
             np.testing.assert_allclose(C.getFrame(s).getPosition(), model.site_pos(s),
                                        atol=1e-6)
     model.set_q(rm.HOME_Q)
+
+
+def test_peer_komo_without_robotic_is_a_clear_error(monkeypatch, capsys) -> None:
+    import sys
+
+    from pbi.bench import komo_peer
+    from pbi.cli.main import main
+
+    monkeypatch.setitem(sys.modules, "robotic", None)  # import robotic -> ImportError
+    with pytest.raises(InputError, match="--peer komo.*make setup-komo"):
+        komo_peer.import_robotic()
+    assert main(["bench", "aico", "--json", "--peer", "komo", "--repeats", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--peer komo" in err and "make setup-komo" in err
+
+
+def test_robotic_distances_match_mujoco_on_pbi_pairs(model: InternalModel, tmp_path) -> None:
+    """Capsules and boxes are exact in both; rai's cylinders are polygonal meshes (mm off)."""
+    import mujoco
+
+    ry = pytest.importorskip("robotic")
+    path = tmp_path / "world.g"
+    path.write_text(rx.to_text(rx.world_frames(model)))
+    C = ry.Config()
+    C.addFile(str(path))
+    cylinder = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+    fromto = np.zeros(6)
+    worst_exact = worst_cylinder = 0.0
+    for q in _random_qs(model, 4, seed=5):
+        model.set_q(q)
+        C.setJointState(q, list(rm.JOINTS))
+        for a, b in model.collision_pairs():
+            d = mujoco.mj_geomDistance(model.model, model.data, a, b, 10.0, fromto)
+            if d <= 0:
+                continue  # penetration depths are computed differently
+            theirs = -C.eval(ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)])[0][0]
+            if cylinder in (model.model.geom_type[a], model.model.geom_type[b]):
+                worst_cylinder = max(worst_cylinder, abs(theirs - d))
+            else:
+                worst_exact = max(worst_exact, abs(theirs - d))
+    model.set_q(rm.HOME_Q)
+    assert worst_exact < 1e-6
+    assert worst_cylinder < 3e-3

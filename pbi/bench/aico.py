@@ -12,6 +12,10 @@ model of the paper scene (objects at the scene file's nominal poses), T = 400, t
 the trajectory, excluding the target object for reach, and for place the held object's contact
 with its support at the start and at the end, see :func:`pbi.motion.problems.assess`) and
 ``converged`` come from the first solve (all solves are identical: AICO is deterministic).
+
+``--peer komo`` adds ``komo``: the same reach solved by KOMO (rai's ``robotic``, an optional
+extra: ``make setup-komo``) in the same run, measured on the same internal model, and its
+``ratio`` (ours / theirs ``time_s``); see :mod:`pbi.bench.komo_peer`.
 """
 
 from __future__ import annotations
@@ -28,6 +32,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="solves per problem (default 5)")
     parser.add_argument("--object", default="r2", help="object to reach (default r2)")
     parser.add_argument("--place-on", default="r1", help="pile top to place on (default r1)")
+    parser.add_argument("--peer", choices=["komo"], default=None,
+                        help="also solve the reach with a peer optimiser (komo: rai's KOMO, "
+                             "needs `make setup-komo`)")
 
 
 def _figures(plan, times) -> dict:
@@ -48,6 +55,10 @@ def _figures(plan, times) -> dict:
 
 def run(args) -> dict:
     scene = load_scene(PAPER_SCENE)
+    if getattr(args, "peer", None) == "komo":
+        from pbi.bench import komo_peer
+
+        komo_peer.import_robotic()  # fail before the benchmark runs, not after
     reach_times, place_times = [], []
     first_reach = first_place = None
     for _ in range(max(args.repeats, 1)):
@@ -61,6 +72,12 @@ def run(args) -> dict:
         place_times.append(place.time_s)
         if first_reach is None:
             first_reach, first_place = reach, place
-    return {"reach": _figures(first_reach, reach_times),
-            "place": _figures(first_place, place_times),
-            "horizon": first_reach.problem.T}
+    out = {"reach": _figures(first_reach, reach_times),
+           "place": _figures(first_place, place_times),
+           "horizon": first_reach.problem.T}
+    if getattr(args, "peer", None) == "komo":
+        komo = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), rm.HOME_Q,
+                                      args.object, args.repeats)
+        komo["ratio"] = round(out["reach"]["time_s"] / komo["time_s"], 5)
+        out["komo"] = komo
+    return out
