@@ -159,3 +159,25 @@ def test_robotic_distances_match_mujoco_on_pbi_pairs(model: InternalModel, tmp_p
     model.set_q(rm.HOME_Q)
     assert worst_exact < 1e-6
     assert worst_cylinder < 3e-3
+
+
+def test_komo_reach_slices_are_pbi_slices() -> None:
+    """KOMO's 4 phases x 100 slices are pbi's slices 1..400: the warm start put into KOMO
+    comes back slice for slice, and KOMO's hand centre at phase time 4 is ours at t = T."""
+    ry = pytest.importorskip("robotic")
+    from pbi.bench import komo_peer
+    from pbi.control.prior import internal_model_from_scene
+    from pbi.motion.problems import HORIZON, initial_trajectory, reach_problem
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    model = internal_model_from_scene(load_scene(PAPER_SCENE))
+    init = initial_trajectory(reach_problem(model, rm.HOME_Q, "r2"))
+    komo, grip = komo_peer.build_komo(ry, model, rm.HOME_Q, "r2")
+    assert komo.getT() == HORIZON
+    komo.initWithPath(np.ascontiguousarray(init[1:, :rm.DOF]))
+    np.testing.assert_allclose(komo.getPath(), init[1:, :rm.DOF], atol=1e-12)
+    model.set_q(init[-1, :rm.DOF])
+    np.testing.assert_allclose(komo.getFrame("hand_centre", 4.0).getPosition(),
+                               model.site_pos("hand_centre"), atol=1e-9)
+    centre, _ = model.object_pose("r2")
+    np.testing.assert_allclose(grip, centre + [0.0, 0.0, 0.03])

@@ -65,6 +65,11 @@ H_RATE = 10.0
 RHO_FINAL = 1e5
 #: radius of the helper spheres/capsules that turn KOMO's shape distance into a point distance
 POINT_RADIUS_M = 1e-3
+#: KOMO's solver (augmented Lagrangian) options: robotic's defaults but the first penalty
+#: (muInit 1 -> 10: the warm start is nearly feasible) and the step tolerance (0.01 -> 0.02);
+#: on the paper-scene reach the defaults took 747 evaluations, muInit 10 alone 359, both 70,
+#: all feasible, with clearances within 0.2 mm and sos costs 431.5 / 435.1 / 436.3
+SOLVER_OPTIONS = {"muInit": 10.0, "stopTolerance": 0.02}
 INSTALL_HINT = ("needs the optional package 'robotic' (rai's KOMO, with Debian's liblapack3): "
                 "run `make setup-komo` (pip install -e '.[komo]')")
 
@@ -158,7 +163,7 @@ def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
     komo, _ = build_komo(ry, model, q0, object_id)
     komo.initWithPath(np.ascontiguousarray(init[1:, :rm.DOF]))
     solver = ry.NLP_Solver(komo.nlp(), verbose=0)
-    solver.setOptions(**{"verbose": 0, **(options or {})})
+    solver.setOptions(**{"verbose": 0, **SOLVER_OPTIONS, **(options or {})})
     t1 = time.perf_counter()
     ret = solver.solve()
     t2 = time.perf_counter()
