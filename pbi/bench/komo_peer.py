@@ -24,9 +24,17 @@ per slice); the soft terms are pbi's final-slice tasks with pbi's precisions rho
   grip height (``positionDiff`` z).
 
 What pbi weighs (EFF 1e7, VEL 1e5, UP 1e5, knuckle 1e4, COL 1e6, LIM 1e5) KOMO holds as
-constraints; KOMO's cylinders are meshes (about 0.5 mm from the true surface), so its own
-distances differ a little from MuJoCo's. The figures are measured with pbi's internal model on
-KOMO's path, as pbi's own are (:func:`assess_path`).
+constraints; KOMO's cylinders are polygonal meshes (up to ~2 mm from the true surface), so its
+own distances to them differ a little from MuJoCo's. The figures are measured with pbi's
+internal model on KOMO's path, as pbi's own are (:func:`assess_path`).
+
+KOMO starts from pbi's warm start (:func:`pbi.motion.problems.initial_trajectory`, the same
+joint path AICO starts from) and its ``time_s`` includes computing it, as pbi's does. Collisions
+are one ``negDistance`` inequality per pbi pair and slice (198 x 400 on the paper scene), not
+KOMO's ``accumulatedCollisions``: that feature counts rai's own collidable pairs, set by the
+``contact`` flags (a superset of pbi's that no setting of the flags reproduces; it includes
+neighbouring shapes of the hand that always touch), it has no margin, and rai's FCL broadphase
+rejects the ``cylinder`` shapes (``CHECK failed: shape->_mesh->isCvx``).
 """
 
 from __future__ import annotations
