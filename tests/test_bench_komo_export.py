@@ -181,3 +181,25 @@ def test_komo_reach_slices_are_pbi_slices() -> None:
                                model.site_pos("hand_centre"), atol=1e-9)
     centre, _ = model.object_pose("r2")
     np.testing.assert_allclose(grip, centre + [0.0, 0.0, 0.03])
+
+
+def test_peer_assessment_measures_pbi_plan_as_pbi_does() -> None:
+    """The peer's clearance and final error, applied to pbi's own reach plan, are the figures
+    pbi's assessment reports for it (the same pairs, the same model)."""
+    from pbi.bench import komo_peer
+    from pbi.control.prior import internal_model_from_scene
+    from pbi.motion.planner import plan_reach
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    scene = load_scene(PAPER_SCENE)
+    plan = plan_reach(internal_model_from_scene(scene), rm.HOME_Q, "r2")
+    model = internal_model_from_scene(scene)
+    centre, _ = model.object_pose("r2")
+    err, clearance, closest = komo_peer.assess_path(model, plan.result.b[:, :rm.DOF], "r2",
+                                                    centre + [0.0, 0.0, 0.03])
+    assert err == pytest.approx(plan.report.final_error_m, abs=1e-12)
+    assert clearance == pytest.approx(plan.report.min_clearance_m, abs=1e-12)
+    assert all(name != "obj_r2_col" for name in closest)
+    end = komo_peer.end_conditions(model, plan.result.b[:, :rm.DOF], "r2")
+    assert end["knuckle_rad"] == pytest.approx(np.pi / 3, abs=0.01)
+    assert end["hand_tilt_rad"] < 0.02 and end["final_speed_rad_s"] < 0.01

@@ -77,7 +77,8 @@ def run(args) -> dict:
            "horizon": first_reach.problem.T}
     if getattr(args, "peer", None) == "komo":
         komo = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), rm.HOME_Q,
-                                      args.object, args.repeats)
+                                      args.object, args.repeats,
+                                      ours=first_reach.result.b[:, :rm.DOF])
         komo["ratio"] = round(out["reach"]["time_s"] / komo["time_s"], 5)
         out["komo"] = komo
     return out

@@ -182,33 +182,63 @@ def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
 
 
 def assess_path(model: InternalModel, path: np.ndarray, object_id: str,
-                grip: np.ndarray) -> tuple[float, float]:
+                grip: np.ndarray) -> tuple[float, float, tuple[str, str]]:
     """(final error of the hand centre to ``grip``, smallest distance along ``path`` over pbi's
-    collision pairs without the target object) on pbi's internal model, m: how
-    :func:`pbi.motion.problems.assess` measures pbi's reach."""
+    collision pairs without the target object, that pair's geoms) on pbi's internal model, m:
+    how :func:`pbi.motion.problems.assess` measures pbi's reach."""
     g = model.object_geom(object_id)
     pairs = [p for p in model.collision_pairs() if g not in p]
-    clearance = np.inf
+    clearance, closest = np.inf, ("", "")
     for q in path:
         model.set_q(q)
-        clearance = min(clearance, model.min_distance(pairs, 0.2))
+        for p in model.proximities(pairs, 0.2, with_jacobians=False):
+            if p.d < clearance:
+                clearance, closest = p.d, p.names
     model.set_q(path[-1])
     err = float(np.linalg.norm(model.site_pos("hand_centre") - grip))
-    return err, float(clearance)
+    return err, float(clearance), closest
+
+
+def end_conditions(model: InternalModel, path: np.ndarray, object_id: str,
+                   tau_s: float = 0.01) -> dict:
+    """The reach's end conditions at the last slice of a joint path (T+1, 14), measured on the
+    internal model: the knuckle (rad), the hand axis' tilt from vertical (rad), |n_1 + n_2 +
+    n_3| of the fingertip pads' normals, each fingertip's distance from the object's axis
+    beyond pbi's target and height above the object's centre (m), the largest final joint
+    speed (rad/s)."""
+    model.set_q(path[-1])
+    centre, _ = model.object_pose(object_id)
+    shape = next(o for o in model.objects if o.id == object_id)
+    half = rm.RobotParameters().finger_half_thickness_m
+    around = shape.radius_m + COLLISION_MARGIN_M + half + PREGRASP_SLACK_M
+    axis = model.site_xmat("hand_centre")[:, 2]
+    normals = sum(model.site_xmat(f"{f}_dist_pad")[:, 0] for f in rm.FINGERS)
+    tips = [model.site_pos(f"{f}_tip") for f in rm.FINGERS]
+    return {
+        "knuckle_rad": round(float(path[-1, rm.ARM_DOF]), 4),
+        "hand_tilt_rad": round(float(np.arccos(min(1.0, abs(axis[2])))), 4),
+        "pad_normal_sum": round(float(np.linalg.norm(normals)), 4),
+        "tip_beyond_target_m": [round(float(np.hypot(*(p[:2] - centre[:2])) - around), 4)
+                                for p in tips],
+        "tip_height_m": [round(float(p[2] - centre[2]), 4) for p in tips],
+        "final_speed_rad_s": round(float(np.abs(path[-1] - path[-2]).max() / tau_s), 5),
+    }
 
 
 def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
-                 options: dict | None = None) -> dict:
+                 options: dict | None = None, ours: np.ndarray | None = None) -> dict:
     """The ``komo`` object of ``pbi bench aico --peer komo``: ``repeats`` solves on fresh
-    internal models from ``make_model()``; figures of the first (KOMO is deterministic)."""
+    internal models from ``make_model()``; figures of the first (KOMO is deterministic).
+    ``ours``: pbi's planned joint path (T+1, 14), whose end conditions are reported beside
+    KOMO's (``end``, ``ours_end``)."""
     solves = [solve_reach(make_model(), q0, object_id, options) for _ in range(max(repeats, 1))]
     first = solves[0]
     model = make_model()
     centre, _ = model.object_pose(object_id)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
-    err, clearance = assess_path(model, first.path, object_id, grip)
+    err, clearance, closest = assess_path(model, first.path, object_id, grip)
     times = [s.time_s for s in solves]
-    return {
+    out = {
         "time_s": round(statistics.median(times), 4),
         "time_s_all": [round(t, 4) for t in times],
         "solve_s": round(first.solve_s, 4),
@@ -219,5 +249,10 @@ def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
         "eq": round(first.eq, 6),
         "ineq": round(first.ineq, 6),
         "sos": round(first.sos, 4),
+        "closest_pair": list(closest),
         "slices": f"{PHASES} phases x {SLICES_PER_PHASE} slices, tau = 0.01 s",
+        "end": end_conditions(model, first.path, object_id),
     }
+    if ours is not None:
+        out["ours_end"] = end_conditions(model, ours, object_id)
+    return out
