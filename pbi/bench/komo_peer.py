@@ -162,14 +162,17 @@ def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
 
 
 def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
-                options: dict | None = None) -> KomoSolve:
+                options: dict | None = None, warm_start: bool = True) -> KomoSolve:
     """Build and solve the reach with KOMO, warm-started by pbi's own initial trajectory
-    (:func:`pbi.motion.problems.initial_trajectory`), timed like pbi's plan."""
+    (:func:`pbi.motion.problems.initial_trajectory`; ``warm_start=False``: KOMO's own
+    initialisation, the start posture held), timed like pbi's plan."""
     ry = import_robotic()
     t0 = time.perf_counter()
-    init = initial_trajectory(reach_problem(model, q0, object_id))
+    if warm_start:
+        init = initial_trajectory(reach_problem(model, q0, object_id))
     komo, _ = build_komo(ry, model, q0, object_id)
-    komo.initWithPath(np.ascontiguousarray(init[1:, :rm.DOF]))
+    if warm_start:
+        komo.initWithPath(np.ascontiguousarray(init[1:, :rm.DOF]))
     solver = ry.NLP_Solver(komo.nlp(), verbose=0)
     solver.setOptions(**{"verbose": 0, **SOLVER_OPTIONS, **(options or {})})
     t1 = time.perf_counter()
@@ -226,12 +229,14 @@ def end_conditions(model: InternalModel, path: np.ndarray, object_id: str,
 
 
 def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
-                 options: dict | None = None, ours: np.ndarray | None = None) -> dict:
+                 options: dict | None = None, ours: np.ndarray | None = None,
+                 warm_start: bool = True) -> dict:
     """The ``komo`` object of ``pbi bench aico --peer komo``: ``repeats`` solves on fresh
     internal models from ``make_model()``; figures of the first (KOMO is deterministic).
     ``ours``: pbi's planned joint path (T+1, 14), whose end conditions are reported beside
     KOMO's (``end``, ``ours_end``)."""
-    solves = [solve_reach(make_model(), q0, object_id, options) for _ in range(max(repeats, 1))]
+    solves = [solve_reach(make_model(), q0, object_id, options, warm_start)
+              for _ in range(max(repeats, 1))]
     first = solves[0]
     model = make_model()
     centre, _ = model.object_pose(object_id)
