@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbi.belief.internal_model import InternalModel
+from pbi.control.eq8 import ControlParameters
 from pbi.control.reach import LIMITED_JOINTS
 from pbi.control.tasks import COLLISION_MARGIN_M, LIMIT_MARGIN_RAD
 from pbi.errors import InputError
@@ -67,8 +68,8 @@ log = logging.getLogger(__name__)
 
 PHASES = 4
 SLICES_PER_PHASE = HORIZON // PHASES
-#: pbi's control-cost rate h_rate (pbi.control.eq8.ControlParameters)
-H_RATE = 10.0
+#: pbi's control-cost rate h_rate (10)
+H_RATE = ControlParameters().h_rate
 #: pbi's precisions of the reach's final alignment and fingertip tasks
 RHO_FINAL = 1e5
 #: radius of the helper spheres/capsules that turn KOMO's shape distance into a point distance
@@ -128,6 +129,7 @@ def _configuration(ry, model: InternalModel, object_id: str, q0: np.ndarray):
 def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
                margin_m: float = COLLISION_MARGIN_M):
     """The KOMO problem of the reach (see the module docstring) and the grip point (3,)."""
+    model.object_geom(object_id)  # an unknown id is an InputError naming it
     C, shape = _configuration(ry, model, object_id, q0)
     centre, _ = model.object_pose(object_id)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])

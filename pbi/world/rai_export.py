@@ -31,6 +31,7 @@ import re
 from dataclasses import dataclass
 from xml.etree import ElementTree as ET
 
+import mujoco
 import numpy as np
 
 from pbi.errors import InputError
@@ -200,8 +201,6 @@ def robot_frames(params: rm.RobotParameters | None = None,
 def object_frames(model) -> list[GFrame]:
     """The internal model's objects (``pbi.belief.internal_model.InternalModel``) at their
     current poses: a body frame ``obj_<id>`` and its cylinder ``obj_<id>_col``."""
-    import mujoco
-
     out = []
     for o in model.objects:
         pos, R = model.object_pose(o.id)
