@@ -35,14 +35,7 @@ $(VENV)/.installed: pyproject.toml
 KOMO_DEB_PACKAGES := liblapack3
 
 setup-komo: setup
-	@missing=""; for p in $(KOMO_DEB_PACKAGES); do \
-	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
-	done; \
-	if [ -n "$$missing" ]; then \
-	  echo "installing Debian packages:$$missing"; \
-	  SUDO=""; [ "$$(id -u)" -ne 0 ] && SUDO=sudo; \
-	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
-	fi
+	@$(MAKE) --no-print-directory system-packages DEB_PACKAGES="$(KOMO_DEB_PACKAGES)"
 	$(PY) -m pip install -q -e ".[komo]"
 
 demo: setup
