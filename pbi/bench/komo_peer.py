@@ -23,7 +23,7 @@ per slice); the soft terms are pbi's final-slice tasks with pbi's precisions rho
   ``negDistance`` between a 1 mm sphere at the tip and a 1 mm capsule on the axis, and at the
   grip height (``positionDiff`` z).
 
-What pbi weighs (EFF 1e7, VEL 1e5, UP 1e5, knuckle 1e4, COL 1e6, LIM 1e5) KOMO holds as
+What pbi weighs (EFF 1e7, VEL 1e5, UP 3e5, knuckle 1e4, COL 1e6, LIM 1e5) KOMO holds as
 constraints; KOMO's cylinders are polygonal meshes (up to ~2 mm from the true surface), so its
 own distances to them differ a little from MuJoCo's. The figures are measured with pbi's
 internal model on KOMO's path, as pbi's own are (:func:`assess_path`).
