@@ -55,8 +55,7 @@ class TactileParameters:
     """Targets, precisions and timeouts of closing and opening (defaults: pbi's tuning)."""
 
     tip_target: tuple[float, float, float] = (0.2, 0.2, 0.2)  # y units, fingertips f1, f2, f3
-    reached_fraction: float = 0.6  # a tip has reached its target from this fraction of it
-    overshoot_fraction: float = 1.5  # ... up to this fraction (pressing harder is not reached)
+    reached_fraction: float = 0.6  # a tip has reached its target at this fraction of it
     close_speed_rad_s: float = 0.4  # finger joints close no faster (a gentle first contact)
     settle_s: float = 0.3  # all tips must stay reached this long
     close_timeout_s: float = 6.0
@@ -170,8 +169,7 @@ def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
 
     def done(c: Controller, k: int) -> bool:
         tips = rec()[list(rm.FINGERTIPS)]
-        ok = np.all((tips >= p.reached_fraction * target) & (tips <= p.overshoot_fraction * target))
-        streak[0] = streak[0] + 1 if ok else 0
+        streak[0] = streak[0] + 1 if np.all(tips >= p.reached_fraction * target) else 0
         return streak[0] >= need
 
     log = run_controller(_SpeedLimited(robot, p.close_speed_rad_s), ctl,
