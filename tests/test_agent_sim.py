@@ -34,10 +34,12 @@ def test_collection_in_simulation_two_transitions(tmp_path):
     out = tmp_path / "exp.jsonl"
     assert collect(2, out, cfg) == 2
     exps = list(read_experiences(out))
-    assert [e.action.name for e in exps] == ["grab", "puton"]
+    assert exps[0].action.name == "grab"  # the hand is empty at the start
     assert exps[0].next == exps[1].state
     held = [a for a in exps[0].next.facts if a.name == "inhand"]
-    if held:  # the grasp worked: the object is in hand and then no longer
+    # on-policy: puton once the grasp worked, grab again when it did not
+    assert exps[1].action.name == ("puton" if held else "grab")
+    if held:  # the object is in hand and then no longer
         assert not [a for a in exps[1].next.facts if a.name == "inhand"]
 
 
