@@ -32,9 +32,9 @@ q(s) = q_0 + (q_1 − q_0)(10 s³ − 15 s⁴ + 6 s⁵), s = t / T, with the han
 from __future__ import annotations
 
 import logging
-import math
 import time
 
+import mujoco
 import numpy as np
 
 from pbi.robot.interface import CommandError
@@ -47,19 +47,12 @@ log = logging.getLogger(__name__)
 
 
 def _quat_z_to(axis: np.ndarray) -> tuple[float, float, float, float]:
-    """A unit quaternion (w, x, y, z) turning the z axis onto ``axis``."""
+    """A unit quaternion (w, x, y, z) turning the z axis onto ``axis`` (a cylinder's axis has
+    no sign: the upward one is taken)."""
     a = np.asarray(axis, float)
-    a = a / np.linalg.norm(a)
-    if a[2] < 0:
-        a = -a
-    c = float(a[2])
-    v = np.cross([0.0, 0.0, 1.0], a)
-    s = float(np.linalg.norm(v))
-    if s < 1e-9:
-        return (1.0, 0.0, 0.0, 0.0)
-    angle = math.atan2(s, c)
-    v = v / s * math.sin(angle / 2)
-    return (math.cos(angle / 2), float(v[0]), float(v[1]), float(v[2]))
+    q = np.empty(4)
+    mujoco.mju_quatZ2Vec(q, -a if a[2] < 0 else a)
+    return tuple(float(v) for v in q)
 
 
 def check_dependencies(ground_truth: bool = False) -> None:
@@ -205,7 +198,6 @@ class SimExecutor:
         q1 = np.asarray(q_target, float)[:7]
         if np.max(np.abs(q1 - q[:7])) < 1e-3:
             return
-        self.belief.set_q(q)
         plan = plan_posture(self.belief, q, q1, max(int(round(self.move_s / 0.01)), 1))
         if plan.report.usable:
             execute(robot, plan.problem, plan.result, settle_steps=30)

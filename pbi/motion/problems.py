@@ -62,6 +62,9 @@ PLACE_DESCENT_M = 0.04
 PLACE_DESCENT_AT = 0.8
 #: how far (horizontally) from right above its place the object may be during the descent
 DESCENT_TOLERANCE_M = 0.02
+#: a plan reaches its goal within this, and keeps the collision margin less this slack
+GOAL_TOLERANCE_M = 0.01
+MARGIN_SLACK_M = 0.005
 #: the grip point (EFF's target and the fingertips' height) above the object's centre: the
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
 GRIP_ABOVE_CENTRE_M = 0.03
@@ -428,13 +431,13 @@ class PlanReport:
         """Whether the plan can be executed: converged, or it reaches its goal within 1 cm,
         keeps the margin (less 5 mm of slack) and (a place) lowers the object vertically even
         though AICO used all its sweeps before its change fell below tolerance."""
-        return self.converged or (self.final_error_m <= 0.01
-                                  and self.min_clearance_m >= COLLISION_MARGIN_M - 0.005
+        return self.converged or (self.final_error_m <= GOAL_TOLERANCE_M
+                                  and self.min_clearance_m >= COLLISION_MARGIN_M - MARGIN_SLACK_M
                                   and self.descent_offset_m <= DESCENT_TOLERANCE_M)
 
 
-def assess(problem: Problem, result, tolerance_m: float = 0.01,
-           margin_slack_m: float = 0.005) -> PlanReport:
+def assess(problem: Problem, result, tolerance_m: float = GOAL_TOLERANCE_M,
+           margin_slack_m: float = MARGIN_SLACK_M) -> PlanReport:
     """Check a solved plan: converged, goal reached within ``tolerance_m``, no pair closer
     than the margin minus ``margin_slack_m``, and for a place, the object within
     :data:`DESCENT_TOLERANCE_M` of right above its place all through the descent; otherwise

@@ -66,36 +66,31 @@ class GFrame:
 # ---------------------------------------------------------------------- rotations
 def quat_mul(a, b) -> np.ndarray:
     """Hamilton product a b of quaternions (w, x, y, z)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw])
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
+    return out
 
 
 def quat_matrix(q) -> np.ndarray:
     """Rotation matrix (3, 3) of a quaternion (w, x, y, z), normalised first."""
-    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    q = np.asarray(q, float)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, q / np.linalg.norm(q))
+    return R.reshape(3, 3)
 
 
 def quat_z_to(v) -> np.ndarray:
-    """The shortest rotation (w, x, y, z) taking the z axis onto the direction of v."""
-    v = np.asarray(v, float)
-    v = v / np.linalg.norm(v)
-    c = float(v[2])
-    if c < -1.0 + 1e-12:
-        return np.array([0.0, 1.0, 0.0, 0.0])  # half a turn about x
-    axis = np.array([-v[1], v[0], 0.0])  # z x v
-    q = np.r_[1.0 + c, axis]
-    return q / np.linalg.norm(q)
+    """The shortest rotation (w, x, y, z) taking the z axis onto the direction of v (half a
+    turn about x for -z)."""
+    out = np.empty(4)
+    mujoco.mju_quatZ2Vec(out, np.asarray(v, float))
+    return out
 
 
 def _conj(q) -> np.ndarray:
-    return np.array([q[0], -q[1], -q[2], -q[3]])
+    out = np.empty(4)
+    mujoco.mju_negQuat(out, np.asarray(q, float))
+    return out
 
 
 def _floats(text: str | None, n: int | None = None, default=None) -> np.ndarray:
