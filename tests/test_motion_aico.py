@@ -355,6 +355,30 @@ def test_the_warm_start_path_follows_the_model_dynamics():
     np.testing.assert_array_equal(x[0, n:], 0.0)
 
 
+def test_a_backward_message_that_is_not_positive_definite_is_an_error_naming_its_slice():
+    """The compiled backward pass stops at the first slice whose W^-1 + V^-1 + R is not
+    positive definite and says which; the messages above it are kept."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(13, T=10)
+    s = Aico(prob)
+    for t in range(1, prob.T + 1):
+        s._set_message(t)
+    s.R[6] -= 1e9 * np.eye(2 * n)  # an indefinite task message at slice 6
+    with pytest.raises(np.linalg.LinAlgError, match="slice 6"):
+        s._backward_pass()
+    assert np.all(np.isfinite(s.Vinv[6:]))
+    assert np.abs(s.Vinv[7]).max() > 0.0
+
+
+def test_a_phase_space_other_than_the_double_integrator_is_an_error():
+    prob = _linear_problem(14)
+    prob.phase.A = prob.phase.A.copy()
+    prob.phase.A[0, 1] = 0.5
+    with pytest.raises(ValueError, match="A ="):
+        solve(prob)
+
+
 def test_an_unknown_schedule_is_an_error():
     prob = _linear_problem(9)
     with pytest.raises(ValueError, match="schedule"):
@@ -405,8 +429,7 @@ def test_the_unrolled_beliefs_equal_those_of_the_forward_and_backward_messages()
         s._set_message(t)
     for t in range(1, T + 1):
         s._forward(t)
-    for t in range(T - 1, 0, -1):
-        s._backward(t)
+    s._backward_pass()
     messages = np.array([s._belief(t) for t in range(1, T + 1)])
     s._unroll()
     # the forward messages start at N(x_0, 1e-12 I), which the chain moves by ~1e-7; the

@@ -2,7 +2,7 @@
 
 For each problem, ``time_s`` is the median over ``--repeats`` (5) solves to convergence of the
 planning — warm start by inverse kinematics plus the AICO sweeps, not the assessment of the
-result (``aico_s``: the sweeps alone, first solve) — on the internal
+result (``aico_s``: the sweeps alone, median too) — on the internal
 model of the paper scene (objects at the scene file's nominal poses), T = 400, tau = 0.01 s:
 
 - ``reach``: reach and pre-grasp r2 (alone on its pile) from the home posture;
@@ -13,6 +13,10 @@ the trajectory, excluding the target object for reach, and for place the held ob
 with its support at the start and at the end, see :func:`pbi.motion.problems.assess`) and
 ``converged`` come from the first solve (all solves are identical: AICO is deterministic).
 
+Before the timed solves, one reach and one place are solved untimed: the first solve in a
+process loads the compiled message recursions (:mod:`pbi.motion.messages`; compiles them, in a
+fresh installation). ``warmup_s`` is its time, reach and place together.
+
 ``--peer komo`` adds ``komo``: the same reach solved by KOMO (rai's ``robotic``, an optional
 extra: ``make setup-komo``) in the same run, measured on the same internal model, and its
 ``ratio`` (ours / theirs ``time_s``); see :mod:`pbi.bench.komo_peer`.
@@ -21,6 +25,7 @@ extra: ``make setup-komo``) in the same run, measured on the same internal model
 from __future__ import annotations
 
 import statistics
+import time
 
 from pbi.control.prior import internal_model_from_scene
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
@@ -37,12 +42,13 @@ def add_arguments(parser) -> None:
                              "needs `make setup-komo`)")
 
 
-def _figures(plan, times) -> dict:
+def _figures(plan, plans) -> dict:
     r, rep = plan.result, plan.report
+    times = [p.time_s for p in plans]
     return {
         "time_s": round(statistics.median(times), 4),
         "time_s_all": [round(t, 4) for t in times],
-        "aico_s": round(r.wall_s, 4),
+        "aico_s": round(statistics.median(p.result.wall_s for p in plans), 4),
         "sweeps": len(r.sweeps),
         "cost": round(r.cost, 6),
         "min_clearance_m": round(rep.min_clearance_m, 5),
@@ -59,26 +65,28 @@ def run(args) -> dict:
         from pbi.bench import komo_peer
 
         komo_peer.import_robotic()  # fail before the benchmark runs, not after
-    reach_times, place_times = [], []
-    first_reach = first_place = None
-    for _ in range(max(args.repeats, 1)):
+
+    def reach_and_place():
         model = internal_model_from_scene(scene)
         reach = plan_reach(model, rm.HOME_Q, args.object)
-        reach_times.append(reach.time_s)
         q = grasp_posture(reach.result.b[-1, :rm.DOF])
         model.set_q(q)
         model.grasp_object(args.object)
-        place = plan_place(model, q, args.object, args.place_on)
-        place_times.append(place.time_s)
-        if first_reach is None:
-            first_reach, first_place = reach, place
-    out = {"reach": _figures(first_reach, reach_times),
-           "place": _figures(first_place, place_times),
-           "horizon": first_reach.problem.T}
+        return reach, plan_place(model, q, args.object, args.place_on)
+
+    t0 = time.perf_counter()
+    reach_and_place()
+    warmup = time.perf_counter() - t0
+    reaches, places = zip(*(reach_and_place() for _ in range(max(args.repeats, 1))),
+                          strict=True)
+    out = {"reach": _figures(reaches[0], reaches),
+           "place": _figures(places[0], places),
+           "horizon": reaches[0].problem.T,
+           "warmup_s": round(warmup, 4)}
     if getattr(args, "peer", None) == "komo":
         komo = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), rm.HOME_Q,
                                       args.object, args.repeats,
-                                      ours=first_reach.result.b[:, :rm.DOF])
+                                      ours=reaches[0].result.b[:, :rm.DOF])
         komo["ratio"] = round(out["reach"]["time_s"] / komo["time_s"], 5)
         out["komo"] = komo
     return out

@@ -22,7 +22,9 @@ K = W^-1 + P (W acts in the space of x_{t+1}, where P lives):
     V_t^-1 = A^T (P - P K^-1 P) A,      V_t^-1 v_t = A^T (p - P K^-1 p).
 
 Precision and precision-times-mean are stored side by side as one (2n, 2n+1) array [P p], so
-that each update adds and transforms both with one operation. The start is
+that each update adds and transforms both with one operation. The backward update and the
+parallel schedule's unroll below run compiled (:mod:`pbi.motion.messages`), for the A of the
+pseudo-dynamics, [[I, tau I], [0, I]]. The start is
 s_0 = x_0 with S_0^-1 = 1e12 I (a very precise start); slice 0 is never moved.
 
 Sweeps, ``schedule="sequential"`` (Toussaint's sweeps with local iterations).
@@ -82,6 +84,7 @@ from scipy.linalg import blas, lapack
 from pbi.belief.internal_model import InternalModel
 from pbi.control.eq8 import BackwardMessage, PhaseSpace
 from pbi.control.tasks.base import TaskVariable
+from pbi.motion import messages
 
 log = logging.getLogger(__name__)
 
@@ -390,13 +393,22 @@ class Aico:
         self.n = ph.n
         T = problem.T
         self.A, self.A_inv = ph.A, ph.A_inv
-        self.W_inv = ph.S_inv
+        self.W_inv = np.ascontiguousarray(ph.S_inv)
         self.A_inv_T = np.ascontiguousarray(self.A_inv.T)
-        self.A_T = np.ascontiguousarray(self.A.T)
         #: right-hand sides of the message updates, [P p] (2n, 2n+1)
         self._rhs = np.zeros((self.n2, self.n2 + 1))
         self._sq = np.zeros((self.n2, self.n2))
         self._W_inv_A = self.W_inv @ self.A
+        tau = float(self.A[0, self.n])
+        if not np.array_equal(self.A, np.block([[np.eye(self.n), tau * np.eye(self.n)],
+                                                [np.zeros((self.n, self.n)), np.eye(self.n)]])):
+            raise ValueError("phase: AICO's messages expect A = [[I, tau I], [0, I]]")
+        #: the step of A (the compiled messages use its structure, see pbi.motion.messages)
+        self._tau = tau
+        self._bw = np.zeros((self.n2, self.n2 + 1))  # the backward step's scratch
+        #: per slice t, the Cholesky factor L (lower triangle) of K_t = W^-1 + V_t^-1 + R_t,
+        #: which the backward step from t computes and :meth:`_unroll` uses
+        self._L = np.zeros((T + 1, self.n2, self.n2))
         self._eye = np.eye(self.n2)
         self._lam_eye = (0.0, 0.0 * self._eye)
         # messages and task messages in information form, each stored as one augmented array
@@ -557,16 +569,23 @@ class Aico:
         _symmetric_into(self.Sa[t], rhs - Y[:, :-1].T @ Y)
 
     def _backward(self, t: int) -> None:
-        """V_t^-1, V_t^-1 v_t from slice t+1. Not symmetrised here: the asymmetry rounding
-        leaves stays below 1e-13 relative over 400 slices (paper-scene reach and place), and
-        the Cholesky factorisations read one triangle; :func:`solve` symmetrises what it
-        returns."""
-        P = self.Va[t + 1] + self.Ra[t + 1]  # [P p]
-        Y = _chol_half_solve(self.W_inv + P[:, :-1], P)
-        M = self.A_T @ (P - Y[:, :-1].T @ Y)  # A^T [P - P K^-1 P  p - P K^-1 p]
-        out = self.Va[t]
-        np.matmul(M[:, :-1], self.A, out=out[:, :-1])
-        out[:, -1] = M[:, -1]
+        """V_t^-1, V_t^-1 v_t from slice t+1 (:func:`pbi.motion.messages.backward_step`),
+        keeping the factor of slice t+1's K for :meth:`_unroll`.
+
+        Not symmetrised here: the asymmetry rounding leaves stays below 1e-13 relative over
+        400 slices (paper-scene reach and place), and the Cholesky factorisations read one
+        triangle; :func:`solve` symmetrises what it returns."""
+        if not messages.backward_step(self.Va, self.Ra, self.W_inv, self._tau, self._L, t,
+                                      self._bw):
+            raise np.linalg.LinAlgError(f"backward message at slice {t + 1}: W^-1 + V^-1 + R "
+                                        "is not positive definite")
+
+    def _backward_pass(self) -> None:
+        """The backward messages t = T-1..0 (slice 0's only completes what _unroll needs)."""
+        bad = messages.backward_pass(self.Va, self.Ra, self.W_inv, self._tau, self._L)
+        if bad >= 0:
+            raise np.linalg.LinAlgError(f"backward message at slice {bad}: W^-1 + V^-1 + R "
+                                        "is not positive definite")
 
     def _belief(self, t: int) -> np.ndarray:
         M = self.Sa[t] + self.Va[t]
@@ -620,8 +639,7 @@ class Aico:
             idx = np.arange(2 * n)
             self.Ra[1:, idx, idx] += lam
             self.Ra[1:, :, -1] += lam * self.xref[1:]
-        for t in range(T - 1, 0, -1):
-            self._backward(t)
+        self._backward_pass()
         self._unroll()
         self.xhat[1:] = self.b[1:]
 
@@ -636,14 +654,8 @@ class Aico:
         of the forward and backward messages, (S_t^-1 + V_t^-1 + R_t)^-1 (...), without the
         forward messages.
         """
-        WA = self._W_inv_A
-        b = self.b
-        b[0] = self.prob.x0
-        K = self.Vinv + self.R  # all slices' V^-1 + R + W^-1 and V^-1 v + r at once
-        K += self.W_inv
-        h = self.Vinv_v + self.r
-        for t in range(1, self.prob.T + 1):
-            b[t] = _chol_solve(K[t], h[t] + WA @ b[t - 1], scratch=True)
+        self.b[0] = self.prob.x0
+        messages.unroll(self._L, self.Vinv_v + self.r, self._W_inv_A, self.b)
 
     def snapshot(self) -> tuple:
         """The beliefs, messages and linearisations, for :meth:`restore` (a rejected sweep);
