@@ -117,6 +117,30 @@ def test_held_object_moves_with_the_palm():
     assert np.allclose(im.object_pose("a")[0], pos)
 
 
+def test_the_held_object_has_the_frames_forward_kinematics_gives_it():
+    """set_q moves a held object without a second kinematics pass: its body's and geom's world
+    frames are those mj_kinematics computes from the mocap pose set_q leaves."""
+    import mujoco
+
+    im = InternalModel([ObjectShape("a", 0.034, 0.10), ObjectShape("b", 0.03, 0.08)])
+    q = np.array(rm.HOME_Q)
+    im.set_q(q)
+    im.set_object_pose("a", im.site_pos("hand_centre") + [0.0, 0.01, -0.02],
+                       (0.9, 0.1, -0.3, 0.2) / np.linalg.norm((0.9, 0.1, -0.3, 0.2)))
+    im.grasp_object("a")
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        im.set_q(q + rng.normal(size=q.shape) * 0.2)
+        d = im.data
+        b, g = im.body_id("obj_a"), im.geom_id("obj_a_col")
+        fast = [d.xpos[b].copy(), d.xmat[b].copy(), d.xquat[b].copy(), d.geom_xpos[g].copy(),
+                d.geom_xmat[g].copy()]
+        mujoco.mj_kinematics(im.model, d)
+        full = [d.xpos[b], d.xmat[b], d.xquat[b], d.geom_xpos[g], d.geom_xmat[g]]
+        for a_, b_ in zip(fast, full, strict=True):
+            np.testing.assert_allclose(a_, b_, atol=1e-12)
+
+
 def test_excluding_the_target_object(model):
     all_pairs = model.collision_pairs()
     without = model.collision_pairs(exclude_objects=("a",))

@@ -193,7 +193,7 @@ class InternalModel:
 
     # ------------------------------------------------------------------ state
     def set_q(self, q: np.ndarray) -> None:
-        """Forward kinematics at robot joints q (14,)."""
+        """Forward kinematics at robot joints q (14,); a held object moves with the palm."""
         q = np.asarray(q, float)
         self.q = q.copy()
         d = self.data
@@ -201,7 +201,6 @@ class InternalModel:
         mujoco.mj_kinematics(self.model, d)
         if self._held is not None:
             self._update_held_pose()
-            mujoco.mj_kinematics(self.model, d)
         mujoco.mj_comPos(self.model, d)
 
     def set_object_pose(self, object_id: str, pos, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
@@ -234,14 +233,21 @@ class InternalModel:
         return self._held[0] if self._held else None
 
     def _update_held_pose(self) -> None:
+        """The held object's pose from the palm's: its mocap pose (what the next forward
+        kinematics starts from) and the world frames forward kinematics would give its body
+        and geom (the geom sits at the body's origin; the body's inertial frame, which no
+        query reads, is not moved), without a second kinematics pass."""
         oid, rel_p, rel_m = self._held
-        pp = self.data.xpos[self.palm_body]
-        pm = self.data.xmat[self.palm_body].reshape(3, 3)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, (pm @ rel_m).ravel())
-        mid = self._object_mocap[oid]
-        self.data.mocap_pos[mid] = pp + pm @ rel_p
-        self.data.mocap_quat[mid] = quat
+        d = self.data
+        pp = d.xpos[self.palm_body]
+        pm = d.xmat[self.palm_body].reshape(3, 3)
+        pos, mat = pp + pm @ rel_p, (pm @ rel_m).ravel()
+        mid, b, g = self._object_mocap[oid], self._object_body[oid], self._object_geom[oid]
+        d.mocap_pos[mid] = pos
+        mujoco.mju_mat2Quat(d.mocap_quat[mid], mat)
+        d.xquat[b] = d.mocap_quat[mid]
+        d.xpos[b] = d.geom_xpos[g] = pos
+        d.xmat[b] = d.geom_xmat[g] = mat
 
     # ------------------------------------------------------------------ kinematics
     def site_pos(self, name: str) -> np.ndarray:
