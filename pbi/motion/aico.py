@@ -39,7 +39,7 @@ messages on (linearised at the warm start); without one it starts every slice at
 message's mean (the greedy Eq. 8 rollout).
 
 ``schedule="parallel"``: every slice's task message at xhat_t, then the backward messages over
-t = T-1..1 with these task messages fixed, then the beliefs forward from b_0 = x_0,
+t = T-1..0 with these task messages fixed, then the beliefs forward from b_0 = x_0,
 
     b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t),
 
