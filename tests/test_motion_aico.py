@@ -379,6 +379,24 @@ def test_a_phase_space_other_than_the_double_integrator_is_an_error():
         solve(prob)
 
 
+def test_the_result_carries_the_warm_starts_cost():
+    """start_cost: the cost the first sweep must improve on (task + control of the warm
+    start, as costs() gives it), known before the first sweep ends; None without a warm
+    start."""
+    from pbi.motion.aico import Aico
+
+    prob = _linear_problem(15)
+    rng = np.random.default_rng(16)
+    x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.1
+    x[0] = prob.x0
+    res = solve(prob, init=x)
+    assert res.start_cost == pytest.approx(sum(Aico(prob, init=x).costs(x)), rel=1e-12)
+    assert 0.0 < res.start_wall_s <= res.sweeps[0].wall_s
+    assert res.sweeps[0].cost < res.start_cost
+    cold = solve(prob)
+    assert cold.start_cost is None and cold.start_wall_s is None
+
+
 def test_an_unknown_schedule_is_an_error():
     prob = _linear_problem(9)
     with pytest.raises(ValueError, match="schedule"):

@@ -191,7 +191,7 @@ class AicoResult:
     """Beliefs ``b`` (T+1, 2n); the estimate ``xhat`` (T+1, 2n) they converged to; backward
     messages in information form ``V_inv`` (T+1, 2n, 2n), ``V_inv_v`` (T+1, 2n); the planned
     task messages of the non-live tasks ``R_plan`` (T+1, 2n, 2n), ``r_plan`` (T+1, 2n); sweeps;
-    and why it stopped."""
+    why it stopped; and the cost of the warm start, if there was one."""
 
     b: np.ndarray
     xhat: np.ndarray
@@ -203,6 +203,9 @@ class AicoResult:
     stop_reason: str
     converged: bool
     wall_s: float
+    #: the warm start's cost and the wall time at which it was known (None without one)
+    start_cost: float | None = None
+    start_wall_s: float | None = None
 
     @property
     def cost(self) -> float:
@@ -745,10 +748,12 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     sweeps: list[Sweep] = []
     best_cost = np.inf
     saved = None
+    start = (None, None)
     if s.warm:
         # a warm start is the first accepted trajectory: a sweep must improve on it
         best_cost = float(sum(s.costs(s.b)))
         saved = s.snapshot()
+        start = (best_cost, time.perf_counter() - t0)
     stop = "max_sweeps"
     converged = False
     for k in range(p.max_sweeps):
@@ -794,4 +799,4 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     R_plan, r_plan = s.planned_messages()
     V_inv = 0.5 * (s.Vinv + np.swapaxes(s.Vinv, 1, 2))
     return AicoResult(s.b.copy(), s.xhat.copy(), V_inv, s.Vinv_v.copy(), R_plan, r_plan,
-                      tuple(sweeps), stop, converged, time.perf_counter() - t0)
+                      tuple(sweeps), stop, converged, time.perf_counter() - t0, *start)

@@ -2,7 +2,8 @@
 proximities (Fig. 3).
 
 - :func:`plot_costs`: the cost of every sweep's trajectory against the solver's wall time
-  (accepted sweeps joined by a line, rejected ones as crosses), log scale.
+  (accepted sweeps joined by a line from the warm start's cost, rejected ones as crosses),
+  log scale when the costs span more than a decade.
 - :func:`render_posture`: the internal model (robot and believed objects) at a posture, seen
   by a free camera, with every collision pair closer than ``show_m`` drawn as a line between
   its witness points (red: inside the margin, orange: within ``show_m``) with dots at the ends.
@@ -20,14 +21,26 @@ from pbi.belief.internal_model import InternalModel
 
 
 def plot_costs(ax, runs) -> None:
-    """``runs``: (label, AicoResult) pairs drawn into one matplotlib axes."""
+    """``runs``: (label, AicoResult) pairs drawn into one matplotlib axes; a warm start's cost
+    is the first point of the line (an open circle)."""
+    costs: list[float] = []
     for label, res in runs:
         acc = [(s.wall_s, s.cost) for s in res.sweeps if s.accepted]
         rej = [(s.wall_s, s.cost) for s in res.sweeps if not s.accepted]
-        (line,) = ax.plot(*zip(*acc, strict=True), "o-", ms=3, label=f"{label} (accepted)")
+        if res.start_cost is not None:
+            acc.insert(0, (res.start_wall_s, res.start_cost))
+        color = None
+        if acc:
+            (line,) = ax.plot(*zip(*acc, strict=True), "o-", ms=3, label=f"{label} (accepted)")
+            color = line.get_color()
+        if res.start_cost is not None:
+            ax.plot([res.start_wall_s], [res.start_cost], "o", ms=7, mfc="none", color=color,
+                    label="warm start")
         if rej:
-            ax.plot(*zip(*rej, strict=True), "x", color=line.get_color(), label="rejected")
-    ax.set_yscale("log")
+            ax.plot(*zip(*rej, strict=True), "x", color=color, label="rejected")
+        costs += [c for _, c in acc + rej]
+    if costs and min(costs) > 0 and max(costs) / min(costs) > 10.0:
+        ax.set_yscale("log")  # a linear axis reads better over less than a decade
     ax.set_xlabel("time [s]")
     ax.set_ylabel("cost")
     ax.legend(fontsize=7)
