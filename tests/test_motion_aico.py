@@ -140,12 +140,14 @@ def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
 
 
 @pytest.mark.parametrize("schedule", ["sequential", "parallel"])
-def test_damping_never_lets_the_accepted_cost_rise(scene, schedule):
+@pytest.mark.parametrize("floor", [1e3, 0.0])
+def test_damping_never_lets_the_accepted_cost_rise(scene, schedule, floor):
     """A cold start (no warm start, undamped at first) on a short reach: sweeps get rejected,
-    each rejection raises the damping, and the accepted cost never rises."""
+    each rejection raises the damping (from 0 to 1 without a floor), and the accepted cost
+    never rises."""
     model = internal_model_from_scene(scene)
     prob = reach_problem(model, rm.HOME_Q, "r2", T=60)
-    res = solve(prob, AicoParameters(schedule=schedule, damping=0.0, min_damping=1e3,
+    res = solve(prob, AicoParameters(schedule=schedule, damping=0.0, min_damping=floor,
                                      max_sweeps=12))
     sweeps = res.sweeps
     accepted = [s.cost for s in sweeps if s.accepted]
@@ -154,7 +156,7 @@ def test_damping_never_lets_the_accepted_cost_rise(scene, schedule):
     assert rejected
     for s in rejected:
         if s.index + 1 < len(sweeps):
-            assert sweeps[s.index + 1].damping == max(10 * s.damping, 1e3)
+            assert sweeps[s.index + 1].damping == (max(10 * s.damping, floor) or 1.0)
     # what is returned is the last accepted sweep's beliefs
     assert res.cost == accepted[-1]
 

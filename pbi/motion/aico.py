@@ -62,9 +62,9 @@ the cost
 of the new beliefs (the objective AICO minimises; each slice's task part from its
 linearisation's quadratic model, evaluated stacked over the slices) is compared with the last
 accepted one (a warm start counts as accepted): if it rose, the sweep is rejected
-(beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``); otherwise
-it shrinks /10, not below ``min_damping`` (a start value of 0 runs undamped until the first
-rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
+(beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``, and from 0
+to 1: an undamped sweep repeated would be rejected again); otherwise it shrinks /10, not below
+``min_damping`` (a start value of 0 runs undamped until the first rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
 changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad) and lowered
 the cost by less than the fraction ``cost_tolerance``, or a
 rejected one run with lambda <= min_damping did (no small step improves it: a small change under
@@ -790,7 +790,7 @@ def solve(problem: Problem, params: AicoParameters | None = None,
                 s.restore(saved)
                 break
             s.restore(saved)
-            s.damping = max(s.damping * 10.0, p.min_damping)
+            s.damping = max(s.damping * 10.0, p.min_damping) or 1.0
             s.first_done = True
             if s.damping > p.max_damping:
                 stop = "damping_exhausted"
