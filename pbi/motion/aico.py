@@ -64,12 +64,12 @@ linearisation's quadratic model, evaluated stacked over the slices) is compared 
 accepted one (a warm start counts as accepted): if it rose, the sweep is rejected
 (beliefs and messages go back) and lambda grows x10 (to at least ``min_damping``, and from 0
 to 1: an undamped sweep repeated would be rejected again); otherwise it shrinks /10, not below
-``min_damping`` (a start value of 0 runs undamped until the first rejection). It stops (converged) when an accepted sweep run with lambda <= 10 min_damping
-changed the joint angles by less than ``tolerance`` (max over t of |dq_t|_inf, rad) and lowered
-the cost by less than the fraction ``cost_tolerance``, or a
-rejected one run with lambda <= min_damping did (no small step improves it: a small change under
-heavy damping is not convergence); otherwise after ``max_sweeps``, or when lambda exceeds
-``max_damping``.
+``min_damping`` (a start value of 0 runs undamped until the first rejection). It stops
+(converged) when an accepted sweep run with lambda <= 10 min_damping changed the joint angles
+by less than ``tolerance`` (max over t of |dq_t|_inf, rad) and lowered the cost by less than
+the fraction ``cost_tolerance``, or a rejected one run with lambda <= min_damping did (no small
+step improves it: a small change under heavy damping is not convergence); otherwise after
+``max_sweeps``, or when lambda exceeds ``max_damping``.
 """
 
 from __future__ import annotations
