@@ -74,3 +74,45 @@ def test_free_table_spot_keeps_the_pile_gap():
     x, y = free_table_spot(belief, "b")
     assert np.hypot(x - 0.6, y) >= 0.034 * 2 + 0.10 - 1e-9
     assert free_table_spot(belief, "b") == (x, y)  # deterministic
+
+
+@pytest.mark.parametrize("tips_placed, reason", [((0.03, 0.01, 0.0), None),
+                                                 ((0.01, 0.01, 0.0), "slip")])
+def test_puton_sets_down_an_object_one_fingertip_still_feels(monkeypatch, tips_placed, reason):
+    """At the end of the place motion the support may already carry an object that slid down
+    in the grasp on the way (the tips then feel less): one fingertip in contact is enough to
+    set it down and release it; none is a slip. The planning and the motions are stubbed: this
+    is the routine's decision on the tactile readings alone."""
+    from types import SimpleNamespace
+
+    import pbi.grasp.routines as routines
+
+    class Robot:
+        readings = [(0.3, 0.3, 0.3), tips_placed, (0.0, 0.0, 0.0)]
+
+        def time_s(self):
+            return 0.0
+
+        def read_joints(self):
+            return SimpleNamespace(q=np.array(rm.HOME_Q))
+
+        def read_tactile(self):
+            tips = self.readings[min(self.calls, len(self.readings) - 1)]
+            self.calls += 1
+            y = np.zeros(6)
+            y[list(rm.FINGERTIPS)] = tips
+            return SimpleNamespace(scalars=y)
+
+        calls = 0
+
+    belief = InternalModel([ObjectShape("a", 0.034, 0.1), ObjectShape("b", 0.034, 0.1)])
+    belief.grasp_object("a")
+    monkeypatch.setattr(routines, "_plan_and_execute",
+                        lambda *a, **k: SimpleNamespace(final_error_m=0.0))
+    monkeypatch.setattr(routines, "_move_hand_centre", lambda *a, **k: 0.03)
+    monkeypatch.setattr(routines, "_safe_posture", lambda *a, **k: None)
+    monkeypatch.setattr(routines, "open_hand",
+                        lambda *a, **k: SimpleNamespace(released=True, clear=True, trace=None))
+    u = puton(Robot(), belief, "b")
+    assert u.reason == reason and u.success == (reason is None)
+    assert u.details["contacts_placed"] == (1 if reason is None else 0)

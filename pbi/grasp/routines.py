@@ -12,7 +12,9 @@ Each returns a :class:`MotorResult`. Success is judged from the robot's own sens
 grab at least two fingertips still feel the object once it is lifted; after a puton no array
 feels pressure and the fingers clear the object by the margin. A failure names one reason of a
 fixed set: ``unreachable`` (AICO did not converge, or the plan breaks the margin), ``no_contact``
-(the fingers closed on nothing), ``slip`` (pressure lost while lifting or carrying),
+(the fingers closed on nothing), ``slip`` (pressure lost while lifting or carrying: fewer than
+two fingertips feel the object before the place, none at its end, where the support may already
+carry an object that slid down in the grasp),
 ``collision`` (an array felt contact before the hand closed, or while moving without an object),
 ``timeout`` (the fingers touched but did not reach their target pressure in time). After any
 failure the hand is opened and the arm raised: a safe posture (a puton whose place cannot be
@@ -73,6 +75,9 @@ class MotorParameters:
     set_down_extra_m: float = 0.002  # lower this much past the support's believed top
     squeeze_rad: float = 0.04  # hold posture: each finger joint this much beyond the grasp
     min_contacts: int = 2  # fingertips that must feel the object after the lift
+    #: fingertips that must still feel it at the end of the place motion, where the support
+    #: may already carry it (an object that slid down in the grasp on the way stands on it)
+    min_contacts_placed: int = 1
     contact_threshold: float = 0.02  # tactile scalar above which a tip is in contact
     collision_threshold: float = 0.05  # a reading above this before closing is a collision
     horizon: int = 400
@@ -304,7 +309,8 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
     if ex is None:
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)
-    if _fingertips_in_contact(robot, p) < p.min_contacts:
+    details["contacts_placed"] = _fingertips_in_contact(robot, p)
+    if details["contacts_placed"] < p.min_contacts_placed:
         return fail("slip")
     # set it down: the plan ends PLACE_GAP_M above the support; lower the rest of the way
     hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]
