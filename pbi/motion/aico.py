@@ -235,53 +235,16 @@ class _Linearisation:
     and the velocity-conditioned rows J_v with targets y_v and precisions w_v that of the
     velocity part, c_v - 2 g_v . qdot + qdot^T H_v qdot (H_v = J_v^T W_v J_v, g_v = J_v^T W_v
     y_v, c_v = y_v^T W_v y_v). The task message is R = blockdiag(H_q, H_v),
-    r = (g_q + H_q q0, g_v). One matrix product per block instead of one per task.
+    r = (g_q + H_q q0, g_v). One matrix product per block instead of one per task, and one
+    per block for many slices at once (:meth:`many`; :meth:`at` is one slice).
     """
 
     __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
 
-    def __init__(self, q: np.ndarray, items: list, tasks: list, t: int):
-        n = q.shape[0]
-        self.q = q
-        self.items = items
-        Jq, eq, wq, Jv, yv, wv = [], [], [], [], [], []
-        for k, phi, J in items:
-            st = tasks[k]
-            rho, nu = st.rho[t], st.nu[t]
-            if rho > 0.0:
-                Jq.append(J)
-                eq.append(st.task.target - phi)
-                wq.append(rho)
-            if nu > 0.0:
-                Jv.append(J)
-                yv.append(st.task.velocity_target)
-                wv.append(nu)
-        #: [R r] (2n, 2n+1), as the message updates take it
-        self.Ra = Ra = np.zeros((2 * n, 2 * n + 1))
-        R, r = Ra[:, :-1], Ra[:, -1]
-        Hq, Hv = R[:n, :n], R[n:, n:]
-        if Jq:
-            J, e, w = _stack(Jq, eq, wq)
-            JtW = J.T * w
-            np.matmul(JtW, J, out=Hq)
-            self.gq = JtW @ e
-            self.cq = float(w @ (e * e))
-            r[:n] = self.gq + Hq @ q
-        else:
-            self.gq, self.cq = np.zeros(n), 0.0
-            r[:n] = 0.0
-        if Jv:
-            J, y, w = _stack(Jv, yv, wv)
-            JtW = J.T * w
-            np.matmul(JtW, J, out=Hv)
-            self.gv = JtW @ y
-            self.cv = float(w @ (y * y))
-            r[n:] = self.gv
-        else:
-            self.gv, self.cv = np.zeros(n), 0.0
-            r[n:] = 0.0
-        self.R, self.r = R, r
-        self.Hq, self.Hv = Hq, Hv
+    @classmethod
+    def at(cls, q: np.ndarray, items: list, tasks: list, t: int) -> _Linearisation:
+        """The linearisation of slice t at q (n,) from its items [(k, phi, J)]."""
+        return cls.many(q[None, :], [items], tasks, [t])[0]
 
     @classmethod
     def many(cls, qs: np.ndarray, items: list[list], tasks: list, ts: list[int]) -> list:
@@ -334,15 +297,6 @@ class _Linearisation:
         dq, qd = x[:n] - self.q, x[n:]
         return float(self.cq - 2.0 * self.gq @ dq + dq @ self.Hq @ dq
                      + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
-
-
-def _stack(Js: list, ys: list, ws: list):
-    """The rows of several tasks as one (J, y, w), w repeating each task's precision."""
-    if len(Js) == 1:
-        J = Js[0]
-        return J, ys[0], np.full(J.shape[0], ws[0])
-    return (np.concatenate(Js), np.concatenate(ys),
-            np.repeat(ws, [J.shape[0] for J in Js]))
 
 
 def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
@@ -463,7 +417,7 @@ class Aico:
             tasks[k].prepare(t)
             phi, J = tasks[k].task.evaluate(model)
             items.append((k, phi, J))
-        lin = _Linearisation(q.copy(), items, tasks, t)
+        lin = _Linearisation.at(q, items, tasks, t)
         self.lin[t] = lin
         return lin
 
@@ -520,7 +474,7 @@ class Aico:
         planned = [(k, phi, J) for k, phi, J in lin.items if not tasks[k].live]
         if len(planned) == len(lin.items):
             return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
-        plan = _Linearisation(lin.q, planned, tasks, t)
+        plan = _Linearisation.at(lin.q, planned, tasks, t)
         return plan.R.copy(), plan.r.copy(), plan.cost(self.xhat[t])
 
     def planned_messages(self) -> tuple[np.ndarray, np.ndarray]:
