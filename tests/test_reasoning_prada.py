@@ -151,11 +151,12 @@ def test_a_prada_value_is_the_value_of_its_plan(paper):
     assert planner.evaluate(ff, gg, model.vector(bits), plan)[0] == pytest.approx(d.value)
 
 
-def test_no_action_when_the_goal_holds(paper):
+@pytest.mark.parametrize("name", ["prada", "a-prada", "uct", "sst"])
+def test_no_action_when_the_goal_holds(paper, name):
     rules, state = paper
     goal = Goal(literals=(parse_literal_("on(r1,g1)"),))
-    d = plan_state(make_planner("prada"), rules, goal, state)
-    assert d.action is None and "already" in d.reason
+    d = plan_state(make_planner(name), rules, goal, state)
+    assert d.action is None and d.plan == () and "already" in d.reason
 
 
 def parse_literal_(text):

@@ -23,6 +23,7 @@ Doing nothing has the value R(s_0) Σ_t w_t.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 PLANNERS = ("prada", "a-prada", "uct", "sst")
@@ -45,6 +46,15 @@ class Decision:
         if self.action is None:
             out["reason"] = self.reason or "no plan"
         return out
+
+
+def already_reached(model, goal, bits: int, start: float) -> Decision | None:
+    """The decision of every planner in a state where the goal holds (no action), else None;
+    ``start``: the ``time.perf_counter()`` at which the decision began."""
+    if goal.satisfied(model, bits):
+        return Decision(None, (), 0.0, "the goal is already reached",
+                        time.perf_counter() - start)
+    return None
 
 
 @dataclass(frozen=True)

@@ -69,7 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel, compare
-from pbi.reasoning.planner import Decision, objective_weights
+from pbi.reasoning.planner import Decision, already_reached, objective_weights
 
 log = logging.getLogger(__name__)
 
@@ -350,9 +350,8 @@ class Prada:
 
     def decide(self, model: GroundModel, goal, bits: int) -> Decision:
         start = time.perf_counter()
-        if goal.satisfied(model, bits):
-            return Decision(None, (), 0.0, "the goal is already reached",
-                            time.perf_counter() - start)
+        if (reached := already_reached(model, goal, bits, start)) is not None:
+            return reached
         s = self.settings
         H, N = s.horizon, s.samples
         ff = FactoredFrontier(model, s.noise_spread)

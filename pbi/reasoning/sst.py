@@ -23,7 +23,7 @@ from collections import Counter
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel
-from pbi.reasoning.planner import Decision, PlannerSettings, objective_weights
+from pbi.reasoning.planner import Decision, PlannerSettings, already_reached, objective_weights
 
 
 class _OutOfTime(Exception):
@@ -41,9 +41,8 @@ class Sst:
 
     def decide(self, model: GroundModel, goal, bits: int) -> Decision:
         start = time.perf_counter()
-        if goal.satisfied(model, bits):
-            return Decision(None, (), 0.0, "the goal is already reached",
-                            time.perf_counter() - start)
+        if (reached := already_reached(model, goal, bits, start)) is not None:
+            return reached
         s = self.settings
         H = s.horizon
         w, tail_from, cost = objective_weights(H, s.gamma, s.objective)

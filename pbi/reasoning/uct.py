@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel
-from pbi.reasoning.planner import Decision, PlannerSettings, objective_weights
+from pbi.reasoning.planner import Decision, PlannerSettings, already_reached, objective_weights
 
 STOP = -1
 
@@ -138,9 +138,8 @@ class Uct:
 
     def decide(self, model: GroundModel, goal, bits: int) -> Decision:
         start = time.perf_counter()
-        if goal.satisfied(model, bits):
-            return Decision(None, (), 0.0, "the goal is already reached",
-                            time.perf_counter() - start)
+        if (reached := already_reached(model, goal, bits, start)) is not None:
+            return reached
         search = _Search(model, goal, self.settings, self.rng)
         limit = self.settings.time_limit_s
         it = 0
