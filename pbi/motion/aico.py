@@ -299,6 +299,11 @@ class _Linearisation:
                      + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
 
 
+def _not_positive_definite(t: int):
+    raise np.linalg.LinAlgError(f"backward message at slice {t}: W^-1 + V^-1 + R is not "
+                                "positive definite")
+
+
 def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
     """out = [(P + P^T)/2  p] for M = [P p] (2n, 2n+1): rounding leaves P slightly asymmetric."""
     P = M[:, :-1]
@@ -362,7 +367,8 @@ class Aico:
             raise ValueError("phase: AICO's messages expect A = [[I, tau I], [0, I]]")
         #: the step of A (the compiled messages use its structure, see pbi.motion.messages)
         self._tau = tau
-        self._bw = np.zeros((self.n2, self.n2 + 1))  # the backward step's scratch
+        # the backward step's scratch
+        self._bw = np.zeros((self.n2, self.n2 + 1)), np.zeros((self.n2, self.n2 + 1))
         #: per slice t, the Cholesky factor L (lower triangle) of K_t = W^-1 + V_t^-1 + R_t,
         #: which the backward step from t computes and :meth:`_unroll` uses
         self._L = np.zeros((T + 1, self.n2, self.n2))
@@ -533,16 +539,14 @@ class Aico:
         400 slices (paper-scene reach and place), and the Cholesky factorisations read one
         triangle; :func:`solve` symmetrises what it returns."""
         if not messages.backward_step(self.Va, self.Ra, self.W_inv, self._tau, self._L, t,
-                                      self._bw):
-            raise np.linalg.LinAlgError(f"backward message at slice {t + 1}: W^-1 + V^-1 + R "
-                                        "is not positive definite")
+                                      *self._bw):
+            _not_positive_definite(t + 1)
 
     def _backward_pass(self) -> None:
         """The backward messages t = T-1..0 (slice 0's only completes what _unroll needs)."""
         bad = messages.backward_pass(self.Va, self.Ra, self.W_inv, self._tau, self._L)
         if bad >= 0:
-            raise np.linalg.LinAlgError(f"backward message at slice {bad}: W^-1 + V^-1 + R "
-                                        "is not positive definite")
+            _not_positive_definite(bad)
 
     def _belief(self, t: int) -> np.ndarray:
         M = self.Sa[t] + self.Va[t]

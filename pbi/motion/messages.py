@@ -28,10 +28,10 @@ from numba import njit
 
 
 @njit(cache=True)
-def backward_step(Va, Ra, W_inv, tau, L, t, P):
+def backward_step(Va, Ra, W_inv, tau, L, t, P, Y):
     """Va[t] from Va[t+1] and Ra[t+1]; L[t+1] = the lower Cholesky factor of W^-1 + P.
-    ``P`` (2n, 2n+1) is scratch. Returns False (Va[t] untouched) if K is not positive
-    definite."""
+    ``P`` and ``Y`` (2n, 2n+1) are scratch. Returns False (Va[t] untouched) if K is not
+    positive definite."""
     n2 = Va.shape[1]
     n = n2 // 2
     for i in range(n2):
@@ -56,7 +56,6 @@ def backward_step(Va, Ra, W_inv, tau, L, t, P):
                 s -= K[i, k] * K[j, k]
             K[i, j] = s / d
     # [Y y] = L^-1 [P p], row by row (forward substitution on all 2n+1 columns at once)
-    Y = np.empty((n2, n2 + 1))
     for i in range(n2):
         for c in range(n2 + 1):
             Y[i, c] = P[i, c]
@@ -89,8 +88,9 @@ def backward_pass(Va, Ra, W_inv, tau, L):
     positive definite."""
     n2 = Va.shape[1]
     P = np.empty((n2, n2 + 1))
+    Y = np.empty((n2, n2 + 1))
     for t in range(Va.shape[0] - 2, -1, -1):
-        if not backward_step(Va, Ra, W_inv, tau, L, t, P):
+        if not backward_step(Va, Ra, W_inv, tau, L, t, P, Y):
             return t + 1
     return -1
 
