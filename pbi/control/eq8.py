@@ -32,7 +32,7 @@ q_t = s_q + J^+ (y* - phi - J (s_q - q_{t-1})), since S's position block is a mu
 
 Backward messages are carried in information form (V^{-1}, V^{-1} v), so no inverse is formed.
 S^{-1} and S^{-1} A are computed once (Cholesky of S); each step factors the 2n x 2n system
-matrix with LAPACK ``potrf`` and solves with ``potrs``.
+matrix with LAPACK ``potrf`` and solves with ``potrs`` (:mod:`pbi.control.cholesky`).
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 
 from pbi.belief.internal_model import InternalModel
+from pbi.control.cholesky import cholesky_inverse, cholesky_solve
 from pbi.control.tasks.base import TaskVariable
 from pbi.robot.description import DOF
 
@@ -109,26 +109,6 @@ class PhaseSpace:
         return s
 
 
-def cholesky_inverse(M: np.ndarray) -> np.ndarray:
-    """M^{-1} of a symmetric positive-definite matrix via its Cholesky factor (set-up only)."""
-    c, info = lapack.dpotrf(M, lower=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
-    # solved against the identity: OpenBLAS's potri on a loaded machine wakes its thread pool
-    # (~0.1 s for this 28 x 28 matrix), the triangular solves stay single-threaded
-    inv, info = lapack.dpotrs(c, np.eye(M.shape[0]), lower=1)
-    return 0.5 * (inv + inv.T)
-
-
-def spd_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve M x = b for symmetric positive-definite M (Cholesky; M is not modified)."""
-    c, info = lapack.dpotrf(M, lower=1, clean=0)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"system matrix is not positive definite (potrf info {info})")
-    x, info = lapack.dpotrs(c, b, lower=1)
-    return x
-
-
 @dataclass(frozen=True)
 class TaskMessage:
     """The linearised tasks of one time slice: r (2n,), R (2n, 2n), and the task cost at q0."""
@@ -182,7 +162,7 @@ def eq8_solve(phase: PhaseSpace, x_prev: np.ndarray, msg: TaskMessage,
     if backward is not None:
         M = M + backward.V_inv
         b = b + backward.V_inv_v
-    return spd_solve(M, b)
+    return cholesky_solve(M, b)
 
 
 def eq8_step(phase: PhaseSpace, tasks: list[TaskVariable], model: InternalModel,

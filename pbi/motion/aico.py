@@ -79,9 +79,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import blas, lapack
 
 from pbi.belief.internal_model import InternalModel
+from pbi.control.cholesky import cholesky_half_solve, cholesky_solve
 from pbi.control.eq8 import BackwardMessage, PhaseSpace
 from pbi.control.tasks.base import TaskVariable
 from pbi.motion import messages
@@ -312,37 +312,6 @@ def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
     out[:, -1] = M[:, -1]
 
 
-def _factor(K: np.ndarray, scratch: bool) -> tuple[np.ndarray, int]:
-    """A Cholesky factor of symmetric K from its lower triangle, and which triangle of the
-    returned array holds it (1: lower, L; 0: upper, L^T). A C-contiguous ``scratch`` K is
-    factored in place: its transpose is the same matrix in Fortran order, whose upper triangle
-    is K's lower one (no copy: 0.8 against 2.9 us here)."""
-    if scratch and K.flags.c_contiguous:
-        c, info = lapack.dpotrf(K.T, lower=0, clean=0, overwrite_a=1)
-        lower = 0
-    else:
-        c, info = lapack.dpotrf(K, lower=1, clean=0)
-        lower = 1
-    if info != 0:
-        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
-    return c, lower
-
-
-def _chol_solve(K: np.ndarray, B: np.ndarray, scratch: bool = False) -> np.ndarray:
-    c, lower = _factor(K, scratch)
-    x, _ = lapack.dpotrs(c, B, lower=lower)
-    return x
-
-
-def _chol_half_solve(K: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """L^-1 B for the Cholesky factor K = L L^T (one triangular solve); K is scratch."""
-    c, lower = _factor(K, True)
-    # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
-    if lower:
-        return blas.dtrsm(1.0, c, B, lower=1)
-    return blas.dtrsm(1.0, c, B, lower=0, trans_a=1)  # c = L^T: L^-1 B = (L^T)^-T B
-
-
 class Aico:
     """The solver's state for one problem; :func:`solve` runs it."""
 
@@ -528,7 +497,7 @@ class Aico:
         rhs[:, :-1] = self._sq
         rhs[:, -1] = Pp[:, -1]
         # P' K^-1 [P' p'] = Y^T [Y y] with [Y y] = L^-1 [P' p'], K = L L^T
-        Y = _chol_half_solve(self.W_inv + self._sq, rhs)
+        Y = cholesky_half_solve(self.W_inv + self._sq, rhs)
         _symmetric_into(self.Sa[t], rhs - Y[:, :-1].T @ Y)
 
     def _backward(self, t: int) -> None:
@@ -551,7 +520,7 @@ class Aico:
     def _belief(self, t: int) -> np.ndarray:
         M = self.Sa[t] + self.Va[t]
         M += self.Ra[t]
-        return _chol_solve(M[:, :-1], M[:, -1])
+        return cholesky_solve(M[:, :-1], M[:, -1])
 
     def _update_slice(self, t: int) -> None:
         p = self.p
@@ -577,7 +546,7 @@ class Aico:
                 continue
             if first:
                 # no backward information yet: start the slice at the forward message's mean
-                self.xhat[t] = _chol_solve(self.Sinv[t].copy(), self.Sinv_s[t])
+                self.xhat[t] = cholesky_solve(self.Sinv[t].copy(), self.Sinv_s[t])
             self._update_slice(t)
         for t in range(T - 1, 0, -1):
             self._backward(t)

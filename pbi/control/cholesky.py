@@ -1,0 +1,54 @@
+"""Cholesky factorisations and solves of symmetric positive-definite systems (LAPACK, BLAS).
+
+Eq. 8 (:mod:`pbi.control.eq8`) and AICO's message updates (:mod:`pbi.motion.aico`) solve
+M x = b with M = L L^T, M symmetric positive definite (2n x 2n, n = 14): ``potrf`` factors M,
+``potrs`` solves L L^T x = b, ``trsm`` solves L Y = B (half a solve: Y^T Y = B^T M^-1 B). No
+inverse is formed in a loop. A matrix that is not positive definite raises
+``numpy.linalg.LinAlgError``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import blas, lapack
+
+
+def cholesky_factor(M: np.ndarray, scratch: bool = False) -> tuple[np.ndarray, int]:
+    """A Cholesky factor of symmetric M from its lower triangle, and which triangle of the
+    returned array holds it (1: lower, L; 0: upper, L^T). A C-contiguous ``scratch`` M is
+    factored in place: its transpose is the same matrix in Fortran order, whose upper triangle
+    is M's lower one (no copy: 0.8 against 2.9 us at 28 x 28)."""
+    if scratch and M.flags.c_contiguous:
+        c, info = lapack.dpotrf(M.T, lower=0, clean=0, overwrite_a=1)
+        lower = 0
+    else:
+        c, info = lapack.dpotrf(M, lower=1, clean=0)
+        lower = 1
+    if info != 0:
+        raise np.linalg.LinAlgError(f"matrix is not positive definite (potrf info {info})")
+    return c, lower
+
+
+def cholesky_solve(M: np.ndarray, b: np.ndarray, scratch: bool = False) -> np.ndarray:
+    """x = M^-1 b (M is not modified unless it is ``scratch``)."""
+    c, lower = cholesky_factor(M, scratch)
+    x, _ = lapack.dpotrs(c, b, lower=lower)
+    return x
+
+
+def cholesky_half_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """L^-1 B for the Cholesky factor M = L L^T (one triangular solve); M is scratch."""
+    c, lower = cholesky_factor(M, True)
+    # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
+    if lower:
+        return blas.dtrsm(1.0, c, B, lower=1)
+    return blas.dtrsm(1.0, c, B, lower=0, trans_a=1)  # c = L^T: L^-1 B = (L^T)^-T B
+
+
+def cholesky_inverse(M: np.ndarray) -> np.ndarray:
+    """M^-1 via its Cholesky factor, symmetrised (set-up only)."""
+    c, lower = cholesky_factor(M)
+    # solved against the identity: OpenBLAS's potri on a loaded machine wakes its thread pool
+    # (~0.1 s for a 28 x 28 matrix), the triangular solves stay single-threaded
+    inv, _ = lapack.dpotrs(c, np.eye(M.shape[0]), lower=lower)
+    return 0.5 * (inv + inv.T)
