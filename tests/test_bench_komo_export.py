@@ -2,28 +2,39 @@
 
 from __future__ import annotations
 
+import sys
+
+import mujoco
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.bench import komo_export as rx
+from pbi.bench import komo_peer
+from pbi.cli.main import main
 from pbi.errors import InputError
+from pbi.motion.planner import plan_reach
+from pbi.motion.problems import HORIZON, initial_trajectory, reach_problem
 from pbi.robot.description import DOF, HOME_Q, JOINTS, RobotParameters
+from pbi.sim.scene_belief import belief_from_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 
 SITES = ("hand_centre", "palm_face", "f1_tip", "f2_tip", "f3_tip", "f1_dist_pad", "f3_prox_pad")
 
 
-@pytest.fixture(scope="module")
-def model() -> InternalModel:
-    im = InternalModel([ObjectShape("a", 0.035, 0.08), ObjectShape("b", 0.025, 0.05)])
-    im.set_object_pose("a", (0.5, 0.1, 0.04))
-    im.set_object_pose("b", (0.45, -0.2, 0.025), (np.cos(0.3), 0.0, 0.0, np.sin(0.3)))
-    return im
+@pytest.fixture
+def model() -> Configuration:
+    shapes = [ObjectShape("a", 0.035, 0.08), ObjectShape("b", 0.025, 0.05)]
+    belief = Belief(shapes)
+    belief.set_object_pose("a", (0.5, 0.1, 0.04))
+    belief.set_object_pose("b", (0.45, -0.2, 0.025), (np.cos(0.3), 0.0, 0.0, np.sin(0.3)))
+    return Configuration(KinematicModel(shapes), belief)
 
 
-def _random_qs(model: InternalModel, n: int, seed: int) -> np.ndarray:
+def _random_qs(model: Configuration, n: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    return rng.uniform(model.limits[:, 0], model.limits[:, 1], size=(n, DOF))
+    limits = model.model.limits
+    return rng.uniform(limits[:, 0], limits[:, 1], size=(n, DOF))
 
 
 def test_quaternion_helpers() -> None:
@@ -38,7 +49,7 @@ def test_quaternion_helpers() -> None:
                                rx.quat_matrix(a) @ rx.quat_matrix(b), atol=1e-12)
 
 
-def test_text_round_trip_keeps_every_frame(model: InternalModel) -> None:
+def test_text_round_trip_keeps_every_frame(model: Configuration) -> None:
     frames = rx.world_frames(model)
     back = rx.parse_g(rx.to_text(frames))
     assert [f.name for f in back] == [f.name for f in frames]
@@ -49,7 +60,7 @@ def test_text_round_trip_keeps_every_frame(model: InternalModel) -> None:
         np.testing.assert_allclose(g.pos + g.quat, f.pos + f.quat, atol=1e-11)
 
 
-def test_joints_are_the_robot_joints_with_their_limits(model: InternalModel) -> None:
+def test_joints_are_the_robot_joints_with_their_limits(model: Configuration) -> None:
     frames = rx.robot_frames()
     joints = [f for f in frames if f.joint and not f.mimic]
     assert tuple(f.name for f in joints) == JOINTS
@@ -59,24 +70,23 @@ def test_joints_are_the_robot_joints_with_their_limits(model: InternalModel) -> 
     assert [(f.name, f.mimic) for f in mimics] == [("knuckle_3", "knuckle")]
 
 
-def test_forward_kinematics_matches_mujoco(model: InternalModel) -> None:
+def test_forward_kinematics_matches_mujoco(model: Configuration) -> None:
     frames = rx.parse_g(rx.to_text(rx.world_frames(model)))
     for q in _random_qs(model, 6, seed=3):
-        model.set_q(q)
+        model.update(q)
         poses = rx.frame_poses(frames, dict(zip(JOINTS, q, strict=True)))
         for s in SITES:
-            np.testing.assert_allclose(poses[s][0], model.site_pos(s), atol=1e-9)
-            np.testing.assert_allclose(poses[s][1], model.site_xmat(s), atol=1e-9)
+            np.testing.assert_allclose(poses[s][0], model.site_position(s), atol=1e-9)
+            np.testing.assert_allclose(poses[s][1], model.site_rotation(s), atol=1e-9)
         # every collision shape sits where MuJoCo's geom does, its z on the geom's axis
         for f in frames:
             if not f.contact or f.name.startswith("obj_"):
                 continue
-            g = model.geom_id(f.name)
+            g = model.model.geom_id(f.name)
             np.testing.assert_allclose(poses[f.name][0], model.data.geom_xpos[g], atol=1e-9)
-    model.set_q(HOME_Q)
 
 
-def test_shapes_have_the_mujoco_dimensions(model: InternalModel) -> None:
+def test_shapes_have_the_mujoco_dimensions(model: Configuration) -> None:
     frames = {f.name: f for f in rx.world_frames(model)}
     p = RobotParameters()
     # palm: cylinder radius 0.045, length 0.07; a proximal segment: box 2 x half sizes
@@ -101,7 +111,7 @@ def test_parse_rejects_a_malformed_line() -> None:
         rx.parse_g("a: { }\nb(a): { Q: [1, 2] }\n", "x.g")
 
 
-def test_robotic_loads_the_export_with_the_same_kinematics(model: InternalModel,
+def test_robotic_loads_the_export_with_the_same_kinematics(model: Configuration,
                                                            tmp_path) -> None:
     ry = pytest.importorskip("robotic")
     path = tmp_path / "world.g"
@@ -110,20 +120,14 @@ def test_robotic_loads_the_export_with_the_same_kinematics(model: InternalModel,
     C.addFile(str(path))
     assert C.getJointDimension() == DOF
     for q in _random_qs(model, 5, seed=11):
-        model.set_q(q)
+        model.update(q)
         C.setJointState(q, list(JOINTS))
         for s in ("hand_centre", "f1_tip", "f2_tip", "f3_tip"):
-            np.testing.assert_allclose(C.getFrame(s).getPosition(), model.site_pos(s),
+            np.testing.assert_allclose(C.getFrame(s).getPosition(), model.site_position(s),
                                        atol=1e-6)
-    model.set_q(HOME_Q)
 
 
 def test_peer_komo_without_robotic_is_a_clear_error(monkeypatch, capsys) -> None:
-    import sys
-
-    from pbi.bench import komo_peer
-    from pbi.cli.main import main
-
     monkeypatch.setitem(sys.modules, "robotic", None)  # import robotic -> ImportError
     with pytest.raises(InputError, match="--peer komo.*make setup-komo"):
         komo_peer.import_robotic()
@@ -132,10 +136,8 @@ def test_peer_komo_without_robotic_is_a_clear_error(monkeypatch, capsys) -> None
     assert "--peer komo" in err and "make setup-komo" in err
 
 
-def test_robotic_distances_match_mujoco_on_pbi_pairs(model: InternalModel, tmp_path) -> None:
+def test_robotic_distances_match_mujoco_on_pbi_pairs(model: Configuration, tmp_path) -> None:
     """Capsules and boxes are exact in both; rai's cylinders are polygonal meshes (mm off)."""
-    import mujoco
-
     ry = pytest.importorskip("robotic")
     path = tmp_path / "world.g"
     path.write_text(rx.to_text(rx.world_frames(model)))
@@ -144,19 +146,19 @@ def test_robotic_distances_match_mujoco_on_pbi_pairs(model: InternalModel, tmp_p
     cylinder = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
     fromto = np.zeros(6)
     worst_exact = worst_cylinder = 0.0
+    km = model.model
     for q in _random_qs(model, 4, seed=5):
-        model.set_q(q)
+        model.update(q)
         C.setJointState(q, list(JOINTS))
-        for a, b in model.collision_pairs():
-            d = mujoco.mj_geomDistance(model.model, model.data, a, b, 10.0, fromto)
+        for a, b in km.collision_pairs(None):
+            d = mujoco.mj_geomDistance(km.mj_model, model.data, a, b, 10.0, fromto)
             if d <= 0:
                 continue  # penetration depths are computed differently
-            theirs = -C.eval(ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)])[0][0]
-            if cylinder in (model.model.geom_type[a], model.model.geom_type[b]):
+            theirs = -C.eval(ry.FS.negDistance, [km.geom_name(a), km.geom_name(b)])[0][0]
+            if cylinder in (km.mj_model.geom_type[a], km.mj_model.geom_type[b]):
                 worst_cylinder = max(worst_cylinder, abs(theirs - d))
             else:
                 worst_exact = max(worst_exact, abs(theirs - d))
-    model.set_q(HOME_Q)
     assert worst_exact < 1e-6
     assert worst_cylinder < 3e-3
 
@@ -165,41 +167,33 @@ def test_komo_reach_slices_are_pbi_slices() -> None:
     """KOMO's 4 phases x 100 slices are pbi's slices 1..400: the warm start put into KOMO
     comes back slice for slice, and KOMO's hand centre at phase time 4 is ours at t = T."""
     ry = pytest.importorskip("robotic")
-    from pbi.bench import komo_peer
-    from pbi.motion.problems import HORIZON, initial_trajectory, reach_problem
-    from pbi.sim.scene_belief import internal_model_from_scene
-    from pbi.world.scene import PAPER_SCENE, load_scene
-
-    model = internal_model_from_scene(load_scene(PAPER_SCENE))
-    init = initial_trajectory(reach_problem(model, HOME_Q, "r2"))
-    komo, grip = komo_peer.build_komo(ry, model, HOME_Q, "r2")
+    belief = belief_from_scene(load_scene(PAPER_SCENE))
+    model = KinematicModel(belief.objects)
+    init = initial_trajectory(reach_problem(model, belief, HOME_Q, "r2"))
+    komo, grip = komo_peer.build_komo(ry, model, belief, HOME_Q, "r2")
     assert komo.getT() == HORIZON
     komo.initWithPath(np.ascontiguousarray(init[1:, :DOF]))
     np.testing.assert_allclose(komo.getPath(), init[1:, :DOF], atol=1e-12)
-    model.set_q(init[-1, :DOF])
+    end = Configuration(model, belief, init[-1, :DOF])
     np.testing.assert_allclose(komo.getFrame("hand_centre", 4.0).getPosition(),
-                               model.site_pos("hand_centre"), atol=1e-9)
-    centre, _ = model.object_pose("r2")
+                               end.site_position("hand_centre"), atol=1e-9)
+    centre, _ = end.object_pose("r2")
     np.testing.assert_allclose(grip, centre + [0.0, 0.0, 0.03])
 
 
 def test_peer_assessment_measures_pbi_plan_as_pbi_does() -> None:
     """The peer's clearance and final error, applied to pbi's own reach plan, are the figures
     pbi's assessment reports for it (the same pairs, the same model)."""
-    from pbi.bench import komo_peer
-    from pbi.motion.planner import plan_reach
-    from pbi.sim.scene_belief import internal_model_from_scene
-    from pbi.world.scene import PAPER_SCENE, load_scene
-
     scene = load_scene(PAPER_SCENE)
-    plan = plan_reach(internal_model_from_scene(scene), HOME_Q, "r2")
-    model = internal_model_from_scene(scene)
-    centre, _ = model.object_pose("r2")
-    err, clearance, closest = komo_peer.assess_path(model, plan.result.b[:, :DOF], "r2",
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    plan = plan_reach(model, belief_from_scene(scene), HOME_Q, "r2")
+    centre, _ = belief.object_pose("r2")
+    err, clearance, closest = komo_peer.assess_path(model, belief, plan.result.b[:, :DOF], "r2",
                                                     centre + [0.0, 0.0, 0.03])
     assert err == pytest.approx(plan.report.final_error_m, abs=1e-12)
     assert clearance == pytest.approx(plan.report.min_clearance_m, abs=1e-12)
     assert all(name != "obj_r2_col" for name in closest)
-    end = komo_peer.end_conditions(model, plan.result.b[:, :DOF], "r2")
+    end = komo_peer.end_conditions(model, belief, plan.result.b[:, :DOF], "r2")
     assert end["knuckle_rad"] == pytest.approx(np.pi / 3, abs=0.01)
     assert end["hand_tilt_rad"] < 0.02 and end["final_speed_rad_s"] < 0.01

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief import Belief, Configuration, KinematicModel
 from pbi.control import tasks as T
 from pbi.control.eq8 import (
     BackwardMessage,
@@ -20,9 +20,10 @@ from pbi.robot.description import DOF, HOME_Q, RobotParameters
 n = DOF
 
 
-@pytest.fixture(scope="module")
-def model() -> InternalModel:
-    return InternalModel([])
+@pytest.fixture
+def model() -> Configuration:
+    """The robot alone (no objects): the configuration Eq. 8's steps move."""
+    return Configuration(KinematicModel([]), Belief([]))
 
 
 def test_phase_space_matrices():
@@ -42,7 +43,7 @@ def test_phase_space_matrices():
 def direct_solution(ph, tasks, model, x_prev, backward=None):
     """Minimise the quadratic objective of Eq. 8 by least squares on whitened residuals."""
     q0 = x_prev[:n]
-    model.set_q(q0)
+    model.update(q0)
     rows, rhs = [], []
     L = np.linalg.cholesky(np.linalg.inv(ph.S))  # S^-1 = L L^T: |L^T (x - s)|^2
     rows.append(L.T)
@@ -52,7 +53,7 @@ def direct_solution(ph, tasks, model, x_prev, backward=None):
         rows.append(Lv.T)
         rhs.append(Lv.T @ backward.v)
     for t in tasks:
-        phi, J = t.evaluate(model)
+        phi, J = t.compute(model)
         Z = np.zeros_like(J)
         if t.rho > 0:
             w = np.sqrt(t.rho)
@@ -98,10 +99,10 @@ def test_eq8_equals_direct_solution(model, seed):
 def test_task_message_is_the_sum_of_the_tasks(model):
     rng = np.random.default_rng(5)
     q0 = HOME_Q + rng.uniform(-0.3, 0.3, n)
-    model.set_q(q0)
+    model.update(q0)
     eff = T.EndEffectorPosition(10.0, (0.4, 0.1, 0.3), nu=2.0, velocity_target=(0.1, 0, 0))
-    phi, J = eff.evaluate(model)
-    msg = task_message([eff, T.JointVector(rho=0.0)], model, q0)
+    phi, J = eff.compute(model)
+    msg = task_message([eff, T.JointVector(rho=0.0)], model)
     assert np.allclose(msg.R[:n, :n], 10.0 * J.T @ J)
     assert np.allclose(msg.R[n:, n:], 2.0 * J.T @ J)
     assert np.allclose(msg.R[:n, n:], 0)
@@ -116,9 +117,9 @@ def test_infinite_precision_is_the_pseudo_inverse_step(model):
     rng = np.random.default_rng(3)
     x_prev = random_state(rng)
     q0 = x_prev[:n]
-    model.set_q(q0)
-    eff = T.EndEffectorPosition(1e14, model.site_pos("hand_centre") + (0.01, -0.02, 0.005))
-    phi, J = eff.evaluate(model)
+    model.update(q0)
+    eff = T.EndEffectorPosition(1e14, model.site_position("hand_centre") + (0.01, -0.02, 0.005))
+    phi, J = eff.compute(model)
     s = ph.predict(x_prev)
     expected = s[:n] + np.linalg.pinv(J) @ (eff.target - phi - J @ (s[:n] - q0))
     x = eq8_step(ph, [eff], model, x_prev)
@@ -143,9 +144,9 @@ def test_stretched_arm_does_not_blow_up(model):
     ph = PhaseSpace()
     q = np.zeros(n)
     q[1] = np.pi / 2  # shoulder pitch: the arm points along world x
-    model.set_q(q)
-    shoulder = model.data.xpos[model.body_id("link_2")].copy()
-    hand = model.site_pos("hand_centre")
+    model.update(q)
+    shoulder = model.body_position(model.model.body_id("link_2"))
+    hand = model.site_position("hand_centre")
     length = np.linalg.norm(hand - shoulder)
     target = hand + 0.3 * (hand - shoulder) / length
     for rho in (3e5, 1e8):
@@ -157,6 +158,6 @@ def test_stretched_arm_does_not_blow_up(model):
             worst = max(worst, np.abs(x[n:]).max())
         assert np.all(np.isfinite(x)), rho
         assert worst < 2.0, (rho, worst)
-        model.set_q(x[:n])
-        stretched = np.linalg.norm(model.site_pos("hand_centre") - shoulder)
+        model.update(x[:n])
+        stretched = np.linalg.norm(model.site_position("hand_centre") - shoulder)
         assert stretched > 0.99 * length  # still reaching out as far as it can

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.cli.main import main
 from pbi.control.reach import reach
 from pbi.control.runner import trajectory_clearance
@@ -32,22 +32,22 @@ def test_reach_40cm_around_a_post_keeps_the_margin():
     post_xy = mid[:2] + 0.06 * np.array([-d[1], d[0]]) * np.sign(-d[1])
     post = Fixture("post", 0.03, 0.32, (post_xy[0], post_xy[1], 0.16))
     robot = SimRobot(scene, fixtures=(post,))
-    model = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m) for o in scene.objects]
-                          + [ObjectShape("post", 0.03, 0.32)])
+    shapes = ([ObjectShape(o.id, o.radius_m, o.height_m) for o in scene.objects]
+              + [ObjectShape("post", 0.03, 0.32)])
+    model, belief = KinematicModel(shapes), Belief(shapes)
     for oid, (pos, _) in robot.debug_ground_truth_poses().items():  # the test knows the truth
-        model.set_object_pose(oid, pos)
-    model.set_object_pose("post", post.pos)
-    model.set_q(robot.read_joints().q)
-    start = model.site_pos("hand_centre")
+        belief.set_object_pose(oid, pos)
+    belief.set_object_pose("post", post.pos)
+    start = Configuration(model, belief, robot.read_joints().q).site_position("hand_centre")
     assert np.linalg.norm(target - start) == pytest.approx(0.40, abs=0.01)
 
-    res = reach(robot, model, target, timeout_s=3.0)
+    res = reach(robot, model, belief, target, timeout_s=3.0)
     assert res.reached
     assert res.log.time_s[-1] <= 3.0
     assert res.final_error_m < 0.01
     # the post was in the way: the collision cost acted
     assert res.log.clearance_m.min() < COLLISION_MARGIN_M + 0.005
-    clearance = trajectory_clearance(model, res.log.q, model.collision_pairs())
+    clearance = trajectory_clearance(model, belief, res.log.q, model.collision_pairs(None))
     assert clearance >= COLLISION_MARGIN_M
     limits = robot.joint_limits
     slack = 1e-3  # the knuckle rests on its lower stop (0) in the physics

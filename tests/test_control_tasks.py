@@ -5,20 +5,36 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.belief import Belief, CollisionPairs, Configuration, KinematicModel, ObjectShape
 from pbi.control import tasks as T
+from pbi.control.eq8 import PhaseSpace, eq8_step
+from pbi.errors import InputError
 from pbi.robot.description import DOF, HOME_Q, SEGMENTS, RobotParameters
 
 H = 1e-5  # finite-difference step (rad)
+SHAPES = [ObjectShape("a", 0.03, 0.1), ObjectShape("b", 0.034, 0.1)]
 
 
 @pytest.fixture(scope="module")
-def model() -> InternalModel:
-    im = InternalModel([ObjectShape("a", 0.03, 0.1), ObjectShape("b", 0.034, 0.1)])
+def kinematic_model() -> KinematicModel:
     # distances exact well below the finite differences' resolution (default 1e-6 m)
-    im.model.opt.ccd_tolerance = 1e-10
-    im.model.opt.ccd_iterations = 200
-    return im
+    return KinematicModel(SHAPES, ccd_tolerance=1e-10, ccd_iterations=200)
+
+
+@pytest.fixture
+def model(kinematic_model) -> Configuration:
+    """A configuration of a belief of its own (each test places the objects)."""
+    return Configuration(kinematic_model, Belief(SHAPES))
+
+
+def place(c: Configuration, oid: str, pos, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
+    """Set an object's believed pose and move the configuration's objects there."""
+    c.belief.set_object_pose(oid, pos, quat)
+    c.update(c.q)
+
+
+def pairs_of(c: Configuration) -> CollisionPairs:
+    return c.model.collision_pairs(c.belief.held_object)
 
 
 def random_configurations(count: int, seed: int) -> list[np.ndarray]:
@@ -35,23 +51,23 @@ def random_configurations(count: int, seed: int) -> list[np.ndarray]:
     return out
 
 
-def numeric_jacobian(task: T.TaskVariable, model: InternalModel, q: np.ndarray) -> np.ndarray:
+def numeric_jacobian(task: T.TaskVariable, model: Configuration, q: np.ndarray) -> np.ndarray:
     cols = []
     for k in range(len(q)):
         e = np.zeros(len(q))
         e[k] = H
-        model.set_q(q + e)
-        hi = task.evaluate(model)[0]
-        model.set_q(q - e)
-        lo = task.evaluate(model)[0]
+        model.update(q + e)
+        hi = task.compute(model)[0]
+        model.update(q - e)
+        lo = task.compute(model)[0]
         cols.append((hi - lo) / (2 * H))
-    model.set_q(q)
+    model.update(q)
     return np.stack(cols, axis=1)
 
 
-def assert_jacobian(task: T.TaskVariable, model: InternalModel, q: np.ndarray) -> None:
-    model.set_q(q)
-    phi, J = task.evaluate(model)
+def assert_jacobian(task: T.TaskVariable, model: Configuration, q: np.ndarray) -> None:
+    model.update(q)
+    phi, J = task.compute(model)
     assert J.shape == (task.dim, DOF) and phi.shape == (task.dim,)
     Jn = numeric_jacobian(task, model, q)
     scale = np.linalg.norm(Jn)
@@ -79,9 +95,8 @@ GEOMETRIC_TASKS = [
 
 @pytest.mark.parametrize("make", GEOMETRIC_TASKS)
 def test_geometric_jacobians(model, make):
-    model.release_object()
-    model.set_object_pose("a", (0.5, 0.2, 0.05))
-    model.set_object_pose("b", (0.4, -0.2, 0.05))
+    place(model, "a", (0.5, 0.2, 0.05))
+    place(model, "b", (0.4, -0.2, 0.05))
     for q in random_configurations(4, seed=1):
         assert_jacobian(make(model), model, q)
 
@@ -89,14 +104,13 @@ def test_geometric_jacobians(model, make):
 def test_held_object_tasks(model):
     """A held object moves with the palm: its position and uprightness Jacobians."""
     for q in random_configurations(3, seed=2):
-        model.release_object()
-        model.set_q(q)
-        model.set_object_pose("a", model.site_pos("hand_centre"), (0.9, 0.1, 0.3, 0.2))
-        model.grasp_object("a")
+        model.update(q)
+        place(model, "a", model.site_position("hand_centre"), (0.9, 0.1, 0.3, 0.2))
+        model.belief.hold(model.grasp("a"))
         for task in (T.HeldObjectPosition("a", offset=(0.0, 0.0, -0.05)), T.HeldObjectAbove("a"),
                      T.up1("object:a"), T.up2("object:a")):
             assert_jacobian(task, model, q)
-    model.release_object()
+        model.belief.release(*model.held_object_placement())
 
 
 def test_joint_limit_cost(model):
@@ -106,22 +120,54 @@ def test_joint_limit_cost(model):
     q[0] = lim[0, 1] - 0.04  # 0.06 inside the margin at the upper limit
     q[1] = lim[1, 0] + 0.07  # 0.03 inside at the lower limit
     q[7] = 0.5  # the knuckle far from both limits
-    model.set_q(q)
-    phi, J = task.evaluate(model)
+    model.update(q)
+    phi, J = task.compute(model)
     assert phi[0] == pytest.approx(0.06**2 + 0.03**2)
     assert J[0, 0] == pytest.approx(2 * 0.06) and J[0, 1] == pytest.approx(-2 * 0.03)
     assert_jacobian(task, model, q)
     norm = T.JointLimitCost(lim)  # the default form: sqrt of the sum
-    phi_n, J_n = norm.evaluate(model)
+    phi_n, J_n = norm.compute(model)
     assert phi_n[0] == pytest.approx(np.sqrt(0.06**2 + 0.03**2))
     assert np.allclose(J_n, J / (2 * phi_n[0]))
     assert_jacobian(norm, model, q)
 
 
-def hand_near_table(model: InternalModel) -> np.ndarray:
-    """A configuration with the fingertips about 1-2 cm above the table (Eq. 8 as plain IK)."""
-    from pbi.control.eq8 import PhaseSpace, eq8_step
+@pytest.mark.parametrize("make", [
+    lambda: T.JointLimitCost(RobotParameters().limits(), indices=(0, 1, 5)),
+    lambda: T.JointLimitCost(RobotParameters().limits(), form="sum"),
+    lambda: T.JointVector(T.HAND_JOINT_INDICES),
+    lambda: T.DistalPitch(),
+])
+def test_joint_space_tasks_stacked_equal_one_by_one(make):
+    """compute_many over many q gives what compute_at gives at each (some q inside the
+    margins, some not)."""
+    task = make()
+    Q = np.array(random_configurations(6, seed=9))
+    Q[0, 0] = RobotParameters().limits()[0, 1] - 0.02
+    phi, J = task.compute_many(Q)
+    assert phi.shape == (6, task.dim) and J.shape == (6, task.dim, DOF)
+    for i, q in enumerate(Q):
+        phi_i, J_i = task.compute_at(q)
+        np.testing.assert_allclose(phi[i], phi_i, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(J[i], J_i, rtol=1e-13, atol=1e-15)
 
+
+def test_axis_alignment_stacked_equals_one_by_one(model):
+    task = T.AxisAlignment("f2_dist_pad", "x", (0.3, -0.5, 0.8))
+    axes, jacobians, single = [], [], []
+    for q in random_configurations(4, seed=10):
+        model.update(q)
+        axes.append(task.axis_of(model))
+        jacobians.append(model.frame_rotation_jacobian(task.frame))
+        single.append(task.compute(model))
+    phi, J = task.compute_many(np.array(axes), np.array(jacobians))
+    for i, (phi_i, J_i) in enumerate(single):
+        np.testing.assert_allclose(phi[i], phi_i, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(J[i], J_i, rtol=1e-13, atol=1e-15)
+
+
+def hand_near_table(model: Configuration) -> np.ndarray:
+    """A configuration with the fingertips about 1-2 cm above the table (Eq. 8 as plain IK)."""
     phase = PhaseSpace()
     tasks = [T.EndEffectorPosition(3e5, (0.45, 0.05, 0.075)), T.JointVector(nu=100.0)]
     x = np.r_[HOME_Q, np.zeros(DOF)]
@@ -130,46 +176,45 @@ def hand_near_table(model: InternalModel) -> np.ndarray:
     return x[:DOF]
 
 
-def place_at_clearance(model: InternalModel, oid: str, point, direction, clearance: float):
+def place_at_clearance(model: Configuration, oid: str, point, direction, clearance: float):
     """Put object ``oid`` on the ray point + s direction where it is ``clearance`` from the robot
     (bisection on s)."""
     d = np.asarray(direction, float) / np.linalg.norm(direction)
-    g = model.object_geom(oid)
-    pairs = [p for p in model.collision_pairs() if g in p]
+    g = model.model.object_geom(oid)
+    pairs = model.model.pairs([p for p in pairs_of(model) if g in p])
     lo, hi = 0.0, 0.5
     for _ in range(40):
         s = 0.5 * (lo + hi)
-        model.set_object_pose(oid, np.asarray(point) + s * d)
+        place(model, oid, np.asarray(point) + s * d)
         if model.min_distance(pairs) < clearance:
             lo = s
         else:
             hi = s
-    model.set_object_pose(oid, np.asarray(point) + hi * d)
+    place(model, oid, np.asarray(point) + hi * d)
 
 
 def test_collision_cost_with_pairs_inside_the_margin(model):
     """COL where the table, objects and robot links are inside the 3 cm margin."""
-    model.release_object()
     configurations = random_configurations(10, seed=3)
-    model.set_object_pose("a", (0.9, 0.6, 0.05))
-    model.set_object_pose("b", (0.9, -0.6, 0.05))
+    place(model, "a", (0.9, 0.6, 0.05))
+    place(model, "b", (0.9, -0.6, 0.05))
     configurations.insert(0, hand_near_table(model))
     tested, kinds = 0, set()
     for k, q in enumerate(configurations):
-        model.set_q(q)
+        model.update(q)
         if k > 0:
-            n = model.site_xmat("f1_dist_pad")[:, 0]
-            place_at_clearance(model, "a", model.site_pos("f1_dist_pad"), -n, 0.012)
-            elbow = model.data.xpos[model.body_id("link_4")]
+            n = model.site_rotation("f1_dist_pad")[:, 0]
+            place_at_clearance(model, "a", model.site_position("f1_dist_pad"), -n, 0.012)
+            elbow = model.body_position(model.model.body_id("link_4"))
             place_at_clearance(model, "b", elbow, np.array([0.3, 0.0, -1.0]), 0.018)
-        task = T.CollisionCost(model.collision_pairs(), rho=1.0)
-        task.evaluate(model)
-        prox = task.last_proximities
+        task = T.CollisionCost(pairs_of(model), rho=1.0)
+        task.compute(model)
+        prox = task.proximities(model)
         if not prox or min(p.d for p in prox) < 0.002:
             continue  # penetration depths are not what this test checks
         assert all(p.d < task.margin_m for p in prox)
         assert_jacobian(task, model, q)
-        assert_jacobian(T.CollisionCost(model.collision_pairs(), form="sum"), model, q)
+        assert_jacobian(T.CollisionCost(pairs_of(model), form="sum"), model, q)
         kinds |= {"table" if "table" in p.names else "object" if any(
             n.startswith("obj_") for n in p.names) else "self" for p in prox}
         tested += 1
@@ -179,34 +224,44 @@ def test_collision_cost_with_pairs_inside_the_margin(model):
 
 def test_collision_cost_value(model):
     """phi = sum of (eps - d)^2 over the pairs inside the margin, 0 far from everything."""
-    model.release_object()
     q = HOME_Q.copy()
-    model.set_q(q)
-    pad = model.site_pos("f2_dist_pad")
-    n = model.site_xmat("f2_dist_pad")[:, 0]
-    model.set_object_pose("a", pad + n * (0.03 + 0.01))
-    model.set_object_pose("b", (0.9, 0.6, 0.05))
-    task = T.CollisionCost(model.collision_pairs(), rho=1.0, form="sum")
-    phi, J = task.evaluate(model)
-    ds = [p.d for p in task.last_proximities]
+    model.update(q)
+    pad = model.site_position("f2_dist_pad")
+    n = model.site_rotation("f2_dist_pad")[:, 0]
+    place(model, "a", pad + n * (0.03 + 0.01))
+    place(model, "b", (0.9, 0.6, 0.05))
+    task = T.CollisionCost(pairs_of(model), rho=1.0, form="sum")
+    phi, J = task.compute(model)
+    ds = [p.d for p in task.proximities(model)]
     assert ds and phi[0] == pytest.approx(sum((0.03 - d) ** 2 for d in ds))
-    phi_n, J_n = T.CollisionCost(model.collision_pairs()).evaluate(model)
+    assert task.clearance(model) == min(ds)
+    phi_n, J_n = T.CollisionCost(pairs_of(model)).compute(model)
     assert phi_n[0] == pytest.approx(np.sqrt(phi[0])) and np.allclose(J_n, J / (2 * phi_n[0]))
-    model.set_object_pose("a", (0.9, -0.6, 0.05))
-    far = T.CollisionCost([(model.object_geom("a"), model.geom_id("f2_dist_geom"))], rho=1.0)
-    phi, J = far.evaluate(model)
+    # a mask that leaves out the pairs inside the margin: nothing counts
+    inside = {p.geoms for p in task.proximities(model)}
+    mask = np.array([pair not in inside for pair in task.pairs])
+    masked = task.with_pair_mask(mask)
+    assert masked.compute(model)[0][0] == 0.0 and task.compute(model)[0][0] == phi[0]
+    place(model, "a", (0.9, -0.6, 0.05))
+    km = model.model
+    far = T.CollisionCost(km.pairs([(km.object_geom("a"), km.geom_id("f2_dist_geom"))]),
+                          rho=1.0)
+    phi, J = far.compute(model)
     assert phi[0] == 0.0 and not J.any()
+    assert far.clearance(model) == far.margin_m
 
 
 def test_tactile_jacobian_rows_are_pad_normals(model):
     """TAC's row i is kappa n_i^T J(pad_i): the derivative of n_i . pad_i(q), normal frozen."""
     task = T.Tactile(rho=1.0, gain_per_m=20.0)
-    task.set_reading(np.arange(6.0))
+    with pytest.raises(InputError, match="tactile reading"):
+        task.compute(model)
     for q in random_configurations(2, seed=4):
-        model.set_q(q)
-        phi, J = task.evaluate(model)
+        model.update(q, tactile_scalars=np.arange(6.0))
+        phi, J = task.compute(model)
         assert np.array_equal(phi, np.arange(6.0))
-        centres, normals = task.normals(model)
+        np.testing.assert_array_equal(T.Tactile([1, 5]).compute(model)[0], [1.0, 5.0])
+        centres, normals = task.pads(model)
         for i, seg in enumerate(SEGMENTS):
             frozen = normals[i].copy()
             site = f"{seg}_pad"
@@ -214,9 +269,9 @@ def test_tactile_jacobian_rows_are_pad_normals(model):
             class Along(T.TaskVariable):
                 dim = 1
 
-                def evaluate(self, m, frozen=frozen, site=site):
-                    return (np.array([20.0 * frozen @ m.site_pos(site)]),
-                            (20.0 * frozen @ m.site_jacobian(site))[None, :])
+                def compute(self, c, frozen=frozen, site=site):
+                    return (np.array([20.0 * frozen @ c.site_position(site)]),
+                            (20.0 * frozen @ c.site_jacobian(site))[None, :])
 
             Jn = numeric_jacobian(Along(), model, q)
             assert np.linalg.norm(J[i] - Jn[0]) / np.linalg.norm(Jn) < 1e-4

@@ -1,13 +1,16 @@
 """grab and puton in simulation (judged from simulator ground truth, in tests only)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+import pbi.grasp.routines as routines
+from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.errors import InputError
 from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, puton
 from pbi.robot.description import ARM_DOF, FINGERTIPS, HOME_Q
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
 from pbi.world.sim_robot import SimRobot
 from tests.conftest import REPO
@@ -23,14 +26,15 @@ def _tilt(R: np.ndarray) -> float:
 def test_grab_and_puton_on_the_paper_scene():
     scene = load_scene(PAPER)
     robot = SimRobot(scene)
-    belief = internal_model_from_scene(scene)
-    g = grab(robot, belief, "r1")
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    g = grab(robot, model, belief, "r1")
     assert g.success and g.reason is None, g.details
     tips = g.tactile.fingertips
     assert np.all(tips[-1] >= 0.9 * 0.2), tips[-1]  # the three fingertips reached y* = 0.2
     assert belief.held_object == "r1"
     assert g.execution_s > 0 and g.compute_s > 0
-    u = puton(robot, belief, "r2")
+    u = puton(robot, model, belief, "r2")
     assert u.success and u.reason is None, u.details
     assert belief.held_object is None
     poses = robot.debug_ground_truth_poses()
@@ -47,9 +51,9 @@ def test_grab_and_puton_on_the_paper_scene():
 def test_grab_of_an_absent_object_ends_as_no_contact_with_the_hand_open():
     scene = load_scene(PAPER)
     robot = SimRobot(scene)
-    belief = internal_model_from_scene(scene)
+    belief = belief_from_scene(scene)
     belief.set_object_pose("r2", (0.42, -0.05, 0.05))  # believed where nothing stands
-    g = grab(robot, belief, "r2")
+    g = grab(robot, KinematicModel(belief.objects), belief, "r2")
     assert not g.success and g.reason == "no_contact"
     assert g.reason in FAILURE_REASONS
     assert belief.held_object is None
@@ -60,15 +64,16 @@ def test_grab_of_an_absent_object_ends_as_no_contact_with_the_hand_open():
 
 
 def test_bad_requests_are_clear_errors():
-    belief = InternalModel([ObjectShape("a", 0.034, 0.1)])
+    belief = Belief([ObjectShape("a", 0.034, 0.1)])
+    model = KinematicModel(belief.objects)
     with pytest.raises(InputError, match="unknown object id 'zz'"):
-        grab(None, belief, "zz")
+        grab(None, model, belief, "zz")
     with pytest.raises(InputError, match="holds nothing"):
-        puton(None, belief, "a")
+        puton(None, model, belief, "a")
 
 
 def test_free_table_spot_keeps_the_pile_gap():
-    belief = InternalModel([ObjectShape("a", 0.034, 0.1), ObjectShape("b", 0.034, 0.1)])
+    belief = Belief([ObjectShape("a", 0.034, 0.1), ObjectShape("b", 0.034, 0.1)])
     belief.set_object_pose("a", (0.6, 0.0, 0.05))
     belief.set_object_pose("b", (0.5, 0.2, 0.05))
     x, y = free_table_spot(belief, "b")
@@ -83,10 +88,6 @@ def test_puton_sets_down_an_object_one_fingertip_still_feels(monkeypatch, tips_p
     in the grasp on the way (the tips then feel less): one fingertip in contact is enough to
     set it down and release it; none is a slip. The planning and the motions are stubbed: this
     is the routine's decision on the tactile readings alone."""
-    from types import SimpleNamespace
-
-    import pbi.grasp.routines as routines
-
     class Robot:
         readings = [(0.3, 0.3, 0.3), tips_placed, (0.0, 0.0, 0.0)]
 
@@ -105,14 +106,15 @@ def test_puton_sets_down_an_object_one_fingertip_still_feels(monkeypatch, tips_p
 
         calls = 0
 
-    belief = InternalModel([ObjectShape("a", 0.034, 0.1), ObjectShape("b", 0.034, 0.1)])
-    belief.grasp_object("a")
+    belief = Belief([ObjectShape("a", 0.034, 0.1), ObjectShape("b", 0.034, 0.1)])
+    model = KinematicModel(belief.objects)
+    belief.hold(Configuration(model, belief).grasp("a"))
     monkeypatch.setattr(routines, "_plan_and_execute",
                         lambda *a, **k: SimpleNamespace(final_error_m=0.0))
     monkeypatch.setattr(routines, "_move_hand_centre", lambda *a, **k: 0.03)
     monkeypatch.setattr(routines, "_safe_posture", lambda *a, **k: None)
     monkeypatch.setattr(routines, "open_hand",
                         lambda *a, **k: SimpleNamespace(released=True, clear=True, trace=None))
-    u = puton(Robot(), belief, "b")
+    u = puton(Robot(), model, belief, "b")
     assert u.reason == reason and u.success == (reason is None)
     assert u.details["contacts_placed"] == (1 if reason is None else 0)

@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief import Belief, Configuration, KinematicModel
 from pbi.control.eq8 import PhaseSpace
 from pbi.control.tasks import CollisionCost
 from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
-from pbi.motion.aico import START_PRECISION, AicoParameters, Problem, final_only, solve
+from pbi.motion import problems
+from pbi.motion.aico import START_PRECISION, AicoParameters, AicoSolver, Problem, final_only, solve
 from pbi.motion.planner import grasp_posture, plan_place, plan_posture, plan_reach
 from pbi.motion.problems import (
     DESCENT_TOLERANCE_M,
@@ -25,11 +26,22 @@ from pbi.motion.problems import (
     reach_problem,
 )
 from pbi.robot.description import ARM_DOF, DOF, HOME_Q
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
 n = DOF
+#: the robot alone, for problems of linear task maps
+ROBOT = KinematicModel([])
+
+
+def robot_problem(x0: np.ndarray, T: int) -> Problem:
+    return Problem(ROBOT, Belief([]), x0, T, [], PhaseSpace())
+
+
+def scene_model(scene) -> tuple[KinematicModel, Belief]:
+    belief = belief_from_scene(scene)
+    return KinematicModel(belief.objects), belief
 
 
 class LinearMap(TaskVariable):
@@ -40,8 +52,8 @@ class LinearMap(TaskVariable):
         self.C, self.d = C, d
         super().__init__(**kw)
 
-    def evaluate(self, model):
-        return self.C @ model.q + self.d, self.C
+    def compute(self, configuration):
+        return self.C @ configuration.q + self.d, self.C
 
 
 def direct_solution(prob: Problem) -> np.ndarray:
@@ -87,7 +99,7 @@ def test_linear_task_maps_equal_the_direct_solution(seed, schedule):
     rng = np.random.default_rng(seed)
     T = 25
     x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
-    prob = Problem(InternalModel([]), x0, T, [], PhaseSpace())
+    prob = robot_problem(x0, T)
     prob.schedule(LinearMap(rng.normal(size=(3, n)), rng.normal(size=3),
                             target=rng.normal(size=3)),
                   rho=final_only(1e5, T), nu=final_only(1e3, T))
@@ -112,12 +124,12 @@ def scene():
 
 @pytest.fixture(scope="module")
 def reach_plan(scene):
-    model = internal_model_from_scene(scene)
-    return plan_reach(model, HOME_Q, "r2", T=150), model
+    model, belief = scene_model(scene)
+    return plan_reach(model, belief, HOME_Q, "r2", T=150), (model, belief)
 
 
 def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
-    plan, model = reach_plan
+    plan, (model, belief) = reach_plan
     rep = plan.report
     assert plan.result.converged and rep.converged, rep.reason
     assert rep.final_error_m < 0.005
@@ -126,16 +138,16 @@ def test_reach_converges_keeps_the_margin_and_wraps_the_fingers(reach_plan):
     # proximal segments must clear the object's top rim by the margin, so the distal ones
     # end 4-7 cm away in this hand), the object's axis between the thumb and the two
     # opposing fingers, the tips below the object's top
-    model.set_q(plan.result.b[-1, :n])
+    c = Configuration(model, belief, plan.result.b[-1, :n])
     g = model.object_geom("r2")
     for f in ("f1", "f2", "f3"):
-        d = model.min_distance([(model.geom_id(f"{f}_dist_geom"), g)])
+        d = c.min_distance(model.pairs([(model.geom_id(f"{f}_dist_geom"), g)]))
         assert 0.025 < d < 0.07, (f, d)
-    centre, _ = model.object_pose("r2")
+    centre, _ = c.object_pose("r2")
     for f in ("f1", "f2", "f3"):
-        assert model.site_pos(f"{f}_tip")[2] < centre[2] + 0.05
-    thumb = model.site_pos("f2_tip")[:2] - centre[:2]
-    others = (model.site_pos("f1_tip")[:2] + model.site_pos("f3_tip")[:2]) / 2 - centre[:2]
+        assert c.site_position(f"{f}_tip")[2] < centre[2] + 0.05
+    thumb = c.site_position("f2_tip")[:2] - centre[:2]
+    others = (c.site_position("f1_tip")[:2] + c.site_position("f3_tip")[:2]) / 2 - centre[:2]
     assert thumb @ others < 0
 
 
@@ -145,8 +157,7 @@ def test_damping_never_lets_the_accepted_cost_rise(scene, schedule, floor):
     """A cold start (no warm start, undamped at first) on a short reach: sweeps get rejected,
     each rejection raises the damping (from 0 to 1 without a floor), and the accepted cost
     never rises."""
-    model = internal_model_from_scene(scene)
-    prob = reach_problem(model, HOME_Q, "r2", T=60)
+    prob = reach_problem(*scene_model(scene), HOME_Q, "r2", T=60)
     res = solve(prob, AicoParameters(schedule=schedule, damping=0.0, min_damping=floor,
                                      max_sweeps=12))
     sweeps = res.sweeps
@@ -163,9 +174,9 @@ def test_damping_never_lets_the_accepted_cost_rise(scene, schedule, floor):
 
 def test_place_keeps_the_held_object_upright(reach_plan):
     plan, _ = reach_plan
-    model = internal_model_from_scene(load_scene(PAPER))
+    model, belief = scene_model(load_scene(PAPER))
     q = grasp_posture(plan.result.b[-1, :n])
-    place = plan_place(model, q, "r2", "r1")
+    place = plan_place(model, belief, q, "r2", "r1")
     assert place.report.converged, place.report.reason
     assert place.report.max_tilt_rad < 0.05
     assert place.report.final_error_m < 0.01
@@ -173,23 +184,20 @@ def test_place_keeps_the_held_object_upright(reach_plan):
     # the descent: from PLACE_DESCENT_AT on, the object is lowered from right above its place
     assert place.report.descent_offset_m <= DESCENT_TOLERANCE_M
     k = int(PLACE_DESCENT_AT * place.problem.T)
-    model.set_q(place.result.b[k, :n])
-    above, _ = model.object_pose("r2")
+    above, _ = Configuration(model, belief, place.result.b[k, :n]).object_pose("r2")
     target = np.array(place.problem.info["target"])
     assert np.hypot(*(above - target)[:2]) < 0.01
     assert abs(above[2] - target[2] - PLACE_DESCENT_M) < 0.01
 
 
 def test_unknown_object_is_an_input_error(scene):
-    model = internal_model_from_scene(scene)
     with pytest.raises(InputError, match="'zz'"):
-        reach_problem(model, HOME_Q, "zz")
+        reach_problem(*scene_model(scene), HOME_Q, "zz")
 
 
 def test_a_covered_object_ends_unconverged_with_a_reason(scene):
     """g1 lies under r1: the hand cannot reach its centre without entering the margin."""
-    model = internal_model_from_scene(scene)
-    plan = plan_reach(model, HOME_Q, "g1", T=60,
+    plan = plan_reach(*scene_model(scene), HOME_Q, "g1", T=60,
                       params=AicoParameters(max_sweeps=6))
     assert not plan.report.converged
     assert "margin violated" in plan.report.reason or "not reached" in plan.report.reason
@@ -200,23 +208,23 @@ def test_place_warm_start_lifts_the_object_before_carrying_it(reach_plan):
     where it started, at the carry height (the higher of start and target plus the approach
     height); at the end it is at the target."""
     plan, _ = reach_plan
-    model = internal_model_from_scene(load_scene(PAPER))
+    model, belief = scene_model(load_scene(PAPER))
     q = grasp_posture(plan.result.b[-1, :n])
-    model.set_q(q)
-    model.grasp_object("r2")
-    start, _ = model.object_pose("r2")
-    prob = place_problem(model, q, "r2", "r1", T=100)
+    c = Configuration(model, belief, q)
+    belief.hold(c.grasp("r2"))
+    start, _ = c.object_pose("r2")
+    prob = place_problem(model, belief, q, "r2", "r1", T=100)
     target = np.array(prob.info["target"])
     init = initial_trajectory(prob)
     assert init.shape == (101, 2 * n)
     np.testing.assert_allclose(init[0], prob.x0)
-    model.set_q(init[25, :n])
-    lifted, _ = model.object_pose("r2")
+    c.update(init[25, :n])
+    lifted, _ = c.object_pose("r2")
     assert np.linalg.norm(lifted[:2] - start[:2]) < 0.01
     top = max(start[2], target[2]) + prob.info["approach_m"]
     assert abs(lifted[2] - top) < 0.01
-    model.set_q(init[-1, :n])
-    assert np.linalg.norm(model.object_pose("r2")[0] - target) < 0.01
+    c.update(init[-1, :n])
+    assert np.linalg.norm(c.object_pose("r2")[0] - target) < 0.01
     np.testing.assert_allclose(init[-1, n:], 0.0, atol=1e-12)
 
 
@@ -225,9 +233,8 @@ def test_posture_move_from_a_pre_grasp_keeps_the_margin(reach_plan, scene):
     pair but those inside the margin at the start (the fingers around r2) comes closer than
     the margin along the way."""
     reach, _ = reach_plan
-    model = internal_model_from_scene(scene)
     q0 = reach.result.b[-1, :n]
-    plan = plan_posture(model, q0, HOME_Q, T=150)
+    plan = plan_posture(*scene_model(scene), q0, HOME_Q, T=150)
     assert plan.report.converged, plan.report.reason
     assert plan.report.min_clearance_m >= 0.025
     np.testing.assert_allclose(plan.result.b[-1, :ARM_DOF], HOME_Q[:ARM_DOF], atol=0.01)
@@ -237,7 +244,7 @@ def test_posture_move_from_a_pre_grasp_keeps_the_margin(reach_plan, scene):
 def _linear_problem(seed: int, T: int = 12) -> Problem:
     rng = np.random.default_rng(seed)
     x0 = np.r_[rng.normal(size=n) * 0.3, rng.normal(size=n) * 0.1]
-    prob = Problem(InternalModel([]), x0, T, [], PhaseSpace())
+    prob = robot_problem(x0, T)
     prob.schedule(LinearMap(rng.normal(size=(3, n)), rng.normal(size=3),
                             target=rng.normal(size=3), velocity_target=rng.normal(size=3)),
                   rho=rng.uniform(0, 10, T + 1), nu=final_only(1e3, T))
@@ -261,20 +268,21 @@ def test_the_stacked_trajectory_cost_is_the_sum_of_the_slices_costs():
     """costs(): the quadratic model of every slice's linearisation, evaluated stacked over the
     slices, equals the task cost summed slice by slice (exact for linear maps, also away from
     the linearisation point), and the control cost is sum_t (x_t - A x_{t-1})^T W^-1 (...)."""
-    from pbi.motion.aico import Aico
-
     prob = _linear_problem(3)
     rng = np.random.default_rng(4)
     x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.2
     x[0] = prob.x0
-    s = Aico(prob, AicoParameters(relinearise_rad=10.0), init=x)  # one linearisation per slice
+    # one linearisation per slice
+    s = AicoSolver(prob, AicoParameters(relinearise_rad=10.0), init=x)
     task, control = s.costs(s.xhat)
     assert task == pytest.approx(_exact_task_cost(prob, x), rel=1e-10)
     # move the estimate (within relinearise_rad): the cached linearisations predict the cost
     s.xhat[1:] += rng.normal(size=(prob.T, 2 * n)) * 0.05
     task2, _ = s.costs(s.xhat)
     assert task2 == pytest.approx(_exact_task_cost(prob, s.xhat), rel=1e-10)
-    assert task2 == pytest.approx(sum(s.task_cost(t) for t in range(1, prob.T + 1)), rel=1e-12)
+    lin = s.linearisation
+    assert task2 == pytest.approx(sum(lin.linearise(s.xhat, t).cost(s.xhat[t])
+                                      for t in range(1, prob.T + 1)), rel=1e-12)
     W_inv = np.linalg.inv(prob.phase.S)
     d = x[1:] - x[:-1] @ prob.phase.A.T
     assert control == pytest.approx(sum(float(v @ W_inv @ v) for v in d), rel=1e-8)
@@ -284,10 +292,8 @@ def test_the_message_updates_equal_their_moment_forms():
     """The forward and backward updates in information form ([P p] arrays) against the
     moment forms s_t = A Shat (S^-1 s + r), S_t = W + A Shat A^T, Shat = (S^-1 + R)^-1 and
     v_t = A^-1 Vhat (V^-1 v + r), V_t = A^-1 (W + Vhat) A^-T, Vhat = (V^-1 + R)^-1."""
-    from pbi.motion.aico import Aico
-
     prob = _linear_problem(5)
-    s = Aico(prob, AicoParameters(damping=0.0, min_damping=0.0))
+    s = AicoSolver(prob, AicoParameters(damping=0.0, min_damping=0.0))
     ph = prob.phase
     rng = np.random.default_rng(6)
 
@@ -321,15 +327,14 @@ def test_the_message_updates_equal_their_moment_forms():
 def test_gauss_newton_ik_solves_the_regularised_least_squares_problem():
     """On a linear map the damped Gauss-Newton inverse kinematics is the minimiser of
     rho |y* - C q - d|^2 + mu |q - q_start|^2 (one step; the next ones do not move)."""
-    from pbi.motion import problems
 
     rng = np.random.default_rng(7)
     C, d, y = rng.normal(size=(3, n)) * 0.1, rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.01
     task = LinearMap(C, d, target=y)
-    prob = Problem(InternalModel([]), np.zeros(2 * n), 10, [], PhaseSpace())
+    c = Configuration(ROBOT, Belief([]))
     q_start = rng.normal(size=n) * 0.1
     rho, mu = 1e5, problems.IK_REGULARISER
-    x = problems._ik_gauss_newton(prob, np.r_[q_start, np.ones(n)], [(task, rho, None)], 5, 10)
+    x = problems._ik_gauss_newton(c, PhaseSpace(), np.r_[q_start, np.ones(n)], [(task, rho)], 5)
     exact = np.linalg.solve(rho * C.T @ C + mu * np.eye(n), rho * C.T @ (y - d) + mu * q_start)
     np.testing.assert_allclose(x[:n], exact, atol=1e-10)
     np.testing.assert_array_equal(x[n:], 0.0)
@@ -339,13 +344,11 @@ def test_the_warm_start_path_follows_the_model_dynamics():
     """_through: the velocities are the joint angles' backward differences, so that
     x_t - A x_{t-1} = B u for some u (its position part is tau times its velocity part); the
     path passes its waypoints, is at rest at both ends and holds the last waypoint."""
-    from pbi.motion.problems import _through
-
     rng = np.random.default_rng(8)
     T, tau = 60, 0.01
     wps = [(0, rng.normal(size=n)), (20, rng.normal(size=n)), (45, rng.normal(size=n)),
            (T, rng.normal(size=n))]
-    x = _through(wps, T, tau)
+    x = problems._through(wps, T, tau)
     A = PhaseSpace().A
     res = x[1:] - x[:-1] @ A.T
     np.testing.assert_allclose(res[:, :n], tau * res[:, n:], atol=1e-12)
@@ -360,10 +363,8 @@ def test_the_warm_start_path_follows_the_model_dynamics():
 def test_a_backward_message_that_is_not_positive_definite_is_an_error_naming_its_slice():
     """The compiled backward pass stops at the first slice whose W^-1 + V^-1 + R is not
     positive definite and says which; the messages above it are kept."""
-    from pbi.motion.aico import Aico
-
     prob = _linear_problem(13, T=10)
-    s = Aico(prob)
+    s = AicoSolver(prob)
     for t in range(1, prob.T + 1):
         s._set_message(t)
     s.R[6] -= 1e9 * np.eye(2 * n)  # an indefinite task message at slice 6
@@ -385,14 +386,12 @@ def test_the_result_carries_the_warm_starts_cost():
     """start_cost: the cost the first sweep must improve on (task + control of the warm
     start, as costs() gives it), known before the first sweep ends; None without a warm
     start."""
-    from pbi.motion.aico import Aico
-
     prob = _linear_problem(15)
     rng = np.random.default_rng(16)
     x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.1
     x[0] = prob.x0
     res = solve(prob, init=x)
-    assert res.start_cost == pytest.approx(sum(Aico(prob, init=x).costs(x)), rel=1e-12)
+    assert res.start_cost == pytest.approx(sum(AicoSolver(prob, init=x).costs(x)), rel=1e-12)
     assert 0.0 < res.start_wall_s <= res.sweeps[0].wall_s
     assert res.sweeps[0].cost < res.start_cost
     cold = solve(prob)
@@ -408,13 +407,11 @@ def test_an_unknown_schedule_is_an_error():
 def test_the_planned_task_message_leaves_the_live_tasks_out():
     """task_message(t, "plan"): the message of the non-live tasks only, for linear maps
     R = blockdiag(rho C^T C, nu C^T C), r = (rho C^T (y* - d), nu C^T ydot*)."""
-    from pbi.motion.aico import Aico
-
     prob = _linear_problem(10)
     prob.tasks[1].live = True
-    s = Aico(prob)
+    s = AicoSolver(prob)
     t = prob.T
-    R, r, _ = s.task_message(t, which="plan")
+    R, r, _ = s.linearisation.task_message(s.xhat, t, which="plan")
     st = prob.tasks[0]
     C, d, task = st.task.C, st.task.d, st.task
     R_exp = np.zeros((2 * n, 2 * n))
@@ -423,12 +420,12 @@ def test_the_planned_task_message_leaves_the_live_tasks_out():
     r_exp = np.r_[st.rho[t] * C.T @ (task.target - d), st.nu[t] * C.T @ task.velocity_target]
     np.testing.assert_allclose(R, R_exp, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(r, r_exp, rtol=1e-10, atol=1e-10)
-    R_all, _, _ = s.task_message(t)
+    R_all, _, _ = s.linearisation.task_message(s.xhat, t)
     assert not np.allclose(R_all, R_exp)
     # all slices at once (what the result carries for execution): the same messages
-    R_plan, r_plan = s.planned_messages()
+    R_plan, r_plan = s.linearisation.planned_messages(s.xhat)
     for t in range(prob.T + 1):
-        R_t, r_t, _ = s.task_message(t, which="plan")
+        R_t, r_t, _ = s.linearisation.task_message(s.xhat, t, which="plan")
         np.testing.assert_allclose(R_plan[t], R_t, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(r_plan[t], r_t, rtol=1e-12, atol=1e-12)
 
@@ -437,13 +434,11 @@ def test_the_unrolled_beliefs_equal_those_of_the_forward_and_backward_messages()
     """For fixed task messages, b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t +
     r_t) from b_0 = x_0 (the parallel schedule) equals (S_t^-1 + V_t^-1 + R_t)^-1 (S_t^-1 s_t +
     V_t^-1 v_t + r_t) of the forward and backward messages, at every slice."""
-    from pbi.motion.aico import Aico
-
     prob = _linear_problem(11, T=20)
     rng = np.random.default_rng(12)
     x = rng.normal(size=(prob.T + 1, 2 * n)) * 0.1
     x[0] = prob.x0
-    s = Aico(prob, AicoParameters(damping=1e2), init=x)
+    s = AicoSolver(prob, AicoParameters(damping=1e2), init=x)
     T = prob.T
     for t in range(1, T + 1):
         s._set_message(t)
@@ -465,27 +460,24 @@ def test_linearising_many_slices_at_once_equals_one_by_one(scene, reach_plan, wh
     gives it alone: the same task values, Jacobians, task message and quadratic model. Held
     still at the start of a place, the object stands on its support: once the first quarter
     is over, that pair is inside the margin and COL is evaluated exactly there."""
-    from pbi.motion.aico import Aico
-
-    model = internal_model_from_scene(scene)
+    model, belief = scene_model(scene)
     if which == "reach":
-        prob = reach_problem(model, HOME_Q, "r2", T=60)
+        prob = reach_problem(model, belief, HOME_Q, "r2", T=60)
     else:
         q = grasp_posture(reach_plan[0].result.b[-1, :n])
-        model.set_q(q)
-        model.grasp_object("r2")
-        prob = place_problem(model, q, "r2", "r1", T=60)
+        belief.hold(Configuration(model, belief, q).grasp("r2"))
+        prob = place_problem(model, belief, q, "r2", "r1", T=60)
     if which == "place held still":
         init = np.repeat(prob.x0[None, :], prob.T + 1, axis=0)
     else:
         init = initial_trajectory(prob)
-    batched, single = Aico(prob, init=init), Aico(prob, init=init)
+    batched, single = AicoSolver(prob, init=init), AicoSolver(prob, init=init)
     ts = list(range(1, prob.T + 1))
-    batched.linearise_many(ts)
+    batched.linearisation.linearise_many(batched.xhat, ts)
     col = next(k for k, st in enumerate(prob.tasks) if isinstance(st.task, CollisionCost))
     touching = 0
     for t in ts:
-        a, b = batched.lin[t], single.linearise(t)
+        a, b = batched.linearisation.lin[t], single.linearisation.linearise(single.xhat, t)
         assert [k for k, _, _ in a.items] == [k for k, _, _ in b.items]
         for (k, phi_a, J_a), (_, phi_b, J_b) in zip(a.items, b.items, strict=True):
             np.testing.assert_allclose(phi_a, phi_b, rtol=1e-12, atol=1e-15)

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.belief import Belief, KinematicModel, ObjectShape
 from pbi.cli.main import main
 from pbi.control.runner import trajectory_clearance
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_reach
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
 from pbi.world.sim_robot import SimRobot
 
@@ -24,20 +24,21 @@ PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yam
 def test_feedback_execution_follows_the_plan_and_keeps_the_margin():
     scene = load_scene(PAPER)
     robot = SimRobot(scene)
-    model = internal_model_from_scene(scene)
-    plan = plan_reach(model, robot.read_joints().q, "r2", T=150)
+    belief = belief_from_scene(scene)
+    plan = plan_reach(KinematicModel(belief.objects), belief, robot.read_joints().q, "r2",
+                      T=150)
     assert plan.report.converged, plan.report.reason
     run = execute(robot, plan.problem, plan.result)
     assert run.final_error_m < 0.01
     assert run.tracking_final_rad < 0.02
     assert run.tracking_max_rad < 0.15  # low-gain feedback: the PID lag is not corrected
     # the truth (tests only): clearance of the measured motion to everything but the target
-    truth = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m) for o in scene.objects])
+    shapes = [ObjectShape(o.id, o.radius_m, o.height_m) for o in scene.objects]
+    model, truth = KinematicModel(shapes), Belief(shapes)
     for oid, (pos, _) in robot.debug_ground_truth_poses().items():
         truth.set_object_pose(oid, pos)
-    g = truth.object_geom("r2")
-    pairs = [p for p in truth.collision_pairs() if g not in p]
-    assert trajectory_clearance(truth, run.log.q, pairs) >= 0.025
+    pairs = model.collision_pairs(None, exclude_objects=("r2",))
+    assert trajectory_clearance(model, truth, run.log.q, pairs) >= 0.025
     robot.close()
 
 

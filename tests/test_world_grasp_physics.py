@@ -8,7 +8,7 @@ arrays report pressure, then the arm lifts and carries. Judged from simulator gr
 import numpy as np
 import pytest
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief import Belief, Configuration, KinematicModel
 from pbi.robot.description import FINGERTIPS, HOME_Q
 from pbi.robot.objects import SIZES, ObjectSpec
 from pbi.world.scene import Pile, Scene
@@ -19,16 +19,16 @@ pytestmark = pytest.mark.physics
 PRE_GRASP_HAND = [np.pi / 3, -0.35, 0.5, -0.35, 0.5, -0.35, 0.5]  # centric, fingers open
 
 
-def _ik(im: InternalModel, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+def _ik(c: Configuration, q: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Arm joints putting the hand centre at ``target`` with the hand pointing down."""
     q = q.copy()
     for _ in range(100):
-        im.set_q(q)
-        p = im.site_pos("hand_centre")
-        a = p - im.site_pos("palm_face")
+        c.update(q)
+        p = c.site_position("hand_centre")
+        a = p - c.site_position("palm_face")
         a /= np.linalg.norm(a)
-        Jp = im.site_jacobian("hand_centre")[:, :7]
-        Ja = -np.cross(a, im.body_rot_jacobian(im.palm_body)[:, :7].T).T
+        Jp = c.site_jacobian("hand_centre")[:, :7]
+        Ja = -np.cross(a, c.rotation_jacobian(c.model.palm_body)[:, :7].T).T
         e = np.concatenate([target - p, 0.3 * (np.array([0.0, 0.0, -1.0]) - a)])
         J = np.vstack([Jp, 0.3 * Ja])
         q[:7] += J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), e)
@@ -43,7 +43,7 @@ def test_closed_hand_lifts_and_carries_without_slip(size):
     scene = Scene("grasp", (ObjectSpec("a", size, "red", 3, radius, height),),
                   (Pile(("a",), (0.55, 0.0)),))
     robot = SimRobot(scene, SimConfig(initial_q=tuple(HOME_Q[:7]) + tuple(PRE_GRASP_HAND)))
-    im = InternalModel()
+    im = Configuration(KinematicModel(), Belief())
     state = {"q": robot.read_joints().q.copy()}
 
     def move_to(target, duration_s):

@@ -10,8 +10,9 @@ Observing: ``frames`` stereo frames at the camera's rate are perceived and fused
 (:func:`pbi.perception.fusion.fuse`), kept in a :class:`~pbi.perception.fusion.PerceptionMemory`
 (objects hidden now keep their last estimate; the object in hand is forgotten, so that after a
 slip it is not remembered on its old pile), written into the internal model (objects not in
-hand), and abstracted to a relational state with the tactile scalars and the internal model's
-fingertip positions (:func:`pbi.symbols.abstraction.relational_state`). Only the robot interface
+hand), and abstracted to a relational state with the tactile scalars and the fingertip
+positions of the internal model at the measured joints
+(:func:`pbi.symbols.abstraction.relational_state`). Only the robot interface
 is used — joints, tactile, stereo images. Where the objects come from is an
 :class:`ObjectSource`: :class:`StereoObjects` by default; the simulation harness can put the
 simulator's truth there, for debugging only (:mod:`pbi.sim.executor`).
@@ -38,7 +39,9 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.belief.belief import Belief, ObjectShape
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.grasp.routines import grab, puton
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
@@ -84,9 +87,10 @@ def _jsonable(obj):
 class ObjectSource(Protocol):
     """Where an executor's object beliefs come from."""
 
-    def observe(self, robot: Robot, belief: InternalModel, held: str | None
+    def observe(self, robot: Robot, measured: Configuration, held: str | None
                 ) -> tuple[list[ObjectBelief], set[str]]:
-        """(the objects believed now, the ids seen now); ``held`` the object in hand."""
+        """(the objects believed now, the ids seen now); ``measured`` the internal model at
+        the joints read before observing, ``held`` the object in hand."""
         ...
 
 
@@ -100,7 +104,7 @@ class StereoObjects:
         self.frames = frames
         self.memory = PerceptionMemory()
 
-    def observe(self, robot: Robot, belief: InternalModel, held: str | None
+    def observe(self, robot: Robot, measured: Configuration, held: str | None
                 ) -> tuple[list[ObjectBelief], set[str]]:
         percepts = []
         period_steps = int(round(robot.camera_period_s / CONTROL_PERIOD_S)) + 1
@@ -113,7 +117,7 @@ class StereoObjects:
             self.memory.forget(held)
         estimates = self.memory.update(fuse(percepts), robot.time_s())
         estimates = [e for e in estimates if e.id != held]
-        return beliefs(self.specs, estimates, belief), {e.id for e in estimates}
+        return beliefs(self.specs, estimates, measured), {e.id for e in estimates}
 
 
 class RobotExecutor:
@@ -127,8 +131,9 @@ class RobotExecutor:
         self.move_s = move_s
         self.name = name
         self.view_q = np.array(VIEW_POSTURE_Q, float)
-        self.belief = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m)
-                                     for o in self.specs])
+        shapes = [ObjectShape(o.id, o.radius_m, o.height_m) for o in self.specs]
+        self.model = KinematicModel(shapes)
+        self.belief = Belief(shapes)
         self.lost: set[str] = set()  # dropped by a slip and not seen since
         self.report: dict = {}
 
@@ -158,7 +163,7 @@ class RobotExecutor:
         self._move_to(np.array(HOME_Q, float))
         routine = grab if action.name == "grab" else puton
         try:
-            result = routine(self.robot, self.belief, action.args[0])
+            result = routine(self.robot, self.model, self.belief, action.args[0])
             motor = {"action": result.action, "success": result.success,
                      "reason": result.reason, "compute_s": result.compute_s,
                      "execution_s": result.execution_s,
@@ -187,7 +192,8 @@ class RobotExecutor:
         q1 = np.asarray(q_target, float)[:7]
         if np.max(np.abs(q1 - q[:7])) < 1e-3:
             return
-        plan = plan_posture(self.belief, q, q1, max(int(round(self.move_s / 0.01)), 1))
+        plan = plan_posture(self.model, self.belief, q, q1,
+                            max(int(round(self.move_s / 0.01)), 1))
         if plan.report.usable:
             execute(robot, plan.problem, plan.result, settle_steps=30)
             return
@@ -210,9 +216,9 @@ class RobotExecutor:
     def _observe(self) -> State:
         robot = self.robot
         joints = robot.read_joints()
-        self.belief.set_q(joints.q)
+        measured = Configuration(self.model, self.belief, joints.q)
         held = self.belief.held_object
-        objs, seen = self.source.observe(robot, self.belief, held)
+        objs, seen = self.source.observe(robot, measured, held)
         self.lost -= seen  # seen again
         objs = [o for o in objs if o.id not in self.lost]
         for o in objs:
@@ -220,7 +226,7 @@ class RobotExecutor:
                 self.belief.set_object_pose(o.id, np.asarray(o.position, float),
                                             _quat_z_to(o.axis))
         tactile = robot.read_tactile()
-        obj = relational_state(objs, tactile.scalars, fingertip_positions(self.belief))
+        obj = relational_state(objs, tactile.scalars, fingertip_positions(measured))
         return State.from_json(with_lost_objects(obj, self.specs, self.lost),
                                "perceived state")
 

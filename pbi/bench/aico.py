@@ -27,10 +27,12 @@ from __future__ import annotations
 import statistics
 import time
 
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.bench import komo_peer
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.robot.description import DOF, HOME_Q
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import PAPER_SCENE, load_scene
 
 
@@ -67,12 +69,12 @@ def run(args) -> dict:
         komo_peer.import_robotic()  # fail before the benchmark runs, not after
 
     def reach_and_place():
-        model = internal_model_from_scene(scene)
-        reach = plan_reach(model, HOME_Q, args.object)
+        belief = belief_from_scene(scene)
+        model = KinematicModel(belief.objects)
+        reach = plan_reach(model, belief, HOME_Q, args.object)
         q = grasp_posture(reach.result.b[-1, :DOF])
-        model.set_q(q)
-        model.grasp_object(args.object)
-        return reach, plan_place(model, q, args.object, args.place_on)
+        belief.hold(Configuration(model, belief, q).grasp(args.object))
+        return reach, plan_place(model, belief, q, args.object, args.place_on)
 
     t0 = time.perf_counter()
     reach_and_place()
@@ -84,7 +86,7 @@ def run(args) -> dict:
            "horizon": reaches[0].problem.T,
            "warmup_s": round(warmup, 4)}
     if getattr(args, "peer", None) == "komo":
-        komo = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), HOME_Q,
+        komo = komo_peer.peer_figures(lambda: belief_from_scene(scene), HOME_Q,
                                       args.object, args.repeats,
                                       ours=reaches[0].result.b[:, :DOF])
         komo["ratio"] = round(out["reach"]["time_s"] / komo["time_s"], 5)

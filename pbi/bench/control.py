@@ -22,9 +22,10 @@ import os
 
 import numpy as np
 
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.reach import reach, reach_tasks
 from pbi.control.runner import Controller, run_controller, trajectory_clearance
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimConfig, SimRobot
 
@@ -64,16 +65,17 @@ def scheduling(policy: str):
 def run(args) -> dict:
     scene = load_scene(PAPER_SCENE)
     robot = SimRobot(scene, SimConfig(), seed=args.seed)
-    model = internal_model_from_scene(scene)
-    res = reach(robot, model, REACH_TARGET, timeout_s=3.0)
-    clearance = trajectory_clearance(model, res.log.q, model.collision_pairs())
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    res = reach(robot, model, belief, REACH_TARGET, timeout_s=3.0)
+    clearance = trajectory_clearance(model, belief, res.log.q,
+                                     model.collision_pairs(belief.held_object))
     robot.close()
 
     robot = SimRobot(scene, SimConfig(), seed=args.seed)
-    model = internal_model_from_scene(scene)
-    model.set_q(robot.read_joints().q)
-    tasks = reach_tasks(model, TOUR[0])
-    ctl = Controller(model, tasks)
+    belief = belief_from_scene(scene)
+    tasks = reach_tasks(model, belief, TOUR[0], robot.read_joints().q)
+    ctl = Controller(model, belief, tasks)
     every = 200
 
     def next_target(c: Controller, k: int) -> None:

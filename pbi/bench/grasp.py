@@ -16,10 +16,11 @@ from dataclasses import replace
 
 import numpy as np
 
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.grasp.routines import FAILURE_REASONS, grab, puton
 from pbi.robot.description import TABLE
 from pbi.robot.workcell import MAX_PILE_HEIGHT_M
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import PoseNoise, random_scene, scene_from_dict
 from pbi.world.sim_robot import SimRobot
 
@@ -42,10 +43,11 @@ def _trial(k: int, seed: int, jitter: float) -> dict:
         scene.object(o).height_m for o in p.objects) <= MAX_PILE_HEIGHT_M] + [TABLE]
     y = str(rng.choice(targets))
     robot = SimRobot(scene, seed=seed + k)
-    belief = internal_model_from_scene(scene)  # nominal poses: the jitter is unknown
+    belief = belief_from_scene(scene)  # nominal poses: the jitter is unknown
+    model = KinematicModel(belief.objects)
     try:
-        g = grab(robot, belief, x)
-        u = puton(robot, belief, y) if g.success else None
+        g = grab(robot, model, belief, x)
+        u = puton(robot, model, belief, y) if g.success else None
         placed = False
         if u is not None and u.success:
             poses = robot.debug_ground_truth_poses()  # judging the outcome only

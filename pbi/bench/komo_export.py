@@ -34,6 +34,7 @@ from xml.etree import ElementTree as ET
 import mujoco
 import numpy as np
 
+from pbi.belief.configuration import Configuration
 from pbi.errors import InputError
 from pbi.robot.description import JOINT_MAP, RobotParameters
 from pbi.robot.mjcf import RobotModelOptions
@@ -194,12 +195,12 @@ def robot_frames(params: RobotParameters | None = None,
     return out
 
 
-def object_frames(model) -> list[GFrame]:
-    """The internal model's objects (``pbi.belief.internal_model.InternalModel``) at their
-    current poses: a body frame ``obj_<id>`` and its cylinder ``obj_<id>_col``."""
+def object_frames(configuration: Configuration) -> list[GFrame]:
+    """The believed objects at their poses in a configuration of the internal model: a body
+    frame ``obj_<id>`` and its cylinder ``obj_<id>_col``."""
     out = []
-    for o in model.objects:
-        pos, R = model.object_pose(o.id)
+    for o in configuration.objects:
+        pos, R = configuration.object_pose(o.id)
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, R.ravel())
         body = f"obj_{o.id}"
@@ -209,9 +210,10 @@ def object_frames(model) -> list[GFrame]:
     return out
 
 
-def world_frames(model) -> list[GFrame]:
-    """Robot, table and the internal model's objects: the collision world of a motion problem."""
-    return robot_frames() + object_frames(model)
+def world_frames(configuration: Configuration) -> list[GFrame]:
+    """Robot, table and the believed objects at a configuration: the collision world of a
+    motion problem."""
+    return robot_frames() + object_frames(configuration)
 
 
 # ---------------------------------------------------------------------- text

@@ -48,7 +48,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.bench import komo_export
 from pbi.control.eq8 import ControlParameters
 from pbi.control.tasks import COLLISION_MARGIN_M, LIMIT_MARGIN_RAD
@@ -106,16 +108,18 @@ class KomoSolve:
     sos: float
 
 
-def _configuration(ry, model: InternalModel, object_id: str, q0: np.ndarray):
-    text = komo_export.to_text(komo_export.world_frames(model))
+def _rai_world(ry, start: Configuration, object_id: str):
+    """rai's configuration of the robot and the believed objects at ``start``, with the helper
+    shapes of the fingertip-to-axis distances."""
+    text = komo_export.to_text(komo_export.world_frames(start))
     with tempfile.TemporaryDirectory(prefix="pbi_komo_") as d:
         path = os.path.join(d, "world.g")
         with open(path, "w") as f:
             f.write(text)
         C = ry.Config()
         C.addFile(path)
-    C.setJointState(np.asarray(q0, float), list(JOINTS))
-    shape = next(o for o in model.objects if o.id == object_id)
+    C.setJointState(np.asarray(start.q, float), list(JOINTS))
+    shape = start.belief.shape(object_id)
     C.addFrame(f"obj_{object_id}_axis", f"obj_{object_id}").setShape(
         ry.ST.capsule, [shape.height_m, POINT_RADIUS_M])
     for finger in FINGERS:
@@ -124,16 +128,17 @@ def _configuration(ry, model: InternalModel, object_id: str, q0: np.ndarray):
     return C, shape
 
 
-def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
+def build_komo(ry, model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
                margin_m: float = COLLISION_MARGIN_M):
     """The KOMO problem of the reach (see the module docstring) and the grip point (3,)."""
     model.object_geom(object_id)  # an unknown id is an InputError naming it
-    C, shape = _configuration(ry, model, object_id, q0)
-    centre, _ = model.object_pose(object_id)
+    start = Configuration(model, belief, q0)
+    C, shape = _rai_world(ry, start, object_id)
+    centre, _ = start.object_pose(object_id)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
     komo = ry.KOMO(C, float(PHASES), SLICES_PER_PHASE, 2, False)
     komo.addControlObjective([], 2, float(np.sqrt(H_RATE)))
-    for a, b in model.collision_pairs():
+    for a, b in model.collision_pairs(belief.held_object):
         komo.addObjective([], ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)],
                           ry.OT.ineq, [1e1], [-margin_m])
     lim = model.limits[list(LIMITED_JOINTS)]
@@ -161,7 +166,7 @@ def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
     return komo, grip
 
 
-def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
+def solve_reach(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
                 options: dict | None = None, warm_start: bool = True) -> KomoSolve:
     """Build and solve the reach with KOMO, warm-started by pbi's own initial trajectory
     (:func:`pbi.motion.problems.initial_trajectory`; ``warm_start=False``: KOMO's own
@@ -169,8 +174,8 @@ def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
     ry = import_robotic()
     t0 = time.perf_counter()
     if warm_start:
-        init = initial_trajectory(reach_problem(model, q0, object_id))
-    komo, _ = build_komo(ry, model, q0, object_id)
+        init = initial_trajectory(reach_problem(model, belief, q0, object_id))
+    komo, _ = build_komo(ry, model, belief, q0, object_id)
     if warm_start:
         komo.initWithPath(np.ascontiguousarray(init[1:, :DOF]))
     solver = ry.NLP_Solver(komo.nlp(), verbose=0)
@@ -184,39 +189,40 @@ def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
                      float(ret.eq), float(ret.ineq), float(ret.sos))
 
 
-def assess_path(model: InternalModel, path: np.ndarray, object_id: str,
+def assess_path(model: KinematicModel, belief: Belief, path: np.ndarray, object_id: str,
                 grip: np.ndarray) -> tuple[float, float, tuple[str, str]]:
     """(final error of the hand centre to ``grip``, smallest distance along ``path`` over pbi's
     collision pairs without the target object, that pair's geoms) on pbi's internal model, m:
     how :func:`pbi.motion.problems.assess` measures pbi's reach."""
     g = model.object_geom(object_id)
-    pairs = [p for p in model.collision_pairs() if g not in p]
+    pairs = model.pairs([p for p in model.collision_pairs(belief.held_object) if g not in p])
     clearance, closest = np.inf, ("", "")
+    c = Configuration(model, belief)
     for q in path:
-        model.set_q(q)
-        for p in model.proximities(pairs, 0.2, with_jacobians=False):
+        c.update(q)
+        for p in c.proximities(pairs, 0.2, with_jacobians=False):
             if p.d < clearance:
                 clearance, closest = p.d, p.names
-    model.set_q(path[-1])
-    err = float(np.linalg.norm(model.site_pos("hand_centre") - grip))
+    c.update(path[-1])
+    err = float(np.linalg.norm(c.site_position("hand_centre") - grip))
     return err, float(clearance), closest
 
 
-def end_conditions(model: InternalModel, path: np.ndarray, object_id: str,
+def end_conditions(model: KinematicModel, belief: Belief, path: np.ndarray, object_id: str,
                    tau_s: float = 0.01) -> dict:
     """The reach's end conditions at the last slice of a joint path (T+1, 14), measured on the
     internal model: the knuckle (rad), the hand axis' tilt from vertical (rad), |n_1 + n_2 +
     n_3| of the fingertip pads' normals, each fingertip's distance from the object's axis
     beyond pbi's target and height above the object's centre (m), the largest final joint
     speed (rad/s)."""
-    model.set_q(path[-1])
-    centre, _ = model.object_pose(object_id)
-    shape = next(o for o in model.objects if o.id == object_id)
+    c = Configuration(model, belief, path[-1])
+    centre, _ = c.object_pose(object_id)
+    shape = belief.shape(object_id)
     half = RobotParameters().finger_half_thickness_m
     around = shape.radius_m + COLLISION_MARGIN_M + half + PREGRASP_SLACK_M
-    axis = model.site_xmat("hand_centre")[:, 2]
-    normals = sum(model.site_xmat(f"{f}_dist_pad")[:, 0] for f in FINGERS)
-    tips = [model.site_pos(f"{f}_tip") for f in FINGERS]
+    axis = c.site_rotation("hand_centre")[:, 2]
+    normals = sum(c.site_rotation(f"{f}_dist_pad")[:, 0] for f in FINGERS)
+    tips = [c.site_position(f"{f}_tip") for f in FINGERS]
     return {
         "knuckle_rad": round(float(path[-1, ARM_DOF]), 4),
         "hand_tilt_rad": round(float(np.arccos(min(1.0, abs(axis[2])))), 4),
@@ -228,20 +234,21 @@ def end_conditions(model: InternalModel, path: np.ndarray, object_id: str,
     }
 
 
-def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
+def peer_figures(make_belief, q0: np.ndarray, object_id: str, repeats: int,
                  options: dict | None = None, ours: np.ndarray | None = None,
                  warm_start: bool = True) -> dict:
     """The ``komo`` object of ``pbi bench aico --peer komo``: ``repeats`` solves on fresh
-    internal models from ``make_model()``; figures of the first (KOMO is deterministic).
+    beliefs from ``make_belief()``; figures of the first (KOMO is deterministic).
     ``ours``: pbi's planned joint path (T+1, 14), whose end conditions are reported beside
     KOMO's (``end``, ``ours_end``)."""
-    solves = [solve_reach(make_model(), q0, object_id, options, warm_start)
+    belief = make_belief()
+    model = KinematicModel(belief.objects)
+    solves = [solve_reach(model, make_belief(), q0, object_id, options, warm_start)
               for _ in range(max(repeats, 1))]
     first = solves[0]
-    model = make_model()
-    centre, _ = model.object_pose(object_id)
+    centre = belief.object_pose(object_id)[0]
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
-    err, clearance, closest = assess_path(model, first.path, object_id, grip)
+    err, clearance, closest = assess_path(model, belief, first.path, object_id, grip)
     times = [s.time_s for s in solves]
     out = {
         "time_s": round(statistics.median(times), 4),
@@ -256,8 +263,8 @@ def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
         "sos": round(first.sos, 4),
         "closest_pair": list(closest),
         "slices": f"{PHASES} phases x {SLICES_PER_PHASE} slices, tau = 0.01 s",
-        "end": end_conditions(model, first.path, object_id),
+        "end": end_conditions(model, belief, first.path, object_id),
     }
     if ours is not None:
-        out["ours_end"] = end_conditions(model, ours, object_id)
+        out["ours_end"] = end_conditions(model, belief, ours, object_id)
     return out

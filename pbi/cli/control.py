@@ -7,10 +7,11 @@ import json
 
 import numpy as np
 
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.reach import reach
 from pbi.control.runner import trajectory_clearance
 from pbi.errors import InputError
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
 from pbi.world.sim_robot import SimRobot
 from pbi.world.video import VideoRecorder
@@ -53,8 +54,9 @@ def cmd_reach(args) -> int:
         recorder = VideoRecorder("overview", fps=25)
         robot.step_callbacks.append(recorder)
     try:
-        model = internal_model_from_scene(scene)
-        res = reach(robot, model, target, timeout_s=args.timeout)
+        belief = belief_from_scene(scene)
+        model = KinematicModel(belief.objects)
+        res = reach(robot, model, belief, target, timeout_s=args.timeout)
         log = res.log
         limits = robot.joint_limits
         out = {
@@ -62,8 +64,8 @@ def cmd_reach(args) -> int:
             "reached": res.reached,
             "final_error_m": round(res.final_error_m, 5),
             "simulated_s": round(float(log.time_s[-1]), 3),
-            "min_clearance_m": round(trajectory_clearance(model, log.q,
-                                                          model.collision_pairs()), 5),
+            "min_clearance_m": round(trajectory_clearance(
+                model, belief, log.q, model.collision_pairs(belief.held_object)), 5),
             # 1 mrad of slack: the knuckle rests on its lower stop (0) in the physics
             "limits_crossed": bool(np.any(log.q < limits[:, 0] - 1e-3)
                                    or np.any(log.q > limits[:, 1] + 1e-3)),

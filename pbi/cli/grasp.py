@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.errors import InputError
 from pbi.grasp.plots import plot_closing
 from pbi.grasp.routines import MotorParameters, grab, puton
 from pbi.robot.description import TABLE
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
 from pbi.world.sim_robot import SimRobot
 from pbi.world.video import VideoRecorder
@@ -48,15 +49,16 @@ def cmd_grasp(args) -> int:
     if args.video:
         recorder = VideoRecorder()
         robot.step_callbacks.append(recorder)
-    belief = internal_model_from_scene(scene)
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
     params = MotorParameters()
     out: dict = {"scenario": args.scenario, "results": []}
     try:
-        g = grab(robot, belief, args.object, params)
+        g = grab(robot, model, belief, args.object, params)
         out["results"].append(result_summary(g))
         u = None
         if args.place_on and g.success:
-            u = puton(robot, belief, args.place_on, params)
+            u = puton(robot, model, belief, args.place_on, params)
             out["results"].append(result_summary(u))
         if args.plot and g.tactile is not None:
             plot_closing(g.tactile, params.tactile.tip_target, args.plot,

@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
+from pbi.control.tasks import CollisionCost
 from pbi.errors import InputError
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.motion.plots import plan_figure, render_posture
 from pbi.robot.description import DOF, HOME_Q
-from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
 
 
@@ -55,28 +58,29 @@ def cmd_plan(args) -> int:
             raise InputError(name, f"unknown object id {oid!r} (objects: {', '.join(ids)})")
     if args.place_on == args.object:
         raise InputError("--place-on", "cannot place an object onto itself")
-    model = internal_model_from_scene(scene)
-    reach = plan_reach(model, HOME_Q, args.object, args.horizon)
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    reach = plan_reach(model, belief, HOME_Q, args.object, args.horizon)
     plans = [("reach " + args.object, reach)]
     if args.place_on:
         q = grasp_posture(reach.result.b[-1, :DOF])
         plans.append((f"place {args.object} on {args.place_on}",
-                      plan_place(model, q, args.object, args.place_on, args.horizon)))
+                      plan_place(model, belief, q, args.object, args.place_on, args.horizon)))
     out = {"scenario": args.scenario, "plans": [_summary(p) for _, p in plans]}
     if args.plot:
 
         rows = []
         for label, p in plans:
-            pairs = p.problem.model.collision_pairs()
-            margin = min(st.task.margin_m for st in p.problem.tasks if hasattr(st.task,
-                                                                              "margin_m"))
+            pairs = model.collision_pairs(belief.held_object)
+            margin = min(st.task.margin_m for st in p.problem.tasks
+                         if isinstance(st.task, CollisionCost))
             b = p.result.b
             look = p.problem.info["target"]
             rows.append({"label": label, "result": p.result,
-                         "start": render_posture(model, b[0, :DOF], pairs, margin,
-                                                 lookat=look),
-                         "end": render_posture(model, b[-1, :DOF], pairs, margin,
-                                               lookat=look)})
+                         "start": render_posture(Configuration(model, belief, b[0, :DOF]),
+                                                 pairs, margin, lookat=look),
+                         "end": render_posture(Configuration(model, belief, b[-1, :DOF]),
+                                               pairs, margin, lookat=look)})
         out["plot"] = str(plan_figure(args.plot, rows))
     if args.json:
         print(json.dumps(out))

@@ -7,7 +7,9 @@ import argparse
 import os
 import sys
 
-from pbi.belief.internal_model import InternalModel, ObjectShape
+from pbi.belief.belief import Belief, ObjectShape
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.errors import InputError
 from pbi.files import write_json_atomic
 from pbi.perception.enrollment import enroll
@@ -66,10 +68,10 @@ def cmd_perceive(args) -> int:
     finally:
         robot.close()
     fused = fuse(percepts)
-    model = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m) for o in scene.objects])
-    model.set_q(joints.q)
+    shapes = [ObjectShape(o.id, o.radius_m, o.height_m) for o in scene.objects]
+    measured = Configuration(KinematicModel(shapes), Belief(shapes), joints.q)
     state = relational_state(beliefs(scene.objects, fused), tactile.scalars,
-                             fingertip_positions(model))
+                             fingertip_positions(measured))
     write_json(state, args.out)
     seen = [f.id for f in fused]
     missing = [i for i in db.ids if i not in seen and i in scene.ids]

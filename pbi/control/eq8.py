@@ -33,6 +33,9 @@ q_t = s_q + J^+ (y* - phi - J (s_q - q_{t-1})), since S's position block is a mu
 Backward messages are carried in information form (V^{-1}, V^{-1} v), so no inverse is formed.
 S^{-1} and S^{-1} A are computed once (Cholesky of S); each step factors the 2n x 2n system
 matrix with LAPACK ``potrf`` and solves with ``potrs`` (:mod:`pbi.control.cholesky`).
+
+The tasks are evaluated on a :class:`~pbi.belief.configuration.Configuration` that the step
+moves to the linearisation point: the controller's own scratch, which the tasks only read.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.configuration import Configuration
 from pbi.control.cholesky import cholesky_inverse, cholesky_solve
 from pbi.control.tasks.base import TaskVariable
 from pbi.robot.description import DOF
@@ -117,20 +120,21 @@ class TaskMessage:
     cost: float
 
 
-def task_message(tasks: list[TaskVariable], model: InternalModel, q0: np.ndarray,
+def task_message(tasks: list[TaskVariable], configuration: Configuration,
                  n: int = N_DOF) -> TaskMessage:
-    """(r, R) of every active task linearised at q0; the caller has set the model to q0.
+    """(r, R) of every active task linearised at the configuration's q0.
 
     The rows of all tasks are stacked, weighted by the square roots of their precisions, so R
     and r come from one matrix product each. ``cost`` is sum_i rho_i |y*_i - phi_i(q0)|^2 (the
     state part; velocity terms depend on qdot and are not included).
     """
+    q0 = configuration.q
     pos_rows, pos_rhs, vel_rows, vel_rhs = [], [], [], []
     cost = 0.0
     for t in tasks:
         if not t.active:
             continue
-        phi, J = t.evaluate(model)
+        phi, J = t.compute(configuration)
         if t.rho > 0.0:
             w = np.sqrt(t.rho)
             e = t.target - phi
@@ -165,16 +169,18 @@ def eq8_solve(phase: PhaseSpace, x_prev: np.ndarray, msg: TaskMessage,
     return cholesky_solve(M, b)
 
 
-def eq8_step(phase: PhaseSpace, tasks: list[TaskVariable], model: InternalModel,
+def eq8_step(phase: PhaseSpace, tasks: list[TaskVariable], configuration: Configuration,
              x_prev: np.ndarray, backward: BackwardMessage | None = None,
-             linearise_at: str = "previous") -> np.ndarray:
+             linearise_at: str = "previous", tactile_scalars: np.ndarray | None = None
+             ) -> np.ndarray:
     """One controller step from x_{t-1} (2n,): linearise the tasks, solve Eq. 8.
 
     ``linearise_at="previous"`` linearises at q_{t-1} (as written above);
     ``"prediction"`` at the prior's mean s_q = q_{t-1} + tau qdot_{t-1}, where the step is
     heading: a collision pair that this step would bring inside the margin is then already
-    counted (at speed v the hand moves v tau per step, 7 mm at 0.7 m/s). Sets the internal
-    model to the linearisation point before evaluating the tasks.
+    counted (at speed v the hand moves v tau per step, 7 mm at 0.7 m/s). Moves
+    ``configuration`` to the linearisation point (with ``tactile_scalars``, the latest tactile
+    reading, for TAC) before evaluating the tasks there.
     """
     n = phase.n
     if linearise_at == "previous":
@@ -183,6 +189,6 @@ def eq8_step(phase: PhaseSpace, tasks: list[TaskVariable], model: InternalModel,
         q0 = x_prev[:n] + phase.params.tau_s * x_prev[n:]
     else:
         raise ValueError(f"linearise_at: expected 'previous' or 'prediction', got {linearise_at!r}")
-    model.set_q(q0)
-    msg = task_message(tasks, model, q0, n)
+    configuration.update(q0, tactile_scalars)
+    msg = task_message(tasks, configuration, n)
     return eq8_solve(phase, x_prev, msg, backward)

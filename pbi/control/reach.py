@@ -21,7 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.eq8 import ControlParameters
 from pbi.control.runner import Controller, RunLog, run_controller
 from pbi.control.tasks import (
@@ -51,17 +53,19 @@ class ReachPrecisions:
     lim: float = 1e6
 
 
-def reach_tasks(model: InternalModel, target, precisions: ReachPrecisions | None = None,
+def reach_tasks(model: KinematicModel, belief: Belief, target, q: np.ndarray,
+                precisions: ReachPrecisions | None = None,
                 exclude_objects: tuple[str, ...] = ()) -> list[TaskVariable]:
-    """The typical task set: EFF at ``target`` (3,), VEL damping, hand held, COL, LIM."""
+    """The typical task set: EFF at ``target`` (3,), VEL damping, the hand held at its posture
+    in q (14,), COL (``exclude_objects`` left out), LIM."""
     p = precisions or ReachPrecisions()
+    pairs = model.collision_pairs(belief.held_object, exclude_objects)
     return [
         EndEffectorPosition(p.eff, target),
         JointVector(nu=p.vel),
-        JointVector(HAND_JOINT_INDICES, p.hand, model.q[list(HAND_JOINT_INDICES)],
+        JointVector(HAND_JOINT_INDICES, p.hand, np.asarray(q, float)[list(HAND_JOINT_INDICES)],
                     name="hand"),
-        CollisionCost(model.collision_pairs(exclude_objects), COLLISION_MARGIN_M + SAFETY_BAND_M,
-                      rho=p.col),
+        CollisionCost(pairs, COLLISION_MARGIN_M + SAFETY_BAND_M, rho=p.col),
         JointLimitCost(model.limits, rho=p.lim, indices=LIMITED_JOINTS),
     ]
 
@@ -80,7 +84,7 @@ def min_jerk(s: float) -> float:
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
-def reach(robot: Robot, model: InternalModel, target, timeout_s: float = 3.0,
+def reach(robot: Robot, model: KinematicModel, belief: Belief, target, timeout_s: float = 3.0,
           tolerance_m: float = 0.005, params: ControlParameters | None = None,
           precisions: ReachPrecisions | None = None, realtime: bool = False,
           speed_m_s: float = 0.25) -> ReachResult:
@@ -91,11 +95,11 @@ def reach(robot: Robot, model: InternalModel, target, timeout_s: float = 3.0,
     than the PID can follow closely; COL and LIM act on the way.
     """
     target = np.asarray(target, float)
-    model.set_q(robot.read_joints().q)
-    start = model.site_pos("hand_centre")
+    measured = Configuration(model, belief, robot.read_joints().q)
+    start = measured.site_position("hand_centre")
     duration = max(0.5, float(np.linalg.norm(target - start)) / speed_m_s)
-    tasks = reach_tasks(model, start, precisions)
-    ctl = Controller(model, tasks, params)
+    tasks = reach_tasks(model, belief, start, measured.q, precisions)
+    ctl = Controller(model, belief, tasks, params)
     eff = tasks[0]
 
     def move_target(c: Controller, k: int) -> None:
@@ -104,11 +108,11 @@ def reach(robot: Robot, model: InternalModel, target, timeout_s: float = 3.0,
     def done(c: Controller, k: int) -> bool:
         if k % 5 or (k + 1) * CONTROL_PERIOD_S < duration:
             return False
-        err = np.linalg.norm(target - c.model.site_pos("hand_centre"))
+        err = np.linalg.norm(target - c.configuration.site_position("hand_centre"))
         return err < tolerance_m and np.abs(c.x[c.phase.n:c.phase.n + 7]).max() < 0.02
 
     log = run_controller(robot, ctl, int(round(timeout_s / CONTROL_PERIOD_S)), until=done,
                          realtime=realtime, before_step=move_target)
-    model.set_q(robot.read_joints().q)
-    err = float(np.linalg.norm(target - eff.evaluate(model)[0]))
+    measured.update(robot.read_joints().q)
+    err = float(np.linalg.norm(target - eff.compute(measured)[0]))
     return ReachResult(log, target, err, err < max(tolerance_m, 0.01))

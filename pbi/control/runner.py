@@ -13,9 +13,10 @@ measurement when the two drift further apart than ``resync_rad`` (a blocked fing
 collision). ``state="measured"`` uses the measured angles and velocities every step (for
 force-like loops such as tactile grasping).
 
-The tactile task variable, when present, is given the robot's latest tactile scalars before
-each step. Objects are known only through the internal model (the robot's belief); the runner
-never looks at the simulator's state.
+When a tactile task variable is active, the robot's latest tactile scalars go into the step's
+configuration (TAC's phi). The clearance logged each period is that of the collision task at
+the step's configuration (the proximities the task computed). Objects are known only through
+the internal model (the robot's belief); the runner never looks at the simulator's state.
 """
 
 from __future__ import annotations
@@ -28,7 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.distances import CollisionPairs
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.eq8 import BackwardMessage, ControlParameters, PhaseSpace, eq8_step
 from pbi.control.tasks import CollisionCost, Tactile, TaskVariable
 from pbi.robot.description import ARM_DOF, DOF
@@ -60,23 +64,27 @@ class RunLog:
 
 
 class Controller:
-    """Eq. 8 on an internal model with a set of task variables, holding its state x (2n,)."""
+    """Eq. 8 with a set of task variables on the internal model (the kinematic model and the
+    belief), holding its state x (2n,) and the configuration its steps evaluate the tasks on
+    (``configuration``: at the last step's linearisation point)."""
 
-    def __init__(self, model: InternalModel, tasks: list[TaskVariable],
+    def __init__(self, model: KinematicModel, belief: Belief, tasks: list[TaskVariable],
                  params: ControlParameters | None = None, linearise_at: str = "prediction"):
-        self.model = model
+        self.configuration = Configuration(model, belief)
         self.linearise_at = linearise_at
         self.tasks = list(tasks)
         self.phase = PhaseSpace(params)
-        self.x = np.r_[model.q, np.zeros(model.nq)]
+        self.x = np.r_[self.configuration.q, np.zeros(DOF)]
 
     def reset(self, q: np.ndarray, qdot: np.ndarray | None = None) -> None:
         self.x = np.r_[np.asarray(q, float), np.zeros(DOF) if qdot is None else qdot]
 
-    def step(self, backward: BackwardMessage | None = None) -> np.ndarray:
-        """x_t from x_{t-1} = self.x; returns and stores it."""
-        self.x = eq8_step(self.phase, self.tasks, self.model, self.x, backward,
-                          self.linearise_at)
+    def step(self, backward: BackwardMessage | None = None,
+             tactile_scalars: np.ndarray | None = None) -> np.ndarray:
+        """x_t from x_{t-1} = self.x (``tactile_scalars``: the latest tactile reading, for
+        TAC); returns and stores it."""
+        self.x = eq8_step(self.phase, self.tasks, self.configuration, self.x, backward,
+                          self.linearise_at, tactile_scalars)
         return self.x
 
     def collision_task(self) -> CollisionCost | None:
@@ -100,8 +108,6 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
         raise ValueError(f"state: expected 'reference' or 'measured', got {state!r}")
     j = robot.read_joints()
     controller.reset(j.q, j.qdot if state == "measured" else None)
-    tactile = [t for t in controller.tasks if isinstance(t, Tactile)]
-    col = controller.collision_task()
     times, q_ref, q_meas, step_ms, clear, missed = [], [], [], [], [], []
     stop = "max_steps"
     gc_was_enabled = gc.isenabled()
@@ -109,7 +115,7 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
         gc.disable()  # no collector pauses inside a paced loop (collected after it)
     try:
         stop = _loop(robot, controller, max_steps, until, backward, state, resync_rad, realtime,
-                     before_step, tactile, col, times, q_ref, q_meas, step_ms, clear, missed)
+                     before_step, times, q_ref, q_meas, step_ms, clear, missed)
     finally:
         if realtime and gc_was_enabled:
             gc.enable()
@@ -118,7 +124,7 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
 
 
 def _loop(robot, controller, max_steps, until, backward, state, resync_rad, realtime,
-          before_step, tactile, col, times, q_ref, q_meas, step_ms, clear, missed) -> str:
+          before_step, times, q_ref, q_meas, step_ms, clear, missed) -> str:
     n = DOF
     t_next = time.perf_counter()
     for k in range(max_steps):
@@ -130,14 +136,13 @@ def _loop(robot, controller, max_steps, until, backward, state, resync_rad, real
             if np.any(drift):
                 controller.x[:n][drift] = j.q[drift]
                 controller.x[n:][drift] = j.qdot[drift]
-        if tactile and any(t.active for t in tactile):
+        reading = None
+        if any(isinstance(t, Tactile) and t.active for t in controller.tasks):
             reading = robot.read_tactile().scalars
-            for t in tactile:
-                t.set_reading(reading)
         if before_step is not None:
             before_step(controller, k)
         t0 = time.perf_counter()
-        x = controller.step(backward(k) if backward is not None else None)
+        x = controller.step(backward(k) if backward is not None else None, reading)
         step_ms.append((time.perf_counter() - t0) * 1e3)
         robot.send_arm_positions(x[:ARM_DOF])
         if k % HAND_EVERY == 0:
@@ -158,21 +163,23 @@ def _loop(robot, controller, max_steps, until, backward, state, resync_rad, real
         times.append(jm.time_s)
         q_ref.append(x[:n].copy())
         q_meas.append(jm.q.copy())
-        clear.append(col.min_distance() if col is not None else np.inf)
+        col = controller.collision_task()
+        clear.append(col.clearance(controller.configuration) if col is not None else np.inf)
         if until is not None and until(controller, k):
             return "until"
     return "max_steps"
 
 
-def trajectory_clearance(model: InternalModel, q_rows: np.ndarray,
-                         pairs: list[tuple[int, int]], horizon_m: float = 0.2) -> float:
+def trajectory_clearance(model: KinematicModel, belief: Belief, q_rows: np.ndarray,
+                         pairs: CollisionPairs, horizon_m: float = 0.2) -> float:
     """Smallest distance over ``pairs`` along joint configurations ``q_rows`` (N, 14).
 
     Evaluated on the internal model (the robot's belief about the objects); capped at
     ``horizon_m``.
     """
     best = horizon_m
+    configuration = Configuration(model, belief)
     for q in q_rows:
-        model.set_q(q)
-        best = min(best, model.min_distance(pairs, horizon_m))
+        configuration.update(q)
+        best = min(best, configuration.min_distance(pairs, horizon_m))
     return float(best)

@@ -20,8 +20,9 @@ carry an object that slid down in the grasp),
 failure the hand is opened and the arm raised: a safe posture (a puton whose place cannot be
 planned keeps holding its object rather than drop it).
 
-The belief (the internal model) follows: grab attaches x to the palm, puton releases it where
-the palm put it (the agent perceives again afterwards).
+The belief follows: grab holds x where the fingers found it (its pose in the palm), puton
+releases it where the palm put it (the agent perceives again afterwards). The routines compute
+kinematics on configurations of the measured joints; controllers and plans have their own.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.reach import min_jerk
 from pbi.control.runner import Controller, run_controller
 from pbi.control.tasks import (
@@ -56,13 +59,14 @@ from pbi.grasp.tactile import (
 )
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_place, plan_reach
-from pbi.motion.problems import PLACE_GAP_M, _support_below
+from pbi.motion.problems import PLACE_GAP_M, support_below
 from pbi.robot.description import (
     FINGERTIPS,
     LIMITED_JOINTS,
     OPEN_HAND,
     SEGMENTS,
     TABLE,
+    pad_site,
 )
 from pbi.robot.interface import CONTROL_PERIOD_S, Robot
 from pbi.robot.workcell import MIN_PILE_GAP_M, PILE_REGION, in_pile_region
@@ -122,24 +126,25 @@ class _Clock:
         return self.robot.time_s() - self.sim0
 
 
-def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParameters,
-                      hold_hand: np.ndarray | None, support: str | None = None,
-                      speed_m_s: float | None = None, exclude: tuple[str, ...] = ()) -> float:
+def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta,
+                      p: MotorParameters, hold_hand: np.ndarray | None,
+                      support: str | None = None, speed_m_s: float | None = None,
+                      exclude: tuple[str, ...] = ()) -> float:
     """Move the hand centre by ``delta`` (3,) with Eq. 8 (straight line, minimum jerk), hand
     vertical, COL and LIM on; the hand's joints held at ``hold_hand`` if given. Returns the
     smallest clearance seen."""
-    model.set_q(robot.read_joints().q)
-    start = model.site_pos("hand_centre")
+    measured = Configuration(model, belief, robot.read_joints().q)
+    start = measured.site_position("hand_centre")
     goal = start + np.asarray(delta, float)
     duration = max(0.5, float(np.linalg.norm(goal - start)) / (speed_m_s or p.move_speed_m_s))
-    hand_target = model.q[list(HAND_JOINT_INDICES)] if hold_hand is None else hold_hand
+    hand_target = measured.q[list(HAND_JOINT_INDICES)] if hold_hand is None else hold_hand
     eff = EndEffectorPosition(3e5, start)
+    pairs = model.collision_pairs(belief.held_object, exclude, held_support=support)
     tasks = [
         eff,
         JointVector(nu=100.0),
         JointVector(HAND_JOINT_INDICES, 1e5, hand_target, name="hand"),
-        CollisionCost(model.collision_pairs(exclude, held_support=support), COLLISION_MARGIN_M,
-                      rho=1e8),
+        CollisionCost(pairs, COLLISION_MARGIN_M, rho=1e8),
         JointLimitCost(model.limits, rho=1e6, indices=LIMITED_JOINTS),
         up1(rho=p.rho_upright),
         up2(rho=p.rho_upright),
@@ -148,22 +153,27 @@ def _move_hand_centre(robot: Robot, model: InternalModel, delta, p: MotorParamet
     def move(c: Controller, k: int) -> None:
         eff.set_target(start + min_jerk((k + 1) * CONTROL_PERIOD_S / duration) * (goal - start))
 
-    run = run_controller(robot, Controller(model, tasks), int(duration / CONTROL_PERIOD_S) + 30,
-                         before_step=move)
-    model.set_q(robot.read_joints().q)
+    run = run_controller(robot, Controller(model, belief, tasks),
+                         int(duration / CONTROL_PERIOD_S) + 30, before_step=move)
     return float(run.clearance_m.min()) if len(run.clearance_m) else np.inf
 
 
-def _safe_posture(robot: Robot, model: InternalModel, object_id: str | None,
+def _release(robot: Robot, model: KinematicModel, belief: Belief) -> None:
+    """The belief lets the held object go where the hand holds it at the measured joints."""
+    belief.release(*Configuration(model, belief, robot.read_joints().q)
+                   .held_object_placement())
+
+
+def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id: str | None,
                   p: MotorParameters) -> None:
     """Open the hand (release whatever it touches) and raise the arm."""
-    if model.held_object is not None:
-        model.release_object()
-    open_hand(robot, model, object_id, p.tactile)
-    open_fingers(robot, model, OPEN_HAND, p.tactile)
+    if belief.held_object is not None:
+        _release(robot, model, belief)
+    open_hand(robot, model, belief, object_id, p.tactile)
+    open_fingers(robot, model, belief, OPEN_HAND, p.tactile)
     # the routine's object is not where it was believed (or has just been let go): the arm
     # rises without regard to that belief
-    _move_hand_centre(robot, model, (0.0, 0.0, p.retract_m), p, OPEN_HAND,
+    _move_hand_centre(robot, model, belief, (0.0, 0.0, p.retract_m), p, OPEN_HAND,
                       exclude=(object_id,) if object_id else ())
 
 
@@ -186,13 +196,12 @@ def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
     return int(np.sum(tips > p.contact_threshold))
 
 
-def free_table_spot(model: InternalModel, held_id: str,
+def free_table_spot(belief: Belief, held_id: str,
                     prefer=(0.55, 0.0)) -> tuple[float, float] | None:
     """A free place on the table for ``held_id``: in the scene region where piles may stand,
     with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
-    shapes = {o.id: o for o in model.objects}
-    r = shapes[held_id].radius_m
-    others = [(model.object_pose(o.id)[0][:2], o.radius_m) for o in model.objects
+    r = belief.shape(held_id).radius_m
+    others = [(belief.object_pose(o.id)[0][:2], o.radius_m) for o in belief.objects
               if o.id != held_id]
     (x0, x1), (y0, y1) = PILE_REGION
     best, best_d = None, np.inf
@@ -206,35 +215,35 @@ def free_table_spot(model: InternalModel, held_id: str,
     return best
 
 
-def _localise_in_hand(robot: Robot, model: InternalModel, object_id: str,
+def _localise_in_hand(robot: Robot, measured: Configuration, object_id: str,
                       p: MotorParameters) -> float:
-    """Re-estimate the grasped object's axis from the fingers that touch it.
+    """Re-estimate the grasped object's axis from the fingers that touch it, at the
+    configuration of the measured joints.
 
     Each fingertip pad in contact touches the cylinder's side, so the axis lies one radius
     beyond the pad along its normal; the mean over the touching pads (at least two) replaces
     the believed x, y (closing may have pushed the object). Returns the shift (m).
     """
     tips = robot.read_tactile().scalars
-    radius = next(o.radius_m for o in model.objects if o.id == object_id)
+    radius = measured.belief.shape(object_id).radius_m
     guesses = []
     for k in FINGERTIPS:
         if tips[k] > p.contact_threshold:
-            site = model.data.site(f"{SEGMENTS[k]}_pad")
-            n = site.xmat.reshape(3, 3)[:, 0]
-            guesses.append(site.xpos + n * radius)
+            site = pad_site(SEGMENTS[k])
+            n = measured.site_rotation(site)[:, 0]
+            guesses.append(measured.site_position(site) + n * radius)
     if len(guesses) < 2:
         return 0.0
-    pos, mat = model.object_pose(object_id)
+    pos, mat = measured.object_pose(object_id)
     new = pos.copy()
     new[:2] = np.mean(guesses, axis=0)[:2]
     quat = np.empty(4)
-
     mujoco.mju_mat2Quat(quat, mat.ravel())
-    model.set_object_pose(object_id, new, quat)
+    measured.belief.set_object_pose(object_id, new, quat)
     return float(np.linalg.norm(new - pos))
 
 
-def grab(robot: Robot, belief: InternalModel, object_id: str,
+def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
          params: MotorParameters | None = None) -> MotorResult:
     """Reach, pre-grasp, close on and lift ``object_id``."""
     p = params or MotorParameters()
@@ -248,27 +257,29 @@ def grab(robot: Robot, belief: InternalModel, object_id: str,
 
     def fail(reason: str, trace=None) -> MotorResult:
         log.info("%s failed: %s", action, reason)
-        _safe_posture(robot, belief, object_id, p)
+        _safe_posture(robot, model, belief, object_id, p)
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
 
     q0 = robot.read_joints().q
-    ex = _plan_and_execute(robot, clock, details, plan_reach, belief, q0, object_id, p.horizon)
+    ex = _plan_and_execute(robot, clock, details, plan_reach, model, belief, q0, object_id,
+                           p.horizon)
     if ex is None:
         return fail("unreachable")
     if robot.read_tactile().scalars.max() > p.collision_threshold:
         return fail("collision")
-    closed = close_hand(robot, belief, object_id, p.tactile)
+    closed = close_hand(robot, model, belief, object_id, p.tactile)
     details["close"] = closed.reason
     if closed.reason == "no_contact":
         return fail("no_contact", closed.trace)
     if not closed.reached:
         return fail("timeout", closed.trace)
-    support = _support_below(belief, object_id)
-    belief.set_q(robot.read_joints().q)
-    details["in_hand_shift_m"] = round(_localise_in_hand(robot, belief, object_id, p), 4)
-    belief.grasp_object(object_id)
-    hold = belief.q[list(HAND_JOINT_INDICES)] + p.squeeze_rad * np.r_[0.0, np.ones(6)]
-    _move_hand_centre(robot, belief, (0.0, 0.0, p.lift_m), p, hold, support=support)
+    measured = Configuration(model, belief, robot.read_joints().q)
+    support = support_below(measured, object_id)
+    details["in_hand_shift_m"] = round(_localise_in_hand(robot, measured, object_id, p), 4)
+    # the grasp holds the object where the fingers found it
+    belief.hold(Configuration(model, belief, measured.q).grasp(object_id))
+    hold = measured.q[list(HAND_JOINT_INDICES)] + p.squeeze_rad * np.r_[0.0, np.ones(6)]
+    _move_hand_centre(robot, model, belief, (0.0, 0.0, p.lift_m), p, hold, support=support)
     contacts = _fingertips_in_contact(robot, p)
     details["contacts_after_lift"] = contacts
     if contacts < p.min_contacts:
@@ -276,7 +287,7 @@ def grab(robot: Robot, belief: InternalModel, object_id: str,
     return MotorResult(action, True, None, clock.compute, clock.executed, closed.trace, details)
 
 
-def puton(robot: Robot, belief: InternalModel, target_id: str,
+def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
           params: MotorParameters | None = None) -> MotorResult:
     """Place the held object on ``target_id`` (an object, or "t" for the table), release it and
     retract the hand."""
@@ -292,9 +303,9 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
         log.info("%s failed: %s", action, reason)
         if reason == "unreachable":  # still holding it: keep it and stay clear
             hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]
-            _move_hand_centre(robot, belief, (0.0, 0.0, 0.02), p, hold)
+            _move_hand_centre(robot, model, belief, (0.0, 0.0, 0.02), p, hold)
         else:
-            _safe_posture(robot, belief, held, p)
+            _safe_posture(robot, model, belief, held, p)
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
 
     if _fingertips_in_contact(robot, p) < p.min_contacts:
@@ -306,8 +317,8 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
         if spot is None:
             return fail("unreachable")
         details["table_xy"] = [round(v, 3) for v in spot]
-    ex = _plan_and_execute(robot, clock, details, plan_place, belief, q0, held, target_id,
-                           p.horizon, None, spot)
+    ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
+                           target_id, p.horizon, None, spot)
     if ex is None:
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)
@@ -316,13 +327,13 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
         return fail("slip")
     # set it down: the plan ends PLACE_GAP_M above the support; lower the rest of the way
     hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]
-    _move_hand_centre(robot, belief, (0.0, 0.0, -(PLACE_GAP_M + p.set_down_extra_m)), p, hold,
-                      support=target_id if target_id != TABLE else "table", speed_m_s=0.03)
-    belief.set_q(robot.read_joints().q)
-    belief.release_object()
-    opened = open_hand(robot, belief, held, p.tactile)
+    _move_hand_centre(robot, model, belief, (0.0, 0.0, -(PLACE_GAP_M + p.set_down_extra_m)), p,
+                      hold, support=target_id if target_id != TABLE else "table",
+                      speed_m_s=0.03)
+    _release(robot, model, belief)
+    opened = open_hand(robot, model, belief, held, p.tactile)
     details["released"], details["clear"] = opened.released, opened.clear
-    _move_hand_centre(robot, belief, (0.0, 0.0, p.retract_m), p, None)
+    _move_hand_centre(robot, model, belief, (0.0, 0.0, p.retract_m), p, None)
     if robot.read_tactile().scalars.max() > p.collision_threshold:
         return MotorResult(action, False, "collision", clock.compute, clock.executed,
                            opened.trace, details)

@@ -18,7 +18,9 @@ the fingers and the released object is conditioned on 0 with the 3 cm margin (th
 further until the fingers clear the object by the margin).
 
 Both loops run against the robot interface (tactile readings, joint readings) at 100 Hz with
-hand velocity commands at 10 Hz, on the measured state (``state="measured"`` of the runner).
+hand velocity commands at 10 Hz, on the measured state (``state="measured"`` of the runner),
+with the internal model (the kinematic model and the belief) for the collision pairs and the
+kinematics.
 """
 
 from __future__ import annotations
@@ -28,7 +30,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.distances import CollisionPairs
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.eq8 import ControlParameters
 from pbi.control.runner import Controller, RunLog, run_controller
 from pbi.control.tasks import (
@@ -107,8 +112,8 @@ class OpenResult:
     trace: TactileTrace
 
 
-def _hold_tasks(model: InternalModel, p: TactileParameters) -> list:
-    q = model.q
+def _hold_tasks(model: KinematicModel, q: np.ndarray, p: TactileParameters) -> list:
+    """The arm and the knuckle held at q (14,), VEL damping, LIM on the fingers."""
     return [
         JointVector(ARM_JOINT_INDICES, p.rho_arm, q[list(ARM_JOINT_INDICES)], name="arm"),
         JointVector(KNUCKLE, p.rho_knuckle, q[list(KNUCKLE)], name="knuckle"),
@@ -150,17 +155,17 @@ class _Recorder:
         return TactileTrace(np.array(self.t), np.array(self.y).reshape(-1, 6), log)
 
 
-def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
+def close_hand(robot: Robot, model: KinematicModel, belief: Belief, object_id: str | None = None,
                params: TactileParameters | None = None) -> CloseResult:
     """Close the hand on ``object_id`` (excluded from COL) until the fingertips reach y*."""
     p = params or TactileParameters()
-    model.set_q(robot.read_joints().q)
+    q = robot.read_joints().q
     tac = Tactile(FINGERTIPS, p.rho_tac, np.asarray(p.tip_target, float))
     exclude = (object_id,) if object_id else ()
-    col = CollisionCost(model.collision_pairs(exclude_objects=exclude), p.close_margin_m,
+    col = CollisionCost(model.collision_pairs(belief.held_object, exclude), p.close_margin_m,
                         rho=p.rho_col)
     pitch = DistalPitch(rho=p.rho_distal_pitch, target=np.full(3, p.distal_pitch_rad))
-    ctl = Controller(model, [tac, col, pitch, *_hold_tasks(model, p)], p.params)
+    ctl = Controller(model, belief, [tac, col, pitch, *_hold_tasks(model, q, p)], p.params)
     rec = _Recorder(robot)
     target = np.asarray(p.tip_target, float)
     need = int(round(p.settle_s / CONTROL_PERIOD_S))
@@ -182,13 +187,13 @@ def close_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
     return CloseResult(False, contact, trace, "no_contact" if contact == 0 else "timeout")
 
 
-def open_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
+def open_hand(robot: Robot, model: KinematicModel, belief: Belief, object_id: str | None = None,
               params: TactileParameters | None = None) -> OpenResult:
     """Release: TAC -> 0 until no pressure, then COL -> 0 until the fingers clear the object."""
     p = params or TactileParameters()
-    model.set_q(robot.read_joints().q)
+    q = robot.read_joints().q
     tac = Tactile(None, p.release_rho_tac, np.full(len(SEGMENTS), p.release_tac_target))
-    ctl = Controller(model, [tac, *_hold_tasks(model, p)], p.params)
+    ctl = Controller(model, belief, [tac, *_hold_tasks(model, q, p)], p.params)
     rec = _Recorder(robot)
     half = int(round(p.release_timeout_s / 2 / CONTROL_PERIOD_S))
     quiet = [0]
@@ -201,36 +206,35 @@ def open_hand(robot: Robot, model: InternalModel, object_id: str | None = None,
     log.debug("release: pressure %s after %d periods",
               "gone" if log1.stop != "max_steps" else "remains", len(log1.time_s))
     # then open further: COL over the hand and the object, with the margin
-    model.set_q(robot.read_joints().q)
+    measured = Configuration(model, belief, robot.read_joints().q)
     pairs = _finger_object_pairs(model, object_id)
-    clearance = model.min_distance(pairs) if pairs else np.inf
+    clearance = measured.min_distance(pairs) if pairs is not None else np.inf
     clear = clearance >= p.release_margin_m
     logs = [log1]
-    if pairs and not clear:
+    if pairs is not None and not clear:
         col = CollisionCost(pairs, p.release_margin_m + 0.003, rho=p.release_rho_col)
-        ctl2 = Controller(model, [col, *_hold_tasks(model, p)], p.params)
+        ctl2 = Controller(model, belief, [col, *_hold_tasks(model, measured.q, p)], p.params)
 
         def cleared(c: Controller, k: int) -> bool:
             rec()
-            return c.model.min_distance(pairs) >= p.release_margin_m
+            return c.configuration.min_distance(pairs) >= p.release_margin_m
 
         logs.append(run_controller(robot, ctl2, half, until=cleared, state="measured"))
-        model.set_q(robot.read_joints().q)
-        clearance = model.min_distance(pairs)
+        measured.update(robot.read_joints().q)
+        clearance = measured.min_distance(pairs)
         clear = clearance >= p.release_margin_m
     trace = rec.trace(_concat(logs))
     released = bool(np.all(robot.read_tactile().scalars <= 1e-6))
     return OpenResult(released, bool(clear), float(clearance), trace)
 
 
-def open_fingers(robot: Robot, model: InternalModel, posture: np.ndarray,
+def open_fingers(robot: Robot, model: KinematicModel, belief: Belief, posture: np.ndarray,
                  params: TactileParameters | None = None, timeout_s: float = 1.5) -> bool:
     """Drive the hand's joints to ``posture`` (7,) in joint space, the arm held: used after a
     release or a failed grasp, when nothing is in the hand (opening moves the fingers outward,
     away from the object and from each other). True when every joint is within 0.05 rad."""
     p = params or TactileParameters()
-    model.set_q(robot.read_joints().q)
-    q = model.q
+    q = robot.read_joints().q
     tasks = [
         JointVector(ARM_JOINT_INDICES, p.rho_arm, q[list(ARM_JOINT_INDICES)], name="arm"),
         JointVector(HAND_JOINT_INDICES, 1e5, np.asarray(posture, float), name="hand"),
@@ -241,18 +245,18 @@ def open_fingers(robot: Robot, model: InternalModel, posture: np.ndarray,
     def there(c: Controller, k: int) -> bool:
         return bool(np.all(np.abs(robot.read_joints().q[ARM_DOF:] - target) < 0.05))
 
-    log = run_controller(robot, Controller(model, tasks, p.params),
+    log = run_controller(robot, Controller(model, belief, tasks, p.params),
                          int(round(timeout_s / CONTROL_PERIOD_S)), until=there, state="measured")
-    model.set_q(robot.read_joints().q)
     return log.stop != "max_steps"
 
 
-def _finger_object_pairs(model: InternalModel, object_id: str | None) -> list[tuple[int, int]]:
+def _finger_object_pairs(model: KinematicModel, object_id: str | None) -> CollisionPairs | None:
+    """The pairs of the finger segments and the palm with the object (None without one)."""
     if not object_id:
-        return []
+        return None
     g = model.object_geom(object_id)
     hand = [model.geom_id(f"{seg}_geom") for seg in SEGMENTS] + [model.geom_id("palm_geom")]
-    return [(h, g) for h in hand]
+    return model.pairs([(h, g) for h in hand])
 
 
 def _concat(logs: list[RunLog]) -> RunLog:

@@ -33,7 +33,9 @@ message from the neighbour just visited, then repeat up to ``max_repeats`` times
 tasks at xhat_t, compute b_t, move xhat_t <- xhat_t + alpha (b_t - xhat_t), while
 |b_t - xhat_t| exceeds ``repeat_threshold``. A slice's linearisation is reused while its joint
 angles moved less than ``relinearise_rad`` since (exact for linear task maps); the cost of a
-slice within that distance uses the linearisation's first-order prediction of phi. In the first
+slice within that distance uses the linearisation's first-order prediction of phi
+(:mod:`pbi.motion.linearisation`, which also decides what is evaluated stacked over the
+slices). In the first
 sweep there are no backward messages yet: with a warm start its forward pass only passes the
 messages on (linearised at the warm start); without one it starts every slice at the forward
 message's mean (the greedy Eq. 8 rollout).
@@ -80,15 +82,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.cholesky import cholesky_half_solve, cholesky_solve
 from pbi.control.eq8 import BackwardMessage, PhaseSpace
-from pbi.control.tasks.base import TaskVariable
+from pbi.control.tasks.alignment import AxisAlignment
+from pbi.control.tasks.base import JointSpaceTask, TaskVariable
+from pbi.control.tasks.collision import CollisionCost
 from pbi.motion import messages
 
 log = logging.getLogger(__name__)
 
 START_PRECISION = 1e12
+SCHEDULES = ("sequential", "parallel")
 
 
 @dataclass
@@ -97,29 +104,52 @@ class ScheduledTask:
 
     ``live`` tasks (COL, LIM) are evaluated at the current state again when the trajectory is
     executed; the others' messages along the plan are folded into the feedback law.
+    ``pair_masks`` (T+1, K) bool, for a collision task: which of its pairs count at each slice.
     """
 
     task: TaskVariable
     rho: np.ndarray
     nu: np.ndarray
     live: bool = False
-    #: for a collision task: (T+1, K) bool, which of its pairs count at each slice
     pair_masks: np.ndarray | None = None
+    #: per slice, the task evaluated there (one task per distinct pair mask)
+    _by_slice: list[TaskVariable] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.pair_masks is None:
+            self._by_slice = [self.task] * len(self.rho)
+            return
+        if not isinstance(self.task, CollisionCost):
+            raise ValueError("pair_masks: only a collision task has pairs to mask")
+        masks = np.asarray(self.pair_masks, bool)
+        if masks.shape != (len(self.rho), len(self.task.pairs)):
+            raise ValueError(f"pair_masks: expected shape {(len(self.rho), len(self.task.pairs))}"
+                             f", got {masks.shape}")
+        masks.setflags(write=False)
+        self.pair_masks = masks
+        variants: dict[bytes, TaskVariable] = {}
+        self._by_slice = []
+        for row in masks:
+            key = row.tobytes()
+            if key not in variants:
+                variants[key] = self.task.with_pair_mask(row)
+            self._by_slice.append(variants[key])
 
     def active(self, t: int) -> bool:
         return self.rho[t] > 0.0 or self.nu[t] > 0.0
 
-    def prepare(self, t: int) -> None:
-        """Set the task's per-slice state (its pair mask) before evaluating it at slice t."""
-        if self.pair_masks is not None:
-            self.task.pair_mask = self.pair_masks[t]
+    def task_at(self, t: int) -> TaskVariable:
+        """The task variable as slice t evaluates it (with that slice's pair mask)."""
+        return self._by_slice[t]
 
 
 @dataclass
 class Problem:
-    """A trajectory problem: start state x0 (2n,), horizon T, scheduled tasks, the model."""
+    """A trajectory problem: the internal model (``model``, ``belief``), start state x0 (2n,),
+    horizon T, scheduled tasks, the phase-space model."""
 
-    model: InternalModel
+    model: KinematicModel
+    belief: Belief
     x0: np.ndarray
     T: int
     tasks: list[ScheduledTask]
@@ -128,9 +158,11 @@ class Problem:
     #: for reports: what the problem is about (object ids, targets)
     info: dict = field(default_factory=dict)
 
-    def schedule(self, task: TaskVariable, rho=0.0, nu=0.0, live: bool = False) -> ScheduledTask:
-        """Add ``task`` with precisions per slice (scalars or arrays of T+1)."""
-        st = ScheduledTask(task, _profile(rho, self.T), _profile(nu, self.T), live)
+    def schedule(self, task: TaskVariable, rho=0.0, nu=0.0, live: bool = False,
+                 pair_masks: np.ndarray | None = None) -> ScheduledTask:
+        """Add ``task`` with precisions per slice (scalars or arrays of T+1) and, for a
+        collision task, the pairs it counts per slice (``pair_masks`` (T+1, K))."""
+        st = ScheduledTask(task, _profile(rho, self.T), _profile(nu, self.T), live, pair_masks)
         self.tasks.append(st)
         return st
 
@@ -149,6 +181,267 @@ def final_only(value: float, T: int, last: int = 1) -> np.ndarray:
     p = np.zeros(T + 1)
     p[T + 1 - last:] = value
     return p
+
+
+#: (task index, phi (d,), J (d, n)) of one task at one slice
+Item = tuple[int, np.ndarray, np.ndarray]
+
+
+class Linearisation:
+    """The tasks active at a slice linearised at q0 (see the module docstring): ``q`` (n,),
+    ``items`` [(k, phi, J)], the task message ``Ra`` = [R r] (2n, 2n+1) and the quadratic
+    model's ``Hq``, ``gq``, ``cq``, ``Hv``, ``gv``, ``cv``."""
+
+    __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
+
+    @classmethod
+    def at(cls, q: np.ndarray, items: list[Item], tasks: list[ScheduledTask], t: int
+           ) -> Linearisation:
+        """The linearisation of slice t at q (n,) from its items [(k, phi, J)]."""
+        return cls.many(q[None, :], [items], tasks, [t])[0]
+
+    @classmethod
+    def many(cls, qs: np.ndarray, items: list[list[Item]], tasks: list[ScheduledTask],
+             ts: list[int]) -> list[Linearisation]:
+        """The linearisations of several slices ``ts`` at qs (S, n) with items [(k, phi, J)]
+        each, whose tasks and precisions agree (the same k, rho and nu in the same order),
+        computed stacked over the slices."""
+        S, n = qs.shape
+        t0 = ts[0]
+        Ra = np.zeros((S, 2 * n, 2 * n + 1))
+        parts = {}
+        for half, weight in (("q", "rho"), ("v", "nu")):
+            Js, ys, ws = [], [], []
+            for j, (k, _, J0) in enumerate(items[0]):
+                st = tasks[k]
+                w = getattr(st, weight)[t0]
+                if w <= 0.0:
+                    continue
+                Js.append(np.array([it[j][2] for it in items]))
+                if half == "q":
+                    ys.append(st.task.target - np.array([it[j][1] for it in items]))
+                else:
+                    ys.append(np.broadcast_to(st.task.velocity_target, (S, J0.shape[0])))
+                ws.append(np.full(J0.shape[0], w))
+            if not Js:
+                parts[half] = (np.zeros((S, n)), np.zeros(S))
+                continue
+            J, y, w = np.concatenate(Js, 1), np.concatenate(ys, 1), np.concatenate(ws)
+            JtW = np.swapaxes(J, 1, 2) * w
+            sl = slice(0, n) if half == "q" else slice(n, 2 * n)
+            Ra[:, sl, sl] = JtW @ J
+            g = np.einsum("sij,sj->si", JtW, y)
+            parts[half] = (g, np.einsum("j,sj,sj->s", w, y, y))
+        gq, cq = parts["q"]
+        gv, cv = parts["v"]
+        Ra[:, :n, -1] = gq + np.einsum("sij,sj->si", Ra[:, :n, :n], qs)
+        Ra[:, n:, -1] = gv
+        out = []
+        for i in range(S):
+            lin = cls.__new__(cls)
+            lin.q, lin.items, lin.Ra = qs[i].copy(), items[i], Ra[i]
+            lin.R, lin.r = Ra[i, :, :-1], Ra[i, :, -1]
+            lin.Hq, lin.Hv = lin.R[:n, :n], lin.R[n:, n:]
+            lin.gq, lin.cq, lin.gv, lin.cv = gq[i], float(cq[i]), gv[i], float(cv[i])
+            out.append(lin)
+        return out
+
+    def cost(self, x: np.ndarray) -> float:
+        """The linearised task cost at x = (q, qdot) (2n,)."""
+        n = self.q.shape[0]
+        dq, qd = x[:n] - self.q, x[n:]
+        return float(self.cq - 2.0 * self.gq @ dq + dq @ self.Hq @ dq
+                     + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
+
+
+class TrajectoryLinearisation:
+    """Every slice's :class:`Linearisation` of a problem's tasks (``lin``, T+1, None until
+    computed), on a configuration of its own, and the arrays they stack into."""
+
+    def __init__(self, problem: Problem, relinearise_rad: float):
+        self.problem = problem
+        self.relinearise_rad = relinearise_rad
+        self.configuration = Configuration(problem.model, problem.belief)
+        T, tasks = problem.T, problem.tasks
+        self.n = problem.phase.n
+        self.lin: list[Linearisation | None] = [None] * (T + 1)
+        self._stack: dict | None = None
+        #: per slice, the indices of the scheduled tasks active there
+        self.active = [[k for k, st in enumerate(tasks) if st.active(t)] for t in range(T + 1)]
+        #: per slice, its tasks with their precisions (slices that agree are linearised
+        #: together by linearise_many)
+        self._layout = [tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k in self.active[t])
+                        for t in range(T + 1)]
+
+    def linearise(self, xhat: np.ndarray, t: int) -> Linearisation:
+        """Slice t's linearisation at xhat_t, reused while xhat_t moved less than
+        ``relinearise_rad`` since."""
+        q = xhat[t, :self.n]
+        lin = self.lin[t]
+        if lin is not None and np.abs(lin.q - q).max() <= self.relinearise_rad:
+            return lin
+        c, tasks = self.configuration, self.problem.tasks
+        c.update(q)
+        items = [(k, *tasks[k].task_at(t).compute(c)) for k in self.active[t]]
+        lin = self.lin[t] = Linearisation.at(q, items, tasks, t)
+        return lin
+
+    def linearise_many(self, xhat: np.ndarray, ts: list[int]) -> None:
+        """Linearise the slices ``ts`` at xhat, as :meth:`linearise` does one by one, the
+        tasks' values computed stacked where they can be (see the module docstring)."""
+        if not ts:
+            return
+        values = self._values(xhat, ts)
+        tasks = self.problem.tasks
+        groups: dict[tuple, list[int]] = {}
+        for t in ts:
+            groups.setdefault(self._layout[t], []).append(t)
+        for group in groups.values():
+            items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
+            for t, lin in zip(group, Linearisation.many(xhat[group, :self.n], items, tasks,
+                                                        group), strict=True):
+                self.lin[t] = lin
+
+    def _values(self, xhat: np.ndarray, ts: list[int]) -> dict[tuple[int, int], tuple]:
+        """(phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
+        c, tasks, n = self.configuration, self.problem.tasks, self.n
+        values: dict[tuple[int, int], tuple] = {}
+        joint: dict[int, list[int]] = {}
+        axes: dict[int, list[tuple]] = {}
+        screened: dict[int, list[tuple]] = {}
+        for t in ts:
+            c.update(xhat[t, :n])
+            for k in self.active[t]:
+                task = tasks[k].task_at(t)
+                if isinstance(task, JointSpaceTask):
+                    joint.setdefault(k, []).append(t)
+                elif isinstance(task, AxisAlignment):
+                    axes.setdefault(k, []).append(
+                        (t, task.axis_of(c), c.frame_rotation_jacobian(task.frame)))
+                elif isinstance(task, CollisionCost):
+                    screened.setdefault(k, []).append((t, *c.geom_poses(), task.pair_mask))
+                else:
+                    values[t, k] = task.compute(c)
+        for k, slices in joint.items():
+            phi, J = tasks[k].task.compute_many(xhat[slices, :n])
+            for i, t in enumerate(slices):
+                values[t, k] = (phi[i], J[i])
+        for k, entries in axes.items():
+            phi, J = tasks[k].task.compute_many(np.array([e[1] for e in entries]),
+                                                np.array([e[2] for e in entries]))
+            for i, (t, _, _) in enumerate(entries):
+                values[t, k] = (phi[i], J[i])
+        for k, entries in screened.items():
+            values.update(self._screened(xhat, tasks[k], k, entries))
+        return values
+
+    def _screened(self, xhat: np.ndarray, st: ScheduledTask, k: int, entries: list[tuple]
+                  ) -> dict[tuple[int, int], tuple]:
+        """A collision task at many slices [(t, geom_xpos, geom_xmat, pair mask)]: the
+        slices with a counted pair bounded inside the margin computed exactly, phi = 0 and
+        J = 0 (what the task gives) at the others."""
+        task = st.task
+        bounds = task.pairs.lower_bounds_many(np.array([e[1] for e in entries]),
+                                              np.array([e[2] for e in entries]))
+        near = bounds < task.margin_m
+        masks = [e[3] for e in entries]
+        if all(m is not None for m in masks):
+            near &= np.array(masks)
+        elif any(m is not None for m in masks):
+            near &= np.array([np.ones(len(task.pairs), bool) if m is None else m for m in masks])
+        far = (np.zeros(1), np.zeros((1, self.n)))  # shared, read-only
+        c = self.configuration
+        out = {}
+        for (t, *_), any_near in zip(entries, near.any(axis=1), strict=True):
+            if any_near:
+                c.update(xhat[t, :self.n])
+                out[t, k] = st.task_at(t).compute(c)
+            else:
+                out[t, k] = far
+        return out
+
+    def stacked(self, xhat: np.ndarray) -> dict:
+        """The linearisations of slices 1..T stacked (q, Hq, Hv, gq, gv, c = c_q + c_v, the
+        task message [R r]), every slice that moved more than ``relinearise_rad`` since its
+        linearisation (or has none) linearised again at xhat first."""
+        T, n = self.problem.T, self.n
+        st = self._stacked()
+        far = np.abs(st["q"][1:] - xhat[1:, :n]).max(axis=1) > self.relinearise_rad
+        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
+        if moved:
+            self.linearise_many(xhat, moved)
+            st = self._stacked(moved)
+        return st
+
+    def _stacked(self, rows: list[int] | None = None) -> dict:
+        """The stacked arrays; a row is refreshed when its slice's linearisation is another
+        object than the one it holds (checked for ``rows`` only, if given)."""
+        T, n = self.problem.T, self.n
+        st = self._stack
+        if st is None:
+            st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
+                                "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
+                                "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
+                                "c": np.zeros(T + 1),
+                                "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
+        held = st["lin"]
+        for t in range(1, T + 1) if rows is None else rows:
+            lin = self.lin[t]
+            if lin is not held[t] and lin is not None:
+                held[t] = lin
+                st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
+                st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
+                st["Ra"][t] = lin.Ra
+        return st
+
+    def task_cost(self, xhat: np.ndarray) -> float:
+        """sum over slices 1..T of sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2
+        at xhat (T+1, 2n), from the linearisations' quadratic models, evaluated stacked."""
+        n = self.n
+        st = self.stacked(xhat)
+        dq = xhat[1:, :n] - st["q"][1:]
+        qd = xhat[1:, n:]
+        return float(st["c"][1:].sum()
+                     - 2.0 * (np.einsum("ti,ti->", st["gq"][1:], dq)
+                              + np.einsum("ti,ti->", st["gv"][1:], qd))
+                     + np.einsum("ti,tij,tj->", dq, st["Hq"][1:], dq)
+                     + np.einsum("ti,tij,tj->", qd, st["Hv"][1:], qd))
+
+    def task_message(self, xhat: np.ndarray, t: int, which: str = "all"
+                     ) -> tuple[np.ndarray, np.ndarray, float]:
+        """(R_t, r_t, task cost at xhat_t) from slice t's linearisation. ``which``: "all"
+        tasks, or "plan" (the non-live tasks only, for execution)."""
+        lin = self.linearise(xhat, t)
+        if which == "all":
+            return lin.R.copy(), lin.r.copy(), lin.cost(xhat[t])
+        tasks = self.problem.tasks
+        planned = [(k, phi, J) for k, phi, J in lin.items if not tasks[k].live]
+        if len(planned) == len(lin.items):
+            return lin.R.copy(), lin.r.copy(), lin.cost(xhat[t])
+        plan = Linearisation.at(lin.q, planned, tasks, t)
+        return plan.R.copy(), plan.r.copy(), plan.cost(xhat[t])
+
+    def planned_messages(self, xhat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(R, r) (T+1, 2n, 2n), (T+1, 2n) of the non-live tasks at every slice, linearised at
+        xhat: :meth:`task_message` (t, "plan") for all slices, the slices with the same tasks
+        and precisions stacked."""
+        T, n, tasks = self.problem.T, self.n, self.problem.tasks
+        Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
+        self.linearise_many(xhat, [t for t in range(T + 1) if self.lin[t] is None
+                                   or np.abs(self.lin[t].q - xhat[t, :n]).max()
+                                   > self.relinearise_rad])
+        groups: dict[tuple, list[int]] = {}
+        planned: dict[int, list] = {}
+        for t in range(T + 1):
+            planned[t] = [it for it in self.lin[t].items if not tasks[it[0]].live]
+            if planned[t]:
+                key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
+                groups.setdefault(key, []).append(t)
+        for group in groups.values():
+            qs = np.array([self.lin[t].q for t in group])
+            lins = Linearisation.many(qs, [planned[t] for t in group], tasks, group)
+            Ra[group] = [lin.Ra for lin in lins]
+        return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
 
 
 @dataclass(frozen=True)
@@ -222,83 +515,6 @@ class AicoResult:
         return BackwardMessage(self.V_inv[t] + self.R_plan[t], self.V_inv_v[t] + self.r_plan[t])
 
 
-class _Linearisation:
-    """The tasks active at a slice linearised at q0 (the xhat they were computed at).
-
-    ``items``: (k, phi, J) per task. The conditioned rows of all tasks stacked, J_q with
-    errors e = y* - phi(q0) and precisions w (each task's rho repeated over its rows), give
-    the quadratic model of the state part of the task cost at q = q0 + dq,
-
-        sum_i rho_i |e_i - J_i dq|^2 = c_q - 2 g_q . dq + dq^T H_q dq,
-        H_q = J_q^T W J_q,  g_q = J_q^T W e,  c_q = e^T W e,
-
-    and the velocity-conditioned rows J_v with targets y_v and precisions w_v that of the
-    velocity part, c_v - 2 g_v . qdot + qdot^T H_v qdot (H_v = J_v^T W_v J_v, g_v = J_v^T W_v
-    y_v, c_v = y_v^T W_v y_v). The task message is R = blockdiag(H_q, H_v),
-    r = (g_q + H_q q0, g_v). One matrix product per block instead of one per task, and one
-    per block for many slices at once (:meth:`many`; :meth:`at` is one slice).
-    """
-
-    __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
-
-    @classmethod
-    def at(cls, q: np.ndarray, items: list, tasks: list, t: int) -> _Linearisation:
-        """The linearisation of slice t at q (n,) from its items [(k, phi, J)]."""
-        return cls.many(q[None, :], [items], tasks, [t])[0]
-
-    @classmethod
-    def many(cls, qs: np.ndarray, items: list[list], tasks: list, ts: list[int]) -> list:
-        """The linearisations of several slices ``ts`` at qs (S, n) with items [(k, phi, J)]
-        each, whose tasks and precisions agree (the same k, rho and nu in the same order): the
-        same quantities as the constructor's, computed stacked over the slices."""
-        S, n = qs.shape
-        t0 = ts[0]
-        Ra = np.zeros((S, 2 * n, 2 * n + 1))
-        parts = {}
-        for half, weight in (("q", "rho"), ("v", "nu")):
-            Js, ys, ws = [], [], []
-            for j, (k, _, J0) in enumerate(items[0]):
-                st = tasks[k]
-                w = getattr(st, weight)[t0]
-                if w <= 0.0:
-                    continue
-                Js.append(np.array([it[j][2] for it in items]))
-                if half == "q":
-                    ys.append(st.task.target - np.array([it[j][1] for it in items]))
-                else:
-                    ys.append(np.broadcast_to(st.task.velocity_target, (S, J0.shape[0])))
-                ws.append(np.full(J0.shape[0], w))
-            if not Js:
-                parts[half] = (np.zeros((S, n)), np.zeros(S))
-                continue
-            J, y, w = np.concatenate(Js, 1), np.concatenate(ys, 1), np.concatenate(ws)
-            JtW = np.swapaxes(J, 1, 2) * w
-            sl = slice(0, n) if half == "q" else slice(n, 2 * n)
-            Ra[:, sl, sl] = JtW @ J
-            g = np.einsum("sij,sj->si", JtW, y)
-            parts[half] = (g, np.einsum("j,sj,sj->s", w, y, y))
-        gq, cq = parts["q"]
-        gv, cv = parts["v"]
-        Ra[:, :n, -1] = gq + np.einsum("sij,sj->si", Ra[:, :n, :n], qs)
-        Ra[:, n:, -1] = gv
-        out = []
-        for i in range(S):
-            lin = cls.__new__(cls)
-            lin.q, lin.items, lin.Ra = qs[i].copy(), items[i], Ra[i]
-            lin.R, lin.r = Ra[i, :, :-1], Ra[i, :, -1]
-            lin.Hq, lin.Hv = lin.R[:n, :n], lin.R[n:, n:]
-            lin.gq, lin.cq, lin.gv, lin.cv = gq[i], float(cq[i]), gv[i], float(cv[i])
-            out.append(lin)
-        return out
-
-    def cost(self, x: np.ndarray) -> float:
-        """The linearised task cost at x = (q, qdot) (2n,)."""
-        n = self.q.shape[0]
-        dq, qd = x[:n] - self.q, x[n:]
-        return float(self.cq - 2.0 * self.gq @ dq + dq @ self.Hq @ dq
-                     + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
-
-
 def _not_positive_definite(t: int):
     raise np.linalg.LinAlgError(f"backward message at slice {t}: W^-1 + V^-1 + R is not "
                                 "positive definite")
@@ -312,12 +528,16 @@ def _symmetric_into(out: np.ndarray, M: np.ndarray) -> None:
     out[:, -1] = M[:, -1]
 
 
-class Aico:
-    """The solver's state for one problem; :func:`solve` runs it."""
+class AicoSolver:
+    """AICO on one problem: the messages, beliefs and damping of its sweeps (the module
+    docstring); :meth:`run` sweeps to convergence, :func:`solve` is both in one call."""
 
     def __init__(self, problem: Problem, params: AicoParameters | None = None,
                  init: np.ndarray | None = None):
         self.p = params or AicoParameters()
+        if self.p.schedule not in SCHEDULES:
+            raise ValueError(f"schedule: expected 'sequential' or 'parallel', got "
+                             f"{self.p.schedule!r}")
         self.prob = problem
         ph = problem.phase
         self.n2 = 2 * ph.n
@@ -359,123 +579,19 @@ class Aico:
                 raise ValueError(f"init: expected shape {(T + 1, self.n2)}, got {self.b.shape}")
             self.b[0] = problem.x0
         self.warm = init is not None
-        self.first_done = False
+        self._first_done = False
         self.xhat = self.b.copy()
         self.xref = self.xhat.copy()
-        self.lin: list[_Linearisation | None] = [None] * (T + 1)
-        self._stack: dict | None = None
+        #: the tasks' linearisations at xhat, slice by slice
+        self.linearisation = TrajectoryLinearisation(problem, self.p.relinearise_rad)
         self.damping = self.p.damping
-        #: per slice, the indices of the scheduled tasks active there
-        self.active = [[k for k, st in enumerate(problem.tasks) if st.active(t)]
-                       for t in range(T + 1)]
-        #: per slice, its tasks with their precisions (slices that agree are linearised
-        #: together by linearise_many)
-        self._layout = [tuple((k, problem.tasks[k].rho[t], problem.tasks[k].nu[t])
-                              for k in self.active[t]) for t in range(T + 1)]
         self.Sinv[0] = START_PRECISION * np.eye(self.n2)
         self.Sinv_s[0] = START_PRECISION * problem.x0
 
-    # ---------------------------------------------------------------- tasks
-    def linearise(self, t: int, exact: bool = False) -> _Linearisation:
-        """(phi, J) of the tasks active at t at xhat_t, reused while xhat_t moved less than
-        ``relinearise_rad`` since (``exact``: only if it did not move at all)."""
-        q = self.xhat[t, :self.n]
-        lin = self.lin[t]
-        tol = 0.0 if exact else self.p.relinearise_rad
-        if lin is not None and np.abs(lin.q - q).max() <= tol:
-            return lin
-        model = self.prob.model
-        model.set_q(q)
-        tasks = self.prob.tasks
-        items = []
-        for k in self.active[t]:
-            tasks[k].prepare(t)
-            phi, J = tasks[k].task.evaluate(model)
-            items.append((k, phi, J))
-        lin = _Linearisation.at(q, items, tasks, t)
-        self.lin[t] = lin
-        return lin
-
-    def linearise_many(self, ts: list[int]) -> None:
-        """Linearise the slices ``ts`` at xhat, as :meth:`linearise` does one by one, with each
-        task evaluated at all of them in one go (:meth:`TaskVariable.gather` at each slice's
-        forward kinematics, then :meth:`TaskVariable.evaluate_gathered`): the collision task's
-        distance bounds and the joint limits are then computed for all slices at once."""
-        if not ts:
-            return
-        model, tasks, n = self.prob.model, self.prob.tasks, self.n
-        gathered: dict[int, list] = {k: [] for k in range(len(tasks))}
-        xhat, set_q, active = self.xhat, model.set_q, self.active
-        for t in ts:
-            set_q(xhat[t, :n])
-            for k in active[t]:
-                st = tasks[k]
-                if st.pair_masks is not None:
-                    st.prepare(t)
-                gathered[k].append((t, st.task.gather(model)))
-        values: dict[tuple[int, int], tuple] = {}
-        for k, entries in gathered.items():
-            if not entries:
-                continue
-            st = tasks[k]
-
-            def redo(i: int, entries=entries, st=st) -> None:
-                t = entries[i][0]
-                model.set_q(self.xhat[t, :n])
-                st.prepare(t)
-
-            results = st.task.evaluate_gathered(model, [g for _, g in entries], redo)
-            for (t, _), (phi, J) in zip(entries, results, strict=True):
-                values[t, k] = (phi, J)
-        # slices with the same tasks and precisions get their linearisations stacked
-        groups: dict[tuple, list[int]] = {}
-        for t in ts:
-            groups.setdefault(self._layout[t], []).append(t)
-        for group in groups.values():
-            items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
-            lins = _Linearisation.many(self.xhat[group, :n], items, tasks, group)
-            for t, lin in zip(group, lins, strict=True):
-                self.lin[t] = lin
-
-    def task_message(self, t: int, which: str = "all") -> tuple[np.ndarray, np.ndarray, float]:
-        """(R_t, r_t, task cost at xhat_t) from the cached linearisation.
-
-        ``which``: "all" tasks, or "plan" (the non-live tasks only, for execution).
-        """
-        lin = self.linearise(t)
-        if which == "all":
-            return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
-        tasks = self.prob.tasks
-        planned = [(k, phi, J) for k, phi, J in lin.items if not tasks[k].live]
-        if len(planned) == len(lin.items):
-            return lin.R.copy(), lin.r.copy(), lin.cost(self.xhat[t])
-        plan = _Linearisation.at(lin.q, planned, tasks, t)
-        return plan.R.copy(), plan.r.copy(), plan.cost(self.xhat[t])
-
-    def planned_messages(self) -> tuple[np.ndarray, np.ndarray]:
-        """(R, r) (T+1, 2n, 2n), (T+1, 2n) of the non-live tasks at every slice, linearised at
-        xhat: :meth:`task_message` (t, "plan") for all slices, the slices with the same tasks
-        and precisions stacked."""
-        T, n, tasks = self.prob.T, self.n, self.prob.tasks
-        Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
-        self.linearise_many([t for t in range(T + 1) if self.lin[t] is None
-                             or np.abs(self.lin[t].q - self.xhat[t, :n]).max()
-                             > self.p.relinearise_rad])
-        groups: dict[tuple, list[int]] = {}
-        planned: dict[int, list] = {}
-        for t in range(T + 1):
-            planned[t] = [it for it in self.lin[t].items if not tasks[it[0]].live]
-            if planned[t]:
-                key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
-                groups.setdefault(key, []).append(t)
-        for group in groups.values():
-            qs = np.array([self.lin[t].q for t in group])
-            lins = _Linearisation.many(qs, [planned[t] for t in group], tasks, group)
-            Ra[group] = [lin.Ra for lin in lins]
-        return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
-
+    # ---------------------------------------------------------------- messages
     def _set_message(self, t: int) -> None:
-        lin = self.linearise(t)
+        """Slice t's task message at xhat_t with the damping factor toward xref_t."""
+        lin = self.linearisation.linearise(self.xhat, t)
         lam = self.damping
         if lam > 0.0:
             if self._lam_eye[0] != lam:
@@ -488,7 +604,6 @@ class Aico:
         else:
             self.Ra[t] = lin.Ra
 
-    # ---------------------------------------------------------------- messages
     def _forward(self, t: int) -> None:
         P = self.Sa[t - 1] + self.Ra[t - 1]  # [P p]
         Pp = self.A_inv_T @ P  # [A^-T P  p'], then P' = A^-T P A^-1
@@ -506,7 +621,7 @@ class Aico:
 
         Not symmetrised here: the asymmetry rounding leaves stays below 1e-13 relative over
         400 slices (paper-scene reach and place), and the Cholesky factorisations read one
-        triangle; :func:`solve` symmetrises what it returns."""
+        triangle; :meth:`run` symmetrises what it returns."""
         if not messages.backward_step(self.Va, self.Ra, self.W_inv, self._tau, self._L, t,
                                       *self._bw):
             _not_positive_definite(t + 1)
@@ -522,6 +637,21 @@ class Aico:
         M += self.Ra[t]
         return cholesky_solve(M[:, :-1], M[:, -1])
 
+    def _unroll(self) -> None:
+        """b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t), t = 1..T, from
+        b_0 = x_0: the most likely x_t given b_{t-1}, the backward and the task messages.
+
+        For fixed task messages the posterior over x_{0:T} is Gaussian, its mode is the vector
+        of its marginal means, and given the mode's x_{t-1} the mode's x_t maximises the
+        factors that involve x_t and later slices: the transition from x_{t-1}, the task
+        message and the backward message (everything after t). So these b_t equal the beliefs
+        of the forward and backward messages, (S_t^-1 + V_t^-1 + R_t)^-1 (...), without the
+        forward messages.
+        """
+        self.b[0] = self.prob.x0
+        messages.unroll(self._L, self.Vinv_v + self.r, self._W_inv_A, self.b)
+
+    # ---------------------------------------------------------------- sweeps
     def _update_slice(self, t: int) -> None:
         p = self.p
         for _ in range(max(p.max_repeats, 1)):
@@ -533,10 +663,20 @@ class Aico:
             if float(step @ step) <= p.repeat_threshold ** 2:
                 break
 
-    def sweep(self, first: bool) -> None:
+    def sweep(self) -> np.ndarray:
+        """One sweep from the current beliefs, damped toward them; the next sweep starts from
+        its beliefs (xhat = b). Returns the beliefs it started from."""
+        before = self.b.copy()
+        self.xref = before
         if self.p.schedule == "parallel":
             self._sweep_parallel()
-            return
+        else:
+            self._sweep_sequential(first=not self._first_done)
+        self._first_done = True
+        self.xhat[:] = self.b
+        return before
+
+    def _sweep_sequential(self, first: bool) -> None:
         T = self.prob.T
         for t in range(1, T + 1):
             self._forward(t)
@@ -555,13 +695,8 @@ class Aico:
     def _sweep_parallel(self) -> None:
         """All task messages at xhat, the backward messages with them, then the beliefs
         forward from b_0 (:meth:`_unroll`)."""
-        T, n = self.prob.T, self.n
-        st = self._stacked()
-        far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
-        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
-        if moved:
-            self.linearise_many(moved)
-            st = self._stacked(moved)
+        n = self.n
+        st = self.linearisation.stacked(self.xhat)
         # every slice's task message with the damping factor, as _set_message, all at once
         lam = self.damping
         self.Ra[1:] = st["Ra"][1:]
@@ -573,25 +708,11 @@ class Aico:
         self._unroll()
         self.xhat[1:] = self.b[1:]
 
-    def _unroll(self) -> None:
-        """b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t), t = 1..T, from
-        b_0 = x_0: the most likely x_t given b_{t-1}, the backward and the task messages.
-
-        For fixed task messages the posterior over x_{0:T} is Gaussian, its mode is the vector
-        of its marginal means, and given the mode's x_{t-1} the mode's x_t maximises the
-        factors that involve x_t and later slices: the transition from x_{t-1}, the task
-        message and the backward message (everything after t). So these b_t equal the beliefs
-        of the forward and backward messages, (S_t^-1 + V_t^-1 + R_t)^-1 (...), without the
-        forward messages.
-        """
-        self.b[0] = self.prob.x0
-        messages.unroll(self._L, self.Vinv_v + self.r, self._W_inv_A, self.b)
-
     def snapshot(self) -> tuple:
         """The beliefs, messages and linearisations, for :meth:`restore` (a rejected sweep);
         the parallel schedule keeps no forward messages."""
         forward = self.Sa.copy() if self.p.schedule == "sequential" else None
-        return self.b.copy(), self.Va.copy(), forward, list(self.lin)
+        return self.b.copy(), self.Va.copy(), forward, list(self.linearisation.lin)
 
     def restore(self, saved: tuple) -> None:
         b, Va, Sa, lin = saved
@@ -600,64 +721,73 @@ class Aico:
         self.Va[:] = Va
         if Sa is not None:
             self.Sa[:] = Sa
-        self.lin = list(lin)
+        self.linearisation.lin = list(lin)
 
     # ---------------------------------------------------------------- cost
-    def task_cost(self, t: int) -> float:
-        """sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2 at xhat_t.
-
-        phi at xhat_t is the linearisation's first-order prediction phi(q0) + J (q - q0) while
-        xhat_t is within ``relinearise_rad`` of q0 (exact to O(|q - q0|^2)), else evaluated.
-        """
-        return self.linearise(t).cost(self.xhat[t])
-
-    def _stacked(self, rows: list[int] | None = None) -> dict:
-        """The slices' linearisations stacked (q, Hq, Hv, gq, gv, c = c_q + c_v, the task
-        message [R r]); a row is
-        refreshed when its slice's linearisation is another object than the one it holds
-        (checked for ``rows`` only, if given)."""
-        T, n = self.prob.T, self.n
-        st = self._stack
-        if st is None:
-            st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
-                                "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
-                                "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
-                                "c": np.zeros(T + 1),
-                                "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
-        held = st["lin"]
-        for t in range(1, T + 1) if rows is None else rows:
-            lin = self.lin[t]
-            if lin is not held[t] and lin is not None:
-                held[t] = lin
-                st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
-                st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
-                st["Ra"][t] = lin.Ra
-        return st
-
     def costs(self, x: np.ndarray) -> tuple[float, float]:
         """(task cost, control cost) of trajectory x (T+1, 2n), which must equal self.xhat
-        (the task terms use the linearisations at xhat). Slice 0 is fixed and not counted.
-
-        The slices that moved more than ``relinearise_rad`` since their linearisation are
-        linearised again; then every slice's :meth:`_Linearisation.cost` is evaluated at once,
-        stacked over the slices.
-        """
-        T, n = self.prob.T, self.n
-        st = self._stacked()
-        far = np.abs(st["q"][1:] - self.xhat[1:, :n]).max(axis=1) > self.p.relinearise_rad
-        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
-        self.linearise_many(moved)
-        st = self._stacked(moved)
-        dq = x[1:, :n] - st["q"][1:]
-        qd = x[1:, n:]
-        task = float(st["c"][1:].sum()
-                     - 2.0 * (np.einsum("ti,ti->", st["gq"][1:], dq)
-                              + np.einsum("ti,ti->", st["gv"][1:], qd))
-                     + np.einsum("ti,tij,tj->", dq, st["Hq"][1:], dq)
-                     + np.einsum("ti,tij,tj->", qd, st["Hv"][1:], qd))
+        (the task terms use the linearisations at xhat, :meth:`TrajectoryLinearisation.
+        task_cost`). Slice 0 is fixed and not counted."""
+        task = self.linearisation.task_cost(x)
         d = x[1:] - x[:-1] @ self.A.T
         control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
         return task, control
+
+    # ---------------------------------------------------------------- damping
+    def run(self, started_s: float | None = None) -> AicoResult:
+        """Sweep until convergence (see the module docstring); wall times count from
+        ``started_s`` (``time.perf_counter``; default now)."""
+        t0 = time.perf_counter() if started_s is None else started_s
+        p = self.p
+        sweeps: list[Sweep] = []
+        best_cost = np.inf
+        saved = None
+        start = (None, None)
+        if self.warm:
+            # a warm start is the first accepted trajectory: a sweep must improve on it
+            best_cost = float(sum(self.costs(self.b)))
+            saved = self.snapshot()
+            start = (best_cost, time.perf_counter() - t0)
+        stop = "max_sweeps"
+        converged = False
+        for k in range(p.max_sweeps):
+            before = self.sweep()
+            task_c, control_c = self.costs(self.b)
+            cost = task_c + control_c
+            change = float(np.abs(self.b[:, :self.n] - before[:, :self.n]).max())
+            accepted = bool(cost <= best_cost or saved is None)
+            used = self.damping
+            sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
+                                used, change))
+            log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping "
+                      "%.3g, %s", k, cost, task_c, control_c, change, used,
+                      "accepted" if accepted else "rejected")
+            if accepted:
+                previous, best_cost = best_cost, cost
+                saved = self.snapshot()
+                self.damping = max(used / 10.0, p.min_damping) if used > 0 else 0.0
+                # a small change with a small gain, not a heavily damped step
+                settled = (used <= 10.0 * p.min_damping
+                           and previous - cost <= p.cost_tolerance * abs(previous))
+                if (k > 0 or self.warm) and change < p.tolerance and settled:
+                    stop, converged = "converged", True
+                    break
+            else:
+                self.restore(saved)
+                if change < p.tolerance and used <= p.min_damping:
+                    # even a lightly damped sweep neither moves nor improves the trajectory
+                    stop, converged = "converged", True
+                    break
+                self.damping = max(used * 10.0, p.min_damping) or 1.0
+                if self.damping > p.max_damping:
+                    stop = "damping_exhausted"
+                    break
+        # the task messages of the final estimate, for the feedback law
+        R_plan, r_plan = self.linearisation.planned_messages(self.xhat)
+        V_inv = 0.5 * (self.Vinv + np.swapaxes(self.Vinv, 1, 2))
+        return AicoResult(self.b.copy(), self.xhat.copy(), V_inv, self.Vinv_v.copy(), R_plan,
+                          r_plan, tuple(sweeps), stop, converged, time.perf_counter() - t0,
+                          *start)
 
 
 def solve(problem: Problem, params: AicoParameters | None = None,
@@ -668,62 +798,4 @@ def solve(problem: Problem, params: AicoParameters | None = None,
     x0 and the first forward sweep at the forward messages' means.
     """
     t0 = time.perf_counter()
-    s = Aico(problem, params, init)
-    p = s.p
-    if p.schedule not in ("sequential", "parallel"):
-        raise ValueError(f"schedule: expected 'sequential' or 'parallel', got {p.schedule!r}")
-    sweeps: list[Sweep] = []
-    best_cost = np.inf
-    saved = None
-    start = (None, None)
-    if s.warm:
-        # a warm start is the first accepted trajectory: a sweep must improve on it
-        best_cost = float(sum(s.costs(s.b)))
-        saved = s.snapshot()
-        start = (best_cost, time.perf_counter() - t0)
-    stop = "max_sweeps"
-    converged = False
-    for k in range(p.max_sweeps):
-        before = s.b.copy()
-        s.xref = before
-        s.sweep(first=not s.first_done)
-        s.first_done = True
-        # the sweep's result is its beliefs: the next sweep linearises there
-        s.xhat[:] = s.b
-        task_c, control_c = s.costs(s.b)
-        cost = task_c + control_c
-        change = float(np.abs(s.b[:, :s.n] - before[:, :s.n]).max())
-        accepted = bool(cost <= best_cost or saved is None)
-        used = s.damping
-        sweeps.append(Sweep(k, cost, task_c, control_c, time.perf_counter() - t0, accepted,
-                            s.damping, change))
-        log.debug("sweep %d: cost %.6g (task %.6g, control %.6g), change %.3g, damping %.3g, %s",
-                  k, cost, task_c, control_c, change, s.damping,
-                  "accepted" if accepted else "rejected")
-        if accepted:
-            previous, best_cost = best_cost, cost
-            saved = s.snapshot()
-            s.damping = max(s.damping / 10.0, p.min_damping) if s.damping > 0 else 0.0
-            # a small change with a small gain, not a heavily damped step
-            settled = (used <= 10.0 * p.min_damping
-                       and previous - cost <= p.cost_tolerance * abs(previous))
-            if (k > 0 or s.warm) and change < p.tolerance and settled:
-                stop, converged = "converged", True
-                break
-        else:
-            if change < p.tolerance and used <= p.min_damping:
-                # even a lightly damped sweep neither moves nor improves the trajectory
-                stop, converged = "converged", True
-                s.restore(saved)
-                break
-            s.restore(saved)
-            s.damping = max(s.damping * 10.0, p.min_damping) or 1.0
-            s.first_done = True
-            if s.damping > p.max_damping:
-                stop = "damping_exhausted"
-                break
-    # the task messages of the final estimate, for the feedback law
-    R_plan, r_plan = s.planned_messages()
-    V_inv = 0.5 * (s.Vinv + np.swapaxes(s.Vinv, 1, 2))
-    return AicoResult(s.b.copy(), s.xhat.copy(), V_inv, s.Vinv_v.copy(), R_plan, r_plan,
-                      tuple(sweeps), stop, converged, time.perf_counter() - t0, *start)
+    return AicoSolver(problem, params, init).run(t0)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pbi.belief.configuration import Configuration
 from pbi.control.runner import Controller, RunLog, run_controller
 from pbi.motion.aico import AicoResult, Problem
 from pbi.robot.description import DOF
@@ -41,21 +42,23 @@ def execute(robot: Robot, problem: Problem, plan: AicoResult, settle_steps: int 
     """Follow ``plan`` on ``robot`` with Eq. 8 and the plan's backward messages."""
     T = problem.T
     live = [st for st in problem.tasks if st.live]
-    ctl = Controller(problem.model, [st.task for st in live], problem.phase.params)
+    ctl = Controller(problem.model, problem.belief, [st.task for st in live],
+                     problem.phase.params)
 
     def set_live(c: Controller, k: int) -> None:
+        """The live tasks as slice t evaluates them, with the plan's precisions there."""
         t = min(k + 1, T)
-        for st in live:
-            st.task.rho, st.task.nu = st.rho[t], st.nu[t]
-            st.prepare(t)
+        c.tasks = [st.task_at(t) for st in live]
+        for st, task in zip(live, c.tasks, strict=True):
+            task.rho, task.nu = st.rho[t], st.nu[t]
 
     log = run_controller(robot, ctl, T + settle_steps,
                          backward=lambda k: plan.feedback(min(k + 1, T)),
                          before_step=set_live)
     steps = min(len(log.q), T)
     dev = np.abs(log.q[:steps] - plan.b[1:steps + 1, :DOF]).max(axis=1)
-    problem.model.set_q(robot.read_joints().q)
+    measured = Configuration(problem.model, problem.belief, robot.read_joints().q)
     goal = problem.info["goal_task"]
-    err = float(np.linalg.norm(goal.target - goal.evaluate(problem.model)[0]))
+    err = float(np.linalg.norm(goal.target - goal.compute(measured)[0]))
     final_dev = float(np.abs(log.q[-1] - plan.b[T, :DOF]).max())
     return ExecutionResult(log, float(dev.max()), final_dev, err)

@@ -1,9 +1,10 @@
 """Planning the paper's motions on the internal model: reach/pre-grasp, then place.
 
 :func:`plan_reach` and :func:`plan_place` build the problem, warm-start it
-(:func:`pbi.motion.problems.initial_trajectory`), run AICO and assess the result; a place
-plan starts where a reach plan ended, with the object grasped in the internal model (the
-fingers closed by ``close_rad`` on each proximal and distal joint, as the tactile grasp would).
+(:func:`pbi.motion.problems.initial_trajectory`), run AICO and assess the result
+(:func:`pbi.motion.problems.assess`); a place plan starts where a reach plan ended, with the
+object grasped in the belief (the fingers closed by ``close_rad`` on each proximal and distal
+joint, as the tactile grasp would).
 
 Unless given other parameters, the plans run AICO with :data:`PLAN_PARAMETERS`: the parallel
 schedule (all task messages at the estimate, then the backward messages, then the beliefs
@@ -21,7 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.motion.aico import AicoParameters, AicoResult, Problem, solve
 from pbi.motion.problems import (
     PlanReport,
@@ -56,9 +59,10 @@ def _solve(prob: Problem, params: AicoParameters | None) -> Plan:
     return Plan(prob, res, assess(prob, res), elapsed)
 
 
-def plan_reach(model: InternalModel, q0: np.ndarray, object_id: str, T: int = 400,
-               params: AicoParameters | None = None) -> Plan:
-    return _solve(reach_problem(model, q0, object_id, T), params)
+def plan_reach(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
+               T: int = 400, params: AicoParameters | None = None) -> Plan:
+    """A reach and pre-grasp of ``object_id`` from q0."""
+    return _solve(reach_problem(model, belief, q0, object_id, T), params)
 
 
 def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
@@ -68,17 +72,18 @@ def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
     return q
 
 
-def plan_place(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
-               T: int = 400, params: AicoParameters | None = None, table_xy=None) -> Plan:
-    """Place ``held_id`` (grasped in the model at q0 if it is not held yet) onto ``onto_id``
-    (an object, or "t": the table at ``table_xy``)."""
-    if model.held_object != held_id:
-        model.set_q(q0)
-        model.grasp_object(held_id)
-    return _solve(place_problem(model, q0, held_id, onto_id, T, table_xy=table_xy), params)
+def plan_place(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
+               onto_id: str, T: int = 400, params: AicoParameters | None = None,
+               table_xy=None) -> Plan:
+    """Place ``held_id`` onto ``onto_id`` (an object, or "t": the table at ``table_xy``); if
+    the belief does not hold it yet, it is grasped where it is at q0."""
+    if belief.held_object != held_id:
+        belief.hold(Configuration(model, belief, q0).grasp(held_id))
+    return _solve(place_problem(model, belief, q0, held_id, onto_id, T, table_xy=table_xy),
+                  params)
 
 
-def plan_posture(model: InternalModel, q0: np.ndarray, q_target: np.ndarray, T: int = 200,
-                 params: AicoParameters | None = None) -> Plan:
+def plan_posture(model: KinematicModel, belief: Belief, q0: np.ndarray, q_target: np.ndarray,
+                 T: int = 200, params: AicoParameters | None = None) -> Plan:
     """A collision-free move of the arm from q0 to the arm posture ``q_target[:7]``."""
-    return _solve(posture_problem(model, q0, q_target, T), params)
+    return _solve(posture_problem(model, belief, q0, q_target, T), params)

@@ -4,8 +4,8 @@ proximities (Fig. 3).
 - :func:`plot_costs`: the cost of every sweep's trajectory against the solver's wall time
   (accepted sweeps joined by a line from the warm start's cost, rejected ones as crosses),
   log scale when the costs span more than a decade.
-- :func:`render_posture`: the internal model (robot and believed objects) at a posture, seen
-  by a free camera, with every collision pair closer than ``show_m`` drawn as a line between
+- :func:`render_posture`: the internal model (robot and believed objects) at a configuration,
+  seen by a free camera, with every collision pair closer than ``show_m`` drawn as a line between
   its witness points (red: inside the margin, orange: within ``show_m``) with dots at the ends.
 """
 
@@ -19,7 +19,8 @@ import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.configuration import Configuration
+from pbi.belief.distances import CollisionPairs
 
 
 def plot_costs(ax, runs) -> None:
@@ -48,22 +49,23 @@ def plot_costs(ax, runs) -> None:
     ax.legend(fontsize=7)
 
 
-def render_posture(model: InternalModel, q: np.ndarray, pairs, margin_m: float,
+def render_posture(configuration: Configuration, pairs: CollisionPairs, margin_m: float,
                    show_m: float = 0.05, size=(480, 360), lookat=None) -> np.ndarray:
-    """(H, W, 3) image of the internal model at q with critical proximities marked."""
-    model.set_q(q)
+    """(H, W, 3) image of the internal model at the configuration with the proximities of
+    ``pairs`` closer than ``show_m`` marked."""
     w, h = size
-    renderer = mujoco.Renderer(model.model, h, w)
+    renderer = mujoco.Renderer(configuration.model.mj_model, h, w)
     try:
         opt = mujoco.MjvOption()
         opt.geomgroup[:] = 1  # the believed objects are in group 3
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-        cam.lookat[:] = lookat if lookat is not None else model.site_pos("hand_centre")
+        cam.lookat[:] = (lookat if lookat is not None
+                         else configuration.site_position("hand_centre"))
         cam.distance, cam.azimuth, cam.elevation = 1.1, 150.0, -25.0
-        renderer.update_scene(model.data, camera=cam, scene_option=opt)
+        renderer.update_scene(configuration.data, camera=cam, scene_option=opt)
         scn = renderer.scene
-        for p in model.proximities(pairs, show_m, with_jacobians=False):
+        for p in configuration.proximities(pairs, show_m, with_jacobians=False):
             rgba = np.array([1, 0, 0, 1] if p.d < margin_m else [1, 0.6, 0, 1], np.float32)
             for end in (p.p1, p.p2):
                 _add(scn, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.005, 0, 0]), end, rgba)

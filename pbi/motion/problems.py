@@ -1,4 +1,4 @@
-"""The paper's trajectory problems, built from task variables: reach/pre-grasp and place.
+"""The problems pbi plans, built from task variables: reach/pre-grasp, place, posture moves.
 
 Both use T = 400 slices of tau = 0.01 s (4 s) and the phase-space model of Eq. 8.
 
@@ -23,15 +23,24 @@ Place of the held object h onto pile top object p (heights h_h, h_p):
 - at 80 % of the horizon: h's centre 4 cm right above its final place, and from then on right
   above it (the descent: the object is lowered vertically onto p, never swept in sideways);
 - h upright with a lower precision all along.
+
+Each builder takes the internal model (the kinematic model and the belief) and the start
+posture q0. The warm start (:func:`initial_trajectory`) runs inverse kinematics on the tasks
+conditioned at T, Eq. 8 iterated or damped Gauss-Newton, on a configuration of its own;
+:func:`assess` checks a solved plan.
 """
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
+from pbi.belief.distances import CollisionPairs
+from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.eq8 import ControlParameters, PhaseSpace, eq8_step
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
@@ -44,11 +53,12 @@ from pbi.control.tasks import (
     HeldObjectPosition,
     JointLimitCost,
     JointVector,
+    TaskVariable,
     up1,
     up2,
 )
 from pbi.errors import InputError, SettingError
-from pbi.motion.aico import Problem, final_only
+from pbi.motion.aico import AicoResult, Problem, final_only
 from pbi.robot.description import (
     ARM_DOF,
     DOF,
@@ -59,17 +69,15 @@ from pbi.robot.description import (
 )
 
 HORIZON = 400
-#: the table's constant in relational states and actions (puton(t))
+#: how far above its support a place sets the object down (the last part is lowered by Eq. 8)
 PLACE_GAP_M = 0.005
 #: a place lowers the object vertically by this much over the last part of its horizon,
 #: from this fraction on (until then the object keeps the margin from its support)
 PLACE_DESCENT_M = 0.04
 PLACE_DESCENT_AT = 0.8
-#: how far (horizontally) from right above its place the object may be during the descent
-DESCENT_TOLERANCE_M = 0.02
-#: a plan reaches its goal within this, and keeps the collision margin less this slack
-GOAL_TOLERANCE_M = 0.01
-MARGIN_SLACK_M = 0.005
+#: a place lifts its object off its support during this fraction of its horizon: the pairs
+#: inside the margin at the start (the fingers near the support) count only after it
+PLACE_LIFT_AT = 0.25
 #: the grip point (EFF's target and the fingertips' height) above the object's centre: the
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
 GRIP_ABOVE_CENTRE_M = 0.03
@@ -86,23 +94,23 @@ UPRIGHT_RHO = 3e5
 PREGRASP_SLACK_M = 0.003
 
 
-def _check_object(model: InternalModel, object_id: str, what: str) -> None:
-    if object_id not in {o.id for o in model.objects}:
-        known = ", ".join(o.id for o in model.objects) or "none"
+def _check_object(belief: Belief, object_id: str, what: str) -> None:
+    if object_id not in {o.id for o in belief.objects}:
+        known = ", ".join(o.id for o in belief.objects) or "none"
         raise SettingError(what, f"unknown object id {object_id!r} (known: {known})")
 
 
-def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int = HORIZON,
-                  params: ControlParameters | None = None,
+def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
+                  T: int = HORIZON, params: ControlParameters | None = None,
                   margin_m: float = COLLISION_MARGIN_M) -> Problem:
     """Reach and pre-grasp ``object_id`` from rest at q0 (14,)."""
-    _check_object(model, object_id, "object_id")
+    _check_object(belief, object_id, "object_id")
     phase = PhaseSpace(params)
     x0 = np.r_[np.asarray(q0, float), np.zeros(DOF)]
-    centre, _ = model.object_pose(object_id)
-    prob = Problem(model, x0, T, [], phase, name=f"reach {object_id}",
+    centre, _ = Configuration(model, belief, q0).object_pose(object_id)
+    prob = Problem(model, belief, x0, T, [], phase, name=f"reach {object_id}",
                    info={"object": object_id, "target": centre.tolist()})
-    pairs = model.collision_pairs()
+    pairs = model.collision_pairs(belief.held_object)
     prob.schedule(CollisionCost(pairs, margin_m), rho=1e6, live=True)
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
@@ -114,7 +122,7 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     prob.schedule(up2(), rho=final_only(UPRIGHT_RHO, T))
     prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
                   rho=final_only(1e4, T))
-    radius = next(o.radius_m for o in model.objects if o.id == object_id)
+    radius = belief.shape(object_id).radius_m
     half = RobotParameters().finger_half_thickness_m
     for f in FINGERS:
         prob.schedule(AxisDistance(f"{f}_tip", object_id,
@@ -124,8 +132,8 @@ def reach_problem(model: InternalModel, q0: np.ndarray, object_id: str, T: int =
     return prob
 
 
-def posture_problem(model: InternalModel, q0: np.ndarray, q_target: np.ndarray,
-                    T: int = 200, params: ControlParameters | None = None,
+def posture_problem(model: KinematicModel, belief: Belief, q0: np.ndarray,
+                    q_target: np.ndarray, T: int = 200, params: ControlParameters | None = None,
                     margin_m: float = COLLISION_MARGIN_M) -> Problem:
     """Move the arm from rest at q0 (14,) to the arm posture ``q_target[:7]`` at rest, the hand
     held as it is: COL (all pairs, a held object included) and LIM all along, the arm's joints
@@ -134,9 +142,10 @@ def posture_problem(model: InternalModel, q0: np.ndarray, q_target: np.ndarray,
     q0 = np.asarray(q0, float)
     x0 = np.r_[q0, np.zeros(DOF)]
     target = np.asarray(q_target, float)[:ARM_DOF]
-    prob = Problem(model, x0, T, [], phase, name="posture", info={"target": target.tolist()})
-    model.set_q(q0)
-    prob.schedule(CollisionCost(model.collision_pairs(), margin_m), rho=1e6, live=True)
+    prob = Problem(model, belief, x0, T, [], phase, name="posture",
+                   info={"target": target.tolist()})
+    prob.schedule(CollisionCost(model.collision_pairs(belief.held_object), margin_m), rho=1e6,
+                  live=True)
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     arm = tuple(range(ARM_DOF))
     goal = prob.schedule(JointVector(arm, target=target, name="posture"),
@@ -147,70 +156,71 @@ def posture_problem(model: InternalModel, q0: np.ndarray, q_target: np.ndarray,
     prob.info["goal_task"] = goal
     return prob
 
-def _support_below(model: InternalModel, held_id: str) -> str:
-    """What the held object stands on at the start: the object right below it, or the table."""
-    shapes = {o.id: o for o in model.objects}
-    p, _ = model.object_pose(held_id)
-    bottom = p[2] - shapes[held_id].height_m / 2
-    for o in model.objects:
-        if o.id == held_id:
+
+def support_below(configuration: Configuration, object_id: str) -> str:
+    """What the object stands on at the configuration: the object right below it, or the
+    table."""
+    belief = configuration.belief
+    shape = belief.shape(object_id)
+    p, _ = configuration.object_pose(object_id)
+    bottom = p[2] - shape.height_m / 2
+    for o in belief.objects:
+        if o.id == object_id:
             continue
-        q, _ = model.object_pose(o.id)
-        if (np.hypot(*(p[:2] - q[:2])) < 0.9 * (o.radius_m + shapes[held_id].radius_m)
+        q, _ = configuration.object_pose(o.id)
+        if (np.hypot(*(p[:2] - q[:2])) < 0.9 * (o.radius_m + shape.radius_m)
                 and abs(q[2] + o.height_m / 2 - bottom) < 0.01):
             return o.id
     return "table"
 
 
-def support_geom(model: InternalModel, support: str) -> int:
+def support_geom(model: KinematicModel, support: str) -> int:
     """The geom of a support: ``"table"`` (or the table constant ``"t"``) or an object id."""
-    return model.geom_id("table") if support in ("table", TABLE) else model.object_geom(support)
+    return model.table_geom if support in ("table", TABLE) else model.object_geom(support)
 
 
-def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
-                  T: int = HORIZON, params: ControlParameters | None = None,
+def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
+                  onto_id: str, T: int = HORIZON, params: ControlParameters | None = None,
                   margin_m: float = COLLISION_MARGIN_M, table_xy=None) -> Problem:
-    """Place the held object ``held_id`` (the model must hold it) onto ``onto_id``: an object,
+    """Place the held object ``held_id`` (the belief must hold it) onto ``onto_id``: an object,
     or ``"t"``, the table, at ``table_xy`` (x, y)."""
-    _check_object(model, held_id, "held object")
+    _check_object(belief, held_id, "held object")
     if onto_id == TABLE:
         if table_xy is None:
             raise SettingError("table_xy", "a place on the table needs its x, y")
     else:
-        _check_object(model, onto_id, "onto_id")
-    if model.held_object != held_id:
+        _check_object(belief, onto_id, "onto_id")
+    if belief.held_object != held_id:
         raise InputError("held object", f"the internal model does not hold {held_id!r}")
     if onto_id == held_id:
         raise SettingError("onto_id", "cannot place an object onto itself")
     phase = PhaseSpace(params)
     q0 = np.asarray(q0, float)
     x0 = np.r_[q0, np.zeros(DOF)]
-    model.set_q(q0)
-    shapes = {o.id: o for o in model.objects}
+    start = Configuration(model, belief, q0)
     if onto_id == TABLE:
         pile_pos, top = np.array([table_xy[0], table_xy[1], 0.0]), 0.0
     else:
-        pile_pos, _ = model.object_pose(onto_id)
-        top = pile_pos[2] + shapes[onto_id].height_m / 2
+        pile_pos, _ = start.object_pose(onto_id)
+        top = pile_pos[2] + belief.shape(onto_id).height_m / 2
     target = np.array([pile_pos[0], pile_pos[1],
-                       top + shapes[held_id].height_m / 2 + PLACE_GAP_M])
-    prob = Problem(model, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
+                       top + belief.shape(held_id).height_m / 2 + PLACE_GAP_M])
+    prob = Problem(model, belief, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
     gh, gp = model.object_geom(held_id), support_geom(model, onto_id)
-    pairs = model.collision_pairs()
-    # one collision task whose pairs switch: h against p only during the first 70 %; the pairs
-    # inside the margin at the start (the grasp's fingers near the support) only once the
-    # object has been lifted, after a quarter of the motion
-    start = {frozenset(model.geom_id(n) for n in p.names)
-             for p in model.proximities(pairs, margin_m, with_jacobians=False)}
+    pairs = model.collision_pairs(held_id)
+    # one collision task whose pairs switch: h against p only until the descent ends; the
+    # pairs inside the margin at the start (the grasp's fingers near the support) only once
+    # the object has been lifted
+    touching = {frozenset(p.geoms) for p in start.proximities(pairs, margin_m,
+                                                              with_jacobians=False)}
     masks = np.ones((T + 1, len(pairs)), bool)
     for j, pair in enumerate(pairs):
         if set(pair) == {gh, gp}:
             masks[int(PLACE_DESCENT_AT * T):, j] = False
-        elif frozenset(pair) in start:
-            masks[: int(0.25 * T), j] = False
-    col = prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True)
-    col.pair_masks = masks
+        elif frozenset(pair) in touching:
+            masks[: int(PLACE_LIFT_AT * T), j] = False
+    prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True, pair_masks=masks)
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
@@ -226,10 +236,10 @@ def place_problem(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: s
     vertical[int(PLACE_DESCENT_AT * T) + 1:T] = 1e7
     prob.schedule(HeldObjectAbove(held_id, target=target[:2]), rho=vertical)
     prob.info.update(goal_task=goal, approach_m=PLACE_DESCENT_M, approach_at=PLACE_DESCENT_AT,
-                     lift_at=0.25,
+                     lift_at=PLACE_LIFT_AT,
                      warm_start_ik="gauss-newton",
                      support="table" if onto_id == TABLE else onto_id,
-                     start_support=_support_below(model, held_id))
+                     start_support=support_below(start, held_id))
     upright = np.full(T + 1, 1e5)
     upright[-1] = 1e6
     prob.schedule(up1(f"object:{held_id}"), rho=upright)
@@ -248,31 +258,25 @@ IK_REGULARISER = 1e3
 #: the largest change of a joint angle in one inverse-kinematics step, rad
 IK_MAX_STEP_RAD = 0.3
 
+#: (task, precision) pairs an inverse kinematics solves
+Weighted = list[tuple[TaskVariable, float]]
 
-def _ik_gauss_newton(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
-    """Damped Gauss-Newton inverse kinematics from x = (q, qdot) on ``tasks``
-    [(task, rho, scheduled)]; returns (q, 0).
 
-    Minimises sum_i rho_i |y*_i - phi_i(q)|^2 + mu |q - q_start|^2 (mu =
-    :data:`IK_REGULARISER`): each step solves the linearisation at the current q,
-    (sum_i rho_i J_i^T J_i + mu I) dq = sum_i rho_i J_i^T e_i - mu (q - q_start), scaled down
-    to at most :data:`IK_MAX_STEP_RAD` per joint; it stops after ``steps`` or when no joint
-    moves by more than 1e-5 rad. ``scheduled``: the task's :class:`ScheduledTask` (or None),
-    which sets the task's state of slice ``t`` (a collision task's pair mask).
-    """
+def _ik_gauss_newton(configuration: Configuration, phase: PhaseSpace, x: np.ndarray,
+                     tasks: Weighted, steps: int) -> np.ndarray:
+    """Damped Gauss-Newton inverse kinematics from x = (q, qdot) on ``tasks`` [(task, rho)]
+    (the module docstring); returns (q, 0). It stops after ``steps`` or when no joint moves by
+    more than 1e-5 rad."""
     n = DOF
-    model = problem.model
     q_start = np.array(x[:n], float)
     q = q_start.copy()
     mu = IK_REGULARISER
     for _ in range(steps):
-        model.set_q(q)
+        configuration.update(q)
         H = mu * np.eye(n)
         g = -mu * (q - q_start)
-        for task, rho, scheduled in tasks:
-            if scheduled is not None:
-                scheduled.prepare(t)
-            phi, J = task.evaluate(model)
+        for task, rho in tasks:
+            phi, J = task.compute(configuration)
             JtW = rho * J.T
             H += JtW @ J
             g += JtW @ (task.target - phi)
@@ -286,19 +290,19 @@ def _ik_gauss_newton(problem: Problem, x: np.ndarray, tasks, steps: int, t: int)
     return np.r_[q, np.zeros(n)]
 
 
-def _ik_eq8(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.ndarray:
+def _ik_eq8(configuration: Configuration, phase: PhaseSpace, x: np.ndarray, tasks: Weighted,
+            steps: int) -> np.ndarray:
     """Inverse kinematics as Eq. 8 iterated ``steps`` times from x = (q, qdot) on ``tasks``
-    [(task, rho, scheduled)], with all joint velocities damped (nu = 1e2): the controller's
-    motion toward the tasks, which ends where it comes to rest."""
+    [(task, rho)], with all joint velocities damped (nu = 1e2): the controller's motion toward
+    the tasks, which ends where it comes to rest."""
     active = []
-    for task, rho, scheduled in tasks:
-        if scheduled is not None:
-            scheduled.prepare(t)
-        task.rho, task.nu = rho, 0.0
-        active.append(task)
+    for task, rho in tasks:
+        weighted = copy.copy(task)
+        weighted.rho, weighted.nu = rho, 0.0
+        active.append(weighted)
     active.append(JointVector(nu=1e2))
     for _ in range(steps):
-        x = eq8_step(problem.phase, active, problem.model, x, linearise_at="prediction")
+        x = eq8_step(phase, active, configuration, x, linearise_at="prediction")
     return x
 
 
@@ -307,16 +311,23 @@ def _ik_eq8(problem: Problem, x: np.ndarray, tasks, steps: int, t: int) -> np.nd
 WARM_START_IK = {"eq8": (_ik_eq8, 120, 200), "gauss-newton": (_ik_gauss_newton, 20, 40)}
 
 
-def _final_tasks(problem: Problem) -> list:
-    """The tasks conditioned at T with their precisions there [(task, rho, scheduled task)],
+def _final_tasks(problem: Problem) -> Weighted:
+    """The tasks conditioned at T (as slice T evaluates them) with their precisions there,
     LIM weighted :data:`WARM_START_LIMIT_GAIN` times more."""
     T = problem.T
     final = []
     for st in problem.tasks:
         if st.rho[T] > 0.0:
             gain = WARM_START_LIMIT_GAIN if isinstance(st.task, JointLimitCost) else 1.0
-            final.append((st.task, gain * st.rho[T], st))
+            final.append((st.task_at(T), gain * st.rho[T]))
     return final
+
+
+def _retargeted(tasks: Weighted, goal: TaskVariable, target: np.ndarray) -> Weighted:
+    """``tasks`` with ``goal`` aiming at ``target`` instead."""
+    moved = copy.copy(goal)
+    moved.target = target
+    return [(moved if task is goal else task, rho) for task, rho in tasks]
 
 
 def initial_trajectory(problem: Problem, steps: int | None = None,
@@ -342,7 +353,8 @@ def initial_trajectory(problem: Problem, steps: int | None = None,
     of cost 765 against 930 from Gauss-Newton's).
     """
     T = problem.T
-    model = problem.model
+    configuration = Configuration(problem.model, problem.belief)
+    phase = problem.phase
     final = _final_tasks(problem)
     ik, default_steps, default_final = WARM_START_IK[problem.info.get("warm_start_ik", "eq8")]
     steps = default_steps if steps is None else steps
@@ -356,23 +368,20 @@ def initial_trajectory(problem: Problem, steps: int | None = None,
         target = goal_task.target.copy()
         lift_at = problem.info.get("lift_at")
         if lift_at is not None:
-            model.set_q(x[:DOF])
-            start = goal_task.evaluate(model)[0].copy()
+            configuration.update(x[:DOF])
+            start = goal_task.compute(configuration)[0].copy()
             top = max(start[2], target[2]) + rise
-            goal_task.target = np.array([start[0], start[1], top])
-            x = ik(problem, x, final, steps, T)
-            goal_task.target = target
+            lift = _retargeted(final, goal_task, np.array([start[0], start[1], top]))
+            x = ik(configuration, phase, x, lift, steps)
             waypoints.append((int(lift_at * T), x[:DOF].copy()))
-        goal_task.target = target + np.array([0.0, 0.0, rise])
-        stage = list(final)
+        stage = _retargeted(final, goal_task, target + np.array([0.0, 0.0, rise]))
         preshape = problem.info.get("preshape")
         if preshape is not None:  # open the hand on the way, so that it descends open
             opened = JointVector(HAND_JOINT_INDICES, target=preshape, name="preshape")
-            stage.append((opened, 1e4, None))
-        x = ik(problem, x, stage, steps, T)
-        goal_task.target = target
+            stage.append((opened, 1e4))
+        x = ik(configuration, phase, x, stage, steps)
         waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:DOF].copy()))
-    x = ik(problem, x, final, final_steps, T)
+    x = ik(configuration, phase, x, final, final_steps)
     waypoints.append((T, x[:DOF].copy()))
     return _through(waypoints, T, problem.phase.params.tau_s)
 
@@ -409,6 +418,13 @@ def _through(waypoints, T: int, tau: float) -> np.ndarray:
     return out
 
 
+#: how far (horizontally) from right above its place the object may be during the descent
+DESCENT_TOLERANCE_M = 0.02
+#: a plan reaches its goal within this, and keeps the collision margin less this slack
+GOAL_TOLERANCE_M = 0.01
+MARGIN_SLACK_M = 0.005
+
+
 @dataclass(frozen=True)
 class PlanReport:
     """How good a solved plan is, measured on the internal model along the beliefs.
@@ -440,56 +456,63 @@ class PlanReport:
                                   and self.descent_offset_m <= DESCENT_TOLERANCE_M)
 
 
-def assess(problem: Problem, result, tolerance_m: float = GOAL_TOLERANCE_M,
+def assess(problem: Problem, result: AicoResult, tolerance_m: float = GOAL_TOLERANCE_M,
            margin_slack_m: float = MARGIN_SLACK_M) -> PlanReport:
     """Check a solved plan: converged, goal reached within ``tolerance_m``, no pair closer
     than the margin minus ``margin_slack_m``, and for a place, the object within
     :data:`DESCENT_TOLERANCE_M` of right above its place all through the descent; otherwise
     ``converged`` is false with a reason."""
-    model = problem.model
+    model, belief = problem.model, problem.belief
     T = problem.T
     b = result.b
     goal = problem.info["goal_task"]
-    model.set_q(b[T, :DOF])
-    err = float(np.linalg.norm(goal.target - goal.evaluate(model)[0]))
-    held = model.held_object
-    pairs = model.collision_pairs()
+    c = Configuration(model, belief, b[T, :DOF])
+    err = float(np.linalg.norm(goal.target - goal.compute(c)[0]))
+    held = belief.held_object
+    pairs = model.collision_pairs(held)
+    lift, land = int(PLACE_LIFT_AT * T), int(PLACE_DESCENT_AT * T)
     if "support" in problem.info:
         gh = model.object_geom(held)
-        start = problem.info["start_support"]
-        gs = model.geom_id("table") if start == "table" else model.object_geom(start)
+        gs = support_geom(model, problem.info["start_support"])
         ge = support_geom(model, problem.info["support"])
-        lift, land = int(0.25 * T), int(PLACE_DESCENT_AT * T)
         steady = [p for p in pairs if set(p) != {gh, gs} and set(p) != {gh, ge}]
-        def pairs_at(t: int) -> list:
+
+        def extra_at(t: int) -> tuple[tuple[int, int], ...]:
             if gs == ge:  # lifted off and set down on the same support (the table)
-                return steady + ([(gh, gs)] if lift < t < land else [])
-            return steady + ([(gh, gs)] if t > lift else []) + ([(gh, ge)] if t < land else [])
+                return ((gh, gs),) if lift < t < land else ()
+            return (((gh, gs),) if t > lift else ()) + (((gh, ge),) if t < land else ())
     else:  # a reach excludes its target object; a posture move counts every pair
         g = model.object_geom(problem.info["object"]) if "object" in problem.info else None
         steady = [p for p in pairs if g not in p]
-        pairs_at = lambda t: steady  # noqa: E731
+        extra_at = lambda t: ()  # noqa: E731
     margin = min(st.task.margin_m for st in problem.tasks if isinstance(st.task, CollisionCost))
     # pairs already inside the margin at the start (a grasp's fingers near the table) are the
-    # start's, not the plan's: they count once the first quarter of the motion is over
-    model.set_q(b[0, :DOF])
-    start_contacts = {frozenset(model.geom_id(n) for n in p.names)
-                      for p in model.proximities(pairs, margin, with_jacobians=False)}
-    lift = int(0.25 * T)
+    # start's, not the plan's: they count once the lift is over
+    c.update(b[0, :DOF])
+    start_contacts = {frozenset(p.geoms)
+                      for p in c.proximities(pairs, margin, with_jacobians=False)}
+    counted: dict[tuple, CollisionPairs] = {}  # the pairs counted at a slice, by what decides them
+
+    def pairs_at(t: int) -> CollisionPairs:
+        key = (extra_at(t), t <= lift and bool(start_contacts))
+        if key not in counted:
+            now = steady + list(key[0])
+            if key[1]:
+                now = [p for p in now if frozenset(p) not in start_contacts]
+            counted[key] = model.pairs(now)
+        return counted[key]
+
     clearance = np.inf
     tilt = 0.0
     sideways = 0.0  # a place's largest horizontal offset from its place during the descent
-    descent = int(PLACE_DESCENT_AT * T) if "support" in problem.info else T + 1
+    descent = land if "support" in problem.info else T + 1
     for t in range(T + 1):
-        model.set_q(b[t, :DOF])
+        c.update(b[t, :DOF])
         if t >= descent:
-            sideways = max(sideways, float(np.hypot(*(goal.evaluate(model)[0] - goal.target)[:2])))
-        now = pairs_at(t)
-        if t <= lift and start_contacts:
-            now = [p for p in now if frozenset(p) not in start_contacts]
-        clearance = min(clearance, model.min_distance(now, 0.2))
+            sideways = max(sideways, float(np.hypot(*(goal.compute(c)[0] - goal.target)[:2])))
+        clearance = min(clearance, c.min_distance(pairs_at(t), 0.2))
         if held is not None:
-            _, R = model.object_pose(held)
+            _, R = c.object_pose(held)
             tilt = max(tilt, float(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
     reasons = []
     if not result.converged:

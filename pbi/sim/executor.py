@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from pbi.agent.executor import SymbolicExecutor
 from pbi.agent.robot_executor import RobotExecutor, StereoObjects
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.belief import Belief
+from pbi.belief.configuration import Configuration
 from pbi.perception.enrollment import enroll
 from pbi.perception.perceiver import StereoPerception
 from pbi.robot.description import TABLE, VIEW_POSTURE_Q
@@ -67,7 +68,7 @@ class TruthObjects:
         self.sim = robot
         self.specs = specs
 
-    def observe(self, robot: Robot, belief: InternalModel, held: str | None
+    def observe(self, robot: Robot, measured: Configuration, held: str | None
                 ) -> tuple[list[ObjectBelief], set[str]]:
         truth = self.sim.debug_ground_truth_poses()
         objs = [ObjectBelief(o.id, truth[o.id][0], truth[o.id][1][:, 2], o.radius_m,
@@ -100,7 +101,7 @@ class SimExecutor:
         return self.executor.report if self.executor is not None else {}
 
     @property
-    def belief(self) -> InternalModel:
+    def belief(self) -> Belief:
         if self.executor is None:
             raise RuntimeError("no belief before reset()")
         return self.executor.belief

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -156,10 +157,17 @@ def relational_state(objects: Sequence[ObjectBelief], tactile_scalars: np.ndarra
     return abstract(objects, tactile_scalars, fingertips, params).to_json()
 
 
-def fingertip_positions(internal_model) -> np.ndarray:
-    """(3, 3) world positions of the three fingertip sites of a
-    :class:`~pbi.belief.internal_model.InternalModel` at its current q."""
-    return np.stack([internal_model.site_pos(s) for s in FINGERTIP_SITES])
+class SitePositions(Protocol):
+    """What gives the world positions of the robot's sites (such as the internal model's
+    :class:`~pbi.belief.configuration.Configuration` at the measured joints)."""
+
+    def site_position(self, name: str) -> np.ndarray: ...
+
+
+def fingertip_positions(configuration: SitePositions) -> np.ndarray:
+    """(3, 3) world positions of the three fingertip sites at a configuration of the internal
+    model (the measured joints)."""
+    return np.stack([configuration.site_position(s) for s in FINGERTIP_SITES])
 
 
 def beliefs(specs, estimates, internal_model=None) -> list[ObjectBelief]:

@@ -4,7 +4,7 @@ See :mod:`pbi.control.tasks.base` for the protocol and the task message each one
 """
 
 from pbi.control.tasks.alignment import AxisAlignment, FingerAlignment, up1, up2
-from pbi.control.tasks.base import TaskVariable
+from pbi.control.tasks.base import JointSpaceTask, TaskVariable
 from pbi.control.tasks.collision import COLLISION_MARGIN_M, CollisionCost
 from pbi.control.tasks.joints import (
     ARM_JOINT_INDICES,
@@ -27,9 +27,7 @@ from pbi.control.tasks.tactile import TACTILE_GAIN_PER_M, Tactile
 __all__ = [
     "ARM_JOINT_INDICES", "COLLISION_MARGIN_M", "HAND_JOINT_INDICES", "LIMIT_MARGIN_RAD",
     "TACTILE_GAIN_PER_M", "AxisAlignment", "AxisDistance", "CollisionCost", "DistalPitch",
-    "EndEffectorPosition",
-    "FingerAlignment", "FingertipPosition", "HeldObjectAbove", "HeldObjectPosition",
-    "JointLimitCost",
-    "JointVector", "ObjectRelativePosition", "PointPosition", "TaskVariable", "Tactile", "up1",
-    "up2",
+    "EndEffectorPosition", "FingerAlignment", "FingertipPosition", "HeldObjectAbove",
+    "HeldObjectPosition", "JointLimitCost", "JointSpaceTask", "JointVector",
+    "ObjectRelativePosition", "PointPosition", "TaskVariable", "Tactile", "up1", "up2",
 ]

@@ -14,11 +14,11 @@ du/dt = omega x u, omega = J_w qdot the body's angular velocity ((3, 14) rotatio
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.configuration import Configuration
 from pbi.control.tasks.base import TaskVariable
+from pbi.robot.description import DOF
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -31,45 +31,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def _frame(model: InternalModel, frame: str) -> tuple[np.ndarray, int]:
-    """(rotation (3, 3), body that moves it) of a site or of an object ("object:ID")."""
-    if frame.startswith("object:"):
-        oid = frame.split(":", 1)[1]
-        _, R = model.object_pose(oid)
-        body = model.palm_body if model.held_object == oid else 0
-        return R, body
-    key = (id(model.model), frame)
-    sid = _SITE_IDS.get(key)
-    if sid is None:
-        sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE, frame)
-        if sid < 0:
-            raise ValueError(f"no site named {frame!r} in the internal model")
-        _SITE_IDS[key] = sid
-    return model.data.site_xmat[sid].reshape(3, 3), int(model.model.site_bodyid[sid])
-
-
-#: (model id, site name) -> site id
-_SITE_IDS: dict[tuple[int, str], int] = {}
-
-
-def _rot_jacobian(model: InternalModel, body: int) -> np.ndarray:
-    """The body's rotation Jacobian at the model's configuration (read-only: UP1 and UP2 of
-    one frame share it; kept while the model's q is the same object, which set_q replaces)."""
-    if body == 0:
-        return np.zeros((3, model.nq))
-    cached = _ROT_JACOBIANS.get(id(model))
-    if cached is not None and cached[0] is model.q and cached[1] == body:
-        return cached[2]
-    Jw = model.body_rot_jacobian(body)
-    _ROT_JACOBIANS[id(model)] = (model.q, body, Jw)
-    return Jw
-
-
-#: id(model) -> (the model's q when computed, body, rotation Jacobian); holding q keeps its
-#: identity unique while cached
-_ROT_JACOBIANS: dict[int, tuple] = {}
 
 
 class AxisAlignment(TaskVariable):
@@ -86,26 +47,23 @@ class AxisAlignment(TaskVariable):
         self.world = np.asarray(world, float)
         self.name = name or f"align({frame}.{axis})"
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        R, body = _frame(model, self.frame)
-        u = R[:, self.axis]
-        Jw = _rot_jacobian(model, body)
+    def axis_of(self, configuration: Configuration) -> np.ndarray:
+        """(3,) the frame's axis u = R a in the world at the configuration."""
+        return configuration.frame_rotation(self.frame)[:, self.axis]
+
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        u = self.axis_of(configuration)
+        Jw = configuration.frame_rotation_jacobian(self.frame)
         return np.array([self.world @ u]), (_cross(u, self.world) @ Jw)[None, :]
 
-    def gather(self, model: InternalModel):
-        """The frame's axis u and its rotation Jacobian J_w."""
-        R, body = _frame(model, self.frame)
-        return R[:, self.axis].copy(), _rot_jacobian(model, body)
-
-    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
-        """:meth:`evaluate` of every gathered (u, J_w) at once."""
-        if not gathered:
-            return []
-        U = np.array([g[0] for g in gathered])
-        Jw = np.array([g[1] for g in gathered])
-        phi = U @ self.world
-        J = np.einsum("si,sij->sj", np.cross(U, self.world), Jw)
-        return [(phi[i:i + 1], J[i:i + 1]) for i in range(len(U))]
+    def compute_many(self, axes: np.ndarray, rotation_jacobians: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """(phi (S, 1), J (S, 1, 14)) from the frame's axes u (S, 3) and rotation Jacobians
+        J_w (S, 3, 14) at S configurations (:meth:`axis_of`,
+        ``Configuration.frame_rotation_jacobian``), stacked."""
+        phi = axes @ self.world
+        J = np.einsum("si,sij->sj", np.cross(axes, self.world), rotation_jacobians)
+        return phi[:, None], J[:, None, :]
 
 
 def up1(frame: str = "hand_centre", rho: float = 0.0) -> AxisAlignment:
@@ -133,13 +91,13 @@ class FingerAlignment(TaskVariable):
         super().__init__(rho, None, nu, None)
         self.name = "fingers"
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
         phi = np.zeros(self.dim)
-        J = np.zeros((self.dim, model.nq))
+        J = np.zeros((self.dim, DOF))
         for k, group in enumerate(self.pairs):
             for pad in group:
-                R, body = _frame(model, f"{pad}_pad")
-                n = R[:, 0]
+                frame = f"{pad}_pad"
+                n = configuration.frame_rotation(frame)[:, 0]
                 phi[3 * k:3 * k + 3] += n
-                J[3 * k:3 * k + 3] -= _skew(n) @ _rot_jacobian(model, body)
+                J[3 * k:3 * k + 3] -= _skew(n) @ configuration.frame_rotation_jacobian(frame)
         return phi, J

@@ -13,8 +13,12 @@ that is, in phase space x = (q, qdot), the task message (see :mod:`pbi.control.e
     R_i = blockdiag(rho_i J_i^T J_i, nu_i J_i^T J_i).
 
 A precision of 0 switches that part off; targets and precisions may change every time step.
-Every task evaluates itself on the :class:`~pbi.belief.internal_model.InternalModel`, whose
-forward kinematics the caller has set to q0 beforehand.
+
+A task is a pure function of a :class:`~pbi.belief.configuration.Configuration`:
+``compute(configuration) -> (phi, J)`` reads the configuration (q, its kinematics, Jacobians,
+distances, tactile reading) and keeps nothing between calls, so one task evaluates the same on
+any configuration (a trajectory slice, the measured state). A :class:`JointSpaceTask` depends
+on q alone; its :meth:`JointSpaceTask.compute_many` gives phi and J at many q at once.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import abc
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.configuration import Configuration
 
 
 class TaskVariable(abc.ABC):
@@ -54,27 +58,32 @@ class TaskVariable(abc.ABC):
             self.nu = float(nu)
 
     @abc.abstractmethod
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        """(phi (dim,), J (dim, 14)) at the model's current configuration."""
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        """(phi (dim,), J (dim, 14)) at the configuration."""
 
-    def gather(self, model: InternalModel):
-        """What :meth:`evaluate_gathered` needs of the model's current configuration, for
-        evaluating the task at many configurations in one go (AICO's cost of a trajectory).
-        By default the evaluation itself."""
-        return self.evaluate(model)
-
-    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
-        """(phi, J) at each configuration whose :meth:`gather` is in ``gathered``; ``redo(i)``
-        sets the model (and the task's per-configuration state) to configuration i again, for
-        tasks that need it. By default the gathered evaluations."""
-        return gathered
-
-    def error(self, model: InternalModel) -> np.ndarray:
-        """y* - phi(q) at the model's current configuration."""
-        return self.target - self.evaluate(model)[0]
+    def error(self, configuration: Configuration) -> np.ndarray:
+        """y* - phi(q) at the configuration."""
+        return self.target - self.compute(configuration)[0]
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name}, rho={self.rho:g}, nu={self.nu:g})"
+
+
+class JointSpaceTask(TaskVariable):
+    """A task variable of the joint angles alone: phi(q), J(q)."""
+
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        return self.compute_at(configuration.q)
+
+    @abc.abstractmethod
+    def compute_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(phi (dim,), J (dim, 14)) at joint angles q (14,)."""
+
+    def compute_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(phi (S, dim), J (S, dim, 14)) at S joint vectors Q (S, 14); by default
+        :meth:`compute_at` row by row."""
+        values = [self.compute_at(q) for q in Q]
+        return np.array([v[0] for v in values]), np.array([v[1] for v in values])
 
 
 def _vector(value, dim: int) -> np.ndarray:

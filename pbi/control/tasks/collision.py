@@ -14,43 +14,62 @@ less than an end-effector task of 3e5 that is 8 cm off. ``form="norm"`` (the def
 phi_n = sqrt(phi), with J_n = J / (2 phi_n) (0 when no pair is inside the margin); its task cost
 rho phi_n^2 = rho sum_j (eps - d_j)^2 is quadratic, a stiff spring at the margin, and the
 Gauss-Newton step phi_n + J_n dq = 0 removes the violation in one step of the linearisation.
+
+``pair_mask`` (K,) bool, if given, says which of the pairs count (a schedule that switches
+pairs on and off has one task per mask, :meth:`CollisionCost.with_pair_mask`). The task keeps
+nothing: the proximities it used are the configuration's (``Configuration.proximities``, which
+returns the same list to the same query until the configuration moves).
 """
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel, Proximity
+from pbi.belief.configuration import Configuration
+from pbi.belief.distances import CollisionPairs, Proximity
 from pbi.control.tasks.base import TaskVariable
+from pbi.robot.description import DOF
 
 COLLISION_MARGIN_M = 0.03
 
 
 class CollisionCost(TaskVariable):
+    """COL over ``pairs`` (``KinematicModel.collision_pairs`` or ``.pairs``)."""
+
     dim = 1
 
-    def __init__(self, pairs: list[tuple[int, int]], margin_m: float = COLLISION_MARGIN_M,
-                 rho: float = 0.0, form: str = "norm"):
+    def __init__(self, pairs: CollisionPairs, margin_m: float = COLLISION_MARGIN_M,
+                 rho: float = 0.0, form: str = "norm", pair_mask: np.ndarray | None = None):
         if form not in ("norm", "sum"):
             raise ValueError(f"form: expected 'norm' or 'sum', got {form!r}")
+        if not isinstance(pairs, CollisionPairs):
+            raise TypeError("pairs: expected CollisionPairs (KinematicModel.collision_pairs "
+                            f"or KinematicModel.pairs), got {type(pairs).__name__}")
+        if pair_mask is not None and np.shape(pair_mask) != (len(pairs),):
+            raise ValueError(f"pair_mask: expected {len(pairs)} values, got "
+                             f"{np.shape(pair_mask)}")
         super().__init__(rho, 0.0, 0.0, 0.0)
         self.form = form
         self.margin_m = float(margin_m)
-        self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+        self.pairs = pairs
+        self.pair_mask = pair_mask
         self.name = "COL"
-        #: (K,) bool or None: which pairs count now (a schedule may switch pairs on and off)
-        self.pair_mask: np.ndarray | None = None
-        #: the pairs inside the margin at the last evaluation
-        self.last_proximities: list[Proximity] = []
 
-    def set_pairs(self, pairs: list[tuple[int, int]]) -> None:
-        """The geom pairs counted (stored as a (K, 2) array, which the queries use directly)."""
-        self.pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    def with_pair_mask(self, pair_mask: np.ndarray | None) -> CollisionCost:
+        """The same task counting only the pairs ``pair_mask`` (K,) says."""
+        task = copy.copy(self)
+        task.pair_mask = pair_mask
+        return task
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        prox = model.proximities(self.pairs, self.margin_m, active=self.pair_mask)
-        self.last_proximities = prox
-        J = np.zeros((1, model.nq))
+    def proximities(self, configuration: Configuration) -> list[Proximity]:
+        """The counted pairs inside the margin at the configuration."""
+        return configuration.proximities(self.pairs, self.margin_m, active=self.pair_mask)
+
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        prox = self.proximities(configuration)
+        J = np.zeros((1, DOF))
         if not prox:
             return np.zeros(1), J
         viol = np.array([self.margin_m - p.d for p in prox])
@@ -62,36 +81,7 @@ class CollisionCost(TaskVariable):
         root = np.sqrt(phi)
         return np.array([root]), J / (2.0 * root)
 
-    def gather(self, model: InternalModel):
-        """The geoms' poses and the current pair mask (the exact distances come later, only
-        where a bound says a pair may be inside the margin)."""
-        return model.data.geom_xpos.copy(), model.data.geom_xmat.copy(), self.pair_mask
-
-    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
-        """The distance bounds of every configuration at once
-        (:meth:`InternalModel.lower_bounds_many`); a configuration with no active pair bounded
-        inside the margin has phi = 0, J = 0 (what :meth:`evaluate` gives it), the others are
-        evaluated again at their configuration."""
-        if not gathered:
-            return []
-        bounds = model.lower_bounds_many(self.pairs, np.array([g[0] for g in gathered]),
-                                         np.array([g[1] for g in gathered]))
-        near = bounds < self.margin_m
-        masks = [g[2] for g in gathered]
-        if all(m is not None for m in masks):
-            near &= np.array(masks)
-        elif any(m is not None for m in masks):
-            near &= np.array([np.ones(len(self.pairs), bool) if m is None else m for m in masks])
-        far = (np.zeros(1), np.zeros((1, model.nq)))  # shared, read-only
-        out = []
-        for i, any_near in enumerate(near.any(axis=1)):
-            if any_near:
-                redo(i)
-                out.append(self.evaluate(model))
-            else:
-                out.append(far)
-        return out
-
-    def min_distance(self) -> float:
-        """Smallest distance among the pairs inside the margin at the last evaluation."""
-        return min((p.d for p in self.last_proximities), default=self.margin_m)
+    def clearance(self, configuration: Configuration) -> float:
+        """Smallest distance among the counted pairs inside the margin (the margin when none
+        is)."""
+        return min((p.d for p in self.proximities(configuration)), default=self.margin_m)

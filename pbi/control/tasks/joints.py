@@ -2,21 +2,22 @@
 
 Conditioned on a velocity (usually 0 with a low precision nu) it damps the motion; conditioned
 on a posture with precision rho (e.g. the hand joints during a place) it holds that posture.
+:class:`DistalPitch` is a linear map of q too, phi = C q. Both are joint-space tasks: AICO
+evaluates them at all of a trajectory's slices at once (``compute_many``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
-from pbi.control.tasks.base import TaskVariable
+from pbi.control.tasks.base import JointSpaceTask
 from pbi.robot.description import ARM_DOF, DOF, FINGERS, JOINTS
 
 HAND_JOINT_INDICES = tuple(range(ARM_DOF, DOF))
 ARM_JOINT_INDICES = tuple(range(ARM_DOF))
 
 
-class JointVector(TaskVariable):
+class JointVector(JointSpaceTask):
     """phi = q[indices] (all 14 joints by default)."""
 
     def __init__(self, indices=None, rho: float = 0.0, target=None, nu: float = 0.0,
@@ -27,11 +28,14 @@ class JointVector(TaskVariable):
         self.name = name
         self._J = np.eye(DOF)[self.indices]
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        return model.q[self.indices].copy(), self._J
+    def compute_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return q[self.indices].copy(), self._J
+
+    def compute_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return Q[:, self.indices], np.broadcast_to(self._J, (len(Q), *self._J.shape))
 
 
-class DistalPitch(TaskVariable):
+class DistalPitch(JointSpaceTask):
     """phi_f = q_prox(f) + q_dist(f) for each finger: the distal segment's pitch in the hand.
 
     Held constant while the hand closes, the distal pads keep their orientation: they approach
@@ -48,5 +52,5 @@ class DistalPitch(TaskVariable):
             self._J[k, JOINTS.index(f"{f}_prox")] = 1.0
             self._J[k, JOINTS.index(f"{f}_dist")] = 1.0
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        return self._J @ model.q, self._J
+    def compute_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._J @ q, self._J

@@ -5,19 +5,19 @@ beyond it). J_j = -2 (eps - d_j) dd_j/dq_j with dd_j/dq_j = +1 near the lower, -
 limit. Conditioned to 0 with a high precision it keeps every joint eps inside its range.
 As for COL (:mod:`pbi.control.tasks.collision`), ``form="norm"`` (the default) is sqrt(phi),
 whose task cost rho sum_j (eps - d_j)^2 is quadratic in the violations; ``form="sum"`` is phi.
+A joint-space task: ``compute_many`` gives phi and J at many q at once.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
-from pbi.control.tasks.base import TaskVariable
+from pbi.control.tasks.base import JointSpaceTask
 
 LIMIT_MARGIN_RAD = 0.1
 
 
-class JointLimitCost(TaskVariable):
+class JointLimitCost(JointSpaceTask):
     dim = 1
 
     def __init__(self, limits: np.ndarray, margin_rad: float = LIMIT_MARGIN_RAD,
@@ -36,14 +36,8 @@ class JointLimitCost(TaskVariable):
         """(14,) distance of each joint to its nearer limit, rad."""
         return np.minimum(q - self.limits[:, 0], self.limits[:, 1] - q)
 
-    def gather(self, model: InternalModel):
-        return model.q
-
-    def evaluate_gathered(self, model: InternalModel, gathered: list, redo) -> list:
-        """:meth:`evaluate` of every gathered q at once."""
-        if not gathered:
-            return []
-        Q = np.array(gathered)
+    def compute_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(phi (S, 1), J (S, 1, 14)) at joint vectors Q (S, 14), stacked."""
         lo, hi = Q - self.limits[:, 0], self.limits[:, 1] - Q
         viol = np.where(self.mask, np.maximum(self.margin_rad - np.minimum(lo, hi), 0.0), 0.0)
         J = -2.0 * viol * np.where(lo <= hi, 1.0, -1.0)
@@ -54,10 +48,9 @@ class JointLimitCost(TaskVariable):
             J[inside] /= 2.0 * root[inside, None]
             J[~inside] = 0.0
             phi = root
-        return [(phi[i:i + 1], J[i:i + 1]) for i in range(len(Q))]
+        return phi[:, None], J[:, None, :]
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        q = model.q
+    def compute_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = q - self.limits[:, 0], self.limits[:, 1] - q
         d = np.minimum(lo, hi)
         viol = np.where(self.mask, np.maximum(self.margin_rad - d, 0.0), 0.0)

@@ -10,11 +10,11 @@ horizontal distance from an upright object's axis and its height above the objec
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.configuration import Configuration
 from pbi.control.tasks.base import TaskVariable
+from pbi.robot.description import DOF
 
 
 class PointPosition(TaskVariable):
@@ -27,21 +27,10 @@ class PointPosition(TaskVariable):
         super().__init__(rho, target, nu, velocity_target)
         self.site = site
         self.name = f"pos({site})"
-        self._sid: tuple[int, int] | None = None  # (model id, site id) cached per model
 
-    def _site_id(self, model: InternalModel) -> int:
-        if self._sid is None or self._sid[0] != id(model):
-            sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE, self.site)
-            if sid < 0:
-                raise ValueError(f"no site named {self.site!r} in the internal model")
-            self._sid = (id(model), sid)
-        return self._sid[1]
-
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        sid = self._site_id(model)
-        jacp = model._jacp
-        mujoco.mj_jacSite(model.model, model.data, jacp, None, sid)
-        return model.data.site_xpos[sid].copy(), jacp @ model.E
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        return (configuration.site_position(self.site),
+                configuration.site_jacobian(self.site))
 
 
 class EndEffectorPosition(PointPosition):
@@ -73,9 +62,9 @@ class ObjectRelativePosition(PointPosition):
         self.in_object_frame = in_object_frame
         self.name = f"pos({site}|{object_id})"
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        p, J = super().evaluate(model)
-        po, Ro = model.object_pose(self.object_id)
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        p, J = super().compute(configuration)
+        po, Ro = configuration.object_pose(self.object_id)
         if not self.in_object_frame:
             return p - po, J
         return Ro.T @ (p - po), Ro.T @ J
@@ -97,12 +86,12 @@ class HeldObjectPosition(TaskVariable):
         self.offset = np.asarray(offset, float)
         self.name = f"pos({object_id})"
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        po, Ro = model.object_pose(self.object_id)
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        po, Ro = configuration.object_pose(self.object_id)
         p = po + Ro @ self.offset
-        if model.held_object != self.object_id:
-            return p, np.zeros((3, model.nq))
-        return p, model.point_jacobian(model.palm_body, p)
+        if configuration.belief.held_object != self.object_id:
+            return p, np.zeros((3, DOF))
+        return p, configuration.point_jacobian(configuration.model.palm_body, p)
 
 
 class HeldObjectAbove(HeldObjectPosition):
@@ -115,9 +104,10 @@ class HeldObjectAbove(HeldObjectPosition):
         super().__init__(object_id, rho=rho, target=target)
         self.name = f"above({object_id})"
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        p, J = super().evaluate(model)
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        p, J = super().compute(configuration)
         return p[:2], J[:2]
+
 
 class AxisDistance(TaskVariable):
     """phi = (horizontal distance of a robot site from an upright object's axis, the site's
@@ -133,15 +123,14 @@ class AxisDistance(TaskVariable):
         super().__init__(rho, target, 0.0, None)
         self.site = site
         self.object_id = object_id
-        self._point = PointPosition(site)
         self.name = f"around({site}|{object_id})"
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        p, J = self._point.evaluate(model)
-        c, _ = model.object_pose(self.object_id)
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        p, J = configuration.site_position(self.site), configuration.site_jacobian(self.site)
+        c, _ = configuration.object_pose(self.object_id)
         v = p[:2] - c[:2]
         d = float(np.hypot(v[0], v[1]))
-        out = np.empty((2, model.nq))
+        out = np.empty((2, DOF))
         out[0] = (v / d) @ J[:2] if d > 1e-9 else 0.0
         out[1] = J[2]
         return np.array([d, p[2] - c[2]]), out

@@ -1,19 +1,21 @@
 """TAC: the tactile scalars y_i = (sum of array i's cells)^0.7, read from the robot.
 
-phi is not computed from q: it is the latest reading (:meth:`Tactile.set_reading`). Its
-Jacobian is approximated by one row per array, J_i = kappa n_i^T J_p(c_i): moving segment i
-along its pad normal n_i (the pad site's local +x, toward the palm axis) at the pad centre c_i
-raises its pressure, at ``gain_per_m`` (kappa, tactile units per metre of pad motion).
+phi is not computed from q: it is the reading measured at the configuration
+(``Configuration.tactile_scalars``, which the controller sets from the robot's latest
+``TactileReading.scalars``). Its Jacobian is approximated by one row per array,
+J_i = kappa n_i^T J_p(c_i): moving segment i along its pad normal n_i (the pad site's local +x,
+toward the palm axis) at the pad centre c_i raises its pressure, at ``gain_per_m`` (kappa,
+tactile units per metre of pad motion).
 """
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
-from pbi.belief.internal_model import InternalModel
+from pbi.belief.configuration import Configuration
 from pbi.control.tasks.base import TaskVariable
-from pbi.robot.description import SEGMENTS
+from pbi.errors import InputError
+from pbi.robot.description import DOF, SEGMENTS, pad_site
 
 #: tactile scalar gained per metre of pad motion into the object (the Jacobian's scale)
 TACTILE_GAIN_PER_M = 20.0
@@ -28,27 +30,21 @@ class Tactile(TaskVariable):
         self.dim = len(self.segments)
         super().__init__(rho, target, 0.0, None)
         self.gain_per_m = float(gain_per_m)
-        self.reading = np.zeros(self.dim)
         self.name = "TAC"
 
-    def set_reading(self, scalars: np.ndarray) -> None:
-        """The robot's six tactile scalars (``TactileReading.scalars``)."""
-        self.reading = np.asarray(scalars, float)[list(self.segments)].copy()
-
-    def normals(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
+    def pads(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
         """(pad centres (k, 3), pad normals (k, 3)) of the selected arrays, world frame."""
-        c, n = [], []
-        for s in self.segments:
-            site = model.data.site(f"{SEGMENTS[s]}_pad")
-            c.append(site.xpos.copy())
-            n.append(site.xmat.reshape(3, 3)[:, 0].copy())
-        return np.array(c), np.array(n)
+        sites = [pad_site(SEGMENTS[s]) for s in self.segments]
+        return (np.array([configuration.site_position(site) for site in sites]),
+                np.array([configuration.site_rotation(site)[:, 0] for site in sites]))
 
-    def evaluate(self, model: InternalModel) -> tuple[np.ndarray, np.ndarray]:
-        J = np.empty((self.dim, model.nq))
+    def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        if configuration.tactile_scalars is None:
+            raise InputError("TAC", "the configuration has no tactile reading (give the "
+                                    "robot's scalars to Configuration.update)")
+        J = np.empty((self.dim, DOF))
         for k, s in enumerate(self.segments):
-            sid = mujoco.mj_name2id(model.model, mujoco.mjtObj.mjOBJ_SITE,
-                                    f"{SEGMENTS[s]}_pad")
-            n = model.data.site_xmat[sid].reshape(3, 3)[:, 0]
-            J[k] = self.gain_per_m * n @ model.site_jacobian(f"{SEGMENTS[s]}_pad")
-        return self.reading.copy(), J
+            site = pad_site(SEGMENTS[s])
+            n = configuration.site_rotation(site)[:, 0]
+            J[k] = self.gain_per_m * n @ configuration.site_jacobian(site)
+        return configuration.tactile_scalars[list(self.segments)].copy(), J
