@@ -14,7 +14,8 @@ from pbi.bench import komo_peer
 from pbi.cli.main import main
 from pbi.errors import InputError
 from pbi.motion.planner import plan_reach
-from pbi.motion.problems import HORIZON, initial_trajectory, reach_problem
+from pbi.motion.problems import HORIZON, reach_problem
+from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import DOF, HOME_Q, JOINTS, RobotParameters
 from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import PAPER_SCENE, load_scene

@@ -14,17 +14,18 @@ from pbi.control.eq8 import PhaseSpace
 from pbi.control.tasks import CollisionCost
 from pbi.control.tasks.base import TaskVariable
 from pbi.errors import InputError
-from pbi.motion import problems
-from pbi.motion.aico import START_PRECISION, AicoParameters, AicoSolver, Problem, final_only, solve
+from pbi.motion import warm_start
+from pbi.motion.aico import START_PRECISION, AicoParameters, AicoSolver, solve
+from pbi.motion.assessment import DESCENT_TOLERANCE_M
 from pbi.motion.planner import grasp_posture, plan_place, plan_posture, plan_reach
 from pbi.motion.problems import (
-    DESCENT_TOLERANCE_M,
     PLACE_DESCENT_AT,
     PLACE_DESCENT_M,
-    initial_trajectory,
     place_problem,
     reach_problem,
 )
+from pbi.motion.trajectory_problem import Problem, final_only
+from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF, DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
@@ -333,8 +334,8 @@ def test_gauss_newton_ik_solves_the_regularised_least_squares_problem():
     task = LinearMap(C, d, target=y)
     c = Configuration(ROBOT, Belief([]))
     q_start = rng.normal(size=n) * 0.1
-    rho, mu = 1e5, problems.IK_REGULARISER
-    x = problems._ik_gauss_newton(c, PhaseSpace(), np.r_[q_start, np.ones(n)], [(task, rho)], 5)
+    rho, mu = 1e5, warm_start.IK_REGULARISER
+    x = warm_start._ik_gauss_newton(c, PhaseSpace(), np.r_[q_start, np.ones(n)], [(task, rho)], 5)
     exact = np.linalg.solve(rho * C.T @ C + mu * np.eye(n), rho * C.T @ (y - d) + mu * q_start)
     np.testing.assert_allclose(x[:n], exact, atol=1e-10)
     np.testing.assert_array_equal(x[n:], 0.0)
@@ -348,7 +349,7 @@ def test_the_warm_start_path_follows_the_model_dynamics():
     T, tau = 60, 0.01
     wps = [(0, rng.normal(size=n)), (20, rng.normal(size=n)), (45, rng.normal(size=n)),
            (T, rng.normal(size=n))]
-    x = problems._through(wps, T, tau)
+    x = warm_start._through(wps, T, tau)
     A = PhaseSpace().A
     res = x[1:] - x[:-1] @ A.T
     np.testing.assert_allclose(res[:, :n], tau * res[:, n:], atol=1e-12)

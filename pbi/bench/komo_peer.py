@@ -28,7 +28,7 @@ constraints; KOMO's cylinders are polygonal meshes (up to ~2 mm from the true su
 own distances to them differ a little from MuJoCo's. The figures are measured with pbi's
 internal model on KOMO's path, as pbi's own are (:func:`assess_path`).
 
-KOMO starts from pbi's warm start (:func:`pbi.motion.problems.initial_trajectory`, the same
+KOMO starts from pbi's warm start (:func:`pbi.motion.warm_start.initial_trajectory`, the same
 joint path AICO starts from) and its ``time_s`` includes computing it, as pbi's does. Collisions
 are one ``negDistance`` inequality per pbi pair and slice (198 x 400 on the paper scene), not
 KOMO's ``accumulatedCollisions``: that feature counts rai's own collidable pairs, set by the
@@ -60,9 +60,9 @@ from pbi.motion.problems import (
     GRIP_KNUCKLE_RAD,
     HORIZON,
     PREGRASP_SLACK_M,
-    initial_trajectory,
     reach_problem,
 )
+from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF, DOF, FINGERS, JOINTS, LIMITED_JOINTS, RobotParameters
 
 log = logging.getLogger(__name__)
@@ -169,7 +169,7 @@ def build_komo(ry, model: KinematicModel, belief: Belief, q0: np.ndarray, object
 def solve_reach(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
                 options: dict | None = None, warm_start: bool = True) -> KomoSolve:
     """Build and solve the reach with KOMO, warm-started by pbi's own initial trajectory
-    (:func:`pbi.motion.problems.initial_trajectory`; ``warm_start=False``: KOMO's own
+    (:func:`pbi.motion.warm_start.initial_trajectory`; ``warm_start=False``: KOMO's own
     initialisation, the start posture held), timed like pbi's plan."""
     ry = import_robotic()
     t0 = time.perf_counter()

@@ -21,7 +21,8 @@ import numpy as np
 
 from pbi.belief.configuration import Configuration
 from pbi.control.runner import Controller, RunLog, run_controller
-from pbi.motion.aico import AicoResult, Problem
+from pbi.motion.aico import AicoResult
+from pbi.motion.trajectory_problem import Problem
 from pbi.robot.description import DOF
 from pbi.robot.interface import Robot
 

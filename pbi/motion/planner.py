@@ -1,8 +1,8 @@
 """Planning the paper's motions on the internal model: reach/pre-grasp, then place.
 
 :func:`plan_reach` and :func:`plan_place` build the problem, warm-start it
-(:func:`pbi.motion.problems.initial_trajectory`), run AICO and assess the result
-(:func:`pbi.motion.problems.assess`); a place plan starts where a reach plan ended, with the
+(:func:`pbi.motion.warm_start.initial_trajectory`), run AICO and assess the result
+(:func:`pbi.motion.assessment.assess`); a place plan starts where a reach plan ended, with the
 object grasped in the belief (the fingers closed by ``close_rad`` on each proximal and distal
 joint, as the tactile grasp would).
 
@@ -25,15 +25,11 @@ import numpy as np
 from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
-from pbi.motion.aico import AicoParameters, AicoResult, Problem, solve
-from pbi.motion.problems import (
-    PlanReport,
-    assess,
-    initial_trajectory,
-    place_problem,
-    posture_problem,
-    reach_problem,
-)
+from pbi.motion.aico import AicoParameters, AicoResult, solve
+from pbi.motion.assessment import PlanReport, assess
+from pbi.motion.problems import place_problem, posture_problem, reach_problem
+from pbi.motion.trajectory_problem import Problem
+from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF
 
 #: the planner's AICO settings (see the module docstring)

@@ -25,23 +25,18 @@ Place of the held object h onto pile top object p (heights h_h, h_p):
 - h upright with a lower precision all along.
 
 Each builder takes the internal model (the kinematic model and the belief) and the start
-posture q0. The warm start (:func:`initial_trajectory`) runs inverse kinematics on the tasks
-conditioned at T, Eq. 8 iterated or damped Gauss-Newton, on a configuration of its own;
-:func:`assess` checks a solved plan.
+posture q0; the warm start is :mod:`pbi.motion.warm_start`, the plan's checks
+:mod:`pbi.motion.assessment`.
 """
 
 from __future__ import annotations
-
-import copy
-from dataclasses import dataclass
 
 import numpy as np
 
 from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
-from pbi.belief.distances import CollisionPairs
 from pbi.belief.kinematic_model import KinematicModel
-from pbi.control.eq8 import ControlParameters, PhaseSpace, eq8_step
+from pbi.control.eq8 import ControlParameters, PhaseSpace
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
     HAND_JOINT_INDICES,
@@ -53,12 +48,11 @@ from pbi.control.tasks import (
     HeldObjectPosition,
     JointLimitCost,
     JointVector,
-    TaskVariable,
     up1,
     up2,
 )
 from pbi.errors import InputError, SettingError
-from pbi.motion.aico import AicoResult, Problem, final_only
+from pbi.motion.trajectory_problem import Problem, final_only
 from pbi.robot.description import (
     ARM_DOF,
     DOF,
@@ -246,283 +240,3 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
     prob.schedule(up2(f"object:{held_id}"), rho=upright)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     return prob
-
-
-#: the warm start's inverse kinematics weighs LIM this much more than the plan does: a waypoint
-#: pressed against a joint limit (the place's wrist, carrying the object) costs the first sweeps
-#: most of their work to repair (paper-scene place: 18 sweeps with the plan's LIM, 5 with 100x)
-WARM_START_LIMIT_GAIN = 100.0
-#: the inverse kinematics' pull toward the posture it starts from (per rad^2): it picks the
-#: nearest solution in the null space and keeps a step within its linearisation
-IK_REGULARISER = 1e3
-#: the largest change of a joint angle in one inverse-kinematics step, rad
-IK_MAX_STEP_RAD = 0.3
-
-#: (task, precision) pairs an inverse kinematics solves
-Weighted = list[tuple[TaskVariable, float]]
-
-
-def _ik_gauss_newton(configuration: Configuration, phase: PhaseSpace, x: np.ndarray,
-                     tasks: Weighted, steps: int) -> np.ndarray:
-    """Damped Gauss-Newton inverse kinematics from x = (q, qdot) on ``tasks`` [(task, rho)]
-    (the module docstring); returns (q, 0). It stops after ``steps`` or when no joint moves by
-    more than 1e-5 rad."""
-    n = DOF
-    q_start = np.array(x[:n], float)
-    q = q_start.copy()
-    mu = IK_REGULARISER
-    for _ in range(steps):
-        configuration.update(q)
-        H = mu * np.eye(n)
-        g = -mu * (q - q_start)
-        for task, rho in tasks:
-            phi, J = task.compute(configuration)
-            JtW = rho * J.T
-            H += JtW @ J
-            g += JtW @ (task.target - phi)
-        dq = np.linalg.solve(H, g)
-        largest = float(np.abs(dq).max())
-        if largest > IK_MAX_STEP_RAD:
-            dq *= IK_MAX_STEP_RAD / largest
-        q += dq
-        if largest < 1e-5:
-            break
-    return np.r_[q, np.zeros(n)]
-
-
-def _ik_eq8(configuration: Configuration, phase: PhaseSpace, x: np.ndarray, tasks: Weighted,
-            steps: int) -> np.ndarray:
-    """Inverse kinematics as Eq. 8 iterated ``steps`` times from x = (q, qdot) on ``tasks``
-    [(task, rho)], with all joint velocities damped (nu = 1e2): the controller's motion toward
-    the tasks, which ends where it comes to rest."""
-    active = []
-    for task, rho in tasks:
-        weighted = copy.copy(task)
-        weighted.rho, weighted.nu = rho, 0.0
-        active.append(weighted)
-    active.append(JointVector(nu=1e2))
-    for _ in range(steps):
-        x = eq8_step(phase, active, configuration, x, linearise_at="prediction")
-    return x
-
-
-#: the warm start's inverse kinematics by name (``problem.info["warm_start_ik"]``) with its
-#: default numbers of steps for the interior and the final waypoints
-WARM_START_IK = {"eq8": (_ik_eq8, 120, 200), "gauss-newton": (_ik_gauss_newton, 20, 40)}
-
-
-def _final_tasks(problem: Problem) -> Weighted:
-    """The tasks conditioned at T (as slice T evaluates them) with their precisions there,
-    LIM weighted :data:`WARM_START_LIMIT_GAIN` times more."""
-    T = problem.T
-    final = []
-    for st in problem.tasks:
-        if st.rho[T] > 0.0:
-            gain = WARM_START_LIMIT_GAIN if isinstance(st.task, JointLimitCost) else 1.0
-            final.append((st.task_at(T), gain * st.rho[T]))
-    return final
-
-
-def _retargeted(tasks: Weighted, goal: TaskVariable, target: np.ndarray) -> Weighted:
-    """``tasks`` with ``goal`` aiming at ``target`` instead."""
-    moved = copy.copy(goal)
-    moved.target = target
-    return [(moved if task is goal else task, rho) for task, rho in tasks]
-
-
-def initial_trajectory(problem: Problem, steps: int | None = None,
-                       final_steps: int | None = None) -> np.ndarray:
-    """A warm start (T+1, 2n) through inverse-kinematics waypoints on the tasks conditioned at
-    the final slice, COL and LIM included, LIM weighted :data:`WARM_START_LIMIT_GAIN` times
-    more.
-
-    If the problem names an approach height (``info["approach_m"]``), the path first goes to
-    the posture with the end-effector target raised by that height (fraction
-    ``info["approach_at"]`` of the horizon), with the hand opened to ``info["preshape"]`` if
-    given, then descends: a reach comes from above with an open hand. If it also names a lift
-    (``info["lift_at"]``, a place), the path first lifts the goal point straight up from where
-    it starts to the approach's height (the higher of start and target plus the approach
-    height) at that fraction of the horizon, then carries it to above the target: a place
-    lifts the object off its support before moving it. The waypoints are joined
-    by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
-    Each waypoint's inverse kinematics starts where the previous one ended and runs ``steps``
-    steps, the final one ``final_steps`` (defaults: :data:`WARM_START_IK`): Eq. 8 iterated
-    (:func:`_ik_eq8`, the default) or, if ``info["warm_start_ik"]`` says "gauss-newton",
-    :func:`_ik_gauss_newton` (the place: 3-8 ms instead of 60-120 ms for the same number of
-    sweeps; the reach keeps Eq. 8, whose waypoints lead the short (T = 150) reach to a plan
-    of cost 765 against 930 from Gauss-Newton's).
-    """
-    T = problem.T
-    configuration = Configuration(problem.model, problem.belief)
-    phase = problem.phase
-    final = _final_tasks(problem)
-    ik, default_steps, default_final = WARM_START_IK[problem.info.get("warm_start_ik", "eq8")]
-    steps = default_steps if steps is None else steps
-    final_steps = default_final if final_steps is None else final_steps
-    x = problem.x0.copy()
-    waypoints = [(0, x[:DOF].copy())]
-    rise = problem.info.get("approach_m", 0.0)
-    goal_task = problem.info.get("goal_task")
-
-    if rise > 0 and goal_task is not None:
-        target = goal_task.target.copy()
-        lift_at = problem.info.get("lift_at")
-        if lift_at is not None:
-            configuration.update(x[:DOF])
-            start = goal_task.compute(configuration)[0].copy()
-            top = max(start[2], target[2]) + rise
-            lift = _retargeted(final, goal_task, np.array([start[0], start[1], top]))
-            x = ik(configuration, phase, x, lift, steps)
-            waypoints.append((int(lift_at * T), x[:DOF].copy()))
-        stage = _retargeted(final, goal_task, target + np.array([0.0, 0.0, rise]))
-        preshape = problem.info.get("preshape")
-        if preshape is not None:  # open the hand on the way, so that it descends open
-            opened = JointVector(HAND_JOINT_INDICES, target=preshape, name="preshape")
-            stage.append((opened, 1e4))
-        x = ik(configuration, phase, x, stage, steps)
-        waypoints.append((int(problem.info.get("approach_at", 0.6) * T), x[:DOF].copy()))
-    x = ik(configuration, phase, x, final, final_steps)
-    waypoints.append((T, x[:DOF].copy()))
-    return _through(waypoints, T, problem.phase.params.tau_s)
-
-
-def _through(waypoints, T: int, tau: float) -> np.ndarray:
-    """(T+1, 2n): a C1 joint path through ``waypoints`` [(slice, q)], at rest at both ends.
-
-    Cubic Hermite segments; an interior waypoint's velocity is the slope between its two
-    neighbours, so the path does not stop there (a stop is a kink AICO is slow to smooth). The
-    path arrives at the last waypoint at T - 1 and stays there. The velocities are the joint
-    angles' backward differences, qdot_t = (q_t - q_{t-1}) / tau, as in the model's dynamics
-    (x_t = A x_{t-1} + B u gives q_t = q_{t-1} + tau qdot_t): the path's own derivative differs
-    from them by O(tau^2 qddot) in q_t - A x_{t-1}, which W^-1 (position variance ~1e-7)
-    prices at thousands (the paper-scene reach's warm start: control cost 362 against 14).
-    """
-    ts = [t for t, _ in waypoints]
-    ts[-1] = T - 1
-    qs = [np.asarray(q, float) for _, q in waypoints]
-    vs = [np.zeros(DOF)]
-    for i in range(1, len(qs) - 1):
-        vs.append((qs[i + 1] - qs[i - 1]) / ((ts[i + 1] - ts[i - 1]) * tau))
-    vs.append(np.zeros(DOF))
-    out = np.zeros((T + 1, 2 * DOF))
-    for i in range(len(qs) - 1):
-        t0, t1 = ts[i], ts[i + 1]
-        dt = (t1 - t0) * tau
-        s = np.linspace(0.0, 1.0, t1 - t0 + 1)[:, None]
-        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        out[t0:t1 + 1, :DOF] = h00 * qs[i] + h10 * dt * vs[i] + h01 * qs[i + 1] \
-            + h11 * dt * vs[i + 1]
-    out[T, :DOF] = qs[-1]
-    out[1:, DOF:] = (out[1:, :DOF] - out[:-1, :DOF]) / tau
-    return out
-
-
-#: how far (horizontally) from right above its place the object may be during the descent
-DESCENT_TOLERANCE_M = 0.02
-#: a plan reaches its goal within this, and keeps the collision margin less this slack
-GOAL_TOLERANCE_M = 0.01
-MARGIN_SLACK_M = 0.005
-
-
-@dataclass(frozen=True)
-class PlanReport:
-    """How good a solved plan is, measured on the internal model along the beliefs.
-
-    ``final_error_m``: the goal task's position error at T (EFF for a reach, the held object's
-    centre for a place); ``min_clearance_m``: the smallest distance over all collision pairs
-    along the trajectory, excluding the reach's target object, for a place the held object's
-    pairs with its support at the start (while lifting off) and at the end (where it is set
-    down), and during the first quarter the pairs already inside the margin at the start;
-    ``max_tilt_rad``: the held object's largest tilt (place only, else 0);
-    ``descent_offset_m``: a place's largest horizontal offset of the object from right above its
-    place during the descent (else 0);
-    ``converged`` and ``reason``: AICO's convergence and the checks of :func:`assess`.
-    """
-    converged: bool
-    reason: str
-    final_error_m: float
-    min_clearance_m: float
-    max_tilt_rad: float
-    descent_offset_m: float = 0.0
-
-    @property
-    def usable(self) -> bool:
-        """Whether the plan can be executed: converged, or it reaches its goal within 1 cm,
-        keeps the margin (less 5 mm of slack) and (a place) lowers the object vertically even
-        though AICO used all its sweeps before its change fell below tolerance."""
-        return self.converged or (self.final_error_m <= GOAL_TOLERANCE_M
-                                  and self.min_clearance_m >= COLLISION_MARGIN_M - MARGIN_SLACK_M
-                                  and self.descent_offset_m <= DESCENT_TOLERANCE_M)
-
-
-def assess(problem: Problem, result: AicoResult, tolerance_m: float = GOAL_TOLERANCE_M,
-           margin_slack_m: float = MARGIN_SLACK_M) -> PlanReport:
-    """Check a solved plan: converged, goal reached within ``tolerance_m``, no pair closer
-    than the margin minus ``margin_slack_m``, and for a place, the object within
-    :data:`DESCENT_TOLERANCE_M` of right above its place all through the descent; otherwise
-    ``converged`` is false with a reason."""
-    model, belief = problem.model, problem.belief
-    T = problem.T
-    b = result.b
-    goal = problem.info["goal_task"]
-    c = Configuration(model, belief, b[T, :DOF])
-    err = float(np.linalg.norm(goal.target - goal.compute(c)[0]))
-    held = belief.held_object
-    pairs = model.collision_pairs(held)
-    lift, land = int(PLACE_LIFT_AT * T), int(PLACE_DESCENT_AT * T)
-    if "support" in problem.info:
-        gh = model.object_geom(held)
-        gs = support_geom(model, problem.info["start_support"])
-        ge = support_geom(model, problem.info["support"])
-        steady = [p for p in pairs if set(p) != {gh, gs} and set(p) != {gh, ge}]
-
-        def extra_at(t: int) -> tuple[tuple[int, int], ...]:
-            if gs == ge:  # lifted off and set down on the same support (the table)
-                return ((gh, gs),) if lift < t < land else ()
-            return (((gh, gs),) if t > lift else ()) + (((gh, ge),) if t < land else ())
-    else:  # a reach excludes its target object; a posture move counts every pair
-        g = model.object_geom(problem.info["object"]) if "object" in problem.info else None
-        steady = [p for p in pairs if g not in p]
-        extra_at = lambda t: ()  # noqa: E731
-    margin = min(st.task.margin_m for st in problem.tasks if isinstance(st.task, CollisionCost))
-    # pairs already inside the margin at the start (a grasp's fingers near the table) are the
-    # start's, not the plan's: they count once the lift is over
-    c.update(b[0, :DOF])
-    start_contacts = {frozenset(p.geoms)
-                      for p in c.proximities(pairs, margin, with_jacobians=False)}
-    counted: dict[tuple, CollisionPairs] = {}  # the pairs counted at a slice, by what decides them
-
-    def pairs_at(t: int) -> CollisionPairs:
-        key = (extra_at(t), t <= lift and bool(start_contacts))
-        if key not in counted:
-            now = steady + list(key[0])
-            if key[1]:
-                now = [p for p in now if frozenset(p) not in start_contacts]
-            counted[key] = model.pairs(now)
-        return counted[key]
-
-    clearance = np.inf
-    tilt = 0.0
-    sideways = 0.0  # a place's largest horizontal offset from its place during the descent
-    descent = land if "support" in problem.info else T + 1
-    for t in range(T + 1):
-        c.update(b[t, :DOF])
-        if t >= descent:
-            sideways = max(sideways, float(np.hypot(*(goal.compute(c)[0] - goal.target)[:2])))
-        clearance = min(clearance, c.min_distance(pairs_at(t), 0.2))
-        if held is not None:
-            _, R = c.object_pose(held)
-            tilt = max(tilt, float(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
-    reasons = []
-    if not result.converged:
-        reasons.append(f"AICO stopped: {result.stop_reason}")
-    if err > tolerance_m:
-        reasons.append(f"target not reached: final error {err:.3f} m")
-    if clearance < margin - margin_slack_m:
-        reasons.append(f"margin violated: clearance {clearance:.3f} m < {margin:.3f} m")
-    if sideways > DESCENT_TOLERANCE_M:
-        reasons.append(f"not lowered vertically: {sideways:.3f} m sideways during the descent")
-    ok = not reasons
-    return PlanReport(ok, "converged" if ok else "; ".join(reasons), err, float(clearance), tilt,
-                      sideways)

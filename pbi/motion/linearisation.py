@@ -1,0 +1,297 @@
+"""The tasks of a trajectory problem linearised at every slice of AICO's estimate, and the cost.
+
+At slice t the tasks active there are linearised at the estimate's q0 = qhat_t. The
+conditioned rows of all tasks stacked, J_q with errors e = y* - phi(q0) and precisions w (each
+task's rho_t repeated over its rows), give the quadratic model of the state part of the task
+cost at q = q0 + dq,
+
+    sum_i rho_i |e_i - J_i dq|^2 = c_q - 2 g_q . dq + dq^T H_q dq,
+    H_q = J_q^T W J_q,  g_q = J_q^T W e,  c_q = e^T W e,
+
+and the velocity-conditioned rows J_v with targets y_v and precisions w_v that of the velocity
+part, c_v - 2 g_v . qdot + qdot^T H_v qdot (H_v = J_v^T W_v J_v, g_v = J_v^T W_v y_v,
+c_v = y_v^T W_v y_v). The task message is R = blockdiag(H_q, H_v), r = (g_q + H_q q0, g_v)
+(:class:`Linearisation`). A slice's linearisation is reused while its joints moved less than
+``relinearise_rad`` since (exact for linear task maps); the cost of a slice within that
+distance is the quadratic model's first-order prediction.
+
+Evaluating many slices (:meth:`TrajectoryLinearisation.linearise_many`), the tasks' values
+and Jacobians are computed stacked where a task has a stacked form: joint-space tasks
+(:class:`~pbi.control.tasks.base.JointSpaceTask`) at all the slices' q at once, an axis
+alignment from the slices' axes and rotation Jacobians at once, and a collision task screened
+over all slices by the pairs' distance lower bounds
+(:meth:`~pbi.belief.distances.CollisionPairs.lower_bounds_many`): a slice with no counted pair
+bounded inside the margin has phi = 0, J = 0, the others are computed exactly. Slices with the
+same tasks and precisions then get their linearisations stacked (one matrix product per block
+for all of them).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbi.belief.configuration import Configuration
+from pbi.control.tasks.alignment import AxisAlignment
+from pbi.control.tasks.base import JointSpaceTask
+from pbi.control.tasks.collision import CollisionCost
+from pbi.motion.trajectory_problem import Problem, ScheduledTask
+
+#: (task index, phi (d,), J (d, n)) of one task at one slice
+Item = tuple[int, np.ndarray, np.ndarray]
+
+
+class Linearisation:
+    """The tasks active at a slice linearised at q0 (see the module docstring): ``q`` (n,),
+    ``items`` [(k, phi, J)], the task message ``Ra`` = [R r] (2n, 2n+1) and the quadratic
+    model's ``Hq``, ``gq``, ``cq``, ``Hv``, ``gv``, ``cv``."""
+
+    __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
+
+    @classmethod
+    def at(cls, q: np.ndarray, items: list[Item], tasks: list[ScheduledTask], t: int
+           ) -> Linearisation:
+        """The linearisation of slice t at q (n,) from its items [(k, phi, J)]."""
+        return cls.many(q[None, :], [items], tasks, [t])[0]
+
+    @classmethod
+    def many(cls, qs: np.ndarray, items: list[list[Item]], tasks: list[ScheduledTask],
+             ts: list[int]) -> list[Linearisation]:
+        """The linearisations of several slices ``ts`` at qs (S, n) with items [(k, phi, J)]
+        each, whose tasks and precisions agree (the same k, rho and nu in the same order),
+        computed stacked over the slices."""
+        S, n = qs.shape
+        t0 = ts[0]
+        Ra = np.zeros((S, 2 * n, 2 * n + 1))
+        parts = {}
+        for half, weight in (("q", "rho"), ("v", "nu")):
+            Js, ys, ws = [], [], []
+            for j, (k, _, J0) in enumerate(items[0]):
+                st = tasks[k]
+                w = getattr(st, weight)[t0]
+                if w <= 0.0:
+                    continue
+                Js.append(np.array([it[j][2] for it in items]))
+                if half == "q":
+                    ys.append(st.task.target - np.array([it[j][1] for it in items]))
+                else:
+                    ys.append(np.broadcast_to(st.task.velocity_target, (S, J0.shape[0])))
+                ws.append(np.full(J0.shape[0], w))
+            if not Js:
+                parts[half] = (np.zeros((S, n)), np.zeros(S))
+                continue
+            J, y, w = np.concatenate(Js, 1), np.concatenate(ys, 1), np.concatenate(ws)
+            JtW = np.swapaxes(J, 1, 2) * w
+            sl = slice(0, n) if half == "q" else slice(n, 2 * n)
+            Ra[:, sl, sl] = JtW @ J
+            g = np.einsum("sij,sj->si", JtW, y)
+            parts[half] = (g, np.einsum("j,sj,sj->s", w, y, y))
+        gq, cq = parts["q"]
+        gv, cv = parts["v"]
+        Ra[:, :n, -1] = gq + np.einsum("sij,sj->si", Ra[:, :n, :n], qs)
+        Ra[:, n:, -1] = gv
+        out = []
+        for i in range(S):
+            lin = cls.__new__(cls)
+            lin.q, lin.items, lin.Ra = qs[i].copy(), items[i], Ra[i]
+            lin.R, lin.r = Ra[i, :, :-1], Ra[i, :, -1]
+            lin.Hq, lin.Hv = lin.R[:n, :n], lin.R[n:, n:]
+            lin.gq, lin.cq, lin.gv, lin.cv = gq[i], float(cq[i]), gv[i], float(cv[i])
+            out.append(lin)
+        return out
+
+    def cost(self, x: np.ndarray) -> float:
+        """The linearised task cost at x = (q, qdot) (2n,)."""
+        n = self.q.shape[0]
+        dq, qd = x[:n] - self.q, x[n:]
+        return float(self.cq - 2.0 * self.gq @ dq + dq @ self.Hq @ dq
+                     + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
+
+
+class TrajectoryLinearisation:
+    """Every slice's :class:`Linearisation` of a problem's tasks (``lin``, T+1, None until
+    computed), on a configuration of its own, and the arrays they stack into."""
+
+    def __init__(self, problem: Problem, relinearise_rad: float):
+        self.problem = problem
+        self.relinearise_rad = relinearise_rad
+        self.configuration = Configuration(problem.model, problem.belief)
+        T, tasks = problem.T, problem.tasks
+        self.n = problem.phase.n
+        self.lin: list[Linearisation | None] = [None] * (T + 1)
+        self._stack: dict | None = None
+        #: per slice, the indices of the scheduled tasks active there
+        self.active = [[k for k, st in enumerate(tasks) if st.active(t)] for t in range(T + 1)]
+        #: per slice, its tasks with their precisions (slices that agree are linearised
+        #: together by linearise_many)
+        self._layout = [tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k in self.active[t])
+                        for t in range(T + 1)]
+
+    def linearise(self, xhat: np.ndarray, t: int) -> Linearisation:
+        """Slice t's linearisation at xhat_t, reused while xhat_t moved less than
+        ``relinearise_rad`` since."""
+        q = xhat[t, :self.n]
+        lin = self.lin[t]
+        if lin is not None and np.abs(lin.q - q).max() <= self.relinearise_rad:
+            return lin
+        c, tasks = self.configuration, self.problem.tasks
+        c.update(q)
+        items = [(k, *tasks[k].task_at(t).compute(c)) for k in self.active[t]]
+        lin = self.lin[t] = Linearisation.at(q, items, tasks, t)
+        return lin
+
+    def linearise_many(self, xhat: np.ndarray, ts: list[int]) -> None:
+        """Linearise the slices ``ts`` at xhat, as :meth:`linearise` does one by one, the
+        tasks' values computed stacked where they can be (see the module docstring)."""
+        if not ts:
+            return
+        values = self._values(xhat, ts)
+        tasks = self.problem.tasks
+        groups: dict[tuple, list[int]] = {}
+        for t in ts:
+            groups.setdefault(self._layout[t], []).append(t)
+        for group in groups.values():
+            items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
+            for t, lin in zip(group, Linearisation.many(xhat[group, :self.n], items, tasks,
+                                                        group), strict=True):
+                self.lin[t] = lin
+
+    def _values(self, xhat: np.ndarray, ts: list[int]) -> dict[tuple[int, int], tuple]:
+        """(phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
+        c, tasks, n = self.configuration, self.problem.tasks, self.n
+        values: dict[tuple[int, int], tuple] = {}
+        joint: dict[int, list[int]] = {}
+        axes: dict[int, list[tuple]] = {}
+        screened: dict[int, list[tuple]] = {}
+        for t in ts:
+            c.update(xhat[t, :n])
+            for k in self.active[t]:
+                task = tasks[k].task_at(t)
+                if isinstance(task, JointSpaceTask):
+                    joint.setdefault(k, []).append(t)
+                elif isinstance(task, AxisAlignment):
+                    axes.setdefault(k, []).append(
+                        (t, task.axis_of(c), c.frame_rotation_jacobian(task.frame)))
+                elif isinstance(task, CollisionCost):
+                    screened.setdefault(k, []).append((t, *c.geom_poses(), task.pair_mask))
+                else:
+                    values[t, k] = task.compute(c)
+        for k, slices in joint.items():
+            phi, J = tasks[k].task.compute_many(xhat[slices, :n])
+            for i, t in enumerate(slices):
+                values[t, k] = (phi[i], J[i])
+        for k, entries in axes.items():
+            phi, J = tasks[k].task.compute_many(np.array([e[1] for e in entries]),
+                                                np.array([e[2] for e in entries]))
+            for i, (t, _, _) in enumerate(entries):
+                values[t, k] = (phi[i], J[i])
+        for k, entries in screened.items():
+            values.update(self._screened(xhat, tasks[k], k, entries))
+        return values
+
+    def _screened(self, xhat: np.ndarray, st: ScheduledTask, k: int, entries: list[tuple]
+                  ) -> dict[tuple[int, int], tuple]:
+        """A collision task at many slices [(t, geom_xpos, geom_xmat, pair mask)]: the
+        slices with a counted pair bounded inside the margin computed exactly, phi = 0 and
+        J = 0 (what the task gives) at the others."""
+        task = st.task
+        bounds = task.pairs.lower_bounds_many(np.array([e[1] for e in entries]),
+                                              np.array([e[2] for e in entries]))
+        near = bounds < task.margin_m
+        masks = [e[3] for e in entries]
+        if all(m is not None for m in masks):
+            near &= np.array(masks)
+        elif any(m is not None for m in masks):
+            near &= np.array([np.ones(len(task.pairs), bool) if m is None else m for m in masks])
+        far = (np.zeros(1), np.zeros((1, self.n)))  # shared, read-only
+        c = self.configuration
+        out = {}
+        for (t, *_), any_near in zip(entries, near.any(axis=1), strict=True):
+            if any_near:
+                c.update(xhat[t, :self.n])
+                out[t, k] = st.task_at(t).compute(c)
+            else:
+                out[t, k] = far
+        return out
+
+    def stacked(self, xhat: np.ndarray) -> dict:
+        """The linearisations of slices 1..T stacked (q, Hq, Hv, gq, gv, c = c_q + c_v, the
+        task message [R r]), every slice that moved more than ``relinearise_rad`` since its
+        linearisation (or has none) linearised again at xhat first."""
+        T, n = self.problem.T, self.n
+        st = self._stacked()
+        far = np.abs(st["q"][1:] - xhat[1:, :n]).max(axis=1) > self.relinearise_rad
+        moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
+        if moved:
+            self.linearise_many(xhat, moved)
+            st = self._stacked(moved)
+        return st
+
+    def _stacked(self, rows: list[int] | None = None) -> dict:
+        """The stacked arrays; a row is refreshed when its slice's linearisation is another
+        object than the one it holds (checked for ``rows`` only, if given)."""
+        T, n = self.problem.T, self.n
+        st = self._stack
+        if st is None:
+            st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
+                                "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
+                                "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
+                                "c": np.zeros(T + 1),
+                                "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
+        held = st["lin"]
+        for t in range(1, T + 1) if rows is None else rows:
+            lin = self.lin[t]
+            if lin is not held[t] and lin is not None:
+                held[t] = lin
+                st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
+                st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
+                st["Ra"][t] = lin.Ra
+        return st
+
+    def task_cost(self, xhat: np.ndarray) -> float:
+        """sum over slices 1..T of sum_i rho_i |y*_i - phi_i|^2 + nu_i |ydot*_i - J_i qdot|^2
+        at xhat (T+1, 2n), from the linearisations' quadratic models, evaluated stacked."""
+        n = self.n
+        st = self.stacked(xhat)
+        dq = xhat[1:, :n] - st["q"][1:]
+        qd = xhat[1:, n:]
+        return float(st["c"][1:].sum()
+                     - 2.0 * (np.einsum("ti,ti->", st["gq"][1:], dq)
+                              + np.einsum("ti,ti->", st["gv"][1:], qd))
+                     + np.einsum("ti,tij,tj->", dq, st["Hq"][1:], dq)
+                     + np.einsum("ti,tij,tj->", qd, st["Hv"][1:], qd))
+
+    def task_message(self, xhat: np.ndarray, t: int, which: str = "all"
+                     ) -> tuple[np.ndarray, np.ndarray, float]:
+        """(R_t, r_t, task cost at xhat_t) from slice t's linearisation. ``which``: "all"
+        tasks, or "plan" (the non-live tasks only, for execution)."""
+        lin = self.linearise(xhat, t)
+        if which == "all":
+            return lin.R.copy(), lin.r.copy(), lin.cost(xhat[t])
+        tasks = self.problem.tasks
+        planned = [(k, phi, J) for k, phi, J in lin.items if not tasks[k].live]
+        if len(planned) == len(lin.items):
+            return lin.R.copy(), lin.r.copy(), lin.cost(xhat[t])
+        plan = Linearisation.at(lin.q, planned, tasks, t)
+        return plan.R.copy(), plan.r.copy(), plan.cost(xhat[t])
+
+    def planned_messages(self, xhat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(R, r) (T+1, 2n, 2n), (T+1, 2n) of the non-live tasks at every slice, linearised at
+        xhat: :meth:`task_message` (t, "plan") for all slices, the slices with the same tasks
+        and precisions stacked."""
+        T, n, tasks = self.problem.T, self.n, self.problem.tasks
+        Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
+        self.linearise_many(xhat, [t for t in range(T + 1) if self.lin[t] is None
+                                   or np.abs(self.lin[t].q - xhat[t, :n]).max()
+                                   > self.relinearise_rad])
+        groups: dict[tuple, list[int]] = {}
+        planned: dict[int, list] = {}
+        for t in range(T + 1):
+            planned[t] = [it for it in self.lin[t].items if not tasks[it[0]].live]
+            if planned[t]:
+                key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
+                groups.setdefault(key, []).append(t)
+        for group in groups.values():
+            qs = np.array([self.lin[t].q for t in group])
+            lins = Linearisation.many(qs, [planned[t] for t in group], tasks, group)
+            Ra[group] = [lin.Ra for lin in lins]
+        return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
