@@ -74,7 +74,6 @@ class KinematicModel:
         if ccd_iterations is not None:
             m.opt.ccd_iterations = ccd_iterations
         self.mj_model = m
-        self.dof = DOF
         self._ids = {kind: {name: i for i, name in enumerate(_names(m, obj, count)) if name}
                      for kind, obj, count in (("geom", mujoco.mjtObj.mjOBJ_GEOM, m.ngeom),
                                               ("body", mujoco.mjtObj.mjOBJ_BODY, m.nbody),
