@@ -45,7 +45,7 @@ t = T-1..0 with these task messages fixed, then the beliefs forward from b_0 = x
 
     b_t = (W^-1 + V_t^-1 + R_t)^-1 (W^-1 A b_{t-1} + V_t^-1 v_t + r_t),
 
-the most likely x_t given b_{t-1} and everything after t (see :meth:`Aico._unroll`; the
+the most likely x_t given b_{t-1} and everything after t (see :meth:`AicoSolver._unroll`; the
 forward messages are not needed). With the linearisations fixed this is the exact solution of
 the linearised (and damped) whole-trajectory problem, a Gauss-Newton (Levenberg-Marquardt with
 the damping below) step; ``alpha`` and the repeats do not apply.

@@ -14,7 +14,7 @@ A = [[I, tau I], [0, I]] (:class:`pbi.control.eq8.PhaseSpace`):
 - :func:`unroll`: b_t = K_t^-1 (h_t + W^-1 A b_{t-1}) = L_t^-T L_t^-1 (...), t = 1..T, with
   h_t = V_t^-1 v_t + r_t.
 
-Messages are (T+1, 2n, 2n+1) arrays [P p] as in :class:`pbi.motion.aico.Aico`. The first call
+Messages are (T+1, 2n, 2n+1) arrays [P p] as in :class:`pbi.motion.aico.AicoSolver`. The first call
 in a fresh installation compiles the functions (about a second) and caches the result beside
 this file.
 """
