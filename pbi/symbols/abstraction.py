@@ -164,13 +164,34 @@ class SitePositions(Protocol):
     def site_position(self, name: str) -> np.ndarray: ...
 
 
+class ModelledObject(Protocol):
+    """An object the internal model holds: its id."""
+
+    @property
+    def id(self) -> str: ...
+
+
+class ObjectPoses(Protocol):
+    """What gives the world poses of the objects the internal model holds (such as its
+    :class:`~pbi.belief.configuration.Configuration` at the measured joints, where the held
+    object follows the hand)."""
+
+    @property
+    def objects(self) -> Sequence[ModelledObject]: ...
+
+    def object_pose(self, object_id: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), rotation (3, 3)), world frame."""
+        ...
+
+
 def fingertip_positions(configuration: SitePositions) -> np.ndarray:
     """(3, 3) world positions of the three fingertip sites at a configuration of the internal
     model (the measured joints)."""
     return np.stack([configuration.site_position(s) for s in FINGERTIP_SITES])
 
 
-def beliefs(specs, estimates, internal_model=None) -> list[ObjectBelief]:
+def beliefs(specs, estimates, internal_model: ObjectPoses | None = None
+            ) -> list[ObjectBelief]:
     """Object beliefs for ``specs`` (ObjectSpec-like: id, radius_m, height_m, size_id,
     colour_id) from perception ``estimates`` (with id, position, axis); an object without an
     estimate takes its pose from ``internal_model`` when that model holds one (e.g. an object
