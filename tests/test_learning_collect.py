@@ -25,8 +25,9 @@ from pbi.symbols.state import State
 
 
 @pytest.fixture()
-def world_rules(shared_dir):
-    return str(shared_dir / "formats" / "examples" / "rules_example.json")
+def world_rules(request):
+    # the rules shipped with pbi: the symbolic executor samples successors from them
+    return str(request.config.rootpath / "rules" / "blocksworld.json")
 
 
 def _cfg(world_rules, **kw) -> CollectConfig:
@@ -97,7 +98,8 @@ def test_puton_weights_prefer_taller_piles():
 
 def test_policy_frequencies_match_the_documented_bias():
     rng = np.random.default_rng(0)
-    policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.1)
+    policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.1, p_grab_covered=0.0,
+                              p_hard_support=0.0)
     n = 9000
     counts: dict[str, int] = {}
     for _ in range(n):
@@ -116,7 +118,8 @@ def test_bias_raises_the_height_of_puton_targets(tmp_path, world_rules):
     def mean_target_height(beta: float) -> float:
         out = tmp_path / f"b{beta}.jsonl"
         collect(300, out, _cfg(world_rules, seed=1, episode_length=10,
-                               policy=CollectionPolicy(tower_bias=beta, p_off_policy=0.0)))
+                               policy=CollectionPolicy(tower_bias=beta, p_off_policy=0.0,
+                                                       p_hard_support=0.0)))
         hs = [e.state.value(Atom("height", e.action.args)) for e in read_experiences(out)
               if e.action.name == "puton"]
         assert len(hs) > 50

@@ -40,6 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--p-off-policy", type=float, default=d.policy.p_off_policy,
                    help="probability of grab while holding / puton with an empty hand "
                         f"(default {d.policy.p_off_policy})")
+    p.add_argument("--p-grab-covered", type=float, default=d.policy.p_grab_covered,
+                   help="probability that a grab aims at an object with another on top "
+                        f"(default {d.policy.p_grab_covered})")
+    p.add_argument("--p-hard-support", type=float, default=d.policy.p_hard_support,
+                   help="probability that a puton aims at a tall, small or narrow support or "
+                        f"the held object's own pile (default {d.policy.p_hard_support})")
     p.add_argument("--executor", choices=ExecutorSpec.KINDS, default="sim",
                    help="sim: robot + perception + grab/puton (default); sim-ground-truth: the "
                         "same with states from the simulator's ground truth (debugging only); "
@@ -52,7 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 FLAGS = {"n": "--n", "workers": "--workers", "episode_length": "--episode-length",
          "objects_min..objects_max": "--objects", "tower_bias": "--tower-bias",
-         "p_off_policy": "--p-off-policy", "kind": "--executor", "rules": "--world-rules"}
+         "p_off_policy": "--p-off-policy", "p_grab_covered": "--p-grab-covered",
+         "p_hard_support": "--p-hard-support", "kind": "--executor", "rules": "--world-rules"}
 
 
 def _parse_range(text: str) -> tuple[int, int]:
@@ -75,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         spec = ExecutorSpec(args.executor, args.world_rules)
         cfg = CollectConfig(seed=args.seed, episode_length=args.episode_length,
                             objects_min=lo, objects_max=hi,
-                            policy=CollectionPolicy(args.tower_bias, args.p_off_policy),
+                            policy=CollectionPolicy(args.tower_bias, args.p_off_policy,
+                                                    args.p_grab_covered, args.p_hard_support),
                             executor=spec)
     if spec.kind == "symbolic":
         load_rules(args.world_rules)  # bad files fail here, before any worker starts

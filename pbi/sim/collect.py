@@ -8,17 +8,38 @@ of objects (uniform in ``objects_min..objects_max``), the scene
 transition i mod L of episode i div L, so the file's content depends on (S, L, the policy and
 the executor) only — not on the number of worker processes, nor on interruptions.
 
-Policy (``CollectionPolicy``). With the hand empty (``inhandNil()``) the action is ``grab(x)``
-with x uniform over the non-table objects; with an object y in hand it is ``puton(z)`` over the
-other objects and the table(s) with weights
+Policy (``CollectionPolicy``): random actions, slightly biased toward towers, that also try
+what the paper's learner met. Each step draws, in this order and only for the settings that are
+not zero (so a setting at 0 leaves the random stream of a policy without it unchanged):
 
-    w(z) = 1 + β · height(z)          (height(t) = 0, a block on the table has height 1)
+1. The kind of action. With the hand empty (``inhandNil()``) it is a grab, holding an object a
+   puton; with probability ``p_off_policy`` (0.2) it is the other kind (grab with a full hand,
+   puton with an empty hand: the rules must learn what these do, usually nothing).
+2. grab(x): with probability ``p_grab_covered`` (0.3), and if some object has another on top
+   (¬clear(x)), x is uniform over those objects; otherwise x is uniform over the non-table
+   objects not in hand.
+3. puton(z), z over the objects not in hand and the table(s): with probability
+   ``p_hard_support`` (0.4), and if any such support exists, one of these kinds is chosen
+   uniformly among those that are not empty, and z uniformly within it:
 
-so taller piles are preferred by a factor that grows linearly with their height (β =
-``tower_bias``, 0.5 by default: a block on a two-block pile is chosen 2/1.5 ≈ 1.33 times as
-often as one on the table, and 2 times as often as the table). With probability
-``p_off_policy`` (0.1) the other kind of action is taken instead (grab while holding, puton
-with an empty hand: the rules must learn that these change nothing), drawn the same way.
+   - *tall*: height(z) ≥ 2 (z stands on another object);
+   - *small or narrow*: size(z) = 1 (the small cylinder, 26 mm radius against 34 mm), or z not
+     upright (a lying cylinder offers a narrow ridge);
+   - *own pile*: the objects that shared the held object's pile (below or above it) in the state
+     in which it was grabbed (the episode remembers it).
+
+   Otherwise z is drawn with weights
+
+       w(z) = 1 + β · height(z)          (height(t) = 0, a block on the table has height 1)
+
+   so taller piles are preferred by a factor that grows linearly with their height (β =
+   ``tower_bias``, 0.5 by default: a block on a two-block pile is chosen 2/1.5 ≈ 1.33 times as
+   often as one on the table, and 2 times as often as the table).
+
+With the defaults, holding an object: 0.8 puton (0.32 onto a hard support when one exists, 0.48
+tower-biased), 0.2 grab (0.06 of a covered object when one exists). A meta file written before
+``p_grab_covered`` and ``p_hard_support`` existed is read with both at 0 (the policy of that
+time: it resumes with ``--p-off-policy 0.1 --p-grab-covered 0 --p-hard-support 0``).
 
 Files. Lines are appended in transition order and flushed (``fsync``) one by one. A sidecar
 ``<out>.meta.json`` records the settings that determine the content; a later run with the same
@@ -44,6 +65,7 @@ import traceback
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -66,14 +88,20 @@ class CollectionPolicy:
     """The random action policy (see the module docstring)."""
 
     tower_bias: float = 0.5
-    p_off_policy: float = 0.1
+    p_off_policy: float = 0.2
+    p_grab_covered: float = 0.3
+    p_hard_support: float = 0.4
+
+    #: the value of a setting that a meta file written before it existed is read with
+    LEGACY: ClassVar[dict[str, float]] = {"p_grab_covered": 0.0, "p_hard_support": 0.0}
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.tower_bias) and self.tower_bias >= 0):
             raise SettingError("tower_bias", f"expected a number ≥ 0, got {self.tower_bias}")
-        if not 0 <= self.p_off_policy <= 1:
-            raise SettingError("p_off_policy", f"expected a probability in [0, 1], got "
-                                               f"{self.p_off_policy}")
+        for name in ("p_off_policy", "p_grab_covered", "p_hard_support"):
+            p = getattr(self, name)
+            if not 0 <= p <= 1:  # also refuses NaN
+                raise SettingError(name, f"expected a probability in [0, 1], got {p}")
 
 
 @dataclass(frozen=True)
@@ -156,6 +184,12 @@ def grab_candidates(state: State) -> list[str]:
     return [o for o in state.objects if o not in tables and o not in held]
 
 
+def covered_objects(state: State) -> list[str]:
+    """Grab candidates with another object on top (¬clear(x))."""
+    clear = state.relations["clear"]
+    return [o for o in grab_candidates(state) if (o,) not in clear]
+
+
 def puton_weights(state: State, tower_bias: float) -> tuple[list[str], np.ndarray]:
     """Targets of puton(z) and their probabilities ∝ 1 + β·height(z), held objects excluded."""
     held = set(_held(state))
@@ -164,16 +198,51 @@ def puton_weights(state: State, tower_bias: float) -> tuple[list[str], np.ndarra
     return targets, w / w.sum()
 
 
-def choose_action(state: State, rng: np.random.Generator, policy: CollectionPolicy) -> Atom:
-    """A random action of the collection policy (module docstring)."""
+def pile_of(state: State, x: str) -> tuple[str, ...]:
+    """The objects that share x's pile in ``state`` (below or above x), tables excluded."""
+    tables = set(_tables(state))
+    above = state.relations["above"]
+    return tuple(o for o in state.objects
+                 if o != x and o not in tables and ((x, o) in above or (o, x) in above))
+
+
+def hard_supports(state: State, own_pile: tuple[str, ...] = ()) -> dict[str, list[str]]:
+    """The non-empty kinds of hard puton targets (module docstring): ``tall``,
+    ``small_or_narrow``, ``own_pile``; held objects and tables excluded."""
+    held = set(_held(state))
+    tables = set(_tables(state))
+    objs = [o for o in state.objects if o not in held and o not in tables]
+    upright = state.relations.get("upright", frozenset())
+    kinds = {
+        "tall": [o for o in objs if (state.value(Atom("height", (o,))) or 0) >= 2],
+        "small_or_narrow": [o for o in objs if state.value(Atom("size", (o,))) == 1
+                            or (o,) not in upright],
+        "own_pile": [o for o in objs if o in own_pile],
+    }
+    return {k: v for k, v in kinds.items() if v}
+
+
+def choose_action(state: State, rng: np.random.Generator, policy: CollectionPolicy,
+                  own_pile: tuple[str, ...] = ()) -> Atom:
+    """A random action of the collection policy (module docstring); ``own_pile`` is the pile
+    the held object was grabbed from (:func:`pile_of` in the state before the grab)."""
     holding = bool(_held(state))
     puton = holding
     if rng.random() < policy.p_off_policy:
         puton = not puton
     if puton:
+        if policy.p_hard_support > 0 and rng.random() < policy.p_hard_support:
+            kinds = hard_supports(state, own_pile if holding else ())
+            if kinds:
+                group = kinds[sorted(kinds)[int(rng.integers(len(kinds)))]]
+                return Atom("puton", (group[int(rng.integers(len(group)))],))
         targets, p = puton_weights(state, policy.tower_bias)
         if targets:
             return Atom("puton", (targets[int(rng.choice(len(targets), p=p))],))
+    if policy.p_grab_covered > 0 and rng.random() < policy.p_grab_covered:
+        covered = covered_objects(state)
+        if covered:
+            return Atom("grab", (covered[int(rng.integers(len(covered)))],))
     objs = grab_candidates(state)
     if not objs:
         raise InputError("state", "no object to act on")
@@ -187,8 +256,13 @@ def run_episode(executor: Executor, cfg: CollectConfig, k: int) -> Iterator[Expe
     n_obj = int(rng.integers(cfg.objects_min, cfg.objects_max + 1))
     scene = random_scene(n_obj, int(rng.integers(2**31)))
     state = executor.reset(scene)
+    grabbed: tuple[str, tuple[str, ...]] = ("", ())  # the last grab's object and its pile
     for _ in range(cfg.episode_length):
-        action = choose_action(state, rng, cfg.policy)
+        held = _held(state)
+        own = grabbed[1] if held and held[0] == grabbed[0] else ()
+        action = choose_action(state, rng, cfg.policy, own)
+        if action.name == "grab" and not held:
+            grabbed = (action.args[0], pile_of(state, action.args[0]))
         nxt = executor.act(action)
         yield Experience(state, action, nxt)
         state = nxt
@@ -251,6 +325,8 @@ def _check_meta(out: Path, cfg: CollectConfig, existing: int) -> None:
             old = json.loads(meta_path.read_text())
         except json.JSONDecodeError as exc:
             raise InputError(str(meta_path), f"not valid JSON: {exc.msg}") from exc
+        if isinstance(old, dict) and isinstance(old.get("policy"), dict):
+            old["policy"] = {**CollectionPolicy.LEGACY, **old["policy"]}
         if old != meta:
             diff = sorted(k for k in set(old) | set(meta) if old.get(k) != meta.get(k))
             raise InputError(str(out), f"was collected with other settings ({', '.join(diff)} "
