@@ -1,8 +1,9 @@
 """``pbi collect``: experiences (s, a, s') from random actions biased toward towers.
 
 Runs :func:`pbi.sim.collect.collect`: episodes on randomised scenes, appended to a JSON Lines
-file as they happen; running the same command again resumes an interrupted collection. Progress
-goes to stderr.
+file as they happen; running the same command again resumes an interrupted collection. The
+episodes run on a local process pool (``--workers``) or as Ray tasks (``--ray``, ``--ray-address``;
+:mod:`pbi.sim.engine`), and the file is the same for either. Progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pbi.cli.flags import naming_flags
+from pbi.cli.flags import add_engine_flags, engine_from_flags, naming_flags
 from pbi.errors import InputError
 from pbi.sim.collect import (
     CollectConfig,
@@ -27,7 +28,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, required=True, help="transitions the file should hold")
     p.add_argument("--out", required=True, metavar="EXP.jsonl", help="experiences file; "
                    "an existing one collected with the same settings is resumed")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="episodes at a time: worker processes, or Ray tasks (default 1)")
+    add_engine_flags(p)
     p.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
     d = CollectConfig()
     p.add_argument("--episode-length", type=int, default=d.episode_length,
@@ -56,7 +59,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-FLAGS = {"n": "--n", "workers": "--workers", "episode_length": "--episode-length",
+FLAGS = {"n": "--n", "workers": "--workers", "ray_address": "--ray-address",
+         "episode_length": "--episode-length",
          "objects_min..objects_max": "--objects", "tower_bias": "--tower-bias",
          "p_off_policy": "--p-off-policy", "p_grab_covered": "--p-grab-covered",
          "p_hard_support": "--p-hard-support", "kind": "--executor", "rules": "--world-rules"}
@@ -79,6 +83,7 @@ def _parse_range(text: str) -> tuple[int, int]:
 def run(args: argparse.Namespace) -> int:
     lo, hi = _parse_range(args.objects)
     with naming_flags(FLAGS):
+        engine = engine_from_flags(args)
         spec = ExecutorSpec(args.executor, args.world_rules)
         cfg = CollectConfig(seed=args.seed, episode_length=args.episode_length,
                             objects_min=lo, objects_max=hi,
@@ -96,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                   f"eta {eta:8.0f} s", file=sys.stderr, flush=True)
 
     with naming_flags(FLAGS):
-        written = collect(args.n, args.out, cfg, workers=args.workers, progress=show)
+        written = collect(args.n, args.out, cfg, progress=show, engine=engine)
     if not args.quiet:
         print(f"collect: wrote {written} transitions; {args.out} holds {args.n}",
               file=sys.stderr)

@@ -47,23 +47,22 @@ Files. Lines are appended in transition order and flushed (``fsync``) one by one
 from an interruption is cut off), skips the episodes they complete and the transitions of a
 partly written episode, and appends the rest. ``n`` may grow between runs.
 
-Workers. With ``workers > 1`` the episodes run in that many processes (``spawn`` context), each
-building its own executor (for simulation: its own SimRobot) per episode; transitions stream
-back tagged (episode, index) and the parent writes them in order as soon as all earlier ones are
-written.
+Workers. Episodes are jobs of the episode engine (:mod:`pbi.sim.engine`: a local process pool
+by default, or Ray): job k builds its own executor (for simulation: its own SimRobot) and
+returns episode k's lines, and the engine hands the episodes back in order, so the file is the
+same for any worker count and either engine. An interruption loses only the episodes in flight;
+a worker that dies loses only its episode, which the engine runs again.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import os
-import queue
 import time
-import traceback
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import ClassVar
 
@@ -71,6 +70,7 @@ import numpy as np
 
 from pbi.agent.executor import Executor
 from pbi.errors import InputError, SettingError
+from pbi.sim.engine import EngineSpec, map_indexed
 from pbi.sim.executor import SceneSymbolicExecutor, SimExecutor
 from pbi.symbols.experience import Experience
 from pbi.symbols.literal import Atom
@@ -347,14 +347,29 @@ class Progress:
     elapsed_s: float
 
 
+def episode_lines(cfg: CollectConfig, k: int) -> list[str]:
+    """The JSON lines of episode k's transitions (a job for :mod:`pbi.sim.engine`)."""
+    executor = cfg.executor.build(executor_seed(cfg, k))
+    try:
+        return [_line(exp) for exp in run_episode(executor, cfg, k)]
+    finally:
+        executor.close()
+
+
 def collect(n: int, out: str | os.PathLike, cfg: CollectConfig, workers: int = 1,
-            progress: Callable[[Progress], None] | None = None) -> int:
+            progress: Callable[[Progress], None] | None = None,
+            engine: EngineSpec | None = None) -> int:
     """Make ``out`` hold the first ``n`` transitions of the collection ``cfg``; returns how many
-    this call wrote (0 when the file was complete already)."""
+    this call wrote (0 when the file was complete already).
+
+    The episodes run on ``engine`` (default: a process pool of ``workers``; give one or the
+    other)."""
     if n < 1:
         raise SettingError("n", f"expected an integer ≥ 1, got {n}")
-    if workers < 1:
-        raise SettingError("workers", f"expected an integer ≥ 1, got {workers}")
+    if engine is None:
+        engine = EngineSpec("pool", workers)
+    elif workers != 1:
+        raise SettingError("workers", "give the worker count in the engine")
     out = Path(out)
     if out.parent and not out.parent.is_dir():
         raise InputError(str(out), f"folder {out.parent} does not exist")
@@ -366,103 +381,27 @@ def collect(n: int, out: str | os.PathLike, cfg: CollectConfig, workers: int = 1
     L = cfg.episode_length
     first = existing // L
     last = (n - 1) // L
+    log.info("%s: episodes %d..%d on the %s", out, first, last, engine.describe())
     t0 = time.perf_counter()
     written = 0
+    episodes = map_indexed(partial(episode_lines, cfg), range(first, last + 1), engine)
     with open(out, "a") as f:
-        def write(i: int, text: str) -> None:
-            nonlocal written
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-            written += 1
-            if progress:
-                progress(Progress(i + 1, n, written, time.perf_counter() - t0))
-
-        lines = _lines_in_process(cfg, first, last) if workers == 1 or first == last \
-            else _lines_in_workers(cfg, first, last, workers)
         try:
-            for i, text in lines:
-                if i < existing:
-                    continue
-                if i >= n:
-                    break
-                write(i, text)
+            for k, lines in episodes:
+                for j, text in enumerate(lines):
+                    i = k * L + j
+                    if i < existing:
+                        continue
+                    if i >= n:
+                        break
+                    f.write(text)
+                    f.flush()
+                    os.fsync(f.fileno())
+                    written += 1
+                    if progress:
+                        progress(Progress(i + 1, n, written, time.perf_counter() - t0))
         finally:
-            close = getattr(lines, "close", None)
+            close = getattr(episodes, "close", None)
             if close:
                 close()
     return written
-
-
-def _lines_in_process(cfg: CollectConfig, first: int, last: int) -> Iterator[tuple[int, str]]:
-    L = cfg.episode_length
-    for k in range(first, last + 1):
-        executor = cfg.executor.build(executor_seed(cfg, k))
-        try:
-            for j, exp in enumerate(run_episode(executor, cfg, k)):
-                yield k * L + j, _line(exp)
-        finally:
-            executor.close()
-
-
-def _worker(cfg: CollectConfig, tasks, results) -> None:
-    while True:
-        k = tasks.get()
-        if k is None:
-            return
-        try:
-            executor = cfg.executor.build(executor_seed(cfg, k))
-            try:
-                for j, exp in enumerate(run_episode(executor, cfg, k)):
-                    results.put(("exp", k, j, _line(exp)))
-            finally:
-                executor.close()
-            results.put(("done", k, 0, ""))
-        except BaseException:  # reported to the parent, which re-raises
-            results.put(("error", k, 0, traceback.format_exc()))
-            return
-
-
-def _lines_in_workers(cfg: CollectConfig, first: int, last: int,
-                      workers: int) -> Iterator[tuple[int, str]]:
-    ctx = multiprocessing.get_context("spawn")
-    tasks = ctx.Queue()
-    results = ctx.Queue()
-    for k in range(first, last + 1):
-        tasks.put(k)
-    n_proc = min(workers, last - first + 1)
-    for _ in range(n_proc):
-        tasks.put(None)
-    procs = [ctx.Process(target=_worker, args=(cfg, tasks, results), daemon=True)
-             for _ in range(n_proc)]
-    for p in procs:
-        p.start()
-    L = cfg.episode_length
-    pending: dict[tuple[int, int], str] = {}
-    next_k, next_j = first, 0
-    try:
-        while next_k <= last:
-            key = (next_k, next_j)
-            if key in pending:
-                yield next_k * L + next_j, pending.pop(key)
-                next_j += 1
-                if next_j == L:
-                    next_k, next_j = next_k + 1, 0
-                continue
-            try:
-                kind, k, j, text = results.get(timeout=5.0)
-            except queue.Empty:
-                if not any(p.is_alive() for p in procs):
-                    raise RuntimeError("all collection workers ended before the collection was "
-                                       "complete") from None
-                continue
-            if kind == "exp":
-                pending[(k, j)] = text
-            elif kind == "error":
-                raise RuntimeError(f"episode {k} failed in a worker:\n{text}")
-    finally:
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join(timeout=10)
