@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pbi.cli.main import main
-from pbi.errors import InputError
+from pbi.errors import InputError, SettingError
 from pbi.sim.collect import (
     CollectConfig,
     CollectionPolicy,
@@ -16,11 +16,14 @@ from pbi.sim.collect import (
     choose_action,
     collect,
     count_complete_lines,
+    covered_objects,
     episode_seed,
+    hard_supports,
+    pile_of,
     puton_weights,
 )
 from pbi.symbols.experience import read_experiences
-from pbi.symbols.literal import Atom
+from pbi.symbols.literal import Atom, Literal
 from pbi.symbols.state import State
 
 
@@ -189,3 +192,93 @@ def test_cli_writes_valid_experiences(tmp_path, capsys, world_rules):
     assert all(e.action.name in ("grab", "puton") for e in exps)
     meta = json.loads((tmp_path / "e.jsonl.meta.json").read_text())
     assert meta["seed"] == 4 and meta["executor"]["kind"] == "symbolic"
+
+
+def _pile_state(holding: bool) -> State:
+    # s (small) on a on t, b lying on t; c in hand when holding (grabbed from a's pile)
+    facts = {Atom("table", ("t",)), Atom("on", ("a", "t")), Atom("on", ("s", "a")),
+             Atom("on", ("b", "t"))} | {Atom("block", (x,)) for x in "absc"} \
+        | {Atom("upright", (x,)) for x in "asc"}
+    if holding:
+        facts.add(Atom("inhand", ("c",)))
+    else:
+        facts.add(Atom("on", ("c", "b")))
+    sizes = {Atom("size", (x,)): 1 if x == "s" else 2 for x in "absc"}
+    return State(("t", "a", "b", "s", "c"), frozenset(facts), sizes)
+
+
+def test_hard_supports_and_covered_objects():
+    held = _pile_state(holding=True)
+    assert hard_supports(held, ("b",)) == {"tall": ["s"], "small_or_narrow": ["b", "s"],
+                                           "own_pile": ["b"]}
+    assert "own_pile" not in hard_supports(held)
+    empty = _pile_state(holding=False)
+    assert covered_objects(empty) == ["a", "b"]
+    assert pile_of(empty, "c") == ("b",) and pile_of(empty, "a") == ("s",)
+
+
+def test_policy_frequencies_with_hard_supports_and_covered_grabs():
+    rng = np.random.default_rng(1)
+    policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.2, p_grab_covered=0.3,
+                              p_hard_support=0.4)
+    n = 12000
+    counts: dict[str, int] = {}
+    for _ in range(n):
+        a = str(choose_action(_pile_state(holding=True), rng, policy, own_pile=("b",)))
+        counts[a] = counts.get(a, 0) + 1
+    # holding c: heights t 0, a 1, b 1, s 2; the tower-biased weights 1 : 1.5 : 1.5 : 2 (t a b s)
+    tower = dict(zip("tabs", np.array([1.0, 1.5, 1.5, 2.0]) / 6.0, strict=True))
+    hard = {"s": 1 / 3 + 1 / 6, "b": 1 / 6 + 1 / 3}  # tall {s}, small/narrow {b, s}, own {b}
+    expected = {f"puton({z})": 0.8 * (0.6 * tower[z] + 0.4 * hard.get(z, 0.0)) for z in "tabs"}
+    # off policy (0.2): a covered object (a, the only one) with 0.3, else uniform over a, b, s
+    expected.update({f"grab({x})": 0.2 * (0.3 * (x == "a") + 0.7 / 3) for x in "abs"})
+    assert set(counts) == set(expected)
+    for a, p in expected.items():
+        sigma = np.sqrt(p * (1 - p) / n)
+        assert abs(counts[a] / n - p) < 4 * sigma, a
+
+
+def test_episodes_try_more_hard_cases_than_the_old_policy(tmp_path, world_rules):
+    def counts(policy: CollectionPolicy) -> tuple[int, int, int]:
+        out = tmp_path / f"{policy.p_hard_support}.jsonl"
+        collect(300, out, _cfg(world_rules, seed=2, episode_length=10, policy=policy))
+        exps = list(read_experiences(out))
+        covered = sum(e.action.name == "grab"
+                      and not e.state.holds(Literal(Atom("clear", e.action.args))) for e in exps)
+        onto_small = sum(e.action.name == "puton"
+                         and e.state.value(Atom("size", e.action.args)) == 1 for e in exps)
+        # grab with a full hand, puton with an empty one
+        off = sum((e.action.name == "grab") != e.state.holds(Literal(Atom("inhandNil", ())))
+                  for e in exps)
+        return covered, onto_small, off
+
+    new = counts(CollectionPolicy())
+    old = counts(CollectionPolicy(p_off_policy=0.1, p_grab_covered=0.0, p_hard_support=0.0))
+    assert all(n > o for n, o in zip(new, old, strict=True)), (new, old)
+
+
+def test_an_old_meta_file_resumes_with_the_new_settings_at_zero(tmp_path, world_rules):
+    old = CollectionPolicy(p_off_policy=0.1, p_grab_covered=0.0, p_hard_support=0.0)
+    out = tmp_path / "e.jsonl"
+    collect(5, out, _cfg(world_rules, policy=old))
+    meta_path = tmp_path / "e.jsonl.meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["policy"] = {"tower_bias": 0.5, "p_off_policy": 0.1}  # as written before them
+    meta_path.write_text(json.dumps(meta))
+    assert collect(10, out, _cfg(world_rules, policy=old)) == 5
+    with pytest.raises(InputError, match="policy"):
+        collect(15, out, _cfg(world_rules))
+
+
+@pytest.mark.parametrize("field, flag", [("p_grab_covered", "--p-grab-covered"),
+                                         ("p_hard_support", "--p-hard-support")])
+def test_policy_probabilities_are_checked(tmp_path, capsys, world_rules, field, flag):
+    with pytest.raises(SettingError, match=field):
+        CollectionPolicy(**{field: 1.5})
+    with pytest.raises(SettingError, match=field):
+        CollectionPolicy(**{field: float("nan")})
+    code = main(["collect", "--n", "3", "--out", str(tmp_path / "e.jsonl"), "--executor",
+                 "symbolic", "--world-rules", world_rules, flag, "-0.1"])
+    assert code == 2
+    assert f"{flag}: expected a probability in [0, 1], got -0.1 (setting {field})" \
+        in capsys.readouterr().err
