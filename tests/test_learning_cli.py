@@ -58,3 +58,22 @@ def test_bad_input_exits_2_naming_the_place(tmp_path, capsys):
                  str(tmp_path / "o.json"), "--alpha", "-1"]) == 2
     assert "--alpha" in capsys.readouterr().err
     assert not (tmp_path / "o.json").exists()
+
+
+def test_learn_from_the_first_n(tmp_path, capsys):
+    exps = sample_experiences(DOMAINS["switches"], 120, seed=3)
+    write_experiences(exps, tmp_path / "e.jsonl")
+    write_experiences(exps[:80], tmp_path / "first.jsonl")
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    assert main(["learn", "--experiences", str(tmp_path / "e.jsonl"), "--out", str(a),
+                 "--first", "80"]) == 0
+    assert "rules from 80 experiences" in capsys.readouterr().err
+    assert main(["learn", "--experiences", str(tmp_path / "first.jsonl"), "--out", str(b),
+                 "--quiet"]) == 0
+    assert a.read_text() == b.read_text()
+    for first, message in (("0", "--first: expected an integer ≥ 1"),
+                           ("121", "holds 120 experiences, fewer than --first 121")):
+        assert main(["learn", "--experiences", str(tmp_path / "e.jsonl"), "--out",
+                     str(tmp_path / "c.json"), "--first", first]) == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "c.json").exists()

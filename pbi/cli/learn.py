@@ -7,6 +7,7 @@ Reads a JSON Lines file of experiences, runs the greedy rule-set search of
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import sys
 import time
@@ -23,6 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--experiences", required=True, metavar="FILE.jsonl",
                    help="experiences, one transition a line")
     p.add_argument("--out", required=True, metavar="RULES.json", help="rules to write")
+    p.add_argument("--first", type=int, metavar="N",
+                   help="learn from the file's first N experiences only (default: all)")
     defaults = LearnerConfig()
     p.add_argument("--alpha", type=float, default=defaults.alpha,
                    help=f"penalty per literal (default {defaults.alpha})")
@@ -43,7 +46,12 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--p-min", f"expected a probability in (0, 1], got {args.p_min}")
     if args.min_support < 1:
         raise InputError("--min-support", f"expected an integer ≥ 1, got {args.min_support}")
-    exps = list(read_experiences(args.experiences))
+    if args.first is not None and args.first < 1:
+        raise InputError("--first", f"expected an integer ≥ 1, got {args.first}")
+    exps = list(itertools.islice(read_experiences(args.experiences), args.first))
+    if args.first is not None and len(exps) < args.first:
+        raise InputError(args.experiences, f"holds {len(exps)} experiences, fewer than "
+                                           f"--first {args.first}")
     if not exps:
         raise InputError(args.experiences, "contains no experiences")
     cfg = LearnerConfig(alpha=args.alpha, p_min=args.p_min, seed=args.seed,
