@@ -98,6 +98,7 @@ class ActionScorer:
         self._fits: dict[frozenset, FittedOutcomes] = {}
         self._full: dict[Skeleton, RuleScore] = {}
         self._bases: dict[tuple[Atom, int], dict[str, str] | None | bool] = {}
+        self._supports: dict[tuple[Atom, Literal | Comparison], frozenset[int] | None] = {}
         self.set_q(q)
 
     def set_q(self, q: float) -> None:
@@ -148,18 +149,64 @@ class ActionScorer:
                     out[i] = tuple(keep)
         else:
             rule = sk.rule()
-            for i, ex in enumerate(self.examples):
-                base = self._bases.get((sk.action, i), False)
-                if base is False:
-                    base = unify_action(sk.action, ex.exp.action)
-                    self._bases[(sk.action, i)] = base
+            candidates: frozenset[int] | None = None
+            for lit in sk.context:
+                sup = self.support(sk.action, lit)
+                if sup is not None:
+                    candidates = sup if candidates is None else candidates & sup
+            for i in range(len(self.examples)) if candidates is None else sorted(candidates):
+                base = self._base(sk.action, i)
                 if base is None:
                     continue
-                bs = extend_bindings(rule, ex.exp.state, base)
+                bs = extend_bindings(rule, self.examples[i].exp.state, base)
                 if bs:
                     out[i] = tuple(bs)
         self._bindings[sk] = out
         return out
+
+    def _base(self, action: Atom, i: int) -> dict[str, str] | None:
+        base = self._bases.get((action, i), False)
+        if base is False:
+            base = unify_action(action, self.examples[i].exp.action)
+            self._bases[(action, i)] = base
+        return base  # type: ignore[return-value]
+
+    def support(self, action: Atom, lit: Literal | Comparison) -> frozenset[int] | None:
+        """The examples on which ``lit`` can hold in some binding of a rule with this action: a
+        necessary condition for a rule with ``lit`` in its context to have a binding there, so
+        that matching may skip the other examples. Known for a literal over the action's
+        variables (it holds under the action's binding) and for a positive literal or a
+        comparison with one further variable (some object other than the action's arguments
+        makes it hold); None (no filter) otherwise."""
+        key = (action, lit)
+        if key in self._supports:
+            return self._supports[key]
+        args = set(action.variables())
+        free = [v for v in lit.variables() if v not in args]
+        got: frozenset[int] | None = None
+        if len(free) <= 1 and (not free or isinstance(lit, Comparison) or lit.positive):
+            check = compile_check(lit)
+            keep = []
+            for i, ex in enumerate(self.examples):
+                base = self._base(action, i)
+                if base is None:
+                    continue
+                state = ex.exp.state
+                if not free:
+                    if check(state, base):
+                        keep.append(i)
+                    continue
+                used = set(base.values())
+                b = dict(base)
+                for obj in state.objects:
+                    if obj not in used:
+                        b[free[0]] = obj
+                        if check(state, b):
+                            keep.append(i)
+                            break
+            got = frozenset(keep)
+        self._supports[key] = got
+        return got
 
     def cover(self, sk: Skeleton, parent: Skeleton | None = None) -> dict[int, dict[str, str]]:
         """The examples ``sk`` covers (exactly one binding), with that binding."""
