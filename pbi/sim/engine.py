@@ -21,7 +21,8 @@ Engines (:class:`EngineSpec`):
   with ``address`` (``ray://host:10001``, ``host:6379`` or ``auto``) the map joins that cluster
   and keeps ``workers`` tasks in flight. Ray reruns a task whose worker died
   (``max_retries``); an exception raised by ``fn`` ends the map as above. Every node of a
-  cluster needs pbi installed at the same version (the tasks import it).
+  cluster needs pbi installed at the same version (the tasks import it); the driver's
+  ``MUJOCO_GL`` and ``PYOPENGL_PLATFORM`` are passed to the workers (``RENDER_ENV``).
 
 Results are held until every earlier index has been yielded; at most ``workers`` jobs run ahead
 of the first unfinished one, so memory stays bounded by the jobs in flight.
@@ -32,6 +33,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import multiprocessing.connection
+import os
 import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
@@ -43,6 +45,8 @@ from pbi.errors import SettingError
 log = logging.getLogger(__name__)
 
 ENGINES = ("pool", "ray")
+#: environment variables a Ray run passes to its workers (MuJoCo's headless rendering)
+RENDER_ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM")
 
 
 class JobError(RuntimeError):
@@ -224,11 +228,15 @@ def _map_ray(fn: Callable[[int], Any], order: list[int],
     started = False
     pending: dict[Any, int] = {}
     if not ray.is_initialized():
+        # the workers render as this process does (headless EGL), on any node
+        env = {k: os.environ[k] for k in RENDER_ENV if k in os.environ}
+        runtime_env = {"env_vars": env} if env else None
         if engine.address is None:
             ray.init(num_cpus=engine.workers, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
+                     configure_logging=False, runtime_env=runtime_env)
         else:
-            ray.init(address=engine.address, log_to_driver=False, configure_logging=False)
+            ray.init(address=engine.address, log_to_driver=False, configure_logging=False,
+                     runtime_env=runtime_env)
         started = True
     try:
         remote = ray.remote(num_cpus=1, max_retries=engine.max_retries)(_ray_call)
