@@ -71,17 +71,21 @@ def test_an_error_in_a_job_names_its_index():
             assert info.value.index == 3 and "ValueError" in str(info.value)
 
 
-def test_a_killed_worker_loses_only_its_job_which_runs_again(tmp_path):
-    killer = Killer(tmp_path)
+def killed_job_runs_again(folder: Path, engine: EngineSpec, n: int) -> None:
+    """Map n jobs on ``engine`` while job 2's worker is killed mid-job: every result arrives in
+    order, and only job 2 ran twice, the first time in the killed process."""
+    killer = Killer(folder)
     killer.start()
-    fn = partial(record_and_stall, str(tmp_path), 2)
-    got = list(map_indexed(fn, range(6), EngineSpec("pool", 2)))
+    got = list(map_indexed(partial(record_and_stall, str(folder), 2), range(n), engine))
     killer.join(timeout=5)
     assert killer.killed is not None
-    assert got == [(i, 10 * i) for i in range(6)]
-    assert attempts(tmp_path) == {0: 1, 1: 1, 2: 2, 3: 1, 4: 1, 5: 1}
-    killed_attempt = tmp_path / f"attempt_2_{killer.killed}"
-    assert killed_attempt.exists()
+    assert got == [(i, 10 * i) for i in range(n)]
+    assert attempts(folder) == {i: 1 + (i == 2) for i in range(n)}
+    assert (folder / f"attempt_2_{killer.killed}").exists()
+
+
+def test_a_killed_worker_loses_only_its_job_which_runs_again(tmp_path):
+    killed_job_runs_again(tmp_path, EngineSpec("pool", 2), 6)
 
 
 def test_a_job_whose_worker_always_dies_is_given_up():
@@ -208,14 +212,7 @@ def test_ray_gives_the_pool_file_for_one_and_two_tasks(tmp_path, world_rules, lo
 
 
 def test_ray_reruns_a_task_whose_worker_was_killed(tmp_path, local_ray):
-    killer = Killer(tmp_path)
-    killer.start()
-    fn = partial(record_and_stall, str(tmp_path), 2)
-    got = list(map_indexed(fn, range(5), EngineSpec("ray", 2)))
-    killer.join(timeout=5)
-    assert killer.killed is not None
-    assert got == [(i, 10 * i) for i in range(5)]
-    assert attempts(tmp_path)[2] == 2
+    killed_job_runs_again(tmp_path, EngineSpec("ray", 2), 5)
 
 
 def test_ray_names_a_failed_task(local_ray):

@@ -99,6 +99,14 @@ def test_puton_weights_prefer_taller_piles():
     np.testing.assert_allclose(flat, [1 / 3] * 3)
 
 
+def assert_frequencies(counts: dict[str, int], expected: dict[str, float], n: int) -> None:
+    """Each action's frequency within 4 standard deviations of its probability."""
+    assert set(counts) == set(expected)
+    for a, p in expected.items():
+        sigma = np.sqrt(p * (1 - p) / n)
+        assert abs(counts[a] / n - p) < 4 * sigma, a
+
+
 def test_policy_frequencies_match_the_documented_bias():
     rng = np.random.default_rng(0)
     policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.1, p_grab_covered=0.0,
@@ -111,10 +119,7 @@ def test_policy_frequencies_match_the_documented_bias():
     # holding c: puton with 0.9 split 1 : 1.5 : 2; grab (off policy) 0.1 uniform over a, b
     expected = {"puton(t)": 0.9 / 4.5, "puton(a)": 0.9 * 1.5 / 4.5, "puton(b)": 0.9 * 2 / 4.5,
                 "grab(a)": 0.05, "grab(b)": 0.05}
-    assert set(counts) == set(expected)
-    for a, p in expected.items():
-        sigma = np.sqrt(p * (1 - p) / n)
-        assert abs(counts[a] / n - p) < 4 * sigma, a
+    assert_frequencies(counts, expected, n)
 
 
 def test_bias_raises_the_height_of_puton_targets(tmp_path, world_rules):
@@ -232,10 +237,7 @@ def test_policy_frequencies_with_hard_supports_and_covered_grabs():
     expected = {f"puton({z})": 0.8 * (0.6 * tower[z] + 0.4 * hard.get(z, 0.0)) for z in "tabs"}
     # off policy (0.2): a covered object (a, the only one) with 0.3, else uniform over a, b, s
     expected.update({f"grab({x})": 0.2 * (0.3 * (x == "a") + 0.7 / 3) for x in "abs"})
-    assert set(counts) == set(expected)
-    for a, p in expected.items():
-        sigma = np.sqrt(p * (1 - p) / n)
-        assert abs(counts[a] / n - p) < 4 * sigma, a
+    assert_frequencies(counts, expected, n)
 
 
 def test_episodes_try_more_hard_cases_than_the_old_policy(tmp_path, world_rules):
