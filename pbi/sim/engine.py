@@ -17,7 +17,9 @@ Engines (:class:`EngineSpec`):
   ``fn`` is not retried (it would be raised again): it ends the map with an error naming the
   index and the worker's traceback.
 - ``ray``: each index is a Ray task (``ray`` is an optional extra, imported only here). With no
-  ``address`` a local Ray with ``workers`` CPUs is started for the map and stopped after it;
+  ``address`` a new local Ray with ``workers`` CPUs is started for the map and stopped after it
+  (even where a cluster of ``ray start`` runs; Ray's raylet must register within 30 s of its
+  start, so a machine too loaded for that cannot start it);
   with ``address`` (``ray://host:10001``, ``host:6379`` or ``auto``) the map joins that cluster
   and keeps ``workers`` tasks in flight. Ray reruns a task whose worker died
   (``max_retries``); an exception raised by ``fn`` ends the map as above. Every node of a
@@ -231,9 +233,9 @@ def _map_ray(fn: Callable[[int], Any], order: list[int],
         # the workers render as this process does (headless EGL), on any node
         env = {k: os.environ[k] for k in RENDER_ENV if k in os.environ}
         runtime_env = {"env_vars": env} if env else None
-        if engine.address is None:
-            ray.init(num_cpus=engine.workers, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False, runtime_env=runtime_env)
+        if engine.address is None:  # "local": a new instance even if `ray start` ran here
+            ray.init(address="local", num_cpus=engine.workers, include_dashboard=False,
+                     log_to_driver=False, configure_logging=False, runtime_env=runtime_env)
         else:
             ray.init(address=engine.address, log_to_driver=False, configure_logging=False,
                      runtime_env=runtime_env)
