@@ -99,6 +99,17 @@ def test_puton_weights_prefer_taller_piles():
     np.testing.assert_allclose(flat, [1 / 3] * 3)
 
 
+def action_counts(state: State, policy: CollectionPolicy, n: int, seed: int,
+                  own_pile: tuple[str, ...] = ()) -> dict[str, int]:
+    """How often each action is drawn in n draws of the policy in ``state``."""
+    rng = np.random.default_rng(seed)
+    counts: dict[str, int] = {}
+    for _ in range(n):
+        a = str(choose_action(state, rng, policy, own_pile))
+        counts[a] = counts.get(a, 0) + 1
+    return counts
+
+
 def assert_frequencies(counts: dict[str, int], expected: dict[str, float], n: int) -> None:
     """Each action's frequency within 4 standard deviations of its probability."""
     assert set(counts) == set(expected)
@@ -108,14 +119,10 @@ def assert_frequencies(counts: dict[str, int], expected: dict[str, float], n: in
 
 
 def test_policy_frequencies_match_the_documented_bias():
-    rng = np.random.default_rng(0)
     policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.1, p_grab_covered=0.0,
                               p_hard_support=0.0)
     n = 9000
-    counts: dict[str, int] = {}
-    for _ in range(n):
-        a = str(choose_action(_holding_state(), rng, policy))
-        counts[a] = counts.get(a, 0) + 1
+    counts = action_counts(_holding_state(), policy, n, seed=0)
     # holding c: puton with 0.9 split 1 : 1.5 : 2; grab (off policy) 0.1 uniform over a, b
     expected = {"puton(t)": 0.9 / 4.5, "puton(a)": 0.9 * 1.5 / 4.5, "puton(b)": 0.9 * 2 / 4.5,
                 "grab(a)": 0.05, "grab(b)": 0.05}
@@ -223,14 +230,10 @@ def test_hard_supports_and_covered_objects():
 
 
 def test_policy_frequencies_with_hard_supports_and_covered_grabs():
-    rng = np.random.default_rng(1)
     policy = CollectionPolicy(tower_bias=0.5, p_off_policy=0.2, p_grab_covered=0.3,
                               p_hard_support=0.4)
     n = 12000
-    counts: dict[str, int] = {}
-    for _ in range(n):
-        a = str(choose_action(_pile_state(holding=True), rng, policy, own_pile=("b",)))
-        counts[a] = counts.get(a, 0) + 1
+    counts = action_counts(_pile_state(holding=True), policy, n, seed=1, own_pile=("b",))
     # holding c: heights t 0, a 1, b 1, s 2; the tower-biased weights 1 : 1.5 : 1.5 : 2 (t a b s)
     tower = dict(zip("tabs", np.array([1.0, 1.5, 1.5, 2.0]) / 6.0, strict=True))
     hard = {"s": 1 / 3 + 1 / 6, "b": 1 / 6 + 1 / 3}  # tall {s}, small/narrow {b, s}, own {b}
