@@ -203,3 +203,97 @@ def test_peer_assessment_measures_pbi_plan_as_pbi_does() -> None:
     end = komo_peer.end_conditions(model, plan.result.b[:, :DOF], "r2")
     assert end["knuckle_rad"] == pytest.approx(np.pi / 3, abs=0.01)
     assert end["hand_tilt_rad"] < 0.02 and end["final_speed_rad_s"] < 0.01
+
+
+def test_sphere_swept_grows_each_shape_by_the_radius() -> None:
+    m = 0.015
+    f = rx.GFrame("c", shape="cylinder", size=(0.1, 0.03), contact=1)
+    assert rx.sphere_swept(f, m).shape == "ssCylinder"
+    np.testing.assert_allclose(rx.sphere_swept(f, m).size, (0.13, 0.045, 0.015))
+    box = rx.GFrame("b", shape="ssBox", size=(0.1, 0.06, 0.04, 0.01))
+    np.testing.assert_allclose(rx.sphere_swept(box, m).size, (0.13, 0.09, 0.07, 0.025))
+    cap = rx.GFrame("k", shape="capsule", size=(0.2, 0.05))
+    np.testing.assert_allclose(rx.sphere_swept(cap, m).size, (0.2, 0.065))
+    np.testing.assert_allclose(rx.sphere_swept(rx.GFrame("s", shape="sphere", size=(0.01,)),
+                                               m).size, (0.025,))
+    assert rx.sphere_swept(rx.GFrame("site"), m) == rx.GFrame("site")
+    with pytest.raises(InputError, match="mesh"):
+        rx.sphere_swept(rx.GFrame("x", shape="mesh", size=(1.0,)), m)
+
+
+def test_swept_world_hangs_the_objects_from_the_table_with_rai_flags(
+        model: InternalModel) -> None:
+    frames = rx.swept_world_frames(model, 0.015)
+    by = {f.name: f for f in frames}
+    assert {f.shape for f in frames if f.contact} == {"ssBox", "ssCylinder", "capsule"}
+    assert by["obj_a"].parent == "table" and by["obj_a_col"].contact == 1
+    assert by["link_3_geom"].contact == rx.ARM_CONTACT
+    assert by["f2_knuckle_geom"].contact == by["f1_dist_geom"].contact == rx.FINGER_CONTACT
+    back = {f.name: f for f in rx.parse_g(rx.to_text(frames))}
+    assert all(back[n].contact == f.contact for n, f in by.items())
+    # the objects keep their world poses under the table
+    poses = rx.frame_poses(list(back.values()), {})
+    for o in ("a", "b"):
+        p, R = model.object_pose(o)
+        np.testing.assert_allclose(poses[f"obj_{o}"][0], p, atol=1e-12)
+        np.testing.assert_allclose(poses[f"obj_{o}"][1], R, atol=1e-12)
+
+
+def _swept_config(ry, model, tmp_path, margin_m):
+    path = tmp_path / "swept.g"
+    path.write_text(rx.to_text(rx.swept_world_frames(model, margin_m / 2)))
+    C = ry.Config()
+    C.addFile(str(path))
+    return C
+
+
+def test_rai_swept_distances_are_mujoco_distances_less_the_margin(model: InternalModel,
+                                                                  tmp_path) -> None:
+    """Two shapes grown by m/2 each are m closer than the true ones: exact for capsules and
+    boxes, within rai's cylinder meshes for the cylinders."""
+    import mujoco
+
+    ry = pytest.importorskip("robotic")
+    margin = 0.03
+    C = _swept_config(ry, model, tmp_path, margin)
+    cylinder = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+    worst_exact = worst_cylinder = 0.0
+    for q in _random_qs(model, 3, seed=7):
+        model.set_q(q)
+        C.setJointState(q, list(JOINTS))
+        for a, b in model.collision_pairs():
+            d = mujoco.mj_geomDistance(model.model, model.data, a, b, 10.0, np.zeros(6))
+            if d <= margin:
+                continue  # the grown shapes overlap: rai reports a penetration depth
+            theirs = -C.eval(ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)])[0][0]
+            err = abs(theirs - (d - margin))
+            if cylinder in (model.model.geom_type[a], model.model.geom_type[b]):
+                worst_cylinder = max(worst_cylinder, err)
+            else:
+                worst_exact = max(worst_exact, err)
+    model.set_q(HOME_Q)
+    assert worst_exact < 1e-6
+    assert worst_cylinder < 3e-3
+
+
+def test_rai_flags_give_pbi_pairs_but_the_middle_knuckle_ones(tmp_path) -> None:
+    """rai's collidable pairs of the swept world, against pbi's collision pairs: all of pbi's
+    but those of the middle finger's knuckle (on the palm's link, which the fingers' flag
+    leaves out) and two arm pairs three links apart; none inside the margin at home."""
+    ry = pytest.importorskip("robotic")
+    from pbi.sim.scene_belief import internal_model_from_scene
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    model = internal_model_from_scene(load_scene(PAPER_SCENE))
+    C = _swept_config(ry, model, tmp_path, 0.03)
+    C.setJointState(HOME_Q, list(JOINTS))
+    names = C.getCollidablePairs()
+    rai = {frozenset(names[i:i + 2]) for i in range(0, len(names), 2)}
+    pbi = {frozenset((model.geom_name(a), model.geom_name(b))) for a, b in
+           model.collision_pairs()}
+    missing = pbi - rai
+    assert missing and all("f2_knuckle_geom" in p or "link_4_geom" in p for p in missing)
+    assert len(missing) <= 8
+    objects = {f"obj_{o.id}_col" for o in model.objects}
+    assert not any(p <= objects | {"table"} for p in rai)  # the world never collides itself
+    assert C.coll_totalViolation() == 0.0

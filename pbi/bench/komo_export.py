@@ -20,6 +20,15 @@ their body: a capsule or cylinder given by
 sizes h is an ``ssBox`` [2h, 0]; a site is a frame without a shape. Collision geoms
 (contype or conaffinity set) carry ``contact: 1``.
 
+rai's own collision model (:func:`swept_world_frames`, for KOMO's accumulated-collision
+feature) grows every collision shape by a radius m into its sphere-swept form, the Minkowski
+sum with a ball of radius m, so that two grown shapes touch when the true ones are 2 m apart:
+a cylinder [h, r] becomes an ``ssCylinder`` [h + 2m, r + m, m], an ``ssBox`` [x, y, z, r] an
+``ssBox`` [x + 2m, y + 2m, z + 2m, r + m], a capsule [l, r] a capsule [l, r + m], a sphere [r]
+a sphere [r + m]. Which pairs collide is said with rai's ``contact`` flags: ``contact: -k``
+leaves out the shapes of the k links above a shape's own link in the kinematic tree (a link:
+the frames between two joints); shapes of one link never collide with each other.
+
 :func:`parse_g` reads the subset written here back and :func:`frame_poses` evaluates the
 tree's forward kinematics, so the export can be checked against MuJoCo without rai.
 """
@@ -28,19 +37,24 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from xml.etree import ElementTree as ET
 
 import mujoco
 import numpy as np
 
 from pbi.errors import InputError
-from pbi.robot.description import JOINT_MAP, RobotParameters
+from pbi.robot.description import FINGERS, JOINT_MAP, RobotParameters
 from pbi.robot.mjcf import RobotModelOptions
 from pbi.world.model import world_mjcf
 
 #: world geoms exported with the robot: what pbi's collision model counts (the table)
 WORLD_GEOMS = ("table",)
+#: rai ``contact`` flags of :func:`swept_world_frames`: an arm shape does not collide with the
+#: shapes of the three links above it (pbi's arm excludes, links fewer than four apart), a
+#: finger shape with the two above it (its own finger's segments and the palm)
+ARM_CONTACT = -3
+FINGER_CONTACT = -2
 
 
 @dataclass(frozen=True)
@@ -49,7 +63,9 @@ class GFrame:
 
     ``pos`` (3,) and ``quat`` (4,, w first) relative to ``parent``; ``joint`` a rai joint type
     (only ``"hingeZ"`` is written) with ``limits`` (lo, hi) rad or ``mimic`` (the joint frame it
-    repeats); ``shape`` and ``size`` as rai reads them; ``contact`` whether it collides.
+    repeats); ``shape`` and ``size`` as rai reads them; ``contact`` rai's flag: 0 no
+    collisions, 1 with the shapes of every other link, -k not with those of the k links above
+    its own.
     """
 
     name: str
@@ -61,7 +77,7 @@ class GFrame:
     mimic: str | None = None
     shape: str | None = None
     size: tuple[float, ...] | None = None
-    contact: bool = False
+    contact: int = 0
 
 
 # ---------------------------------------------------------------------- rotations
@@ -129,7 +145,8 @@ def _geom_frames(geom: ET.Element, body: str) -> GFrame:
         else:
             raise InputError(f"robot MJCF: geom {name}", f"unsupported geom type {kind!r}")
     shape = "ssBox" if kind == "box" else kind
-    return GFrame(name, body, tuple(pos), tuple(quat), shape=shape, size=dims, contact=contact)
+    return GFrame(name, body, tuple(pos), tuple(quat), shape=shape, size=dims,
+                  contact=int(contact))
 
 
 def _mujoco_to_robot_joint() -> dict[str, str]:
@@ -194,24 +211,71 @@ def robot_frames(params: RobotParameters | None = None,
     return out
 
 
-def object_frames(model) -> list[GFrame]:
+def object_frames(model, parent: GFrame | None = None) -> list[GFrame]:
     """The internal model's objects (``pbi.belief.internal_model.InternalModel``) at their
-    current poses: a body frame ``obj_<id>`` and its cylinder ``obj_<id>_col``."""
+    current poses: a body frame ``obj_<id>`` and its cylinder ``obj_<id>_col``; ``parent``: a
+    root frame the body frames hang from (their poses relative to it), else world frames."""
     out = []
     for o in model.objects:
         pos, R = model.object_pose(o.id)
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, R.ravel())
         body = f"obj_{o.id}"
-        out.append(GFrame(body, None, tuple(pos), tuple(quat)))
+        if parent is None:
+            out.append(GFrame(body, None, tuple(pos), tuple(quat)))
+        else:
+            inv = _conj(parent.quat)
+            rel = quat_matrix(inv) @ (pos - np.asarray(parent.pos, float))
+            out.append(GFrame(body, parent.name, tuple(rel), tuple(quat_mul(inv, quat))))
         out.append(GFrame(f"{body}_col", body, shape="cylinder",
-                          size=(o.height_m, o.radius_m), contact=True))
+                          size=(o.height_m, o.radius_m), contact=1))
     return out
 
 
 def world_frames(model) -> list[GFrame]:
     """Robot, table and the internal model's objects: the collision world of a motion problem."""
     return robot_frames() + object_frames(model)
+
+
+def sphere_swept(frame: GFrame, radius_m: float) -> GFrame:
+    """The frame with its shape grown by ``radius_m`` into rai's sphere-swept form (the
+    Minkowski sum with a ball; see the module docstring); a frame without a shape is
+    returned as it is."""
+    m = float(radius_m)
+    if frame.shape is None:
+        return frame
+    s = frame.size
+    if frame.shape in ("cylinder", "ssCylinder"):
+        rs = s[2] if frame.shape == "ssCylinder" else 0.0
+        return replace(frame, shape="ssCylinder", size=(s[0] + 2 * m, s[1] + m, rs + m))
+    if frame.shape == "ssBox":
+        return replace(frame, size=(s[0] + 2 * m, s[1] + 2 * m, s[2] + 2 * m, s[3] + m))
+    if frame.shape == "capsule":
+        return replace(frame, size=(s[0], s[1] + m))
+    if frame.shape == "sphere":
+        return replace(frame, size=(s[0] + m,))
+    raise InputError(f"frame {frame.name}", f"no sphere-swept form of a {frame.shape!r}")
+
+
+def swept_world_frames(model, radius_m: float) -> list[GFrame]:
+    """The collision world of :func:`world_frames` in rai's own terms: every collision shape
+    grown by ``radius_m`` (:func:`sphere_swept`); the objects hang from the table (one link:
+    the table and the objects never collide with each other, nor does a pile with itself);
+    arm shapes carry ``contact:`` :data:`ARM_CONTACT`, finger shapes :data:`FINGER_CONTACT`,
+    the table and the objects 1."""
+    robot = robot_frames()
+    table = next(f for f in robot if f.name == "table")
+    fingers = tuple(f"{f}_" for f in FINGERS)
+    out = []
+    for f in robot:
+        if f.contact:
+            flag = (1 if f.name in WORLD_GEOMS
+                    else FINGER_CONTACT if f.name.startswith(fingers) else ARM_CONTACT)
+            f = replace(sphere_swept(f, radius_m), contact=flag)
+        out.append(f)
+    for f in object_frames(model, parent=table):
+        out.append(sphere_swept(f, radius_m) if f.contact else f)
+    return out
 
 
 # ---------------------------------------------------------------------- text
@@ -240,7 +304,7 @@ def to_text(frames: list[GFrame]) -> str:
         if f.shape:
             attrs.append(f"shape: {f.shape}, size: {_list(f.size)}")
         if f.contact:
-            attrs.append("contact: 1")
+            attrs.append(f"contact: {int(f.contact)}")
         head = f"{f.name}({f.parent})" if f.parent else f.name
         lines.append(f"{head}: {{ {', '.join(attrs)} }}")
     return "\n".join(lines) + "\n"
@@ -271,7 +335,7 @@ def parse_g(text: str, where: str = ".g") -> list[GFrame]:
             m["name"], m["parent"], tuple(q[:3]), tuple(q[3:]), attrs.get("joint"),
             vec(attrs["limits"]) if "limits" in attrs else None,
             attrs["mimic"].strip('"') if "mimic" in attrs else None, attrs.get("shape"),
-            vec(attrs["size"]) if "size" in attrs else None, attrs.get("contact") == "1"))
+            vec(attrs["size"]) if "size" in attrs else None, int(attrs.get("contact", 0))))
     return frames
 
 
