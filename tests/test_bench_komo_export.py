@@ -297,3 +297,73 @@ def test_rai_flags_give_pbi_pairs_but_the_middle_knuckle_ones(tmp_path) -> None:
     objects = {f"obj_{o.id}_col" for o in model.objects}
     assert not any(p <= objects | {"table"} for p in rai)  # the world never collides itself
     assert C.coll_totalViolation() == 0.0
+
+
+@pytest.fixture(scope="module")
+def paper_grasp():
+    """The paper scene, pbi's reach of r2 and the grasp posture at its end."""
+    from pbi.motion.planner import grasp_posture, plan_reach
+    from pbi.sim.scene_belief import internal_model_from_scene
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    scene = load_scene(PAPER_SCENE)
+    reach = plan_reach(internal_model_from_scene(scene), HOME_Q, "r2")
+    q = grasp_posture(reach.result.b[-1, :DOF])
+
+    def holding():
+        m = internal_model_from_scene(scene)
+        m.set_q(q)
+        m.grasp_object("r2")
+        return m
+
+    return scene, q, holding
+
+
+def test_komo_place_carries_the_object_as_pbi_does(paper_grasp) -> None:
+    """KOMO's place: the held object hangs from the palm, so along pbi's warm start of the
+    place it sits where pbi's internal model puts it; its shape is out of the accumulated
+    collisions."""
+    ry = pytest.importorskip("robotic")
+    from pbi.bench import komo_peer
+    from pbi.motion.problems import initial_trajectory
+
+    _, q, holding = paper_grasp
+    model = holding()
+    komo, problem = komo_peer.build_place(ry, model, q, "r2", "r1")
+    init = initial_trajectory(problem)
+    komo.initWithPath(np.ascontiguousarray(init[1:, :DOF]))
+    for t in (100, 250, 400):
+        model.set_q(init[t, :DOF])
+        p, R = model.object_pose("r2")
+        f = komo.getFrame("obj_r2", t / 100)
+        np.testing.assert_allclose(f.getPosition(), p, atol=1e-9)
+        np.testing.assert_allclose(f.getRotationMatrix(), R, atol=1e-9)
+    np.testing.assert_allclose(problem.info["target"], [0.55, -0.24, 0.255])
+    model.release_object()
+    with pytest.raises(InputError, match="does not hold"):
+        komo_peer.build_place(ry, model, q, "r2", "r1")
+
+
+def test_peer_figures_of_each_formulation_are_measured_by_pbi(paper_grasp) -> None:
+    """A few KOMO evaluations of the accumulated reach and of the place: the figures carry the
+    formulation and pbi's own measurements of KOMO's path (the solve is cut short: its
+    feasibility is not the point here)."""
+    pytest.importorskip("robotic")
+    from pbi.bench import komo_peer
+    from pbi.sim.scene_belief import internal_model_from_scene
+
+    scene, q, holding = paper_grasp
+    cut = {"stopEvals": 2}
+    reach = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), HOME_Q, "r2", 1,
+                                   options=cut, collisions="accumulated")
+    assert reach["collisions"] == "accumulated" and reach["init"] == "pbi warm start"
+    assert reach["evals"] <= 3 and np.isfinite(reach["min_clearance_m"])
+    assert reach["final_error_m"] >= 0 and len(reach["time_s_all"]) == 1
+    place = komo_peer.place_figures(holding, q, "r2", "r1", 1, options=cut, warm_start=False)
+    assert place["problem"] == "place r2 on r1" and place["init"].startswith("KOMO")
+    # from KOMO's own initialisation (the grasp held) two evaluations leave the object far
+    # from its place: pbi's assessment says so
+    assert place["final_error_m"] > 0.1
+    with pytest.raises(InputError, match="collisions"):
+        komo_peer.solve_reach(internal_model_from_scene(scene), HOME_Q, "r2",
+                              collisions="nearest")

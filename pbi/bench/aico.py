@@ -17,21 +17,41 @@ Before the timed solves, one reach and one place are solved untimed: the first s
 process loads the compiled message recursions (:mod:`pbi.motion.messages`; compiles them, in a
 fresh installation). ``warmup_s`` is its time, reach and place together.
 
-``--peer komo`` adds ``komo``: the same reach solved by KOMO (rai's ``robotic``, an optional
-extra: ``make setup-komo``) in the same run, measured on the same internal model, and its
-``ratio`` (ours / theirs ``time_s``); see :mod:`pbi.bench.komo_peer`.
+``--peer komo`` adds ``komo``: the same problems solved by KOMO (rai's ``robotic``, an optional
+extra: ``make setup-komo``) in the same run, measured on the same internal model, one object
+per formulation (:data:`KOMO_FORMULATIONS`, ``--komo`` picks some), and ``ratio``: per
+formulation, pbi's ``time_s`` of that problem over KOMO's. KOMO solves ``--komo-repeats``
+times (default 1: KOMO is deterministic and a solve takes seconds to minutes); see
+:mod:`pbi.bench.komo_peer`.
 """
 
 from __future__ import annotations
 
+import logging
 import statistics
 import time
 
 from pbi.bench import komo_peer
+from pbi.errors import InputError
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.robot.description import DOF, HOME_Q
 from pbi.sim.scene_belief import internal_model_from_scene
 from pbi.world.scene import PAPER_SCENE, load_scene
+
+log = logging.getLogger(__name__)
+
+
+#: KOMO's formulations: (problem, collisions, from pbi's warm start); ``reach_pairs_komo_init``
+#: (1,000 evaluations, over ten minutes) runs only when named
+KOMO_FORMULATIONS = {
+    "reach_pairs_warm": ("reach", "pairs", True),
+    "reach_accumulated_warm": ("reach", "accumulated", True),
+    "reach_accumulated_komo_init": ("reach", "accumulated", False),
+    "place_accumulated_warm": ("place", "accumulated", True),
+    "place_accumulated_komo_init": ("place", "accumulated", False),
+    "reach_pairs_komo_init": ("reach", "pairs", False),
+}
+KOMO_DEFAULT = tuple(k for k in KOMO_FORMULATIONS if k != "reach_pairs_komo_init")
 
 
 def add_arguments(parser) -> None:
@@ -39,8 +59,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--object", default="r2", help="object to reach (default r2)")
     parser.add_argument("--place-on", default="r1", help="pile top to place on (default r1)")
     parser.add_argument("--peer", choices=["komo"], default=None,
-                        help="also solve the reach with a peer optimiser (komo: rai's KOMO, "
+                        help="also solve the problems with a peer optimiser (komo: rai's KOMO, "
                              "needs `make setup-komo`)")
+    parser.add_argument("--komo", default=",".join(KOMO_DEFAULT),
+                        help="KOMO formulations to run, comma-separated (default: "
+                             f"{','.join(KOMO_DEFAULT)}; also: reach_pairs_komo_init)")
+    parser.add_argument("--komo-repeats", type=int, default=1,
+                        help="KOMO solves per formulation (default 1)")
 
 
 def _figures(plan, plans) -> dict:
@@ -60,10 +85,49 @@ def _figures(plan, plans) -> dict:
     }
 
 
+def _komo_names(args) -> list[str]:
+    names = [n.strip() for n in str(getattr(args, "komo", ",".join(KOMO_DEFAULT))).split(",")
+             if n.strip()]
+    unknown = [n for n in names if n not in KOMO_FORMULATIONS]
+    if unknown or not names:
+        raise InputError("--komo", f"unknown formulation(s) {', '.join(unknown) or '(none)'}; "
+                                   f"expected some of {', '.join(KOMO_FORMULATIONS)}")
+    return names
+
+
+def run_komo(scene, args, reach, ours: dict) -> tuple[dict, dict]:
+    """The ``komo`` objects and their ``ratio`` (pbi's ``time_s`` of the problem / KOMO's)."""
+    make_model = lambda: internal_model_from_scene(scene)  # noqa: E731
+    q_grasp = grasp_posture(reach.result.b[-1, :DOF])
+
+    def holding():
+        model = make_model()
+        model.set_q(q_grasp)
+        model.grasp_object(args.object)
+        return model
+
+    repeats = max(getattr(args, "komo_repeats", 1), 1)
+    komo, ratio = {}, {}
+    for name in _komo_names(args):
+        problem, collisions, warm = KOMO_FORMULATIONS[name]
+        log.info("KOMO %s", name)
+        if problem == "reach":
+            fig = komo_peer.peer_figures(make_model, HOME_Q, args.object, repeats,
+                                         ours=reach.result.b[:, :DOF], warm_start=warm,
+                                         collisions=collisions)
+        else:
+            fig = komo_peer.place_figures(holding, q_grasp, args.object, args.place_on,
+                                          repeats, warm_start=warm)
+        komo[name] = fig
+        ratio[name] = round(ours[problem]["time_s"] / fig["time_s"], 5)
+        komo[name]["ratio"] = ratio[name]
+    return komo, ratio
+
+
 def run(args) -> dict:
     scene = load_scene(PAPER_SCENE)
     if getattr(args, "peer", None) == "komo":
-
+        _komo_names(args)
         komo_peer.import_robotic()  # fail before the benchmark runs, not after
 
     def reach_and_place():
@@ -84,9 +148,5 @@ def run(args) -> dict:
            "horizon": reaches[0].problem.T,
            "warmup_s": round(warmup, 4)}
     if getattr(args, "peer", None) == "komo":
-        komo = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), HOME_Q,
-                                      args.object, args.repeats,
-                                      ours=reaches[0].result.b[:, :DOF])
-        komo["ratio"] = round(out["reach"]["time_s"] / komo["time_s"], 5)
-        out["komo"] = komo
+        out["komo"], out["ratio"] = run_komo(scene, args, reaches[0], out)
     return out

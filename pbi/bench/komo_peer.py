@@ -51,14 +51,18 @@ import numpy as np
 from pbi.belief.internal_model import InternalModel
 from pbi.bench import komo_export
 from pbi.control.eq8 import ControlParameters
-from pbi.control.tasks import COLLISION_MARGIN_M, LIMIT_MARGIN_RAD
+from pbi.control.tasks import COLLISION_MARGIN_M, HAND_JOINT_INDICES, LIMIT_MARGIN_RAD
 from pbi.errors import InputError
 from pbi.motion.problems import (
     GRIP_ABOVE_CENTRE_M,
     GRIP_KNUCKLE_RAD,
     HORIZON,
+    PLACE_DESCENT_AT,
+    PLACE_DESCENT_M,
     PREGRASP_SLACK_M,
+    assess,
     initial_trajectory,
+    place_problem,
     reach_problem,
 )
 from pbi.robot.description import ARM_DOF, DOF, FINGERS, JOINTS, LIMITED_JOINTS, RobotParameters
@@ -78,6 +82,9 @@ POINT_RADIUS_M = 1e-3
 #: on the paper-scene reach the defaults took 747 evaluations, muInit 10 alone 359, both 70,
 #: all feasible (docs/benchmarks.md, "KOMO peer")
 SOLVER_OPTIONS = {"muInit": 10.0, "stopTolerance": 0.02}
+#: the place's: robotic's step tolerance (0.01); with 0.02 KOMO stopped it after 26
+#: evaluations still infeasible (the descent 7 mm off, summed), with 0.01 after 33, feasible
+PLACE_SOLVER_OPTIONS = {"muInit": 10.0, "stopTolerance": 0.01}
 INSTALL_HINT = ("needs the optional package 'robotic' (rai's KOMO, with Debian's liblapack3): "
                 "run `make setup-komo` (pip install -e '.[komo]')")
 
@@ -106,40 +113,60 @@ class KomoSolve:
     sos: float
 
 
-def _configuration(ry, model: InternalModel, object_id: str, q0: np.ndarray):
-    text = komo_export.to_text(komo_export.world_frames(model))
+#: how KOMO counts collisions: ``pairs``, one ``negDistance`` inequality per pbi pair and
+#: slice; ``accumulated``, rai's own: the accumulated-collision feature over the sphere-swept
+#: world of :func:`pbi.bench.komo_export.swept_world_frames`
+COLLISIONS = ("pairs", "accumulated")
+#: KOMO's scale of its collision terms (both forms)
+COLLISION_SCALE = 1e1
+
+
+def _configuration(ry, model: InternalModel, q0: np.ndarray, collisions: str,
+                   margin_m: float):
+    frames = (komo_export.world_frames(model) if collisions == "pairs"
+              else komo_export.swept_world_frames(model, margin_m / 2))
     with tempfile.TemporaryDirectory(prefix="pbi_komo_") as d:
         path = os.path.join(d, "world.g")
         with open(path, "w") as f:
-            f.write(text)
+            f.write(komo_export.to_text(frames))
         C = ry.Config()
         C.addFile(path)
     C.setJointState(np.asarray(q0, float), list(JOINTS))
+    return C
+
+
+def _common_objectives(ry, komo, model: InternalModel, margin_m: float,
+                       collisions: str | None) -> None:
+    """Control cost, collisions (``pairs``: pbi's pairs as ``negDistance`` terms;
+    ``accumulated``: rai's accumulated penetration, zero; None: none) and LIM."""
+    komo.addControlObjective([], 2, float(np.sqrt(H_RATE)))
+    if collisions == "pairs":
+        for a, b in model.collision_pairs():
+            komo.addObjective([], ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)],
+                              ry.OT.ineq, [COLLISION_SCALE], [-margin_m])
+    elif collisions == "accumulated":
+        komo.addObjective([], ry.FS.accumulatedCollisions, [], ry.OT.eq, [COLLISION_SCALE])
+    lim = model.limits[list(LIMITED_JOINTS)]
+    names = [JOINTS[k] for k in LIMITED_JOINTS]
+    komo.addObjective([], ry.FS.qItself, names, ry.OT.ineq, [1.0], lim[:, 1] - LIMIT_MARGIN_RAD)
+    komo.addObjective([], ry.FS.qItself, names, ry.OT.ineq, [-1.0], lim[:, 0] + LIMIT_MARGIN_RAD)
+
+
+def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
+               margin_m: float = COLLISION_MARGIN_M, collisions: str = "pairs"):
+    """The KOMO problem of the reach (see the module docstring) and the grip point (3,)."""
+    model.object_geom(object_id)  # an unknown id is an InputError naming it
+    C = _configuration(ry, model, q0, collisions, margin_m)
     shape = next(o for o in model.objects if o.id == object_id)
     C.addFrame(f"obj_{object_id}_axis", f"obj_{object_id}").setShape(
         ry.ST.capsule, [shape.height_m, POINT_RADIUS_M])
     for finger in FINGERS:
         C.addFrame(f"{finger}_tip_point", f"{finger}_tip").setShape(ry.ST.sphere,
                                                                     [POINT_RADIUS_M])
-    return C, shape
-
-
-def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
-               margin_m: float = COLLISION_MARGIN_M):
-    """The KOMO problem of the reach (see the module docstring) and the grip point (3,)."""
-    model.object_geom(object_id)  # an unknown id is an InputError naming it
-    C, shape = _configuration(ry, model, object_id, q0)
     centre, _ = model.object_pose(object_id)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
-    komo = ry.KOMO(C, float(PHASES), SLICES_PER_PHASE, 2, False)
-    komo.addControlObjective([], 2, float(np.sqrt(H_RATE)))
-    for a, b in model.collision_pairs():
-        komo.addObjective([], ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)],
-                          ry.OT.ineq, [1e1], [-margin_m])
-    lim = model.limits[list(LIMITED_JOINTS)]
-    names = [JOINTS[k] for k in LIMITED_JOINTS]
-    komo.addObjective([], ry.FS.qItself, names, ry.OT.ineq, [1.0], lim[:, 1] - LIMIT_MARGIN_RAD)
-    komo.addObjective([], ry.FS.qItself, names, ry.OT.ineq, [-1.0], lim[:, 0] + LIMIT_MARGIN_RAD)
+    komo = ry.KOMO(C, float(PHASES), SLICES_PER_PHASE, 2, collisions == "accumulated")
+    _common_objectives(ry, komo, model, margin_m, collisions)
     end = [float(PHASES)]
     komo.addObjective(end, ry.FS.position, ["hand_centre"], ry.OT.eq, [1e1], grip)
     komo.addObjective(end, ry.FS.qItself, [], ry.OT.eq, [1.0], [], order=1)
@@ -161,27 +188,121 @@ def build_komo(ry, model: InternalModel, q0: np.ndarray, object_id: str,
     return komo, grip
 
 
-def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
-                options: dict | None = None, warm_start: bool = True) -> KomoSolve:
-    """Build and solve the reach with KOMO, warm-started by pbi's own initial trajectory
-    (:func:`pbi.motion.problems.initial_trajectory`; ``warm_start=False``: KOMO's own
-    initialisation, the start posture held), timed like pbi's plan."""
-    ry = import_robotic()
-    t0 = time.perf_counter()
-    if warm_start:
-        init = initial_trajectory(reach_problem(model, q0, object_id))
-    komo, _ = build_komo(ry, model, q0, object_id)
-    if warm_start:
+def _phase_time(t: int) -> float:
+    """KOMO's phase time of pbi's slice t (1..T): KOMO's path holds pbi's slices 1..T."""
+    return t / SLICES_PER_PHASE
+
+
+def build_place(ry, model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
+                margin_m: float = COLLISION_MARGIN_M):
+    """The KOMO problem of pbi's place (:func:`pbi.motion.problems.place_problem`, onto an
+    object) in rai's own collision terms, and the object's target centre (3,).
+
+    The model holds ``held_id`` at q0. Collisions: the accumulated penetration of the swept
+    world is zero from a quarter of the motion on, and before that no larger than at the start
+    (the grasp's fingers sit inside the margin of the table). The held object hangs rigidly
+    from the palm (a child frame of it: the palm's link); its shape leaves the accumulated
+    collisions (``contact: 0``): its pairs with
+    the world switch during the place, which rai's flags cannot say, so they are ``negDistance``
+    inequalities on the grown shapes with pbi's windows (its start support from a quarter of
+    the motion on, its target support during the first 80 %, the other objects all along).
+    The rest is pbi's place as constraints: the object's centre at the target at T and 4 cm
+    right above it at 80 %, right above it from then on, upright at T, zero final velocity;
+    as costs with pbi's precisions: the hand's joints at their start (1e4) and the object
+    upright (1e5) all along.
+    """
+    if model.held_object != held_id:
+        raise InputError("held object", f"the internal model does not hold {held_id!r}")
+    model.set_q(q0)
+    problem = place_problem(model, q0, held_id, onto_id)
+    target = np.asarray(problem.info["target"], float)
+    start_support = problem.info["start_support"]
+    C = _configuration(ry, model, q0, "accumulated", margin_m)
+    body = f"obj_{held_id}"
+    C.getFrame(body).setParent(C.getFrame("palm"), True)
+    C.getFrame(f"{body}_col").setContact(0)
+    at_start = float(C.coll_totalViolation())
+    komo = ry.KOMO(C, float(PHASES), SLICES_PER_PHASE, 2, True)
+    _common_objectives(ry, komo, model, margin_m, None)
+    T = HORIZON
+    lift, land = int(0.25 * T), int(PLACE_DESCENT_AT * T)
+    # the grasp's fingers near the table are inside the margin at the start (pbi leaves such
+    # pairs out for the first quarter): until then the penetration may stay what it was
+    komo.addObjective([_phase_time(1), _phase_time(lift - 1)], ry.FS.accumulatedCollisions, [],
+                      ry.OT.ineq, [COLLISION_SCALE], [at_start])
+    komo.addObjective([_phase_time(lift), _phase_time(T)], ry.FS.accumulatedCollisions, [],
+                      ry.OT.eq, [COLLISION_SCALE])
+    for o in model.objects:
+        if o.id == held_id:
+            continue
+        times = [_phase_time(1), _phase_time(land - 1)] if o.id == onto_id else []
+        if o.id == start_support:
+            times = [_phase_time(lift), _phase_time(T)]
+        komo.addObjective(times, ry.FS.negDistance, [f"{body}_col", f"obj_{o.id}_col"],
+                          ry.OT.ineq, [COLLISION_SCALE])
+    table_times = [_phase_time(lift), _phase_time(T)] if start_support == "table" else []
+    komo.addObjective(table_times, ry.FS.negDistance, [f"{body}_col", "table"], ry.OT.ineq,
+                      [COLLISION_SCALE])
+    hand = [JOINTS[k] for k in HAND_JOINT_INDICES]
+    q0 = np.asarray(q0, float)
+    komo.addObjective([], ry.FS.qItself, hand, ry.OT.sos, [float(np.sqrt(1e4))],
+                      q0[list(HAND_JOINT_INDICES)])
+    xy = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+    komo.addObjective([], ry.FS.vectorZ, [body], ry.OT.sos,
+                      (float(np.sqrt(1e5)) * np.array(xy)).tolist())
+    end = [float(PHASES)]
+    komo.addObjective(end, ry.FS.position, [body], ry.OT.eq, [1e1], target)
+    komo.addObjective([_phase_time(land)], ry.FS.position, [body], ry.OT.eq, [1e1],
+                      target + [0.0, 0.0, PLACE_DESCENT_M])
+    komo.addObjective([_phase_time(land + 1), _phase_time(T)], ry.FS.position, [body],
+                      ry.OT.eq, (1e1 * np.array(xy)).tolist(), target)
+    komo.addObjective(end, ry.FS.vectorZ, [body], ry.OT.eq, xy)
+    komo.addObjective(end, ry.FS.qItself, [], ry.OT.eq, [1.0], [], order=1)
+    return komo, problem
+
+
+def _solve(ry, komo, q0: np.ndarray, init: np.ndarray | None, t0: float,
+           options: dict, what: str) -> KomoSolve:
+    if init is not None:
         komo.initWithPath(np.ascontiguousarray(init[1:, :DOF]))
     solver = ry.NLP_Solver(komo.nlp(), verbose=0)
-    solver.setOptions(**{"verbose": 0, **SOLVER_OPTIONS, **(options or {})})
+    solver.setOptions(**{"verbose": 0, **options})
     t1 = time.perf_counter()
     ret = solver.solve()
     t2 = time.perf_counter()
     path = np.vstack([np.asarray(q0, float)[None], komo.getPath()])
-    log.info("KOMO reach %s: %s", object_id, ret)
+    log.info("KOMO %s: %s", what, ret)
     return KomoSolve(path, t2 - t0, t2 - t1, int(ret.evals), bool(ret.feasible),
                      float(ret.eq), float(ret.ineq), float(ret.sos))
+
+
+def solve_reach(model: InternalModel, q0: np.ndarray, object_id: str,
+                options: dict | None = None, warm_start: bool = True,
+                collisions: str = "pairs") -> KomoSolve:
+    """Build and solve the reach with KOMO, warm-started by pbi's own initial trajectory
+    (:func:`pbi.motion.problems.initial_trajectory`; ``warm_start=False``: KOMO's own
+    initialisation, the start posture held), timed like pbi's plan."""
+    ry = import_robotic()
+    if collisions not in COLLISIONS:
+        raise InputError("collisions", f"expected one of {', '.join(COLLISIONS)}, got "
+                                       f"{collisions!r}")
+    t0 = time.perf_counter()
+    init = initial_trajectory(reach_problem(model, q0, object_id)) if warm_start else None
+    komo, _ = build_komo(ry, model, q0, object_id, collisions=collisions)
+    return _solve(ry, komo, q0, init, t0, {**SOLVER_OPTIONS, **(options or {})},
+                  f"reach {object_id} ({collisions})")
+
+
+def solve_place(model: InternalModel, q0: np.ndarray, held_id: str, onto_id: str,
+                options: dict | None = None, warm_start: bool = True) -> KomoSolve:
+    """Build and solve the place (:func:`build_place`) with KOMO from pbi's warm start of the
+    place (or KOMO's own initialisation), timed like pbi's plan."""
+    ry = import_robotic()
+    t0 = time.perf_counter()
+    komo, problem = build_place(ry, model, q0, held_id, onto_id)
+    init = initial_trajectory(problem) if warm_start else None
+    return _solve(ry, komo, q0, init, t0, {**PLACE_SOLVER_OPTIONS, **(options or {})},
+                  f"place {held_id} on {onto_id}")
 
 
 def assess_path(model: InternalModel, path: np.ndarray, object_id: str,
@@ -228,32 +349,42 @@ def end_conditions(model: InternalModel, path: np.ndarray, object_id: str,
     }
 
 
+def _solver_figures(solves: list[KomoSolve]) -> dict:
+    first = solves[0]
+    times = [s.time_s for s in solves]
+    return {
+        "time_s": round(statistics.median(times), 4),
+        "time_s_all": [round(t, 4) for t in times],
+        "solve_s": round(first.solve_s, 4),
+        "evals": first.evals,
+        "converged": first.feasible,
+        "eq": round(first.eq, 6),
+        "ineq": round(first.ineq, 6),
+        "sos": round(first.sos, 4),
+    }
+
+
 def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
                  options: dict | None = None, ours: np.ndarray | None = None,
-                 warm_start: bool = True) -> dict:
-    """The ``komo`` object of ``pbi bench aico --peer komo``: ``repeats`` solves on fresh
-    internal models from ``make_model()``; figures of the first (KOMO is deterministic).
-    ``ours``: pbi's planned joint path (T+1, 14), whose end conditions are reported beside
-    KOMO's (``end``, ``ours_end``)."""
-    solves = [solve_reach(make_model(), q0, object_id, options, warm_start)
+                 warm_start: bool = True, collisions: str = "pairs") -> dict:
+    """A reach's figures in the ``komo`` object of ``pbi bench aico --peer komo``:
+    ``repeats`` solves on fresh internal models from ``make_model()``; figures of the first
+    (KOMO is deterministic). ``ours``: pbi's planned joint path (T+1, 14), whose end
+    conditions are reported beside KOMO's (``end``, ``ours_end``)."""
+    solves = [solve_reach(make_model(), q0, object_id, options, warm_start, collisions)
               for _ in range(max(repeats, 1))]
     first = solves[0]
     model = make_model()
     centre, _ = model.object_pose(object_id)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
     err, clearance, closest = assess_path(model, first.path, object_id, grip)
-    times = [s.time_s for s in solves]
     out = {
-        "time_s": round(statistics.median(times), 4),
-        "time_s_all": [round(t, 4) for t in times],
-        "solve_s": round(first.solve_s, 4),
-        "evals": first.evals,
+        "problem": f"reach {object_id}",
+        "collisions": collisions,
+        "init": "pbi warm start" if warm_start else "KOMO's own (the start held)",
+        **_solver_figures(solves),
         "min_clearance_m": round(clearance, 5),
         "final_error_m": round(err, 5),
-        "converged": first.feasible,
-        "eq": round(first.eq, 6),
-        "ineq": round(first.ineq, 6),
-        "sos": round(first.sos, 4),
         "closest_pair": list(closest),
         "slices": f"{PHASES} phases x {SLICES_PER_PHASE} slices, tau = 0.01 s",
         "end": end_conditions(model, first.path, object_id),
@@ -261,3 +392,35 @@ def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
     if ours is not None:
         out["ours_end"] = end_conditions(model, ours, object_id)
     return out
+
+
+@dataclass(frozen=True)
+class _PathResult:
+    """A joint path in the shape :func:`pbi.motion.problems.assess` reads an AICO result."""
+    b: np.ndarray
+    converged: bool = True
+    stop_reason: str = ""
+
+
+def place_figures(make_model, q0: np.ndarray, held_id: str, onto_id: str, repeats: int,
+                  options: dict | None = None, warm_start: bool = True) -> dict:
+    """A place's figures in the ``komo`` object: ``repeats`` solves of :func:`build_place` on
+    fresh internal models from ``make_model()`` (each holding ``held_id`` at q0); the first
+    solve's path measured by pbi's own assessment of a place
+    (:func:`pbi.motion.problems.assess`: final error of the object's centre, clearance over
+    the place's pairs and windows, tilt, the descent's sideways offset)."""
+    solves = [solve_place(make_model(), q0, held_id, onto_id, options, warm_start)
+              for _ in range(max(repeats, 1))]
+    model = make_model()
+    report = assess(place_problem(model, q0, held_id, onto_id), _PathResult(solves[0].path))
+    return {
+        "problem": f"place {held_id} on {onto_id}",
+        "collisions": "accumulated (the held object's pairs: negDistance)",
+        "init": "pbi warm start" if warm_start else "KOMO's own (the start held)",
+        **_solver_figures(solves),
+        "min_clearance_m": round(report.min_clearance_m, 5),
+        "final_error_m": round(report.final_error_m, 5),
+        "max_tilt_rad": round(report.max_tilt_rad, 5),
+        "descent_offset_m": round(report.descent_offset_m, 5),
+        "slices": f"{PHASES} phases x {SLICES_PER_PHASE} slices, tau = 0.01 s",
+    }
