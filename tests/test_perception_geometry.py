@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -131,3 +132,49 @@ def test_small_noisy_tilt_evidence_keeps_the_object_upright():
     assert R_free[2, 2] < 1 - 1e-6  # the free fit tilts a little to fit the noise
     assert R_hat[2, 2] == pytest.approx(1.0)
     assert np.linalg.norm(c_hat - c) < 0.004
+
+
+def test_analytic_jacobian_equals_finite_differences():
+    cal = rig()
+    loc = localiser(cal)
+    P = surface_points(6, seed=5)
+    R = _rz(0.7) @ np.array([[1, 0, 0], [0, math.cos(0.2), -math.sin(0.2)],
+                             [0, math.sin(0.2), math.cos(0.2)]])
+    c = np.array([0.55, 0.05, 0.1])
+    uvl, uvr = np.zeros((6, 2)), np.zeros((6, 2))
+    J = loc.jacobian(R, c, P)
+    r0 = loc._residuals(R, c, P, uvl, uvr).ravel()
+    eps = 1e-7
+    for j in range(6):
+        dw, dc = np.zeros(3), np.zeros(3)
+        (dw if j < 3 else dc)[j % 3] = eps
+        Rd, _ = cv2.Rodrigues(dw.reshape(3, 1))
+        fd = (loc._residuals(Rd @ R, c + dc, P, uvl, uvr).ravel() - r0) / eps
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-4, atol=1e-3)
+
+
+def test_ransac_inliers_are_those_reprojecting_within_the_threshold_under_the_best_pair():
+    """The vectorised hypotheses against a direct count: each pair (i, j) gives an upright
+    pose, and the inlier set returned is that of a pose with the most pairs reprojecting
+    within ``outlier_px`` in both eyes."""
+    cal = rig()
+    loc = localiser(cal)
+    P = surface_points(12, seed=6)
+    c = np.array([0.6, 0.05, 0.05])
+    X = P @ _rz(-0.2).T + c
+    uvl, uvr = cal.left.project(X), cal.right.project(X)
+    rng = np.random.default_rng(8)
+    uvl[[1, 5, 9]] += rng.normal(0, 6.0, (3, 2))
+    Xt = loc.triangulate(uvl, uvr)
+    got = loc.ransac_upright(Xt, P, uvl, uvr)
+    best = 0
+    for i in range(12):
+        for j in range(i + 1, 12):
+            dX, dP = Xt[j] - Xt[i], P[j] - P[i]
+            psi = math.atan2(dX[1], dX[0]) - math.atan2(dP[1], dP[0])
+            cc = (Xt[i] + Xt[j]) / 2 - _rz(psi) @ (P[i] + P[j]) / 2
+            W = P @ _rz(psi).T + cc
+            err = np.maximum(np.linalg.norm(cal.left.project(W) - uvl, axis=1),
+                             np.linalg.norm(cal.right.project(W) - uvr, axis=1))
+            best = max(best, int((err <= loc.params.outlier_px).sum()))
+    assert got.sum() == best and not got[[1, 5, 9]].any()

@@ -60,3 +60,42 @@ def test_empty_image_gives_no_matches():
     db, _ = make_db(np.random.default_rng(2))
     m = DescriptorIndex(db).match(Keypoints.empty())
     assert len(m.kp) == 0
+
+
+def _reference_matches(db, kp, p):
+    """The ratio test by exhaustive nearest neighbours, for comparison with FLANN's."""
+    d = np.linalg.norm(kp.desc[:, None, :] - db.desc[None], axis=2)
+    order = np.argsort(d, axis=1, kind="stable")[:, :p.k]
+    out = []
+    for i, row in enumerate(order):
+        best = row[0]
+        d2 = d[i, row[-1]]
+        for j in row[1:]:
+            if (db.owner[j] != db.owner[best]
+                    or np.linalg.norm(db.points[j] - db.points[best]) > p.same_point_m):
+                d2 = d[i, j]
+                break
+        if d[i, best] < p.ratio * d2:
+            out.append((i, best, db.owner[best], d[i, best]))
+    return out
+
+
+def test_one_query_for_both_images_equals_each_image_alone_and_exhaustive_search():
+    rng = np.random.default_rng(3)
+    db, base = make_db(rng, extra_b=rng.random((30, 128)))
+    p = MatchParameters(checks=1000)  # more checks than descriptors: FLANN searches them all
+    index = DescriptorIndex(db, p)
+    left = keypoints(np.concatenate([base[:6] + 0.01 * rng.random((6, 128)),
+                                     rng.random((4, 128))]))
+    right = keypoints(base[3:12] + 0.01 * rng.random((9, 128)))
+    both = index.match_many([left, right, Keypoints.empty()])
+    assert len(both[2].kp) == 0
+    for kp, m in zip((left, right), both[:2], strict=True):
+        alone = index.match(kp)
+        for field in ("kp", "entry", "owner", "distance"):
+            np.testing.assert_array_equal(getattr(m, field), getattr(alone, field))
+        ref = _reference_matches(db, kp, p)
+        assert len(ref) > 3
+        assert m.kp.tolist() == [r[0] for r in ref]
+        assert m.owner.tolist() == [r[2] for r in ref]
+        np.testing.assert_allclose(m.distance, [r[3] for r in ref], rtol=1e-5)

@@ -138,6 +138,8 @@ class StereoLocaliser:
         self.f = float(K[0, 0])
         self.Kinv = np.linalg.inv(K)
         self.baseline = float(np.linalg.norm(cal.left.position - cal.right.position))
+        # world point X -> homogeneous pixel M X + m of each eye (M = K R, m = K t)
+        self._pixel_maps = tuple((e.K @ e.R, e.K @ e.t) for e in (cal.left, cal.right))
 
     # ------------------------------------------------------------------ geometry
     def triangulate(self, uv_l: np.ndarray, uv_r: np.ndarray) -> np.ndarray:
@@ -156,9 +158,6 @@ class StereoLocaliser:
         xc = self.Kinv @ np.array([u, v, 1.0]) * Z
         l = self.cal.left
         return (xc - l.t) @ l.R
-
-    def _project(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.cal.left.project(X), self.cal.right.project(X)
 
     # ------------------------------------------------------------------ pairs
     def epipolar_partners(self, kp_a: Keypoints, kp_b: Keypoints, sel: np.ndarray,
@@ -324,42 +323,58 @@ class StereoLocaliser:
         if len(i) == 0:
             return np.zeros(n, bool)
         psi = np.arctan2(dX[:, 1], dX[:, 0]) - np.arctan2(dP[:, 1], dP[:, 0])
-        cs, sn = np.cos(psi), np.sin(psi)
-        Rz = np.zeros((len(psi), 3, 3))
-        Rz[:, 0, 0], Rz[:, 0, 1], Rz[:, 1, 0], Rz[:, 1, 1], Rz[:, 2, 2] = cs, -sn, sn, cs, 1.0
+        cs, sn = np.cos(psi)[:, None], np.sin(psi)[:, None]
         mX, mP = (X[i] + X[j]) / 2, (P[i] + P[j]) / 2
-        c = mX - np.einsum("hab,hb->ha", Rz, mP)
-        W = np.einsum("hab,nb->hna", Rz, P) + c[:, None, :]  # (H, n, 3)
-        worst = np.zeros(W.shape[:2])
-        for cam, uv in ((self.cal.left, uv_l), (self.cal.right, uv_r)):
-            pc = W @ cam.R.T + cam.t
-            pix = pc @ cam.K.T
-            pix = pix[..., :2] / np.maximum(pix[..., 2:3], 1e-9)
-            worst = np.maximum(worst, np.linalg.norm(pix - uv[None], axis=2))
-        inl = worst <= self.params.outlier_px
+        c = mX - np.c_[cs[:, 0] * mP[:, 0] - sn[:, 0] * mP[:, 1],
+                       sn[:, 0] * mP[:, 0] + cs[:, 0] * mP[:, 1], mP[:, 2]]
+        # every pair under every hypothesis, coordinate by coordinate: (H, n) each
+        W = (cs * P[:, 0] - sn * P[:, 1] + c[:, :1], sn * P[:, 0] + cs * P[:, 1] + c[:, 1:2],
+             P[:, 2] + c[:, 2:3])
+        inl = np.ones((len(psi), n), bool)
+        limit = self.params.outlier_px ** 2
+        for (M, m), uv in ((self._pixel_maps[0], uv_l), (self._pixel_maps[1], uv_r)):
+            h = [M[k, 0] * W[0] + M[k, 1] * W[1] + M[k, 2] * W[2] + m[k] for k in range(3)]
+            z = np.maximum(h[2], 1e-9)
+            inl &= (h[0] / z - uv[:, 0]) ** 2 + (h[1] / z - uv[:, 1]) ** 2 <= limit
         return inl[int(np.argmax(inl.sum(1)))]
 
     def _residuals(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                    uv_r: np.ndarray) -> np.ndarray:
         X = P @ R.T + c
-        pl, pr = self._project(X)
-        return np.concatenate([pl - uv_l, pr - uv_r], axis=1)  # (n, 4)
+        out = np.empty((len(P), 4))
+        for e, ((M, m), uv) in enumerate(zip(self._pixel_maps, (uv_l, uv_r), strict=True)):
+            h = X @ M.T + m
+            out[:, 2 * e:2 * e + 2] = h[:, :2] / h[:, 2:3] - uv
+        return out  # (n, 4): left u, v, right u, v
+
+    def jacobian(self, R: np.ndarray, c: np.ndarray, P: np.ndarray) -> np.ndarray:
+        """(4n, 6) derivative of the raveled :meth:`_residuals` with respect to (w, c) at w = 0,
+        for the pose exp([w]x) R, c + dc: with X = R p + c and h = M X + m (M = K R_eye) the
+        pixel is h_xy / h_z, d pixel / dX = (M_xy - pixel M_z) / h_z, and dX / dw = -[R p]x."""
+        Rp = P @ R.T
+        X = Rp + c
+        skew = np.zeros((len(P), 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -Rp[:, 2], Rp[:, 1], -Rp[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = Rp[:, 2], -Rp[:, 1], Rp[:, 0]
+        J = np.empty((len(P), 2, 2, 6))
+        for e, (M, m) in enumerate(self._pixel_maps):
+            h = X @ M.T + m
+            pix = h[:, :2] / h[:, 2:3]
+            d = (M[None, :2, :] - pix[:, :, None] * M[None, 2:3, :]) / h[:, 2, None, None]
+            J[:, e, :, :3] = -d @ skew
+            J[:, e, :, 3:] = d
+        return J.reshape(4 * len(P), 6)
 
     def refine(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                uv_r: np.ndarray, upright: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0;
-        ``upright``: only w_z varies (yaw and centre, the axis stays vertical)."""
+        """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0, with
+        the analytic :meth:`jacobian`; ``upright``: only w_z varies (yaw and centre, the axis
+        stays vertical)."""
         R, c = R0.copy(), c0.copy()
-        eps = 1e-6
         dofs = [2, 3, 4, 5] if upright else list(range(6))
         for _ in range(self.params.gauss_newton_iterations):
             r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
-            J = np.empty((len(r0), len(dofs)))
-            for col, j in enumerate(dofs):
-                dw, dc = np.zeros(3), np.zeros(3)
-                (dw if j < 3 else dc)[j % 3] = eps
-                J[:, col] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
-                             - r0) / eps
+            J = self.jacobian(R, c, P)[:, dofs]
             H = J.T @ J + 1e-6 * np.eye(len(dofs))
             step = np.zeros(6)
             step[dofs] = -np.linalg.solve(H, J.T @ r0)

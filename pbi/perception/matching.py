@@ -2,7 +2,9 @@
 
 The database's descriptors are indexed once in a FLANN forest of randomised k-d trees
 (approximate nearest neighbours, Muja & Lowe 2009). Each keypoint of an image queries its k
-nearest database descriptors. The best one, d_1 (object o, model point p), is accepted when
+nearest database descriptors; the keypoints of several images (a stereo pair's two) query the
+index in one call (:meth:`DescriptorIndex.match_many`), each keypoint on its own. The best
+one, d_1 (object o, model point p), is accepted when
 
     d_1 < ratio * d_2,
 
@@ -57,30 +59,34 @@ class DescriptorIndex:
         self.db = db
         self.params = params or MatchParameters()
         p = self.params
-        self._flann = cv2.FlannBasedMatcher({"algorithm": 1, "trees": p.trees},
-                                            {"checks": p.checks})
-        cv2.setRNGSeed(self.params.seed)  # FLANN draws its random trees from this generator
-        self._flann.add([db.desc])
-        self._flann.train()
+        cv2.setRNGSeed(p.seed)  # FLANN draws its random trees from this generator
+        self._flann = (cv2.flann_Index(np.ascontiguousarray(db.desc, np.float32),
+                                       {"algorithm": 1, "trees": p.trees})
+                       if len(db.desc) else None)
 
     def match(self, kp: Keypoints) -> ImageMatches:
+        """The accepted matches of one image's keypoints."""
+        return self.match_many([kp])[0]
+
+    def match_many(self, images: list[Keypoints]) -> list[ImageMatches]:
+        """The accepted matches of each image's keypoints, from one query of the index."""
         p, db = self.params, self.db
-        n = len(kp)
         k = min(p.k, len(db.desc))
+        sizes = [len(kp) for kp in images]
+        n = sum(sizes)
         if n == 0 or k < 2:
             z = np.zeros(0, int)
-            return ImageMatches(z, z, z, np.zeros(0))
-        raw = self._flann.knnMatch(kp.desc, k=k)
-        idx = np.full((n, k), -1, int)
-        dist = np.full((n, k), np.inf)
-        for i, row in enumerate(raw):
-            for j, m in enumerate(row):
-                idx[i, j] = m.trainIdx
-                dist[i, j] = m.distance
+            return [ImageMatches(z, z, z, np.zeros(0)) for _ in images]
+        desc = np.ascontiguousarray(np.concatenate([kp.desc for kp in images]), np.float32)
+        idx, sq = self._flann.knnSearch(desc, k, params={"checks": p.checks})
+        idx = np.asarray(idx, int).reshape(n, k)
+        dist = np.sqrt(np.maximum(np.asarray(sq, float).reshape(n, k), 0.0))  # FLANN: L2^2
+        dist[idx < 0] = np.inf
         valid = idx[:, 0] >= 0
-        best = np.where(valid, idx[:, 0], 0)
-        own = db.owner[np.where(idx >= 0, idx, 0)]
-        pts = db.points[np.where(idx >= 0, idx, 0)]
+        safe = np.where(idx >= 0, idx, 0)
+        best = safe[:, 0]
+        own = db.owner[safe]
+        pts = db.points[safe]
         other = (own != own[:, :1]) | (np.linalg.norm(pts - pts[:, :1], axis=2) > p.same_point_m)
         other &= idx >= 0
         other[:, 0] = False
@@ -88,5 +94,10 @@ class DescriptorIndex:
         first = np.argmax(other, axis=1)
         d2 = np.where(has, dist[np.arange(n), first], dist[:, -1])
         ok = valid & (dist[:, 0] < p.ratio * d2)
-        kps = np.nonzero(ok)[0]
-        return ImageMatches(kps, best[kps], db.owner[best[kps]], dist[kps, 0])
+        out, start = [], 0
+        for size in sizes:
+            kps = np.nonzero(ok[start:start + size])[0]
+            rows = kps + start
+            out.append(ImageMatches(kps, best[rows], db.owner[best[rows]], dist[rows, 0]))
+            start += size
+        return out
