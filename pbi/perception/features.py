@@ -145,8 +145,9 @@ class ColourRoi:
         m = (label & (sat >= self.min_saturation) & (val >= self.min_value)).astype(np.uint8)
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
-        small = np.nonzero(stats[:, cv2.CC_STAT_AREA] < self.min_area_px)[0]
-        m[np.isin(lab, small[small > 0])] = 0
+        keep = stats[:, cv2.CC_STAT_AREA] >= self.min_area_px
+        keep[0] = False  # the background
+        m = keep[lab].astype(np.uint8)
         k = 2 * self.grow_px + 1
         m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
         return m.astype(bool)

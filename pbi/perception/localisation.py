@@ -273,19 +273,16 @@ class StereoLocaliser:
         """
         p = self.params
         ia, ib = m_l.of_object(owner), m_r.of_object(owner)
-        cand = []
-        for k, e in zip(m_l.kp[ia], m_l.entry[ia], strict=True):
-            if np.isfinite(partner_r[k, 0]):
-                cand.append((kp_l.uv[k], partner_r[k], self.db.points[e]))
-        for k, e in zip(m_r.kp[ib], m_r.entry[ib], strict=True):
-            if np.isfinite(partner_l[k, 0]):
-                cand.append((partner_l[k], kp_r.uv[k], self.db.points[e]))
-        if not cand:
+        kl, el = m_l.kp[ia], m_l.entry[ia]
+        kr, er = m_r.kp[ib], m_r.entry[ib]
+        fl, fr = np.isfinite(partner_r[kl, 0]), np.isfinite(partner_l[kr, 0])
+        kl, el, kr, er = kl[fl], el[fl], kr[fr], er[fr]
+        n = len(kl) + len(kr)
+        if n == 0:
             return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 3))
-        L = np.array([c[0] for c in cand])
-        Rr = np.array([c[1] for c in cand])
-        Pt = np.array([c[2] for c in cand])
-        n = len(cand)
+        L = np.concatenate([kp_l.uv[kl], partner_l[kr]])
+        Rr = np.concatenate([partner_r[kl], kp_r.uv[kr]])
+        Pt = self.db.points[np.concatenate([el, er])]
         same = ((np.abs(L[:, None] - L[None]).max(2) < 1.5)
                 & (np.abs(Rr[:, None] - Rr[None]).max(2) < 1.5))
         first = np.argmax(same, axis=1)  # the earliest pair each one copies (itself if none)
