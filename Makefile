@@ -1,4 +1,5 @@
-# pbi — two commands: `make demo` and `make test`. Both run `make setup` first.
+# pbi — two commands: `make demo` and `make test`. Both run `make setup` first; `make test` also
+# `make setup-komo`.
 SHELL := /bin/bash
 VENV  := .venv
 PY    := $(VENV)/bin/python
@@ -31,17 +32,21 @@ $(VENV)/.installed: pyproject.toml
 	@touch $@
 
 # The optional KOMO peer of `pbi bench aico --peer komo`: the `robotic` package (rai) and the
-# LAPACK it links against. Nothing else in pbi needs either.
+# LAPACK it links against. Nothing else in pbi needs either; `make test` installs both so that
+# the KOMO tests run instead of skipping (about 1.5 min once on a fresh machine: a 59 MB wheel).
 KOMO_DEB_PACKAGES := liblapack3
 
-setup-komo: setup
+setup-komo: setup $(VENV)/.komo-installed
+
+$(VENV)/.komo-installed: pyproject.toml
 	@$(MAKE) --no-print-directory system-packages DEB_PACKAGES="$(KOMO_DEB_PACKAGES)"
 	$(PY) -m pip install -q -e ".[komo]"
+	@touch $@
 
 demo: setup
 	$(PBI) demo --out runs/demo
 
-test: setup
+test: setup-komo
 	$(PY) -m ruff check pbi tests
 	$(PY) -m pytest -q
 
