@@ -1,4 +1,4 @@
-"""KOMO (the rai library, PyPI ``robotic``) solving pbi's reach/pre-grasp, as a benchmark peer.
+"""KOMO (the rai library, PyPI ``robotic``) solving pbi's reach and place, as a benchmark peer.
 
 ``robotic`` is an optional benchmark extra (``make setup-komo``); nothing else imports this
 module. The problem is pbi's :func:`pbi.motion.problems.reach_problem` written as KOMO's
@@ -29,12 +29,25 @@ own distances to them differ a little from MuJoCo's. The figures are measured wi
 internal model on KOMO's path, as pbi's own are (:func:`assess_path`).
 
 KOMO starts from pbi's warm start (:func:`pbi.motion.problems.initial_trajectory`, the same
-joint path AICO starts from) and its ``time_s`` includes computing it, as pbi's does. Collisions
-are one ``negDistance`` inequality per pbi pair and slice (198 x 400 on the paper scene), not
-KOMO's ``accumulatedCollisions``: that feature counts rai's own collidable pairs, set by the
-``contact`` flags (a superset of pbi's that no setting of the flags reproduces; it includes
-neighbouring shapes of the hand that always touch), it has no margin, and rai's FCL broadphase
-rejects the ``cylinder`` shapes (``CHECK failed: shape->_mesh->isCvx``).
+joint path AICO starts from; its ``time_s`` includes computing it, as pbi's does) or from its
+own initialisation (the start posture held at every slice). Collisions take one of two forms
+(:data:`COLLISIONS`):
+
+- ``pairs``: one ``negDistance`` inequality d_j >= eps per pbi pair and slice (198 x 400 on
+  the paper scene), on the true shapes;
+- ``accumulated``, rai's own: one equality per slice, rai's accumulated penetration of all
+  collidable pairs = 0 (``accumulatedCollisions``, with KOMO's broadphase on), over the world
+  of :func:`pbi.bench.komo_export.swept_world_frames`: every collision shape grown by eps/2
+  into its sphere-swept form (cylinders as ``ssCylinder``), so a penetration of the grown
+  shapes is a distance below eps between the true ones; the pairs are rai's, from the
+  ``contact`` flags: the arm's shapes do not collide with the three links above them, the
+  fingers' with the two above them, the table and the objects (one link) never with each
+  other. That is pbi's set but the middle finger's knuckle against the other fingers' knuckles
+  and proximal segments and against link 5, and two arm pairs three links apart (rai counts
+  links, pbi bodies); plus pairs pbi leaves out as never close (the fingers against links 6
+  and 7 and the palm, the base column against the table and the objects).
+
+The place (:func:`build_place`) is pbi's place in the accumulated form only.
 """
 
 from __future__ import annotations
