@@ -178,3 +178,28 @@ def test_ransac_inliers_are_those_reprojecting_within_the_threshold_under_the_be
                              np.linalg.norm(cal.right.project(W) - uvr, axis=1))
             best = max(best, int((err <= loc.params.outlier_px).sum()))
     assert got.sum() == best and not got[[1, 5, 9]].any()
+
+
+def test_a_keypoints_partner_does_not_depend_on_which_others_are_searched():
+    """What lets perception skip the keypoints of objects with too few matches: the partner of
+    each keypoint is the same whether the others are searched too or not."""
+    from pbi.perception.features import Keypoints
+
+    cal = rig()
+    loc = localiser(cal)
+    rng = np.random.default_rng(11)
+    grey_l = rng.integers(0, 255, (384, 512), dtype=np.uint8)
+    shift = 40  # the right image: the left one moved 40 px (a disparity in the depth range)
+    grey_r = np.roll(grey_l, -shift, axis=1)
+    uv_l = np.c_[rng.uniform(80, 500, 30), rng.uniform(20, 360, 30)]
+    desc = rng.random((30, 128)).astype(np.float32)
+    desc /= np.linalg.norm(desc, axis=1, keepdims=True)
+    kp_l = Keypoints(uv_l, desc, np.ones(30))
+    keep = np.arange(0, 30, 2)
+    kp_r = Keypoints(uv_l[keep] - [shift, 0.0], desc[keep], np.ones(len(keep)))
+    everyone = loc.partners(kp_l, kp_r, grey_l, grey_r, np.arange(30), True)
+    some = np.array([1, 2, 5, 8, 13, 20])
+    part = loc.partners(kp_l, kp_r, grey_l, grey_r, some, True)
+    np.testing.assert_array_equal(part[some], everyone[some])
+    assert np.isnan(np.delete(part, some, axis=0)).all()
+    assert np.isfinite(everyone[some]).all()  # found: by descriptor (even) or correlation (odd)

@@ -141,6 +141,12 @@ class StereoLocaliser:
         # world point X -> homogeneous pixel M X + m of each eye (M = K R, m = K t)
         self._pixel_maps = tuple((e.K @ e.R, e.K @ e.t) for e in (cal.left, cal.right))
 
+    @property
+    def min_pairs(self) -> int:
+        """The fewest stereo pairs an object is localised from (``min_inliers``, at least 4:
+        the homography's)."""
+        return max(self.params.min_inliers, 4)
+
     # ------------------------------------------------------------------ geometry
     def triangulate(self, uv_l: np.ndarray, uv_r: np.ndarray) -> np.ndarray:
         """Rectified triangulation: (n, 2), (n, 2) pixels -> (n, 3) world points."""
@@ -402,7 +408,7 @@ class StereoLocaliser:
                  partner_l: np.ndarray) -> ObjectEstimate | None:
         p = self.params
         uv_l, uv_r, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner, partner_r, partner_l)
-        if len(P) < max(p.min_inliers, 4):
+        if len(P) < self.min_pairs:
             return None
         H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
         if H is None:

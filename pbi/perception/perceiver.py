@@ -2,7 +2,8 @@
 
 ``StereoPerception.perceive(frame)`` detects SIFT keypoints once in each image, matches all of
 them against every enrolled object at once (:mod:`pbi.perception.matching`), localises each
-object that has matches (:mod:`pbi.perception.localisation`) and resolves conflicting
+object that has at least as many matches as it needs stereo pairs
+(:mod:`pbi.perception.localisation`) and resolves conflicting
 estimates. Objects of the database without an estimate are listed as not seen: nothing is ever
 invented for them.
 """
@@ -99,9 +100,17 @@ class StereoPerception:
         kp_l = self.detector.detect(grey_l, roi.mask(frame.left) if roi else None)
         kp_r = self.detector.detect(grey_r, roi.mask(frame.right) if roi else None)
         m_l, m_r = self.index.match_many([kp_l, kp_r])
-        partner_r = loc.partners(kp_l, kp_r, grey_l, grey_r, np.unique(m_l.kp), True)
-        partner_l = loc.partners(kp_r, kp_l, grey_r, grey_l, np.unique(m_r.kp), False)
-        candidates = np.union1d(m_l.owner, m_r.owner)
+        # every stereo pair of an object starts from one of its matches: an object with fewer
+        # matches in both images together than localisation needs pairs cannot be seen, and
+        # its keypoints need no partners (each keypoint's partner is found on its own)
+        n = len(self.db.objects)
+        matches = np.bincount(m_l.owner, minlength=n) + np.bincount(m_r.owner, minlength=n)
+        viable = matches >= loc.min_pairs
+        partner_r = loc.partners(kp_l, kp_r, grey_l, grey_r,
+                                 np.unique(m_l.kp[viable[m_l.owner]]), True)
+        partner_l = loc.partners(kp_r, kp_l, grey_r, grey_l,
+                                 np.unique(m_r.kp[viable[m_r.owner]]), False)
+        candidates = np.nonzero(viable)[0]
         estimates = []
         for owner in candidates:
             e = loc.localise(kp_l, kp_r, m_l, m_r, int(owner), partner_r, partner_l)
