@@ -7,6 +7,9 @@ pieces fit together. Success is judged against the simulator's ground truth here
 from __future__ import annotations
 
 import json
+from pathlib import Path
+
+import pytest
 
 from pbi.agent.loop import AgentSettings, InProcessPlanner, run_agent
 from pbi.reasoning.goals import goal_from_json
@@ -20,9 +23,12 @@ from pbi.sim.collect import (
 from pbi.sim.executor import SimExecutor
 from pbi.symbols.experience import read_experiences
 from pbi.symbols.rules import load_rules
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
+
+FORMATS = Path(__file__).resolve().parent / "data" / "formats"  # example files of docs/formats.md
 
 
+@pytest.mark.physics
 def test_collection_in_simulation_two_transitions(tmp_path):
     cfg = CollectConfig(seed=2, episode_length=2, objects_min=2, objects_max=2,
                         policy=CollectionPolicy(p_off_policy=0.0),
@@ -39,10 +45,11 @@ def test_collection_in_simulation_two_transitions(tmp_path):
         assert not [a for a in exps[1].next.facts if a.name == "inhand"]
 
 
-def test_one_agent_step_in_simulation_with_perception(shared_dir, tmp_path, request):
-    ex = shared_dir / "formats" / "examples"
-    scene = load_scene(request.config.rootpath / "scenarios" / "paper_clearance.yaml")
-    rules = load_rules(ex / "rules_example.json")
+@pytest.mark.physics
+@pytest.mark.render
+def test_one_agent_step_in_simulation_with_perception(tmp_path, request):
+    scene = load_scene(PAPER_SCENE)
+    rules = load_rules(FORMATS / "rules_blocks.json")
     goal = goal_from_json({"builtin": "clearance"})
     settings = AgentSettings(planning=PlannerSettings(samples=200))
     planner = InProcessPlanner(rules, goal, settings, seed=0)

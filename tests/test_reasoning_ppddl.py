@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from pbi.data import packaged_path
 from pbi.errors import InputError
 from pbi.reasoning.ppddl import load_ppddl, ppddl_goal, read_ppddl
 from pbi.reasoning.ppddl.reader import read_file
@@ -13,7 +14,7 @@ from pbi.reasoning.ppddl.sexpr import SList, parse_sexpr
 from pbi.reasoning.value_iteration import optimal_goal_probability
 
 DATA = Path(__file__).parent / "data" / "ppddl"
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "ppddl"
+BENCH = packaged_path("ppddl")
 
 
 def optimum(domain, problem, horizon=None):

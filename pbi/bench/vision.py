@@ -24,7 +24,6 @@ from __future__ import annotations
 import logging
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -32,7 +31,7 @@ from pbi.errors import InputError
 from pbi.perception.enrollment import enroll
 from pbi.perception.perceiver import StereoPerception
 from pbi.sim.perception_truth import VISIBLE_FRACTION, evaluate_scene
-from pbi.world.scene import load_scene, random_scene
+from pbi.world.scene import PAPER_SCENE, load_scene, random_scene
 from pbi.world.studio import PhotoStudio
 
 log = logging.getLogger(__name__)
@@ -49,10 +48,7 @@ def add_arguments(parser) -> None:
 
 
 def bench_scenes(n_random: int, seed: int, min_objects: int = 3, max_objects: int = 8):
-    scenes = []
-    paper = Path(__file__).resolve().parents[2] / "scenarios" / "paper_clearance.yaml"
-    if paper.is_file():
-        scenes.append(load_scene(paper))
+    scenes = [load_scene(PAPER_SCENE)]
     rng = np.random.default_rng(seed)
     for k in range(n_random):
         n = int(rng.integers(min_objects, max_objects + 1))
