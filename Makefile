@@ -1,5 +1,5 @@
 # pbi — two commands: `make demo` and `make test` (`make test-fast` leaves out the tests that step
-# MuJoCo physics or render). Each runs `make setup` first; `make test` also `make setup-komo`.
+# MuJoCo physics or render). Each runs `make setup` first; the two tests also `make setup-komo`.
 SHELL := /bin/bash
 VENV  := .venv
 PY    := $(VENV)/bin/python
