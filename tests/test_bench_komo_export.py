@@ -367,3 +367,12 @@ def test_peer_figures_of_each_formulation_are_measured_by_pbi(paper_grasp) -> No
     with pytest.raises(InputError, match="collisions"):
         komo_peer.solve_reach(internal_model_from_scene(scene), HOME_Q, "r2",
                               collisions="nearest")
+
+
+def test_unknown_komo_formulation_is_a_clear_error(capsys) -> None:
+    from pbi.cli.main import main
+
+    assert main(["bench", "aico", "--json", "--peer", "komo", "--komo", "reach_pairs_warm,x",
+                 "--repeats", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--komo" in err and "unknown formulation(s) x;" in err

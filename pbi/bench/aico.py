@@ -21,7 +21,7 @@ fresh installation). ``warmup_s`` is its time, reach and place together.
 extra: ``make setup-komo``) in the same run, measured on the same internal model, one object
 per formulation (:data:`KOMO_FORMULATIONS`, ``--komo`` picks some), and ``ratio``: per
 formulation, pbi's ``time_s`` of that problem over KOMO's. KOMO solves ``--komo-repeats``
-times (default 1: KOMO is deterministic and a solve takes seconds to minutes); see
+times (default 1: one solve takes seconds to many minutes); see
 :mod:`pbi.bench.komo_peer`.
 """
 

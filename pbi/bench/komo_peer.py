@@ -382,7 +382,7 @@ def peer_figures(make_model, q0: np.ndarray, object_id: str, repeats: int,
                  warm_start: bool = True, collisions: str = "pairs") -> dict:
     """A reach's figures in the ``komo`` object of ``pbi bench aico --peer komo``:
     ``repeats`` solves on fresh internal models from ``make_model()``; figures of the first
-    (KOMO is deterministic). ``ours``: pbi's planned joint path (T+1, 14), whose end
+    (``time_s`` the median of all). ``ours``: pbi's planned joint path (T+1, 14), whose end
     conditions are reported beside KOMO's (``end``, ``ours_end``)."""
     solves = [solve_reach(make_model(), q0, object_id, options, warm_start, collisions)
               for _ in range(max(repeats, 1))]
