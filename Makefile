@@ -1,5 +1,5 @@
 # pbi — two commands: `make demo` and `make test` (`make test-fast` leaves out the tests that step
-# MuJoCo physics or render). Each runs `make setup` first.
+# MuJoCo physics or render). Each runs `make setup` first; the two tests also `make setup-komo`.
 SHELL := /bin/bash
 VENV  := .venv
 PY    := $(VENV)/bin/python
@@ -48,22 +48,26 @@ browser:
 	  DEB_PACKAGES="chromium"
 
 # The optional KOMO peer of `pbi bench aico --peer komo`: the `robotic` package (rai) and the
-# LAPACK it links against. Nothing else in pbi needs either.
+# LAPACK it links against. Nothing else in pbi needs either; `make test` installs both so that
+# the KOMO tests run instead of skipping (about 1.5 min once on a fresh machine: a 59 MB wheel).
 KOMO_DEB_PACKAGES := liblapack3
 
-setup-komo: setup
+setup-komo: setup $(VENV)/.komo-installed
+
+$(VENV)/.komo-installed: pyproject.toml
 	@$(MAKE) --no-print-directory system-packages DEB_PACKAGES="$(KOMO_DEB_PACKAGES)"
 	$(PY) -m pip install -q -e ".[komo]"
+	@touch $@
 
 demo: setup
 	$(PBI) demo --out runs/demo
 
-test: setup browser
+test: setup-komo browser
 	$(PY) -m ruff check pbi tests
 	$(PY) -m pytest -q
 
 # lint and every test not marked physics or render (pytest markers, pyproject.toml)
-test-fast: setup
+test-fast: setup-komo
 	$(PY) -m ruff check pbi tests
 	$(PY) -m pytest -q -m "not physics and not render"
 

@@ -203,3 +203,176 @@ def test_peer_assessment_measures_pbi_plan_as_pbi_does() -> None:
     end = komo_peer.end_conditions(model, plan.result.b[:, :DOF], "r2")
     assert end["knuckle_rad"] == pytest.approx(np.pi / 3, abs=0.01)
     assert end["hand_tilt_rad"] < 0.02 and end["final_speed_rad_s"] < 0.01
+
+
+def test_sphere_swept_grows_each_shape_by_the_radius() -> None:
+    m = 0.015
+    f = rx.GFrame("c", shape="cylinder", size=(0.1, 0.03), contact=1)
+    assert rx.sphere_swept(f, m).shape == "ssCylinder"
+    np.testing.assert_allclose(rx.sphere_swept(f, m).size, (0.13, 0.045, 0.015))
+    box = rx.GFrame("b", shape="ssBox", size=(0.1, 0.06, 0.04, 0.01))
+    np.testing.assert_allclose(rx.sphere_swept(box, m).size, (0.13, 0.09, 0.07, 0.025))
+    cap = rx.GFrame("k", shape="capsule", size=(0.2, 0.05))
+    np.testing.assert_allclose(rx.sphere_swept(cap, m).size, (0.2, 0.065))
+    np.testing.assert_allclose(rx.sphere_swept(rx.GFrame("s", shape="sphere", size=(0.01,)),
+                                               m).size, (0.025,))
+    assert rx.sphere_swept(rx.GFrame("site"), m) == rx.GFrame("site")
+    with pytest.raises(InputError, match="mesh"):
+        rx.sphere_swept(rx.GFrame("x", shape="mesh", size=(1.0,)), m)
+
+
+def test_swept_world_hangs_the_objects_from_the_table_with_rai_flags(
+        model: InternalModel) -> None:
+    frames = rx.swept_world_frames(model, 0.015)
+    by = {f.name: f for f in frames}
+    assert {f.shape for f in frames if f.contact} == {"ssBox", "ssCylinder", "capsule"}
+    assert by["obj_a"].parent == "table" and by["obj_a_col"].contact == 1
+    assert by["link_3_geom"].contact == rx.ARM_CONTACT
+    assert by["f2_knuckle_geom"].contact == by["f1_dist_geom"].contact == rx.FINGER_CONTACT
+    back = {f.name: f for f in rx.parse_g(rx.to_text(frames))}
+    assert all(back[n].contact == f.contact for n, f in by.items())
+    # the objects keep their world poses under the table
+    poses = rx.frame_poses(list(back.values()), {})
+    for o in ("a", "b"):
+        p, R = model.object_pose(o)
+        np.testing.assert_allclose(poses[f"obj_{o}"][0], p, atol=1e-12)
+        np.testing.assert_allclose(poses[f"obj_{o}"][1], R, atol=1e-12)
+
+
+def _swept_config(ry, model, tmp_path, margin_m):
+    path = tmp_path / "swept.g"
+    path.write_text(rx.to_text(rx.swept_world_frames(model, margin_m / 2)))
+    C = ry.Config()
+    C.addFile(str(path))
+    return C
+
+
+def test_rai_swept_distances_are_mujoco_distances_less_the_margin(model: InternalModel,
+                                                                  tmp_path) -> None:
+    """Two shapes grown by m/2 each are m closer than the true ones: exact for capsules and
+    boxes, within rai's cylinder meshes for the cylinders."""
+    import mujoco
+
+    ry = pytest.importorskip("robotic")
+    margin = 0.03
+    C = _swept_config(ry, model, tmp_path, margin)
+    cylinder = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+    worst_exact = worst_cylinder = 0.0
+    for q in _random_qs(model, 3, seed=7):
+        model.set_q(q)
+        C.setJointState(q, list(JOINTS))
+        for a, b in model.collision_pairs():
+            d = mujoco.mj_geomDistance(model.model, model.data, a, b, 10.0, np.zeros(6))
+            if d <= margin:
+                continue  # the grown shapes overlap: rai reports a penetration depth
+            theirs = -C.eval(ry.FS.negDistance, [model.geom_name(a), model.geom_name(b)])[0][0]
+            err = abs(theirs - (d - margin))
+            if cylinder in (model.model.geom_type[a], model.model.geom_type[b]):
+                worst_cylinder = max(worst_cylinder, err)
+            else:
+                worst_exact = max(worst_exact, err)
+    model.set_q(HOME_Q)
+    assert worst_exact < 1e-6
+    assert worst_cylinder < 3e-3
+
+
+def test_rai_flags_give_pbi_pairs_but_the_middle_knuckle_ones(tmp_path) -> None:
+    """rai's collidable pairs of the swept world, against pbi's collision pairs: all of pbi's
+    but those of the middle finger's knuckle (on the palm's link, which the fingers' flag
+    leaves out) and two arm pairs three links apart; none inside the margin at home."""
+    ry = pytest.importorskip("robotic")
+    from pbi.sim.scene_belief import internal_model_from_scene
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    model = internal_model_from_scene(load_scene(PAPER_SCENE))
+    C = _swept_config(ry, model, tmp_path, 0.03)
+    C.setJointState(HOME_Q, list(JOINTS))
+    names = C.getCollidablePairs()
+    rai = {frozenset(names[i:i + 2]) for i in range(0, len(names), 2)}
+    pbi = {frozenset((model.geom_name(a), model.geom_name(b))) for a, b in
+           model.collision_pairs()}
+    missing = pbi - rai
+    assert missing and all("f2_knuckle_geom" in p or "link_4_geom" in p for p in missing)
+    assert len(missing) <= 8
+    objects = {f"obj_{o.id}_col" for o in model.objects}
+    assert not any(p <= objects | {"table"} for p in rai)  # the world never collides itself
+    assert C.coll_totalViolation() == 0.0
+
+
+@pytest.fixture(scope="module")
+def paper_grasp():
+    """The paper scene, pbi's reach of r2 and the grasp posture at its end."""
+    from pbi.motion.planner import grasp_posture, plan_reach
+    from pbi.sim.scene_belief import internal_model_from_scene
+    from pbi.world.scene import PAPER_SCENE, load_scene
+
+    scene = load_scene(PAPER_SCENE)
+    reach = plan_reach(internal_model_from_scene(scene), HOME_Q, "r2")
+    q = grasp_posture(reach.result.b[-1, :DOF])
+
+    def holding():
+        m = internal_model_from_scene(scene)
+        m.set_q(q)
+        m.grasp_object("r2")
+        return m
+
+    return scene, q, holding
+
+
+def test_komo_place_carries_the_object_as_pbi_does(paper_grasp) -> None:
+    """KOMO's place: the held object hangs from the palm, so along pbi's warm start of the
+    place it sits where pbi's internal model puts it; its shape is out of the accumulated
+    collisions."""
+    ry = pytest.importorskip("robotic")
+    from pbi.bench import komo_peer
+    from pbi.motion.problems import initial_trajectory
+
+    _, q, holding = paper_grasp
+    model = holding()
+    komo, problem = komo_peer.build_place(ry, model, q, "r2", "r1")
+    init = initial_trajectory(problem)
+    komo.initWithPath(np.ascontiguousarray(init[1:, :DOF]))
+    for t in (100, 250, 400):
+        model.set_q(init[t, :DOF])
+        p, R = model.object_pose("r2")
+        f = komo.getFrame("obj_r2", t / 100)
+        np.testing.assert_allclose(f.getPosition(), p, atol=1e-9)
+        np.testing.assert_allclose(f.getRotationMatrix(), R, atol=1e-9)
+    np.testing.assert_allclose(problem.info["target"], [0.55, -0.24, 0.255])
+    model.release_object()
+    with pytest.raises(InputError, match="does not hold"):
+        komo_peer.build_place(ry, model, q, "r2", "r1")
+
+
+def test_peer_figures_of_each_formulation_are_measured_by_pbi(paper_grasp) -> None:
+    """A few KOMO evaluations of the accumulated reach and of the place: the figures carry the
+    formulation and pbi's own measurements of KOMO's path (the solve is cut short: its
+    feasibility is not the point here)."""
+    pytest.importorskip("robotic")
+    from pbi.bench import komo_peer
+    from pbi.sim.scene_belief import internal_model_from_scene
+
+    scene, q, holding = paper_grasp
+    cut = {"stopEvals": 2}
+    reach = komo_peer.peer_figures(lambda: internal_model_from_scene(scene), HOME_Q, "r2", 1,
+                                   options=cut, collisions="accumulated")
+    assert reach["collisions"] == "accumulated" and reach["init"] == "pbi warm start"
+    assert reach["evals"] <= 3 and np.isfinite(reach["min_clearance_m"])
+    assert reach["final_error_m"] >= 0 and len(reach["time_s_all"]) == 1
+    place = komo_peer.place_figures(holding, q, "r2", "r1", 1, options=cut, warm_start=False)
+    assert place["problem"] == "place r2 on r1" and place["init"].startswith("KOMO")
+    # from KOMO's own initialisation (the grasp held) two evaluations leave the object far
+    # from its place: pbi's assessment says so
+    assert place["final_error_m"] > 0.1
+    with pytest.raises(InputError, match="collisions"):
+        komo_peer.solve_reach(internal_model_from_scene(scene), HOME_Q, "r2",
+                              collisions="nearest")
+
+
+def test_unknown_komo_formulation_is_a_clear_error(capsys) -> None:
+    from pbi.cli.main import main
+
+    assert main(["bench", "aico", "--json", "--peer", "komo", "--komo", "reach_pairs_warm,x",
+                 "--repeats", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--komo" in err and "unknown formulation(s) x;" in err
