@@ -101,13 +101,53 @@ def test_error_names_the_line_of_a_bad_probability(tmp_path):
         read_file(p)
 
 
-def test_error_names_the_line_of_an_unsupported_construct(tmp_path):
-    text = DOMAIN_OK.replace(":precondition (p ?x)", ":precondition\n (or (p ?x) (q))")
+def test_the_competition_constructs_ground_to_the_expected_optimum():
+    # setup (light or tidy, work in both rooms) takes 3 actions, then every try is done with
+    # probability 1/2 · 1/2: within H actions the goal holds with 1 − (3/4)^(H−3)
+    for h, value in ((3, 0.0), (4, 0.25), (5, 0.4375)):
+        assert optimum("adl-domain.pddl", "adl-problem.pddl", horizon=h) == pytest.approx(value)
+    assert optimum("adl-domain.pddl", "adl-problem.pddl") == pytest.approx(1.0)
+
+
+def test_quantifiers_either_types_and_constants_ground_as_written():
+    gp = load_ppddl(DATA / "adl-domain.pddl", DATA / "adl-problem.pddl")
+    m = gp.model
+    # 'either hammer saw' binds both tools; the constant shed is a room like the kitchen
+    assert {"try(h)", "try(s)", "work(kitchen)", "work(shed)"} <= set(m.actions)
+    # exists ?t (in ?t shed) or (lit shed): three disjoint cases of work(kitchen)
+    rules = [m.rules[r] for r in m.rules_of(m.action_index("work(kitchen)"))]
+    assert len(rules) == 3
+    for r in rules:
+        assert [o.reward for o in r.outcomes] == [-1.0]
+    # the goal "done and some tool not broken" is two disjoint cubes
+    names = [(sorted(m.atoms[i] for i in p), sorted(m.atoms[i] for i in n)) for p, n in gp.goal]
+    assert names == [(["done()"], ["broken(h)"]), (["broken(h)", "done()"], ["broken(s)"])]
+    assert gp.goal_reward == 5.0 and gp.metric == "maximize reward"
+
+
+def test_a_file_may_hold_the_domain_and_the_problem(tmp_path):
+    gp = load_ppddl(DATA / "combined.pddl")
+    assert optimal_goal_probability(gp.model, ppddl_goal(gp), gp.initial).value == \
+        pytest.approx(0.3)
+    # two files, the first holding both: the second must not add a second problem
+    with pytest.raises(InputError, match="expected exactly one problem definition"):
+        load_ppddl(DATA / "combined.pddl", DATA / "boom-fresh.pddl")
+
+
+def test_errors_name_file_and_line_in_the_new_constructs(tmp_path):
+    text = DOMAIN_OK.replace(":precondition (p ?x)",
+                             ":precondition\n (exists (?y - nosuchtype) (p ?y))")
     d = write(tmp_path, "dom.pddl", text)
+    with pytest.raises(InputError, match=r"dom\.pddl:5: unknown type nosuchtype"):
+        read_file(d)
+    text = DOMAIN_OK.replace(":effect (q)", ":effect\n (forall (?y) (r ?y))")
+    with pytest.raises(InputError, match=r"dom\.pddl:5: unknown predicate r"):
+        read_file(write(tmp_path, "dom.pddl", text))
+    d = write(tmp_path, "dom.pddl", DOMAIN_OK)
     prob = write(tmp_path, "prob.pddl", "(define (problem x) (:domain d) (:objects o1)\n"
-                 " (:init (p o1)) (:goal (q)))\n")
-    with pytest.raises(InputError, match=r"dom\.pddl:5: 'or' is not supported"):
-        load_ppddl(d, prob)
+                 " (:init (p o1))\n (:goal (p o2)))\n")
+    with pytest.raises(InputError, match=r"prob\.pddl:3: object o2 in the goal is not declared"):
+        read_ppddl(d, prob)
 
 
 def test_problem_errors_name_the_line(tmp_path):
@@ -118,11 +158,28 @@ def test_problem_errors_name_the_line(tmp_path):
         read_ppddl(d, prob)
 
 
-def test_the_benchmark_problems_ground():
-    for dom in ("exploding-blocks", "triangle-tire"):
-        for prob in sorted((BENCH / dom).glob("p*.pddl")):
-            gp = load_ppddl(BENCH / dom / "domain.pddl", prob)
-            assert gp.model.rules and gp.goal_pos
+def benchmark_problems():
+    for dom in sorted(p for p in BENCH.iterdir() if p.is_dir()):
+        for prob in sorted(dom.glob("p*.pddl")):
+            d = dom / "domain.pddl"
+            yield dom.name, ((d, prob) if d.exists() else (prob,))
+
+
+def test_every_benchmark_domain_is_read_and_grounded():
+    domains = set()
+    for name, paths in benchmark_problems():
+        domain, problem = read_ppddl(*paths)
+        assert domain.actions and problem.init, name
+        if name in domains:
+            continue  # ground the first problem of each domain (the others are larger)
+        gp = load_ppddl(*paths)
+        assert gp.model.rules and gp.goal, name
+        for r in gp.model.rules:
+            assert sum(o.p for o in r.outcomes) <= 1.0 + 1e-9
+        domains.add(name)
+    assert domains == {"blocksworld", "boxworld", "elevators", "exploding-blocks",
+                       "rectangle-tireworld", "search-and-rescue", "sysadmin",
+                       "tireworld", "triangle-tireworld", "zenotravel"}
 
 
 # ---- the s-expression parser (property tests) -----------------------------------------------

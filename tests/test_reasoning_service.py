@@ -89,7 +89,7 @@ def test_simulate_json_figures(ex):
 
 
 def test_simulate_ppddl_with_the_optimum():
-    d = BENCH / "triangle-tire"
+    d = BENCH / "triangle-tireworld"
     cmd, env = pbi("simulate", "--ppddl", str(d / "domain.pddl"), str(d / "p01.pddl"),
                    "--planner", "prada", "--episodes", "3", "--optimal", "--json")
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)

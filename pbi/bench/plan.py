@@ -1,6 +1,6 @@
 """Planning: success rate and seconds per decision of PRADA, A-PRADA, UCT and SST.
 
-Three parts, all in the symbolic simulator (:mod:`pbi.reasoning.simulator`), replanning after
+Two parts, both in the symbolic simulator (:mod:`pbi.reasoning.simulator`), replanning after
 every action:
 
 1. clearance (the paper's "clear the desktop") from random initial piles of 6, 8 and 10 objects
@@ -9,14 +9,12 @@ every action:
    model; at most ``--steps-per-object`` × objects actions per episode;
 2. tower goals (``on(x,y)``, ``on(y,z)`` for three random blocks) on random piles of 6 and 8
    objects, same rules;
-3. the PPDDL problems under ``benchmarks/ppddl`` (an exploding blocks world and a triangle tire
-   world), success rate against the optimal probability of reaching the goal within the same
-   number of steps (value iteration, :mod:`pbi.reasoning.value_iteration`); the planners use
-   the ``final`` objective (goal probability at the horizon), horizon 10, PRADA 1000 samples.
+(The PPDDL problems of ``benchmarks/ppddl`` are ``pbi bench ippc``.)
 
 Equal time per decision: PRADA runs first with its sample count; UCT and SST then get PRADA's
 mean seconds per decision of the same part as their time limit (or ``--baseline-time``);
-A-PRADA uses PRADA's samples plus its shortening. Every planner sees the same initial states.
+A-PRADA uses PRADA's samples plus its shortening; LRTDP searches for ``--lrtdp-time`` seconds
+(or 500 trials) per decision. Every planner sees the same initial states.
 """
 
 from __future__ import annotations
@@ -25,7 +23,7 @@ import argparse
 import logging
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,16 +31,13 @@ import numpy as np
 from pbi.errors import InputError
 from pbi.reasoning.decision import Planner, PlannerSettings
 from pbi.reasoning.goals import Goal
-from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
 from pbi.reasoning.registry import PLANNERS, make_planner
 from pbi.reasoning.simulator import (
     EpisodeResult,
     random_blocks_state,
     run_episode,
-    run_ppddl_episode,
     summarise,
 )
-from pbi.reasoning.value_iteration import optimal_goal_probability
 from pbi.symbols.literal import Atom, Literal
 from pbi.symbols.rules import load_rules
 from pbi.symbols.state import State
@@ -51,7 +46,6 @@ log = logging.getLogger(__name__)
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_RULES = REPO / "rules" / "blocksworld_hand.json"
-PPDDL_DIR = REPO / "benchmarks" / "ppddl"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -70,12 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="actions allowed per object in an episode (default 5)")
     p.add_argument("--baseline-time", type=float, default=None, metavar="S",
                    help="seconds per decision for UCT and SST (default: PRADA's mean time)")
-    p.add_argument("--ppddl-episodes", type=int, default=50,
-                   help="episodes per PPDDL problem and planner (default 50; 0 skips)")
-    p.add_argument("--ppddl-horizon", type=int, default=10,
-                   help="horizon on the PPDDL problems (default 10)")
-    p.add_argument("--ppddl-steps", type=int, default=40,
-                   help="actions per PPDDL episode (default 40)")
+    p.add_argument("--lrtdp-time", type=float, default=0.3, metavar="S",
+                   help="seconds per decision for LRTDP (default 0.3)")
 
 
 def _planners(text: str) -> list[str]:
@@ -106,15 +96,16 @@ class Episodes:
 
 
 def _compare(names: list[str], settings: PlannerSettings, seed: int, episodes: Episodes,
-             baseline_time: float | None = None) -> dict:
-    """Run the episodes for each planner; UCT/SST at PRADA's time."""
+             baseline_time: float | None = None, lrtdp_time: float = 0.3) -> dict:
+    """Run the episodes for each planner; UCT/SST at PRADA's time, LRTDP at ``lrtdp_time``."""
     out: dict = {}
     budget = baseline_time
     for name in names:
         s = settings
         if name in ("uct", "sst"):
-            s = PlannerSettings(horizon=settings.horizon, samples=settings.samples,
-                                gamma=settings.gamma, time_limit_s=budget or 0.05)
+            s = replace(settings, time_limit_s=budget or 0.05)
+        elif name == "lrtdp":
+            s = replace(settings, time_limit_s=lrtdp_time)
         planner = make_planner(name, s, seed=seed)
         rng = np.random.default_rng(seed + 1)
         t0 = time.perf_counter()
@@ -123,7 +114,7 @@ def _compare(names: list[str], settings: PlannerSettings, seed: int, episodes: E
         fig["wall_s"] = round(time.perf_counter() - t0, 2)
         if name == "prada" and fig["decisions"] and baseline_time is None:
             budget = fig["decision_s_mean"]
-        if name in ("uct", "sst"):
+        if name in ("uct", "sst", "lrtdp"):
             fig["time_limit_s"] = s.time_limit_s
         out[name] = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in fig.items()}
         log.info("%s: %s", name, out[name])
@@ -162,7 +153,8 @@ def run(args: argparse.Namespace) -> dict:
         steps = args.steps_per_object * n
         fn = Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
             pl, rules, cases[k][1], cases[k][0], r, steps))
-        clearance[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time)
+        clearance[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time,
+                                     args.lrtdp_time)
     figures["clearance"] = clearance
     tower: dict = {}
     for n in _sizes(args.tower_sizes, "--tower-sizes"):
@@ -170,32 +162,11 @@ def run(args: argparse.Namespace) -> dict:
         steps = args.steps_per_object * n
         fn = Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
             pl, rules, cases[k][1], cases[k][0], r, steps))
-        tower[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time)
+        tower[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time,
+                                     args.lrtdp_time)
     figures["tower"] = tower
-    if args.ppddl_episodes > 0:
-        figures["ppddl"] = _ppddl(args, names)
     figures.update(_headline(figures, names))
     return figures
-
-
-def _ppddl(args: argparse.Namespace, names: list[str]) -> dict:
-    out: dict = {}
-    settings = PlannerSettings(horizon=args.ppddl_horizon, samples=max(args.samples, 1000),
-                               objective="final")
-    for dom in sorted(p for p in PPDDL_DIR.iterdir() if p.is_dir()):
-        for prob in sorted(dom.glob("p*.pddl")):
-            gp = load_ppddl(dom / "domain.pddl", prob)
-            goal = ppddl_goal(gp)
-            vi = optimal_goal_probability(gp.model, goal, gp.initial, horizon=args.ppddl_steps)
-            fn = Episodes(args.ppddl_episodes, lambda pl, r, k, gp=gp, goal=goal:
-                          run_ppddl_episode(pl, gp, goal, r, args.ppddl_steps))
-            res = _compare(names, settings, args.seed, fn, args.baseline_time)
-            for fig in res.values():
-                fig["ratio_to_optimal"] = round(fig["success_rate"] / vi.value, 4) \
-                    if vi.value > 0 else None
-            out[gp.name] = {"optimal_success": round(vi.value, 4), "states": vi.states, **res}
-            log.info("%s: optimum %.4f", gp.name, vi.value)
-    return out
 
 
 def _headline(figures: dict, names: list[str]) -> dict:

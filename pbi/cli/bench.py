@@ -20,6 +20,7 @@ BENCHMARKS: dict[str, str] = {
     "grasp": "pbi.bench.grasp",
     "learn": "pbi.bench.learn",
     "plan": "pbi.bench.plan",
+    "ippc": "pbi.bench.ippc",
 }
 
 

@@ -5,7 +5,8 @@
   line, flushed; a malformed request is answered with ``{"error": "..."}`` and the service keeps
   serving; end of input ends it with status 0.
 - ``pbi plan --rules R --goal G --state S``: one answer for the state in file S.
-- ``pbi plan --ppddl DOMAIN PROBLEM``: one answer for the problem's initial state.
+- ``pbi plan --ppddl FILE [FILE]``: one answer for the initial state of a PPDDL problem (a
+  domain file and a problem file, or one file holding both).
 """
 
 from __future__ import annotations
@@ -17,10 +18,17 @@ import sys
 from typing import TextIO
 
 from pbi.errors import InputError, PbiError
-from pbi.reasoning.decision import OBJECTIVES, UCT_DEFAULT_TIME_LIMIT_S, Planner, PlannerSettings
+from pbi.reasoning.decision import OBJECTIVES, Planner, PlannerSettings
 from pbi.reasoning.goals import Goal, load_goal
 from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
-from pbi.reasoning.registry import make_planner, plan_state, planner_names
+from pbi.reasoning.registry import (
+    DEFAULT_PLANNER,
+    SEARCH_TIME_LIMIT_S,
+    default_settings,
+    make_planner,
+    plan_state,
+    planner_names,
+)
 from pbi.symbols.rules import RuleSet, load_rules
 from pbi.symbols.state import State, load_state
 
@@ -33,8 +41,8 @@ SETTING_FLAGS = {"horizon": "--horizon", "samples": "--samples", "gamma": "--gam
 
 def add_planner_arguments(p: argparse.ArgumentParser) -> None:
     """The planner options shared by ``pbi plan`` and ``pbi simulate``."""
-    p.add_argument("--planner", choices=planner_names(), default="prada",
-                   help="planner (default prada)")
+    p.add_argument("--planner", choices=planner_names(), default=DEFAULT_PLANNER,
+                   help=f"planner (default {DEFAULT_PLANNER})")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--horizon", type=int, default=None,
                    help="planning horizon (default 5; 10 with --ppddl)")
@@ -46,8 +54,8 @@ def add_planner_arguments(p: argparse.ArgumentParser) -> None:
                    help="discounted reward sum (default) or the goal reward at the horizon "
                         "(final; the default with --ppddl)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
-                   help="seconds per decision (UCT and SST default 0.2; PRADA stops sampling "
-                        "early when given)")
+                   help=f"seconds per decision (UCT, SST and LRTDP default "
+                        f"{SEARCH_TIME_LIMIT_S}; PRADA stops sampling early when given)")
 
 
 def settings_from_args(args: argparse.Namespace) -> PlannerSettings:
@@ -55,15 +63,23 @@ def settings_from_args(args: argparse.Namespace) -> PlannerSettings:
     ppddl = bool(getattr(args, "ppddl", None))
     horizon = args.horizon if args.horizon is not None else 10 if ppddl else 5
     objective = args.objective or ("final" if ppddl else "discounted")
-    limit = args.time_limit
-    if limit is None and args.planner in ("uct", "sst"):
-        limit = UCT_DEFAULT_TIME_LIMIT_S
+    changes: dict = {"horizon": horizon, "samples": args.samples, "gamma": args.gamma,
+                     "objective": objective}
+    if args.time_limit is not None:
+        changes["time_limit_s"] = args.time_limit
     try:
-        return PlannerSettings(horizon=horizon, samples=args.samples, gamma=args.gamma,
-                               time_limit_s=limit, objective=objective)
+        return default_settings(args.planner, **changes)
     except InputError as exc:
         flag = SETTING_FLAGS.get(exc.where)
         raise InputError(f"{flag} ({exc.where})" if flag else exc.where, exc.message) from None
+
+
+def ppddl_files(files: list[str]) -> list[str]:
+    """The one or two files of ``--ppddl``."""
+    if len(files) > 2:
+        raise InputError("--ppddl", f"expected DOMAIN PROBLEM or one file holding both, got "
+                         f"{len(files)} files")
+    return files
 
 
 def planner_from_args(args: argparse.Namespace, seed: int | None = None) -> Planner:
@@ -81,8 +97,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     mode.add_argument("--serve", action="store_true",
                       help="answer JSON-lines requests on stdin until end of input")
     mode.add_argument("--state", help="state file: print one answer for it")
-    mode.add_argument("--ppddl", nargs=2, metavar=("DOMAIN", "PROBLEM"),
-                      help="plan for a PPDDL problem's initial state")
+    mode.add_argument("--ppddl", nargs="+", metavar="FILE",
+                      help="plan for the initial state of a PPDDL problem: DOMAIN PROBLEM, or "
+                           "one file holding both")
     add_planner_arguments(p)
     p.set_defaults(func=run)
 
@@ -91,14 +108,14 @@ def run(args: argparse.Namespace) -> int:
     """``pbi plan``: one answer, or the service until end of input."""
     planner = planner_from_args(args)
     if args.ppddl:
-        problem = load_ppddl(*args.ppddl)
+        problem = load_ppddl(*ppddl_files(args.ppddl))
         decision = planner.decide(problem.model, ppddl_goal(problem), problem.initial)
         print(json.dumps(decision.to_json()))
         return 0
     if not args.rules or not args.goal:
-        raise InputError("pbi plan", "expected --rules and --goal (or --ppddl DOMAIN PROBLEM)")
+        raise InputError("pbi plan", "expected --rules and --goal (or --ppddl FILE [FILE])")
     if not args.serve and not args.state:
-        raise InputError("pbi plan", "expected --serve, --state FILE or --ppddl DOMAIN PROBLEM")
+        raise InputError("pbi plan", "expected --serve, --state FILE or --ppddl FILE [FILE]")
     rules = load_rules(args.rules)
     goal = load_goal(args.goal)
     if args.state:

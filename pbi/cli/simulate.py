@@ -3,7 +3,7 @@
 - ``pbi simulate --rules R --goal G --state S --planner P --episodes N --seed K [--json]``:
   the world samples its transitions from rule set R (noise model: the pile topples, see
   :mod:`pbi.reasoning.simulator`).
-- ``pbi simulate --ppddl DOMAIN PROBLEM --planner P --episodes N --seed K [--json]
+- ``pbi simulate --ppddl FILE [FILE] --planner P --episodes N --seed K [--json]
   [--optimal]``: the world is the grounded PPDDL problem; ``--optimal`` adds the value-iteration
   optimum ``optimal_success`` (the optimal probability of reaching the goal within
   ``--max-steps`` actions).
@@ -19,7 +19,7 @@ import json
 
 import numpy as np
 
-from pbi.cli.plan import add_planner_arguments, planner_from_args
+from pbi.cli.plan import add_planner_arguments, planner_from_args, ppddl_files
 from pbi.errors import InputError
 from pbi.reasoning.goals import load_goal
 from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
@@ -35,8 +35,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rules", help="rules file (pbi-rules/1): the world's dynamics")
     p.add_argument("--goal", help="goal file")
     p.add_argument("--state", help="initial state file")
-    p.add_argument("--ppddl", nargs=2, metavar=("DOMAIN", "PROBLEM"),
-                   help="simulate a PPDDL problem instead")
+    p.add_argument("--ppddl", nargs="+", metavar="FILE",
+                   help="simulate a PPDDL problem instead: DOMAIN PROBLEM, or one file holding "
+                        "both")
     p.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
     p.add_argument("--max-steps", type=int, default=None,
                    help="actions per episode (default 50; 40 for PPDDL)")
@@ -58,13 +59,15 @@ def run(args: argparse.Namespace) -> int:
     extra: dict = {}
     if args.ppddl:
         max_steps = args.max_steps or 40
-        problem = load_ppddl(*args.ppddl)
+        problem = load_ppddl(*ppddl_files(args.ppddl))
         goal = ppddl_goal(problem)
         for k in range(args.episodes):
             r = run_ppddl_episode(planner, problem, goal, rng, max_steps)
             results.append(r)
             _progress(args, k, r)
         extra["problem"] = problem.name
+        if problem.goal_reward is not None or problem.metric is not None:
+            extra["reward_mean"] = sum(r.reward for r in results) / len(results)
         if args.optimal:
             vi = optimal_goal_probability(problem.model, goal, problem.initial,
                                           horizon=max_steps)
@@ -75,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("--optimal", "the value-iteration optimum needs --ppddl")
         if not (args.rules and args.goal and args.state):
             raise InputError("pbi simulate", "expected --rules, --goal and --state (or --ppddl "
-                             "DOMAIN PROBLEM)")
+                             "FILE [FILE])")
         max_steps = args.max_steps or 50
         rules = load_rules(args.rules)
         goal = load_goal(args.goal)

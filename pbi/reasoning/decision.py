@@ -36,24 +36,42 @@ from pbi.reasoning.ground import GroundModel
 from pbi.reasoning.grounding import GroundingCache
 
 OBJECTIVES = ("discounted", "final")
-UCT_DEFAULT_TIME_LIMIT_S = 0.2
+GOAL_REACHED = "the goal is already reached"
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    """Why there is no plan while the goal does not hold (formats.md, "Planner service"):
+    the goal literals no sampled sequence made likely, and the objects whose support is
+    unknown."""
+
+    unreached: tuple[str, ...] = ()
+    unsupported: tuple[str, ...] = ()
+
+    def to_json(self) -> dict:
+        return {"unreached": list(self.unreached), "unsupported": list(self.unsupported)}
 
 
 @dataclass(frozen=True)
 class Decision:
-    """The next ``action`` (None with a ``reason`` when there is no sensible plan)."""
+    """The next ``action`` (None with a ``reason`` when there is no sensible plan; then, unless
+    the goal is reached, a ``diagnosis``)."""
 
     action: str | None
     plan: tuple[str, ...]
     value: float
     reason: str | None
     time_s: float
+    diagnosis: Diagnosis | None = None
 
     def to_json(self) -> dict:
+        """The planner service's answer."""
         out: dict = {"action": self.action, "plan": list(self.plan),
                      "value": round(float(self.value), 6), "time_s": round(self.time_s, 6)}
         if self.action is None:
             out["reason"] = self.reason or "no plan"
+            if self.diagnosis is not None:
+                out["diagnosis"] = self.diagnosis.to_json()
         return out
 
 
@@ -62,8 +80,7 @@ def already_reached(model: GroundModel, goal: GroundGoal, bits: int,
     """The decision of every planner in a state where the goal holds (no action), else None;
     ``start``: the ``time.perf_counter()`` at which the decision began."""
     if goal.satisfied(model, bits):
-        return Decision(None, (), 0.0, "the goal is already reached",
-                        time.perf_counter() - start)
+        return Decision(None, (), 0.0, GOAL_REACHED, time.perf_counter() - start)
     return None
 
 
@@ -78,7 +95,9 @@ class PlannerSettings:
 
     Shared: ``horizon`` H, ``samples`` (PRADA: sampled action sequences; UCT: iterations when
     there is no time limit), ``gamma`` γ, ``time_limit_s`` (seconds per decision; None: no
-    limit), ``objective``. PRADA: ``noise_spread`` (the mass its noise outcome spreads). UCT:
+    limit), ``objective``. PRADA: ``noise_spread`` (the mass its noise outcome spreads),
+    ``leaf_value`` (a relaxed-distance value at the end of the sampled sequences) and
+    ``max_horizon`` (the horizon doubles up to this while no sequence reaches the goal). UCT:
     ``uct_c`` (exploration constant). SST: ``sst_branching`` (sampled successors per action).
     Errors name the setting.
     """
@@ -91,6 +110,8 @@ class PlannerSettings:
     uct_c: float = 0.25
     sst_branching: int = 2
     objective: str = "discounted"
+    leaf_value: bool = False
+    max_horizon: int | None = None
 
     def __post_init__(self) -> None:
         _positive_int("horizon", self.horizon)
@@ -106,6 +127,11 @@ class PlannerSettings:
                              f"{self.noise_spread}")
         if not self.uct_c >= 0:
             raise InputError("uct_c", f"expected a non-negative constant, got {self.uct_c}")
+        if self.max_horizon is not None:
+            _positive_int("max_horizon", self.max_horizon)
+            if self.max_horizon < self.horizon:
+                raise InputError("max_horizon", f"expected at least the horizon "
+                                 f"({self.horizon}), got {self.max_horizon}")
         if self.objective not in OBJECTIVES:
             raise InputError("objective", f"unknown objective {self.objective!r}; expected "
                              f"one of {', '.join(OBJECTIVES)}")

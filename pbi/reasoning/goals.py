@@ -182,7 +182,8 @@ class GroundGoal:
     static literal that fails. ``kind`` "clearance": ``on_idx`` (n, n) atom index of on(x,y) (or
     the FALSE column), ``same``/``cross`` (n, n) 0/1 masks, ``table_of`` (n, n) 1 where y is a
     table and x coloured, and ``max_score`` give the shaping; ``groups`` (object indices per
-    colour), ``tables`` and ``inhand`` (atom indices) decide it exactly.
+    colour), ``tables`` and ``inhand`` (atom indices) decide it exactly. ``kind`` "any": one of
+    the literal goals in ``parts`` (disjoint cubes) holds; its reward is the best part's.
     """
 
     kind: str
@@ -201,9 +202,12 @@ class GroundGoal:
     regression: object | None = None
     vidx: tuple[int, ...] = ()
     chain: tuple[int, ...] = ()
+    parts: tuple[GroundGoal, ...] = ()
 
     def satisfied(self, model: GroundModel, bits: int) -> bool:
         """Whether the goal holds exactly in the state ``bits`` of ``model``."""
+        if self.kind == "any":
+            return any(p.satisfied(model, bits) for p in self.parts)
         if self.kind == "literals":
             if self.impossible:
                 return False
@@ -220,6 +224,11 @@ class GroundGoal:
                 above.setdefault(y, []).append(x)
         return piles_sorted(enumerate(self.groups), colour_of, below, above, set(self.tables))
 
+    def atoms(self, model: GroundModel) -> set[int]:
+        """The primitive atoms a literal goal (or a disjunction of them) tests."""
+        parts = self.parts if self.kind == "any" else (self,)
+        return {i for p in parts for i in p.pos + p.neg if i < model.n_atoms}
+
     def reward_bits(self, model: GroundModel, bits: int) -> float:
         """The reward R of an exact state."""
         if self.kind == "literals" and self.impossible:
@@ -231,8 +240,35 @@ class GroundGoal:
         ext[0, model.n_literals] = 1.0
         return float(self.reward_belief(ext)[0])
 
+    def literal_marginals(self, ext: np.ndarray) -> np.ndarray:
+        """The marginal of each goal literal (N, n) under beliefs ``ext`` (literal goals; the
+        literals of every part of an "any" goal, in order)."""
+        parts = self.parts if self.kind == "any" else (self,)
+        cols = [ext[:, list(p.pos)] for p in parts] + [1.0 - ext[:, list(p.neg)] for p in parts]
+        return np.concatenate(cols, axis=1) if cols else np.zeros((ext.shape[0], 0))
+
+    def literal_names(self, model: GroundModel) -> list[str]:
+        """The texts of the literals of :meth:`literal_marginals`, in its order."""
+        parts = self.parts if self.kind == "any" else (self,)
+        return [model.literal_name(i) for p in parts for i in p.pos] + \
+            ["-" + model.literal_name(i) for p in parts for i in p.neg]
+
+    def probability(self, ext: np.ndarray) -> np.ndarray:
+        """The goal's probability (N,) under factored beliefs: the product of the literal
+        marginals (summed over the disjoint parts of an "any" goal); the reward for the
+        clearance goal, which is 1 exactly when it holds."""
+        if self.kind == "clearance":
+            return self.reward_belief(ext)
+        if self.kind == "any":
+            return np.sum([p.probability(ext) for p in self.parts], axis=0)
+        if self.impossible:
+            return np.zeros(ext.shape[0])
+        return self.literal_marginals(ext).prod(axis=1)
+
     def reward_belief(self, ext: np.ndarray) -> np.ndarray:
         """Reward of each belief row; ``ext`` (N, K) holds literal marginals (see prada)."""
+        if self.kind == "any":
+            return np.max([p.reward_belief(ext) for p in self.parts], axis=0)
         if self.kind == "literals":
             if self.impossible:
                 return np.zeros(ext.shape[0])
@@ -261,6 +297,44 @@ class GroundGoal:
         if self.held:
             score = score + (1.0 - HOLD_DISCOUNT) * ext[:, list(self.held)].sum(axis=1)
         return score / self.max_score
+
+
+def clearance_distance(goal: GroundGoal, model: GroundModel, bits: int) -> float:
+    """A distance estimate to the clearance goal in an exact state: every coloured object that
+    is not in the tallest correctly built pile of its colour must be grabbed and put down (2
+    actions; 1 if it is in hand already). 0 exactly at the goal in a physical blocks-world
+    state."""
+    colour_of = {x: c for c, g in enumerate(goal.groups) for x in g}
+    below: dict[int, int] = {}
+    for a, x, y in zip(model.on.atom, model.on.upper, model.on.lower, strict=True):
+        if bits >> a & 1:
+            below[x] = y
+    tables = set(goal.tables)
+    depth: dict[int, int] = {}
+
+    def good_depth(x: int, seen: frozenset[int] = frozenset()) -> int:
+        if x in depth:
+            return depth[x]
+        y = below.get(x)
+        if y is None or x in seen:
+            d = 0
+        elif y in tables:
+            d = 1
+        elif colour_of.get(y) == colour_of.get(x):
+            d = good_depth(y, seen | {x})
+            d = d + 1 if d else 0
+        else:
+            d = 0
+        depth[x] = d
+        return d
+
+    held = {i for i in goal.held if bits >> i & 1}
+    n_held = len(held)
+    total = 0.0
+    for members in goal.groups:
+        tallest = max((good_depth(x) for x in members), default=0)
+        total += 2 * (len(members) - tallest)
+    return total - n_held
 
 
 def compile_goal(goal: Goal, model: GroundModel, state: State) -> GroundGoal:
@@ -346,6 +420,17 @@ def literal_goal(model: GroundModel, pos: Sequence[int], neg: Sequence[int],
         chain.append(j if j != k else n)
     return GroundGoal("literals", tuple(pos), tuple(neg), impossible, regression=reg,
                       vidx=vidx, chain=tuple(chain))
+
+
+def cube_goal(model: GroundModel,
+              cubes: Sequence[tuple[Sequence[int], Sequence[int]]]) -> GroundGoal:
+    """A disjunction of disjoint cubes of model literals (no cube: a goal that never holds);
+    its reward is the best of its cubes' (1 exactly when one holds)."""
+    if not cubes:
+        return literal_goal(model, (), (), impossible=True)
+    if len(cubes) == 1:
+        return literal_goal(model, *cubes[0])
+    return GroundGoal("any", parts=tuple(literal_goal(model, p, n) for p, n in cubes))
 
 
 def goal_literals(goal: Goal, state: State) -> list[Literal | Comparison]:

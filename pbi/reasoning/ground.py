@@ -77,11 +77,13 @@ def compare(v: int, op: str, k: int) -> bool:
 
 @dataclass(frozen=True)
 class GroundOutcome:
-    """One outcome of a ground rule: probability p and the atoms it adds and deletes."""
+    """One outcome of a ground rule: probability p, the atoms it adds and deletes, and the
+    reward it earns (PPDDL's reward effects; 0 for NID rules)."""
 
     p: float
     add: tuple[int, ...]
     delete: tuple[int, ...]
+    reward: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -304,6 +306,19 @@ class GroundModel:
         cache[key] = result
         return result
 
+    def reward(self, bits: int, action: int, nxt: int) -> float:
+        """E[reward | s, a, s'] of the outcomes of the rule covering ``action`` in ``bits``
+        that lead to ``nxt`` (0 when none does, or for the noise outcome)."""
+        r = self.covering(bits, action)
+        if r is None:
+            return 0.0
+        total = weight = 0.0
+        for k, o in enumerate(self.rules[r].outcomes):
+            if self.successor(bits, r, k) == nxt:
+                total += o.p * o.reward
+                weight += o.p
+        return total / weight if weight > 0 else 0.0
+
     def sample(self, bits: int, action: int, rng: np.random.Generator) -> int:
         """A successor drawn from :meth:`outcomes`."""
         dist = self.outcomes(bits, action)
@@ -362,11 +377,12 @@ def rule_reach_masks(n_atoms: int,
 
 
 def reach_from_masks(masks: Sequence[tuple[int, int, int, int]], n_atoms: int,
-                     initial: int) -> list[bool]:
-    """The fixpoint of :func:`relaxed_reachable_rules` from precomputed masks."""
+                     initial: int, maybe: int = 0) -> list[bool]:
+    """The fixpoint of :func:`relaxed_reachable_rules` from precomputed masks; the atoms of
+    ``maybe`` (uncertain ones) may start true or false."""
     full = (1 << n_atoms) - 1
-    can_true = initial
-    can_false = full & ~initial
+    can_true = initial | maybe
+    can_false = (full & ~initial) | maybe
     marked = [False] * len(masks)
     changed = True
     while changed:

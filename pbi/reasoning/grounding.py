@@ -251,7 +251,10 @@ def _prune_masks(binding: _Binding, L: int) -> _Pruning:
 
 class GroundingCache:
     """Grounds NID rules over states, reusing the binding search and the models (see the
-    module docstring); ``size`` binding searches are kept (least recently used first out)."""
+    module docstring); ``size`` binding searches are kept (least recently used first out).
+    A state with beliefs grounds with its uncertain atoms as atoms of the model (their
+    predicates are treated as changeable), so that a planner can start from their marginals;
+    the bits returned are the state's facts."""
 
     def __init__(self, size: int = CACHE_SIZE) -> None:
         self.size = size
@@ -262,10 +265,14 @@ class GroundingCache:
                extra_literals: Iterable[Literal | Comparison] = ()) -> tuple[GroundModel, int]:
         """The model of ``rules`` over ``state`` and the state's bits; ``extra_literals``
         (ground) are registered in the model too, so that a goal can refer to them."""
-        dynamic = dynamic_predicates(rules)
+        # predicates with uncertain atoms (beliefs, facts about objects that may not exist)
+        # are model atoms with their marginals, like those the rules change
+        uncertain = frozenset(a.name for a in state.beliefs) | frozenset(
+            a.name for a in state.facts if any(x in state.presence for x in a.args))
+        dynamic = dynamic_predicates(rules) | uncertain
         extra = tuple(extra_literals)
         static = frozenset(a for a in state.facts if a.name not in dynamic)
-        key = (rules, state.objects, static, state.values, extra)
+        key = (rules, state.objects, static, state.values, extra, uncertain)
         entry = self._bindings.get(key)
         if entry is None:
             entry = self._bindings[key] = _bind(rules, state, dynamic, extra)
@@ -277,7 +284,7 @@ class GroundingCache:
             self._bindings.move_to_end(key)
         reg = entry.registry
         index = dict(reg.atoms)
-        for a in sorted(state.facts, key=str):
+        for a in sorted(state.facts | set(state.beliefs), key=str):
             if a.name in dynamic and str(a) not in index:
                 index[str(a)] = len(index)
         L = len(index)
@@ -289,7 +296,13 @@ class GroundingCache:
             i = index.get(str(a))
             if i is not None:
                 bits |= 1 << i
-        keep = tuple(reach_from_masks(pruning.masks, L, bits))
+        maybe = 0
+        for a in state.beliefs:
+            maybe |= 1 << index[str(a)]
+        for a in state.facts:
+            if any(x in state.presence for x in a.args):
+                maybe |= 1 << index[str(a)]
+        keep = tuple(reach_from_masks(pruning.masks, L, bits, maybe))
         mkey = (tuple(sorted(index, key=index.get)), keep)
         model = entry.models.get(mkey)
         if model is None:

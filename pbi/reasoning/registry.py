@@ -3,16 +3,21 @@
 :data:`PLANNERS` maps each name to the constructor of its planner, ``(settings, seed) ->
 planner``; :func:`planner_names` lists them for command lines. Every planner answers
 ``decide(model, goal, bits)`` (:mod:`pbi.reasoning.decision`); :func:`plan_state` grounds a
-rule set over a relational state with the planner's own grounding cache and decides.
+rule set over a relational state — exact, or with beliefs — with the planner's own grounding
+cache and decides, explaining a ``no_plan`` with a diagnosis. This is the API of the agent
+and the planner service.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 from pbi.errors import InputError
+from pbi.reasoning.beliefs import decide_from_belief, with_diagnosis
 from pbi.reasoning.decision import Decision, Planner, PlannerSettings
 from pbi.reasoning.goals import Goal, goal_literals
+from pbi.reasoning.lrtdp import Lrtdp
 from pbi.reasoning.prada import Prada
 from pbi.reasoning.sst import Sst
 from pbi.reasoning.uct import Uct
@@ -21,12 +26,41 @@ from pbi.symbols.state import State
 
 PlannerFactory = Callable[[PlannerSettings, int], Planner]
 
+GROWTH = 4  # prada-leaf: the horizon grows up to this many times the horizon
+
+
+def _prada_leaf(settings: PlannerSettings, seed: int) -> Prada:
+    """PRADA with the relaxed-distance leaf value and a growing horizon."""
+    grown = replace(settings, leaf_value=True,
+                    max_horizon=settings.max_horizon or GROWTH * settings.horizon)
+    planner = Prada(grown, seed=seed)
+    planner.name = "prada-leaf"
+    return planner
+
+
 PLANNERS: dict[str, PlannerFactory] = {
     "prada": lambda settings, seed: Prada(settings, seed=seed),
+    "prada-leaf": _prada_leaf,
     "a-prada": lambda settings, seed: Prada(settings, seed=seed, adaptive=True),
     "uct": lambda settings, seed: Uct(settings, seed=seed),
     "sst": lambda settings, seed: Sst(settings, seed=seed),
+    "lrtdp": lambda settings, seed: Lrtdp(settings, seed=seed),
 }
+
+
+DEFAULT_PLANNER = "prada"  # the planner of `pbi plan`, `pbi simulate` and the agent
+SEARCHING = ("uct", "sst", "lrtdp")  # planners that search until a time limit
+SEARCH_TIME_LIMIT_S = 0.2  # their seconds per decision unless told otherwise
+
+
+def default_settings(name: str, **changes: object) -> PlannerSettings:
+    """The settings of planner ``name`` in `pbi plan`, `pbi simulate` and the agent: the
+    defaults of :class:`PlannerSettings` and ``changes``, with a time limit of
+    :data:`SEARCH_TIME_LIMIT_S` per decision for the planners that search until one (unless
+    ``changes`` sets ``time_limit_s``)."""
+    if name in SEARCHING and "time_limit_s" not in changes:
+        changes["time_limit_s"] = SEARCH_TIME_LIMIT_S
+    return PlannerSettings(**changes)  # type: ignore[arg-type]
 
 
 def planner_names() -> tuple[str, ...]:
@@ -45,6 +79,13 @@ def make_planner(name: str, settings: PlannerSettings | None = None, seed: int =
 
 
 def plan_state(planner: Planner, rules: RuleSet, goal: Goal, state: State) -> Decision:
-    """Ground ``rules`` over a relational ``state``, compile ``goal`` and decide."""
+    """Ground ``rules`` over a relational ``state``, compile ``goal`` and decide; a state with
+    beliefs is planned from its marginals (:mod:`pbi.reasoning.beliefs`). No action while the
+    goal does not hold comes with a diagnosis."""
     model, bits = planner.grounding.ground(rules, state, goal_literals(goal, state))
-    return planner.decide(model, planner.grounding.compile_goal(goal, model, state), bits)
+    compiled = planner.grounding.compile_goal(goal, model, state)
+    if state.uncertain:
+        decision = decide_from_belief(planner, model, compiled, state)
+    else:
+        decision = planner.decide(model, compiled, bits)
+    return with_diagnosis(decision, model, compiled, state, bits)

@@ -31,23 +31,26 @@ KAPPA = 0.5
 DEPTH = 4
 
 
-class Regression:
-    """Regression values for the literals of one ground model (see the module docstring).
+class AchieverGraph:
+    """The rules that achieve the literals of one ground model, restricted to the regression
+    cone of a set of goal literals: what ``depth`` steps of regression from them can reach
+    (None: all steps, until nothing new is reached; ``goal`` None: the whole model).
 
     Value space: ext columns 0..K−1 (atoms, derived, TRUE, FALSE, as in
-    :class:`pbi.reasoning.prada.FactoredFrontier`), then ¬a for each atom (K + a), then ¬d for
-    each derived literal (K + L + d).
+    :class:`pbi.reasoning.frontier.FactoredFrontier`), then ¬a for each atom (K + a), then ¬d
+    for each derived literal (K + L + d). Index arrays for vectorised sweeps: the contexts of
+    the cone's rules (``ctx_idx`` grouped by ``ctx_start``, each group led by TRUE), the
+    literals with achievers (``targets``) and their achieving rules (``pair_rule`` grouped by
+    ``pair_start``), and the ``none`` literals of the cone with their negated atoms
+    (``none_ids``; ``none_idx`` grouped by ``none_start``, each group led by TRUE).
     """
 
     def __init__(self, model: GroundModel, goal: tuple[int, ...] | None = None,
-                 kappa: float = KAPPA,
-                 depth: int = DEPTH) -> None:
+                 depth: int | None = DEPTH) -> None:
         L, D = model.n_atoms, len(model.derived)
         self.L, self.D = L, D
         self.K = L + D + 2
         self.M = self.K + L + D
-        self.kappa = kappa
-        self.depth = depth
         TRUE = L + D
         achievers: dict[int, set[int]] = {}
         for k, r in enumerate(model.rules):
@@ -59,14 +62,15 @@ class Regression:
         contexts = [tuple(r.pos) + tuple(self.negation(i) for i in r.neg) for r in model.rules]
         none_of = {L + d: tuple(self.K + a for a in spec.atoms)
                    for d, spec in enumerate(model.derived) if spec.kind == "none"}
-        # the regression cone of the goal: what ``depth`` steps of regression can reach
         if goal is None:
             wanted = set(achievers) | set(none_of)
             rules = set(range(len(model.rules)))
         else:
             wanted, rules = set(), set()
             frontier = set(goal)
-            for _ in range(depth + 1):
+            steps = 0
+            while frontier and (depth is None or steps < depth + 1):
+                steps += 1
                 new = set()
                 for t in frontier - wanted:
                     wanted.add(t)
@@ -76,7 +80,9 @@ class Regression:
                             rules.add(k)
                             new.update(contexts[k])
                 frontier = new
+        self.wanted = frozenset(wanted)
         rule_list = sorted(rules)
+        self.rules = np.array(rule_list, dtype=np.int64)
         position = {k: j for j, k in enumerate(rule_list)}
         ctx_idx: list[int] = []
         ctx_start: list[int] = []
@@ -111,23 +117,44 @@ class Regression:
         """The value-space index of ¬ℓ for literal index i (atom or derived)."""
         return self.K + i if i < self.L else self.K + self.L + (i - self.L)
 
-    def values(self, ext: np.ndarray) -> np.ndarray:
-        """Regression values (N, M) from extended marginals ``ext`` (N, K)."""
+    def marginals(self, ext: np.ndarray) -> np.ndarray:
+        """The value-space marginals (N, M) of extended marginals ``ext`` (N, K)."""
         N = ext.shape[0]
         m = np.empty((N, self.M))
         m[:, : self.K] = ext
         m[:, self.K : self.K + self.L] = 1.0 - ext[:, : self.L]
         m[:, self.K + self.L :] = 1.0 - ext[:, self.L : self.L + self.D]
+        return m
+
+
+class Regression:
+    """Regression values for the literals of one ground model (see the module docstring), in
+    the value space of :class:`AchieverGraph`."""
+
+    def __init__(self, model: GroundModel, goal: tuple[int, ...] | None = None,
+                 kappa: float = KAPPA, depth: int = DEPTH) -> None:
+        self.graph = AchieverGraph(model, goal, depth)
+        self.kappa = kappa
+        self.depth = depth
+
+    def negation(self, i: int) -> int:
+        """The value-space index of ¬ℓ for literal index i (atom or derived)."""
+        return self.graph.negation(i)
+
+    def values(self, ext: np.ndarray) -> np.ndarray:
+        """Regression values (N, M) from extended marginals ``ext`` (N, K)."""
+        g = self.graph
+        m = g.marginals(ext)
         v = m.copy()
-        if len(self.ctx_start) == 0 or len(self.targets) == 0:
+        if len(g.ctx_start) == 0 or len(g.targets) == 0:
             return v
-        base = m[:, self.targets]
+        base = m[:, g.targets]
         for _ in range(self.depth):
-            ctx = np.multiply.reduceat(v[:, self.ctx_idx], self.ctx_start, axis=1)
-            best = np.maximum.reduceat(ctx[:, self.pair_rule], self.pair_start, axis=1)
-            v[:, self.targets] = np.maximum(base, self.kappa * best)
-            if len(self.none_ids):
-                v[:, self.none_ids] = np.maximum(
-                    m[:, self.none_ids],
-                    np.multiply.reduceat(v[:, self.none_idx], self.none_start, axis=1))
+            ctx = np.multiply.reduceat(v[:, g.ctx_idx], g.ctx_start, axis=1)
+            best = np.maximum.reduceat(ctx[:, g.pair_rule], g.pair_start, axis=1)
+            v[:, g.targets] = np.maximum(base, self.kappa * best)
+            if len(g.none_ids):
+                v[:, g.none_ids] = np.maximum(
+                    m[:, g.none_ids],
+                    np.multiply.reduceat(v[:, g.none_idx], g.none_start, axis=1))
         return v

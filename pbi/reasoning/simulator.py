@@ -16,7 +16,8 @@ the same way. When the argument is in no pile (a table, or an object in hand) on
 hand falls. A state with no ``table`` object, or a domain without ``on``, is left unchanged.
 
 PPDDL world (``run_ppddl_episode``): successors are drawn from the ground model's outcome
-distribution (PPDDL has no noise outcome).
+distribution (PPDDL has no noise outcome); the episode's reward adds up the reward effects and
+the goal reward.
 
 An episode succeeds when the goal holds; it ends at success, when the planner returns no action,
 or after ``max_steps`` actions.
@@ -45,10 +46,14 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class EpisodeResult:
+    """One episode: whether the goal held at its end, its actions, the seconds of each
+    decision, and (PPDDL) the reward earned."""
+
     success: bool
     steps: int
     decision_s: tuple[float, ...]
     actions: tuple[str, ...]
+    reward: float = 0.0
 
 
 def topple(state: State, action: Atom) -> State:
@@ -105,43 +110,84 @@ def sample_transition(rules: RuleSet, state: State, action: Atom,
     return topple(state, action)
 
 
+def sample_world(state: State, rng: np.random.Generator) -> State:
+    """An exact state drawn from a belief state: each object of ``presence`` exists with its
+    probability (the others are removed with every literal and value that names them), then
+    each belief atom of existing objects holds with its probability given that they exist
+    (its marginal over the product of their presences, at most 1)."""
+    gone = {x for x, p in sorted(state.presence.items()) if rng.random() >= p}
+
+    def kept(a: Atom) -> bool:
+        return not any(x in gone for x in a.args)
+
+    facts = {a for a in state.facts if kept(a)}
+    for a, p in sorted(state.beliefs.items(), key=lambda kv: str(kv[0])):
+        if not kept(a):
+            continue
+        present = 1.0
+        for x in set(a.args):
+            present *= state.presence.get(x, 1.0)
+        if rng.random() < min(1.0, p / present):
+            facts.add(a)
+    values = {t: v for t, v in state.values.items() if kept(t)}
+    return State(tuple(o for o in state.objects if o not in gone), frozenset(facts), values)
+
+
 def run_episode(planner: Planner, rules: RuleSet, goal: Goal, state: State,
                 rng: np.random.Generator, max_steps: int) -> EpisodeResult:
-    """One closed-loop episode in the relational world."""
+    """One closed-loop episode in the relational world. A ``state`` with beliefs is what the
+    planner believes at the start: the world's true state is drawn from it
+    (:func:`sample_world`), the first decision is made from the belief, and later ones from
+    the states the world then shows."""
     times: list[float] = []
     actions: list[str] = []
+    believed = state if state.uncertain else None
+    if believed is not None:
+        state = sample_world(believed, rng)
     for _ in range(max_steps):
         if goal.satisfied(state):
             return EpisodeResult(True, len(actions), tuple(times), tuple(actions))
         t0 = time.perf_counter()
-        decision = plan_state(planner, rules, goal, state)
+        decision = plan_state(planner, rules, goal, believed or state)
+        believed = None
         times.append(time.perf_counter() - t0)
         if decision.action is None:
             break
         actions.append(decision.action)
-        state = sample_transition(rules, state, parse_atom(decision.action, "action"), rng)
+        action = parse_atom(decision.action, "action")
+        if any(x not in state.objects for x in action.args):
+            continue  # the action names an object that is not there: nothing happens
+        state = sample_transition(rules, state, action, rng)
     return EpisodeResult(goal.satisfied(state), len(actions), tuple(times), tuple(actions))
 
 
 def run_ppddl_episode(planner: Planner, problem: GroundProblem, goal: GroundGoal,
-                      rng: np.random.Generator,
-                      max_steps: int) -> EpisodeResult:
-    """One closed-loop episode on a grounded PPDDL problem."""
+                      rng: np.random.Generator, max_steps: int) -> EpisodeResult:
+    """One closed-loop episode on a grounded PPDDL problem. Its reward is the sum over the
+    steps of E[r | s, a, s'] (the reward effects of the outcomes that lead to the successor
+    drawn) plus the goal reward when the goal is reached."""
     model = problem.model
     bits = problem.initial
     times: list[float] = []
     actions: list[str] = []
+    reward = 0.0
     for _ in range(max_steps):
         if goal.satisfied(model, bits):
-            return EpisodeResult(True, len(actions), tuple(times), tuple(actions))
+            break
         t0 = time.perf_counter()
         decision = planner.decide(model, goal, bits)
         times.append(time.perf_counter() - t0)
         if decision.action is None:
             break
         actions.append(decision.action)
-        bits = model.sample(bits, model.action_index(decision.action), rng)
-    return EpisodeResult(goal.satisfied(model, bits), len(actions), tuple(times), tuple(actions))
+        a = model.action_index(decision.action)
+        nxt = model.sample(bits, a, rng)
+        reward += model.reward(bits, a, nxt)
+        bits = nxt
+    success = goal.satisfied(model, bits)
+    if success and problem.goal_reward is not None:
+        reward += problem.goal_reward
+    return EpisodeResult(success, len(actions), tuple(times), tuple(actions), reward)
 
 
 def summarise(results: list[EpisodeResult]) -> dict:

@@ -1,9 +1,12 @@
 """The exact oracle: value iteration over the reachable states of a ground model.
 
 Reachability: breadth-first search from the initial state over the successors of every action
-that some ground rule covers (:meth:`GroundModel.applicable`, :meth:`GroundModel.outcomes`;
-noise counted as no change); goal states are absorbing and not expanded. More than
-``max_states`` reachable states is an error.
+that some ground rule covers (:class:`pbi.reasoning.mdp.Transitions`; noise counted as no
+change); goal states are absorbing and not expanded. More than ``max_states`` reachable states
+is an error. With ``abstract`` (the default) states are searched under the key that clears
+their irrelevant atoms (:class:`pbi.reasoning.mdp.Abstraction`): equivalent states have the same
+values, so the values are those of the full search over far fewer states where atoms stop
+mattering (a used spare tyre behind a one-way road).
 
 Values: the optimal probability of reaching the goal,
 
@@ -28,6 +31,7 @@ import scipy.sparse as sp
 from pbi.errors import PbiError
 from pbi.reasoning.goals import GroundGoal
 from pbi.reasoning.ground import GroundModel
+from pbi.reasoning.mdp import Abstraction, Transitions
 
 log = logging.getLogger(__name__)
 
@@ -42,9 +46,13 @@ class ValueIterationResult:
     horizon: int | None
 
 
-def reachable(model: GroundModel, goal: GroundGoal, initial: int, max_states: int = MAX_STATES
+def reachable(model: GroundModel, goal: GroundGoal, initial: int, max_states: int = MAX_STATES,
+              abstraction: Abstraction | None = None
               ) -> tuple[list[int], list[tuple[int, int, float, int]]]:
     """States reachable from ``initial`` (index 0) and the (state, action, p, next) table."""
+    transitions = Transitions(model)
+    key = abstraction.key if abstraction is not None else (lambda s: s)
+    initial = key(initial)
     index = {initial: 0}
     states = [initial]
     rows: list[tuple[int, int, float, int]] = []
@@ -54,8 +62,9 @@ def reachable(model: GroundModel, goal: GroundGoal, initial: int, max_states: in
         i = index[s]
         if goal.satisfied(model, s):
             continue
-        for a in model.applicable(s):
-            for p, s2 in model.outcomes(s, a):
+        for a, dist in transitions.successors(s):
+            for p, s2 in dist:
+                s2 = key(s2)
                 j = index.get(s2)
                 if j is None:
                     if len(states) >= max_states:
@@ -72,9 +81,14 @@ def reachable(model: GroundModel, goal: GroundGoal, initial: int, max_states: in
 def optimal_goal_probability(model: GroundModel, goal: GroundGoal, initial: int,
                              horizon: int | None = None, tol: float = 1e-10,
                              max_iterations: int = 1_000_000,
-                             max_states: int = MAX_STATES) -> ValueIterationResult:
-    """V_h(s_0) or V_∞(s_0) (see the module docstring)."""
-    states, rows = reachable(model, goal, initial, max_states)
+                             max_states: int = MAX_STATES,
+                             abstract: bool = True) -> ValueIterationResult:
+    """V_h(s_0) or V_∞(s_0) (see the module docstring); with ``abstract``, over the states with
+    their irrelevant atoms cleared."""
+    abstraction = None
+    if abstract and goal.kind in ("literals", "any"):
+        abstraction = Abstraction(model, goal.atoms(model))
+    states, rows = reachable(model, goal, initial, max_states, abstraction)
     n = len(states)
     is_goal = np.array([goal.satisfied(model, s) for s in states], dtype=bool)
     pairs: dict[tuple[int, int], int] = {}

@@ -10,6 +10,14 @@ Derived symbols are never stored; they are computed from the primitive facts
 
 A primitive fact not in ``facts`` is false. A comparison such as ``size(a)<2`` holds only when the
 function has a value for its arguments (an undefined value satisfies no comparison).
+
+Beliefs (formats.md, "Beliefs (optional, in a state)"): ``beliefs`` maps ground atoms of
+primitive predicates to probabilities strictly between 0 and 1 (independent marginals) and
+``presence`` maps objects whose existence is uncertain to their probability. The exact
+semantics above (``holds``, the derived symbols) read the facts only; :meth:`State.marginal`
+gives an atom's probability: 1 for a fact, its belief otherwise (0 when it has none), at most
+the presence of each of its objects (a literal can only hold of an object that exists). A
+state without beliefs and presence means what it always meant, and is written without them.
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ import os
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TypeVar
 
 from pbi.errors import InputError
 from pbi.files import read_json, write_text_atomic
@@ -32,24 +41,28 @@ from pbi.symbols.literal import (
     parse_literal,
 )
 
+K = TypeVar("K")
+V = TypeVar("V")
+
 DERIVED_PREDICATES = frozenset({"clear", "inhandNil", "above"})
 DERIVED_FUNCTIONS = frozenset({"height"})
 DERIVED_ARITY = {"clear": 1, "inhandNil": 0, "above": 2, "height": 1}
 
 
-class FrozenValues(Mapping[Atom, int]):
-    """A read-only, hashable mapping from ground function terms to integers."""
+class FrozenValues(Mapping[K, V]):
+    """A read-only, hashable mapping (function terms to integers, atoms or objects to
+    probabilities)."""
 
     __slots__ = ("_d", "_hash")
 
-    def __init__(self, items: Mapping[Atom, int] | Iterable[tuple[Atom, int]] = ()):
-        self._d: dict[Atom, int] = dict(items)
+    def __init__(self, items: Mapping[K, V] | Iterable[tuple[K, V]] = ()):
+        self._d: dict[K, V] = dict(items)
         self._hash: int | None = None
 
-    def __getitem__(self, key: Atom) -> int:
+    def __getitem__(self, key: K) -> V:
         return self._d[key]
 
-    def __iter__(self) -> Iterator[Atom]:
+    def __iter__(self) -> Iterator[K]:
         return iter(self._d)
 
     def __len__(self) -> int:
@@ -84,17 +97,36 @@ class State:
     objects: tuple[str, ...]
     facts: frozenset[Atom]
     values: Mapping[Atom, int] = field(default_factory=FrozenValues)
+    beliefs: Mapping[Atom, float] = field(default_factory=FrozenValues)
+    presence: Mapping[str, float] = field(default_factory=FrozenValues)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.values, FrozenValues):
-            object.__setattr__(self, "values", FrozenValues(self.values))
+        for name in ("values", "beliefs", "presence"):
+            if not isinstance(getattr(self, name), FrozenValues):
+                object.__setattr__(self, name, FrozenValues(getattr(self, name)))
+        if any(p >= 1.0 for p in self.presence.values()):  # a certain object just exists
+            object.__setattr__(self, "presence", FrozenValues(
+                {x: p for x, p in self.presence.items() if p < 1.0}))
         if not isinstance(self.facts, frozenset):
             object.__setattr__(self, "facts", frozenset(self.facts))
         if not isinstance(self.objects, tuple):
             object.__setattr__(self, "objects", tuple(self.objects))
 
     def __hash__(self) -> int:
-        return hash((self.objects, self.facts, self.values))
+        return hash((self.objects, self.facts, self.values, self.beliefs, self.presence))
+
+    # -- beliefs ---------------------------------------------------------------------------
+    @property
+    def uncertain(self) -> bool:
+        """Whether the state carries beliefs or uncertain objects."""
+        return bool(self.beliefs) or bool(self.presence)
+
+    def marginal(self, atom: Atom) -> float:
+        """P(atom): 1 for a fact, its belief, else 0; at most each argument's presence."""
+        p = 1.0 if atom in self.facts else self.beliefs.get(atom, 0.0)
+        for x in atom.args:
+            p = min(p, self.presence.get(x, 1.0))
+        return p
 
     # -- derived symbols -------------------------------------------------------------------
     @cached_property
@@ -158,22 +190,31 @@ class State:
         return self.all_values.get(term)
 
     def apply(self, changes: Iterable[Literal]) -> State:
-        """The state with the positive ground literals added and the negated ones removed."""
+        """The state with the positive ground literals added and the negated ones removed
+        (an atom changed this way is certain afterwards: its belief is dropped)."""
         add: set[Atom] = set()
         remove: set[Atom] = set()
         for lit in changes:
             if lit.atom.name in DERIVED_PREDICATES:
                 raise ValueError(f"cannot change the derived predicate {lit.atom}")
             (add if lit.positive else remove).add(lit.atom)
-        return State(self.objects, (self.facts - remove) | add, self.values)
+        beliefs = {a: p for a, p in self.beliefs.items() if a not in add and a not in remove}
+        return State(self.objects, (self.facts - remove) | add, self.values, beliefs,
+                     self.presence)
 
     # -- JSON ------------------------------------------------------------------------------
     def to_json(self) -> dict:
-        return {
+        """The state as formats.md writes it (beliefs and presence only when there are)."""
+        out: dict = {
             "objects": list(self.objects),
             "facts": sorted(str(a) for a in self.facts),
             "values": dict(sorted((str(k), v) for k, v in self.values.items())),
         }
+        if self.beliefs:
+            out["beliefs"] = dict(sorted((str(k), p) for k, p in self.beliefs.items()))
+        if self.presence:
+            out["presence"] = dict(sorted(self.presence.items()))
+        return out
 
     @classmethod
     def from_json(cls, obj: object, where: str = "") -> State:
@@ -181,10 +222,10 @@ class State:
         pre = f"{where}: " if where else ""
         if not isinstance(obj, dict):
             raise InputError(where, "expected a state object with objects, facts and values")
-        unknown = set(obj) - {"objects", "facts", "values"}
+        unknown = set(obj) - {"objects", "facts", "values", "beliefs", "presence"}
         if unknown:
             raise InputError(where, f"unknown field(s) {sorted(unknown)}; a state has objects, "
-                                    "facts and values")
+                                    "facts, values and optionally beliefs and presence")
         for key in ("objects", "facts"):
             if key not in obj:
                 raise InputError(where, f"missing field {key!r}")
@@ -229,7 +270,55 @@ class State:
             if isinstance(v, bool) or not isinstance(v, int):
                 raise InputError(w, f"expected an integer value, got {v!r}")
             values[atom] = v
-        return cls(tuple(objs), frozenset(facts), FrozenValues(values))
+        beliefs = _read_beliefs(obj.get("beliefs", {}), seen, facts, f"{pre}beliefs")
+        presence = _read_presence(obj.get("presence", {}), seen, f"{pre}presence")
+        return cls(tuple(objs), frozenset(facts), FrozenValues(values), FrozenValues(beliefs),
+                   FrozenValues(presence))
+
+
+def _probability(v: object, where: str, what: str, upper_open: bool) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 1 and \
+            not (v == 1 and not upper_open):
+        raise InputError(where, f"expected {what}, got {v!r}")
+    return float(v)
+
+
+def _read_beliefs(raw: object, objects: set[str], facts: set[Atom],
+                  where: str) -> dict[Atom, float]:
+    if not isinstance(raw, dict):
+        raise InputError(where, 'expected an object mapping literals like "on(a,b)" to '
+                                "probabilities")
+    out: dict[Atom, float] = {}
+    for key, p in raw.items():
+        w = f"{where}[{key!r}]"
+        lit = parse_literal(key, w)
+        if isinstance(lit, Comparison) or not lit.positive:
+            raise InputError(w, f"expected a positive ground literal such as on(a,b), got "
+                                f"{key!r}")
+        _check_ground(lit.atom, objects, w)
+        if lit.atom.name in DERIVED_PREDICATES or lit.atom.name in DERIVED_FUNCTIONS:
+            raise InputError(w, f"{lit.atom.name} is a derived symbol and has no belief; it is "
+                                "computed from the primitive marginals")
+        if lit.atom in facts:
+            raise InputError(w, f"{lit.atom} is also listed in facts (a fact has probability "
+                                "1)")
+        if lit.atom in out:
+            raise InputError(w, f"{lit.atom} is given twice")
+        out[lit.atom] = _probability(p, w, "a probability strictly between 0 and 1", True)
+    return out
+
+
+def _read_presence(raw: object, objects: set[str], where: str) -> dict[str, float]:
+    if not isinstance(raw, dict):
+        raise InputError(where, "expected an object mapping objects to the probability that "
+                                "they exist")
+    out: dict[str, float] = {}
+    for key, p in raw.items():
+        w = f"{where}[{key!r}]"
+        if key not in objects:
+            raise InputError(w, f"{key!r} is not in objects")
+        out[key] = _probability(p, w, "a probability in (0, 1]", False)
+    return out
 
 
 def _is_constant(term: str) -> bool:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pbi.reasoning.goals import GroundGoal, literal_goal
+from pbi.reasoning.goals import GroundGoal, cube_goal
 from pbi.reasoning.ppddl.grounder import GroundProblem, ground_problem
 from pbi.reasoning.ppddl.reader import read_ppddl
 from pbi.reasoning.ppddl.syntax import Domain, Problem
@@ -23,5 +23,4 @@ def load_ppddl(*paths: str | Path) -> GroundProblem:
 
 def ppddl_goal(problem: GroundProblem) -> GroundGoal:
     """The goal of a grounded PPDDL problem, compiled for planning."""
-    return literal_goal(problem.model, problem.goal_pos, problem.goal_neg,
-                        not problem.goal_possible)
+    return cube_goal(problem.model, problem.goal)

@@ -1,19 +1,28 @@
 """Typed PPDDL domain and problem to a ground planning model (:mod:`pbi.reasoning.ground`).
 
-Parameters are bound to objects of their type (pairwise equal bindings allowed, as in PDDL,
-unless the precondition says ``(not (= ?x ?y))``); predicates that no effect mentions are
-*static* and evaluated against ``:init`` (ground actions whose static preconditions fail are
-dropped). A ground action whose effect has conditional parts with dynamic conditions C_1..C_m
-is split into ground rules, one per case of a disjoint partition of the condition truth values:
-C_i true, or its j-th literal the first one false (¬l_1, l_1∧¬l_2, …). Each case's context is
-the precondition conjoined with the case literals, and its outcome distribution the product of
-the independent ``probabilistic`` parts. The cases of one action are mutually exclusive, so the
-model is ``exclusive``. Ground rules that cannot hold in any state reachable from ``:init`` (by
-relaxed reachability) are pruned.
+Parameters are bound to objects of their type (``either`` types and type hierarchies included;
+pairwise equal bindings allowed, as in PDDL, unless the precondition says ``(not (= ?x ?y))``).
+Predicates that no effect mentions are *static* and decided against ``:init`` (a binding whose
+static precondition conjuncts fail is dropped as soon as their variables are bound).
+Preconditions, ``when`` conditions and the goal are grounded with quantifiers expanded and
+static atoms decided (:mod:`pbi.reasoning.ppddl.logic`); ``forall`` effects become the
+conjunction of their instances.
 
-This grounder takes conjunctions of (negated) atoms and equalities in conditions, and
-``and``/literals/``probabilistic``/``when`` in effects (reward changes are read and ignored);
-other constructs are reported with their file and line.
+A ground action becomes ground rules, one per *case*: a case picks one cube of the
+precondition's disjoint cubes and, for every dynamic ``when`` condition C_i of the effect, one
+cube of C_i (C_i holds) or of ¬C_i (it does not; for a conjunction l_1 ∧ … ∧ l_m these are
+¬l_1, l_1 ∧ ¬l_2, …). Its context is the union of the chosen cubes (contradictory unions are
+dropped), and its outcome distribution follows from the effect tree with the conditions'
+truth fixed: ``and`` combines independent parts (union of adds and deletes, sum of rewards),
+``probabilistic`` mixes its branches (the remainder is "no effect"; nesting allowed). Cases
+whose every outcome changes nothing are dropped (the action is then inapplicable there, which
+changes nothing either). The cases of one action exclude each other, so the model is
+``exclusive``. Ground rules that cannot hold in any state reachable from ``:init`` (relaxed
+reachability) are pruned. An atom both added and deleted ends up true.
+
+Rewards: ``increase``/``decrease`` of ``(reward)`` (and increases of ``(total-cost)``, as
+costs) are kept per outcome (:attr:`GroundOutcome.reward`); ``:goal-reward`` and ``:metric``
+are kept in the :class:`GroundProblem`.
 """
 
 from __future__ import annotations
@@ -26,6 +35,17 @@ from fractions import Fraction
 
 from pbi.errors import InputError
 from pbi.reasoning.ground import GroundModel, GroundOutcome, GroundRule, relaxed_reachable_rules
+from pbi.reasoning.ppddl.logic import (
+    FALSE,
+    TRUE,
+    Context,
+    Cube,
+    GroundFormula,
+    cubes,
+    expand,
+    ground,
+    negation,
+)
 from pbi.reasoning.ppddl.reader import atom_name
 from pbi.reasoning.ppddl.syntax import (
     Action,
@@ -49,47 +69,25 @@ log = logging.getLogger(__name__)
 
 MAX_CASES = 4096
 
-GAtom = tuple[str, ...]  # (pred, object, ...); ("=", x, y) for an equality
-Conjunction = list[tuple[bool, GAtom]]
+GAtom = tuple[str, ...]  # (pred, object, ...)
+GoalCube = tuple[tuple[int, ...], tuple[int, ...]]  # atoms that must hold, that must not
 
 
 @dataclass(frozen=True)
 class GroundProblem:
-    """A PPDDL problem grounded: the model, the initial exact state and the goal literals."""
+    """A PPDDL problem grounded: the model, the initial exact state and the goal as disjoint
+    cubes (no cube: the goal can never hold)."""
 
     model: GroundModel
     initial: int
-    goal_pos: tuple[int, ...]
-    goal_neg: tuple[int, ...]
+    goal: tuple[GoalCube, ...]
     name: str
-    goal_possible: bool = True
+    goal_reward: float | None = None
+    metric: str | None = None
 
-
-def _unsupported(path: str, x: Formula | Effect, what: str) -> InputError:
-    return InputError(f"{path}:{x.line}", f"'{what}' is not supported here; this grounder "
-                      "takes conjunctions of (negated) atoms in conditions and and/not/"
-                      "probabilistic/when in effects")
-
-
-def conjunction(path: str, f: Formula) -> Conjunction:
-    """A condition as (positive, atom) pairs."""
-    if isinstance(f, And):
-        out: Conjunction = []
-        for y in f.items:
-            out.extend(conjunction(path, y))
-        return out
-    if isinstance(f, Not):
-        body = f.body
-        if isinstance(body, Atom):
-            return [(False, (body.pred,) + body.args)]
-        if isinstance(body, Equal):
-            return [(False, ("=", body.left, body.right))]
-        raise InputError(f"{path}:{f.line}", "'not' must hold a single atom in this subset")
-    if isinstance(f, Atom):
-        return [(True, (f.pred,) + f.args)]
-    if isinstance(f, Equal):
-        return [(True, ("=", f.left, f.right))]
-    raise _unsupported(path, f, type(f).__name__.lower())
+    @property
+    def goal_possible(self) -> bool:
+        return bool(self.goal)
 
 
 def _subtypes(domain: Domain) -> dict[str, set[str]]:
@@ -120,14 +118,23 @@ def _effect_predicates(e: Effect, acc: set[str]) -> None:
     elif isinstance(e, Probabilistic):
         for _, y in e.branches:
             _effect_predicates(y, acc)
-    elif isinstance(e, When):
+    elif isinstance(e, When | ForallEffect):
         _effect_predicates(e.effect, acc)
-    elif isinstance(e, ForallEffect):
-        _effect_predicates(e.effect, acc)
+
+
+def _static_conjuncts(f: Formula) -> list[tuple[bool, Atom | Equal]]:
+    """The top-level conjuncts of ``f`` that are (negated) atoms or equalities."""
+    if isinstance(f, And):
+        return [c for y in f.items for c in _static_conjuncts(y)]
+    if isinstance(f, Not) and isinstance(f.body, Atom | Equal):
+        return [(False, f.body)]
+    if isinstance(f, Atom | Equal):
+        return [(True, f)]
+    return []
 
 
 class _Grounder:
-    def __init__(self, domain: Domain, problem: Problem) -> None:
+    def __init__(self, domain: Domain, problem: Problem):
         self.domain = domain
         self.problem = problem
         self.dynamic: set[str] = set()
@@ -137,12 +144,12 @@ class _Grounder:
         self.objects.update(problem.objects)
         self.subtypes = _subtypes(domain)
         self.atoms: dict[GAtom, int] = {}
+        self.ctx = Context(self.objects_of, self.is_static, self.problem.init.__contains__,
+                           self.atom, domain.path)
         for a in sorted(problem.init):
             if a[0] in self.dynamic:
                 self.atom(a)
-        for _, a in conjunction(problem.path, problem.goal):
-            if a[0] in self.dynamic:
-                self.atom(a)
+        self.goal = ground(problem.goal, {}, self.ctx)
 
     def atom(self, a: GAtom) -> int:
         i = self.atoms.get(a)
@@ -151,33 +158,36 @@ class _Grounder:
         return i
 
     def is_static(self, a: GAtom) -> bool:
-        return a[0] == "=" or a[0] not in self.dynamic
-
-    def static_holds(self, positive: bool, a: GAtom) -> bool:
-        truth = (a[1] == a[2]) if a[0] == "=" else (a in self.problem.init)
-        return truth == positive
+        return a[0] not in self.dynamic
 
     def objects_of(self, types: tuple[str, ...]) -> list[str]:
         allowed = set().union(*(self.subtypes.get(t, {t}) for t in types))
         return sorted(o for o, ot in self.objects.items() if any(t in allowed for t in ot))
 
+    def _holds(self, positive: bool, f: Atom | Equal, binding: dict[str, str]) -> bool:
+        if isinstance(f, Equal):
+            truth = binding.get(f.left, f.left) == binding.get(f.right, f.right)
+        else:
+            truth = f.ground(binding) in self.problem.init
+        return truth == positive
+
     def bindings(self, action: Action) -> Iterator[dict[str, str]]:
+        """The parameter bindings whose static precondition conjuncts hold."""
         domains = [self.objects_of(t) for _, t in action.parameters]
-        pre = conjunction(self.domain.path, action.precondition)
-        static = [(pos, a) for pos, a in pre if self.is_static(a)]
+        static = [(pos, f) for pos, f in _static_conjuncts(action.precondition)
+                  if isinstance(f, Equal) or f.pred not in self.dynamic]
         names = [v for v, _ in action.parameters]
-        # check each static literal as soon as its variables are bound
+        # check each static conjunct as soon as its variables are bound
         last = []
-        for _, a in static:
-            idx = [names.index(t) for t in a[1:] if t.startswith("?")]
+        for _, f in static:
+            terms = (f.left, f.right) if isinstance(f, Equal) else f.args
+            idx = [names.index(t) for t in terms if t.startswith("?") and t in names]
             last.append(max(idx) if idx else -1)
         binding: dict[str, str] = {}
 
         def ok_at(k: int) -> bool:
-            for (pos, a), lk in zip(static, last, strict=True):
-                if lk == k and not self.static_holds(pos, _subst(a, binding)):
-                    return False
-            return True
+            return all(self._holds(pos, f, binding)
+                       for (pos, f), lk in zip(static, last, strict=True) if lk == k)
 
         if not ok_at(-1):
             return
@@ -194,30 +204,10 @@ class _Grounder:
 
         yield from rec(0)
 
-    def literals(self, cond: Conjunction,
-                 binding: dict[str, str]) -> tuple[set[int], set[int]] | None:
-        """Ground a condition: None if a static literal fails, else (pos, neg) atom indices."""
-        pos: set[int] = set()
-        neg: set[int] = set()
-        for positive, a in cond:
-            g = _subst(a, binding)
-            if self.is_static(g):
-                if not self.static_holds(positive, g):
-                    return None
-                continue
-            (pos if positive else neg).add(self.atom(g))
-        if pos & neg:
-            return None
-        return pos, neg
-
-
-def _subst(a: GAtom, binding: dict[str, str]) -> GAtom:
-    return (a[0],) + tuple(binding.get(t, t) for t in a[1:])
-
 
 @dataclass(frozen=True)
 class _Eff:
-    """A ground effect tree: kind in 'and', 'lit', 'prob', 'when'."""
+    """A ground effect tree: kind in 'and', 'lit', 'prob', 'when', 'reward'."""
 
     kind: str
     items: tuple = ()
@@ -225,13 +215,11 @@ class _Eff:
     atom: int = -1
     probs: tuple[Fraction, ...] = ()
     cond: int = -1
-
-
-CondKey = tuple[frozenset[int], frozenset[int]]
+    reward: Fraction = Fraction(0)
 
 
 def _ground_effect(g: _Grounder, e: Effect, binding: dict[str, str],
-                   conds: list[CondKey]) -> _Eff | None:
+                   conds: list[GroundFormula]) -> _Eff | None:
     if isinstance(e, EffectAnd):
         items = tuple(x for x in (_ground_effect(g, y, binding, conds) for y in e.items) if x)
         return _Eff("and", items) if items else None
@@ -241,35 +229,40 @@ def _ground_effect(g: _Grounder, e: Effect, binding: dict[str, str],
         return _Eff("prob", tuple(_ground_effect(g, y, binding, conds) for _, y in e.branches),
                     probs=tuple(p for p, _ in e.branches))
     if isinstance(e, When):
-        lits = g.literals(conjunction(g.domain.path, e.condition), binding)
-        if lits is None:
+        cond = ground(e.condition, binding, g.ctx)
+        if cond == FALSE:
             return None
         body = _ground_effect(g, e.effect, binding, conds)
-        if body is None:
-            return None
-        if not lits[0] and not lits[1]:
+        if body is None or cond == TRUE:
             return body
-        key = (frozenset(lits[0]), frozenset(lits[1]))
-        if key not in conds:
-            conds.append(key)
-        return _Eff("when", (body,), cond=conds.index(key))
+        if cond not in conds:
+            conds.append(cond)
+        return _Eff("when", (body,), cond=conds.index(cond))
+    if isinstance(e, ForallEffect):
+        items = tuple(x for b in expand(e.variables, binding, g.ctx)
+                      if (x := _ground_effect(g, e.effect, b, conds)))
+        return _Eff("and", items) if items else None
     if isinstance(e, Reward):
-        return None
-    raise _unsupported(g.domain.path, e, "forall")
+        return _Eff("reward", reward=e.amount) if e.amount else None
+    raise TypeError(f"not an effect: {e!r}")
 
 
-Dist = dict[tuple[frozenset[int], frozenset[int]], Fraction]
+Change = tuple[frozenset[int], frozenset[int], Fraction]  # adds, deletes, reward
+Dist = dict[Change, Fraction]
+NO_CHANGE: Change = (frozenset(), frozenset(), Fraction(0))
 
 
 def _distribution(e: _Eff | None, truth: tuple[bool, ...]) -> Dist:
-    empty: tuple[frozenset[int], frozenset[int]] = (frozenset(), frozenset())
     if e is None:
-        return {empty: Fraction(1)}
+        return {NO_CHANGE: Fraction(1)}
     if e.kind == "lit":
-        return {(frozenset([e.atom]), frozenset()) if e.positive
-                else (frozenset(), frozenset([e.atom])): Fraction(1)}
+        change = (frozenset([e.atom]), frozenset()) if e.positive else \
+            (frozenset(), frozenset([e.atom]))
+        return {(*change, Fraction(0)): Fraction(1)}
+    if e.kind == "reward":
+        return {(frozenset(), frozenset(), e.reward): Fraction(1)}
     if e.kind == "when":
-        return _distribution(e.items[0], truth) if truth[e.cond] else {empty: Fraction(1)}
+        return _distribution(e.items[0], truth) if truth[e.cond] else {NO_CHANGE: Fraction(1)}
     if e.kind == "prob":
         out: Dist = {}
         rest = Fraction(1)
@@ -278,72 +271,98 @@ def _distribution(e: _Eff | None, truth: tuple[bool, ...]) -> Dist:
             for k, q in _distribution(item, truth).items():
                 out[k] = out.get(k, Fraction(0)) + p * q
         if rest > 0:
-            out[empty] = out.get(empty, Fraction(0)) + rest
+            out[NO_CHANGE] = out.get(NO_CHANGE, Fraction(0)) + rest
         return out
-    out = {empty: Fraction(1)}
+    out = {NO_CHANGE: Fraction(1)}
     for item in e.items:
         d = _distribution(item, truth)
         nxt: Dist = {}
-        for (a1, d1), p1 in out.items():
-            for (a2, d2), p2 in d.items():
-                k = (a1 | a2, d1 | d2)
+        for (a1, d1, r1), p1 in out.items():
+            for (a2, d2, r2), p2 in d.items():
+                k = (a1 | a2, d1 | d2, r1 + r2)
                 nxt[k] = nxt.get(k, Fraction(0)) + p1 * p2
         out = nxt
     return out
 
 
-def _cases(conds: list[CondKey]) -> Iterator[tuple[tuple[bool, ...], frozenset[int],
-                                                   frozenset[int]]]:
-    """Disjoint cases over the conditions: (truth tuple, extra pos, extra neg)."""
-    per_cond = []
-    for pos, neg in conds:
+def _options(cond: GroundFormula, where: str) -> list[tuple[bool, Cube]]:
+    """The cases of one ``when`` condition: its cubes (true) and its negation's (false)."""
+    yes = cubes(cond, where)
+    if len(yes) == 1:  # a conjunction: ¬l_1, l_1 ∧ ¬l_2, … (positive atoms first, sorted)
+        pos, neg = yes[0]
         lits = [(True, i) for i in sorted(pos)] + [(False, i) for i in sorted(neg)]
-        options = [(True, frozenset(pos), frozenset(neg))]
+        no = []
         for j, (positive, i) in enumerate(lits):
-            before = lits[:j]
-            p = {k for s, k in before if s}
-            n = {k for s, k in before if not s}
+            p = {k for s, k in lits[:j] if s}
+            n = {k for s, k in lits[:j] if not s}
             (n if positive else p).add(i)
-            options.append((False, frozenset(p), frozenset(n)))
-        per_cond.append(options)
-    for combo in itertools.product(*per_cond):
-        truth = tuple(c[0] for c in combo)
-        cpos: frozenset[int] = frozenset().union(*(c[1] for c in combo)) if combo else frozenset()
-        cneg: frozenset[int] = frozenset().union(*(c[2] for c in combo)) if combo else frozenset()
-        if not cpos & cneg:
-            yield truth, cpos, cneg
+            no.append((frozenset(p), frozenset(n)))
+    else:
+        no = cubes(negation(cond), where)
+    return [(True, c) for c in yes] + [(False, c) for c in no]
+
+
+def _cases(pre: list[Cube], options: list[list[tuple[bool, Cube]]]
+           ) -> Iterator[tuple[tuple[bool, ...], frozenset[int], frozenset[int]]]:
+    """Disjoint cases: (condition truth tuple, context pos, context neg)."""
+    for p_cube in pre:
+        for combo in itertools.product(*options):
+            truth = tuple(c[0] for c in combo)
+            pos = p_cube[0].union(*(c[1][0] for c in combo))
+            neg = p_cube[1].union(*(c[1][1] for c in combo))
+            if not pos & neg:
+                yield truth, pos, neg
+
+
+def _ground_action(g: _Grounder, action: Action, binding: dict[str, str]) -> list[tuple]:
+    where = f"{g.domain.path}:{action.line}"
+    pre = cubes(ground(action.precondition, binding, g.ctx), where)
+    if not pre:
+        return []
+    conds: list[GroundFormula] = []
+    eff = _ground_effect(g, action.effect, binding, conds)
+    options = [_options(c, where) for c in conds]
+    n_cases = len(pre)
+    for o in options:
+        n_cases *= len(o)
+    if n_cases > MAX_CASES:
+        raise InputError(where, f"action {action.name} splits into {n_cases} condition cases "
+                         f"(more than {MAX_CASES})")
+    label = f"{action.name}({','.join(binding[v] for v, _ in action.parameters)})"
+    out = []
+    for truth, pos, neg in _cases(pre, options):
+        dist = _distribution(eff, truth)
+        if set(dist) == {NO_CHANGE}:
+            continue
+        outs = tuple(GroundOutcome(float(p), tuple(sorted(a)), tuple(sorted(d - a)), float(r))
+                     for (a, d, r), p in sorted(dist.items(), key=lambda kv: -kv[1]) if p > 0)
+        out.append((label, tuple(sorted(pos)), tuple(sorted(neg)), outs))
+    return out
+
+
+def _goal_cubes(goal: GroundFormula, where: str) -> tuple[GoalCube, ...]:
+    """The goal's disjoint cubes; a conjunction keeps the order in which it was written."""
+    lits = [goal] if goal[0] == "lit" else list(goal[1]) if goal[0] == "and" else None
+    if lits is not None and all(x[0] == "lit" for x in lits):
+        pos = tuple(dict.fromkeys(x[1] for x in lits if x[2]))
+        neg = tuple(dict.fromkeys(x[1] for x in lits if not x[2]))
+        return () if set(pos) & set(neg) else ((pos, neg),)
+    if goal == TRUE:
+        return ((), ()),
+    return tuple((tuple(sorted(p)), tuple(sorted(n))) for p, n in cubes(goal, where))
 
 
 def ground_problem(domain: Domain, problem: Problem) -> GroundProblem:
     """Ground a read domain and problem into a :class:`GroundProblem` (see module docs)."""
     g = _Grounder(domain, problem)
-    candidates = []  # (action name, pos, neg, outcomes)
+    candidates = []  # (action label, pos, neg, outcomes)
     for action in domain.actions:
-        pre = conjunction(domain.path, action.precondition)
         for binding in g.bindings(action):
-            lits = g.literals(pre, binding)
-            if lits is None:
-                continue
-            conds: list[CondKey] = []
-            eff = _ground_effect(g, action.effect, binding, conds)
-            n_cases = 1
-            for pos, neg in conds:
-                n_cases *= 1 + len(pos) + len(neg)
-            if n_cases > MAX_CASES:
-                raise InputError(f"{domain.path}:{action.line}", f"action {action.name} splits "
-                                 f"into {n_cases} condition cases (more than {MAX_CASES})")
-            label = f"{action.name}({','.join(binding[v] for v, _ in action.parameters)})"
-            for truth, cpos, cneg in _cases(conds):
-                pos = lits[0] | cpos
-                neg = lits[1] | cneg
-                if pos & neg:
-                    continue
-                dist = _distribution(eff, truth)
-                outs = tuple(GroundOutcome(float(p), tuple(sorted(a)), tuple(sorted(d - a)))
-                             for (a, d), p in sorted(dist.items(), key=lambda kv: -kv[1]) if p > 0)
-                candidates.append((label, tuple(sorted(pos)), tuple(sorted(neg)), outs))
-    atoms = sorted(g.atoms, key=g.atoms.get)
-    names = [atom_name(a) for a in atoms]
+            candidates.extend(_ground_action(g, action, binding))
+    goal = _goal_cubes(g.goal, f"{problem.path}:{problem.line}")
+    if not goal:
+        log.warning("the goal of %s can never hold", problem.name)
+    names = [atom_name(a) for a in sorted(g.atoms, key=g.atoms.get)]
     initial = 0
     for a in problem.init:
         if a in g.atoms:
@@ -357,16 +376,7 @@ def ground_problem(domain: Domain, problem: Problem) -> GroundProblem:
                   for k, c in enumerate(kept))
     model = GroundModel(objects=tuple(sorted(g.objects)), atoms=tuple(names), derived=(),
                         actions=tuple(actions), rules=rules, default_p_noise=0.0, exclusive=True)
-    gpos: list[int] = []
-    gneg: list[int] = []
-    possible = True
-    for positive, a in conjunction(problem.path, problem.goal):
-        if g.is_static(a):
-            if not g.static_holds(positive, a):
-                log.warning("goal literal %s can never hold", atom_name(a))
-                possible = False
-            continue
-        (gpos if positive else gneg).append(g.atoms[a])
     log.info("grounded %s: %d atoms, %d actions, %d ground rules (%d pruned)", problem.name,
              len(names), len(actions), len(rules), len(candidates) - len(kept))
-    return GroundProblem(model, initial, tuple(gpos), tuple(gneg), problem.name, possible)
+    reward = float(problem.goal_reward) if problem.goal_reward is not None else None
+    return GroundProblem(model, initial, goal, problem.name, reward, problem.metric)

@@ -1,0 +1,10 @@
+; p01: three cities, one aircraft with one fuel level of three, two people to bring home.
+(define (problem zeno-p01)
+  (:domain zeno)
+  (:objects c1 c2 c3 - city a1 - aircraft ann bob - person f0 f1 f2 f3 - level)
+  (:init (one-less f1 f0) (one-less f2 f1) (one-less f3 f2)
+         (aircraft-at a1 c1) (fuel a1 f1)
+         (person-at ann c2) (person-at bob c1))
+  (:goal (and (person-at ann c3) (person-at bob c3)))
+  (:goal-reward 1000)
+  (:metric maximize (reward)))

@@ -1,0 +1,7 @@
+(define (problem adl-p)
+  (:domain adl)
+  (:objects h - hammer s - saw kitchen - room)
+  (:init (in h kitchen) (in s kitchen))
+  (:goal (and (done) (exists (?t - tool) (not (broken ?t)))))
+  (:goal-reward 5)
+  (:metric maximize (reward)))

@@ -1,0 +1,80 @@
+"""The competition-strength planner (LRTDP with dead ends) and PRADA's value estimate at the
+horizon and growing horizon, on small problems whose answers are known."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pbi.reasoning.decision import PlannerSettings
+from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
+from pbi.reasoning.registry import make_planner
+from pbi.reasoning.simulator import run_ppddl_episode
+from pbi.reasoning.value_iteration import optimal_goal_probability
+
+DATA = Path(__file__).parent / "data" / "ppddl"
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "ppddl"
+
+
+def episodes(name, settings, problem, n, max_steps=40, seed=0):
+    planner = make_planner(name, settings, seed=seed)
+    goal = ppddl_goal(problem)
+    rng = np.random.default_rng(seed + 1)
+    return [run_ppddl_episode(planner, problem, goal, rng, max_steps) for _ in range(n)]
+
+
+def test_lrtdp_takes_the_safe_road_when_the_short_one_risks_a_dead_end():
+    gp = load_ppddl(DATA / "tire-domain.pddl", DATA / "tire-choice.pddl")
+    d = make_planner("lrtdp", PlannerSettings(samples=50)).decide(gp.model, ppddl_goal(gp),
+                                                                  gp.initial)
+    assert d.action == "move-car(a,x)"
+    assert d.value == pytest.approx(1.0)  # its estimate of the success probability
+    assert all(r.success for r in episodes("lrtdp", PlannerSettings(samples=50), gp, 20))
+
+
+def test_lrtdp_reaches_the_optimum_of_the_small_problems():
+    for domain, problem, optimum in (("boom-domain.pddl", "boom-fresh.pddl", 0.9),
+                                     ("tire-domain.pddl", "tire-chain3.pddl", 0.25),
+                                     ("tire-domain.pddl", "tire-spare.pddl", 1.0)):
+        gp = load_ppddl(DATA / domain, DATA / problem)
+        vi = optimal_goal_probability(gp.model, ppddl_goal(gp), gp.initial)
+        assert vi.value == pytest.approx(optimum)
+        planner = make_planner("lrtdp", PlannerSettings(samples=200))
+        d = planner.decide(gp.model, ppddl_goal(gp), gp.initial)
+        # the initial state is solved: its estimate is the optimum
+        assert d.value == pytest.approx(optimum, abs=1e-3)
+
+
+def test_lrtdp_gives_up_only_where_nothing_can_reach_the_goal():
+    gp = load_ppddl(DATA / "tire-domain.pddl", DATA / "tire-chain2.pddl")
+    m = gp.model
+    flat_at_b = m.encode(["vehicle-at(b)"])  # a flat tyre and no spare anywhere
+    d = make_planner("lrtdp").decide(m, ppddl_goal(gp), flat_at_b)
+    assert d.action is None and "goal can be reached" in d.reason
+    # from the start it acts: the goal is reached with probability 1/2
+    d = make_planner("lrtdp").decide(m, ppddl_goal(gp), gp.initial)
+    assert d.action == "move-car(a,b)" and d.value == pytest.approx(0.5, abs=1e-3)
+
+
+def test_lrtdp_solves_the_triangle_tire_worlds():
+    for k in (1, 3):
+        gp = load_ppddl(BENCH / "triangle-tireworld" / "domain.pddl",
+                        BENCH / "triangle-tireworld" / f"p{k:02d}.pddl")
+        runs = episodes("lrtdp", PlannerSettings(samples=50), gp, 10, max_steps=100)
+        assert all(r.success for r in runs)
+
+
+def test_prada_sees_beyond_its_horizon_with_the_leaf_value_or_a_growing_horizon():
+    gp = load_ppddl(DATA / "line.pddl")  # the goal is 11 moves away
+    goal = ppddl_goal(gp)
+    short = PlannerSettings(horizon=2, samples=300, objective="final")
+    plain = make_planner("prada", short).decide(gp.model, goal, gp.initial)
+    assert plain.action is None  # nothing within two moves shows any progress
+    for settings in (PlannerSettings(horizon=2, samples=300, objective="final",
+                                     leaf_value=True),
+                     PlannerSettings(horizon=2, samples=1000, objective="final",
+                                     max_horizon=16)):
+        d = make_planner("prada", settings).decide(gp.model, goal, gp.initial)
+        assert d.action == "walk(r1,r2)"
+    assert all(r.success for r in episodes("prada-leaf", replace(short, samples=100), gp, 1))
