@@ -1,9 +1,9 @@
 """The main job behind ``make demo``: the most complete end-to-end run pbi has.
 
-The agent clears up the paper's scene (``scenarios/paper_clearance.yaml``: the clearance goal,
+The agent clears up the paper's scene (``paper_clearance``: the clearance goal,
 every colour in one single-coloured pile): it perceives the table with the stereo camera,
 abstracts what it sees into a relational state, plans with PRADA over the NID rules learned in
-simulation (``rules/blocksworld.json``), executes the chosen grab/puton with AICO, Eq. 8 and
+simulation (the packaged ``blocksworld`` rules), executes the chosen grab/puton with AICO, Eq. 8 and
 tactile feedback, perceives again and replans, until the goal holds on what it perceives or
 the step budget is spent. It writes under the output folder:
 
@@ -21,22 +21,26 @@ import logging
 import os
 from pathlib import Path
 
+import imageio.v2 as imageio
+import imageio.v3 as iio
 import numpy as np
 
+from pbi.agent.loop import AgentSettings, RunSummary
+from pbi.data import packaged_path
 from pbi.files import write_json_atomic
+from pbi.reasoning.goals import load_goal
+from pbi.sim.agent_run import RunSettings, run_on_scene
+from pbi.symbols.rules import load_rules
 from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
 
 log = logging.getLogger(__name__)
 
-REPO = Path(__file__).resolve().parents[1]
-LEARNED_RULES = REPO / "rules" / "blocksworld.json"
+LEARNED_RULES = packaged_path("rules", "blocksworld.json")
 
 
 def write_scene_images(scene, out: Path, seed: int) -> None:
     """What the stereo camera and the overview camera see before anything moves."""
-    import imageio.v3 as iio
-
     robot = SimRobot(scene, seed=seed)
     try:
         frame = robot.capture_stereo()
@@ -50,34 +54,28 @@ def write_scene_images(scene, out: Path, seed: int) -> None:
 
 
 def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None,
-             max_steps: int = 8) -> int:
-    """Run the demo; returns the agent's exit status (0 when the goal was reached)."""
-    from pbi.cli.main import build_parser
-
+             max_steps: int = 8) -> RunSummary:
+    """Run the demo and return the agent's summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenario = str(scenario or PAPER_SCENE)
-    write_scene_images(load_scene(scenario), out, seed)
-    goal = out / "goal.json"
-    write_json_atomic(goal, {"builtin": "clearance"})
-    args = build_parser().parse_args([
-        "agent", "--scenario", scenario, "--goal", str(goal), "--rules", str(LEARNED_RULES),
-        "--out", str(out), "--seed", str(seed), "--max-steps", str(max_steps)])
-    status = int(args.func(args) or 0)
+    scene = load_scene(scenario)
+    write_scene_images(scene, out, seed)
+    goal_path = out / "goal.json"
+    write_json_atomic(goal_path, {"builtin": "clearance"})
+    summary = run_on_scene(scene, load_goal(goal_path), load_rules(LEARNED_RULES), out,
+                           RunSettings(AgentSettings(max_steps=max_steps)), seed=seed,
+                           extra={"scenario": scenario, "rules": str(LEARNED_RULES)})
     write_before_after(out)
-    return status
+    return summary
 
 
 def write_before_after(out: Path) -> None:
     """``final.png``: the video's last frame; ``before_after.png``: the overview before the run
     beside it."""
-    import imageio.v3 as iio
-
     video = out / "video.mp4"
     if not video.exists():
         return
-    import imageio.v2 as imageio
-
     final = None
     with imageio.get_reader(video) as reader:
         for frame in reader:

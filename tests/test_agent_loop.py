@@ -3,26 +3,30 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
-from pbi.agent.executor import SymbolicExecutor, scene_state
 from pbi.agent.loop import AgentSettings, InProcessPlanner, agent_seeds, run_agent
 from pbi.cli.main import main
 from pbi.reasoning.goals import Goal, goal_from_json
+from pbi.reasoning.planner import PlannerSettings
+from pbi.sim.executor import SceneSymbolicExecutor, scene_state
 from pbi.symbols.literal import parse_literal
 from pbi.symbols.rules import load_rules
 from pbi.symbols.state import State
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 
-SETTINGS = AgentSettings(max_steps=12, samples=200)
+FORMATS = Path(__file__).resolve().parent / "data" / "formats"  # example files of docs/formats.md
+
+SETTINGS = AgentSettings(max_steps=12, planning=PlannerSettings(samples=200))
 
 
 @pytest.fixture()
-def paper(shared_dir, request):
-    ex = shared_dir / "formats" / "examples"
-    scene = load_scene(request.config.rootpath / "scenarios" / "paper_clearance.yaml")
-    return scene, load_rules(ex / "rules_example.json"), ex
+def paper(request):
+    ex = FORMATS
+    scene = load_scene(PAPER_SCENE)
+    return scene, load_rules(ex / "rules_blocks.json"), ex
 
 
 def test_the_paper_scene_has_the_paper_state(paper):
@@ -34,7 +38,7 @@ def test_the_paper_scene_has_the_paper_state(paper):
 def _run(scene, rules, goal, tmp_path, seed, settings=SETTINGS):
     p_seed, e_seed = agent_seeds(seed)
     planner = InProcessPlanner(rules, goal, settings, p_seed)
-    return run_agent(SymbolicExecutor(rules, e_seed), scene, goal, planner.decide, tmp_path,
+    return run_agent(SceneSymbolicExecutor(rules, e_seed), scene, goal, planner.decide, tmp_path,
                      settings.max_steps)
 
 
@@ -73,8 +77,8 @@ def test_goal_holding_at_the_start_takes_no_action(paper, tmp_path):
 def test_an_unreachable_goal_ends_with_no_plan_or_the_budget(paper, tmp_path):
     scene, rules, _ = paper
     goal = Goal(literals=(parse_literal("on(t,r1)"),))  # no rule ever puts the table on a block
-    summary = _run(scene, rules, goal, tmp_path, seed=0, settings=AgentSettings(max_steps=3,
-                                                                                 samples=50))
+    summary = _run(scene, rules, goal, tmp_path, seed=0, settings=AgentSettings(
+        max_steps=3, planning=PlannerSettings(samples=50)))
     assert not summary.goal_reached
     assert summary.outcome in ("no_plan", "step_budget")
     if summary.outcome == "no_plan":
@@ -85,9 +89,9 @@ def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, reques
     _, _, ex = paper
     out = tmp_path / "run"
     code = main(["agent", "--scenario",
-                 str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                 str(PAPER_SCENE),
                  "--goal", str(ex / "goal_clearance.json"), "--rules",
-                 str(ex / "rules_example.json"), "--out", str(out), "--executor", "symbolic",
+                 str(ex / "rules_blocks.json"), "--out", str(out), "--executor", "symbolic",
                  "--samples", "200", "--max-steps", "12"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
@@ -101,8 +105,8 @@ def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, reques
 def test_cli_bad_arguments(paper, tmp_path, capsys, request):
     _, _, ex = paper
     base = ["agent", "--scenario",
-            str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
-            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_example.json"),
+            str(PAPER_SCENE),
+            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_blocks.json"),
             "--out", str(tmp_path / "run"), "--executor", "symbolic"]
     assert main([*base, "--max-steps", "0"]) == 2
     assert "--max-steps: expected an integer ≥ 1" in capsys.readouterr().err
@@ -118,9 +122,9 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
     for name, extra in (("inproc", []), ("service", ["--planner-service"])):
         out = tmp_path / name
         code = main(["agent", "--scenario",
-                     str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                     str(PAPER_SCENE),
                      "--goal", str(ex / "goal_clearance.json"), "--rules",
-                     str(ex / "rules_example.json"), "--out", str(out), "--executor",
+                     str(ex / "rules_blocks.json"), "--out", str(out), "--executor",
                      "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3", *extra])
         assert code == 0
         runs[name] = json.loads((out / "summary.json").read_text())
@@ -129,10 +133,9 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
 
 
 def test_an_object_lost_by_a_slip_is_out_and_breaks_clearance():
-    from pbi.agent.sim_executor import with_lost_objects
+    from pbi.agent.robot_executor import with_lost_objects
     from pbi.reasoning.goals import clearance_holds
     from pbi.symbols.state import State
-    from pbi.world.scene import PAPER_SCENE, load_scene
 
     scene = load_scene(PAPER_SCENE)
     sorted_piles = {"objects": ["t", "r1", "r2", "g1", "g2"],

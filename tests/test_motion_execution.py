@@ -3,21 +3,19 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from pbi.belief.internal_model import InternalModel, ObjectShape
 from pbi.cli.main import main
-from pbi.control.prior import internal_model_from_scene
 from pbi.control.runner import trajectory_clearance
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_reach
-from pbi.world.scene import load_scene
+from pbi.sim.scene_belief import internal_model_from_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
 
-PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 @pytest.mark.physics

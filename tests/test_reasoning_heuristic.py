@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pbi.data import packaged_path
 from pbi.reasoning.ground import GroundModel, GroundOutcome, GroundRule
 from pbi.reasoning.heuristic import DEAD_END, RelaxedDistance
 from pbi.reasoning.mdp import Abstraction, Transitions
@@ -13,7 +14,7 @@ from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
 from pbi.reasoning.value_iteration import optimal_goal_probability, reachable
 
 DATA = Path(__file__).parent / "data" / "ppddl"
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "ppddl"
+BENCH = packaged_path("ppddl")
 
 
 def chain_model() -> GroundModel:

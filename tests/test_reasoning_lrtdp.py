@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pbi.data import packaged_path
 from pbi.reasoning.decision import PlannerSettings
 from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
 from pbi.reasoning.registry import make_planner
@@ -14,7 +15,7 @@ from pbi.reasoning.simulator import run_ppddl_episode
 from pbi.reasoning.value_iteration import optimal_goal_probability
 
 DATA = Path(__file__).parent / "data" / "ppddl"
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "ppddl"
+BENCH = packaged_path("ppddl")
 
 
 def episodes(name, settings, problem, n, max_steps=40, seed=0):

@@ -8,8 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from pbi.data import packaged_path
+
 REPO = Path(__file__).resolve().parents[1]
-BENCH = REPO / "benchmarks" / "ppddl"
+BENCH = packaged_path("ppddl")
 
 
 def pbi(*args):

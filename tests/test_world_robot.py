@@ -9,10 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from pbi.robot.description import FINGERTIPS, HAND_JOINTS, HOME_Q, SEGMENTS
 from pbi.robot.interface import CommandError, Robot
-from pbi.world import robot_model as rm
+from pbi.robot.objects import ObjectSpec
 from pbi.world.model import Fixture
-from pbi.world.objects import ObjectSpec
 from pbi.world.scene import Pile, Scene
 from pbi.world.sim_robot import SimConfig, SimRobot
 
@@ -37,6 +37,7 @@ def test_world_info_json():
     assert 0.11 <= cam["baseline_m"] <= 0.13 and cam["fx"] > 0 and cam["fy"] > 0
 
 
+@pytest.mark.physics
 def test_model_has_14_dof_and_limits(empty_robot):
     assert isinstance(empty_robot, Robot)
     lim = empty_robot.joint_limits
@@ -48,6 +49,7 @@ def test_model_has_14_dof_and_limits(empty_robot):
     assert z == pytest.approx([0.408, 0.3165, 0.1927])
 
 
+@pytest.mark.physics
 def test_tactile_zero_in_free_space(empty_robot):
     t = empty_robot.read_tactile()
     assert t.cells.shape == (6, 6, 14) and t.scalars.shape == (6,)
@@ -69,6 +71,7 @@ def _half_decay_s(robot: SimRobot, joint: int, delta: float) -> float:
     return float(np.interp(0.5, frac, ts))
 
 
+@pytest.mark.physics
 @pytest.mark.parametrize("joint", range(7))
 def test_pid_half_decay_about_20ms(joint):
     robot = SimRobot(None)
@@ -76,6 +79,7 @@ def test_pid_half_decay_about_20ms(joint):
     assert 0.015 <= h <= 0.025, f"half-decay {h * 1000:.1f} ms"
 
 
+@pytest.mark.physics
 def test_hand_reaches_velocity_with_bounded_acceleration(empty_robot):
     r = empty_robot
     cfg = r.config
@@ -96,6 +100,7 @@ def test_hand_reaches_velocity_with_bounded_acceleration(empty_robot):
         r.step()
 
 
+@pytest.mark.physics
 def test_commands_clipped_counted_and_bad_ones_refused():
     r = SimRobot(None)
     before = r.command_report()
@@ -123,7 +128,7 @@ def test_commands_clipped_counted_and_bad_ones_refused():
 
 def _pressing_probe(segment: str, hand) -> SimRobot:
     """A robot with a fixed cylinder (axis across the finger) just in front of ``segment``'s pad."""
-    config = SimConfig(initial_q=tuple(rm.HOME_Q[:7]) + tuple(hand), settle_s=0.0)
+    config = SimConfig(initial_q=tuple(HOME_Q[:7]) + tuple(hand), settle_s=0.0)
     probe = SimRobot(None, config)
     pad = probe.data.site(f"{segment}_pad")
     R = pad.xmat.reshape(3, 3)
@@ -139,7 +144,8 @@ def _pressing_probe(segment: str, hand) -> SimRobot:
                                                     tuple(quat)),))
 
 
-@pytest.mark.parametrize("segment", rm.SEGMENTS)
+@pytest.mark.physics
+@pytest.mark.parametrize("segment", SEGMENTS)
 def test_tactile_array_responds_when_its_segment_presses(segment):
     """A fixed cylinder just in front of one pad; closing that segment's joint presses it."""
     hand = [0.0, 0.0, -0.5, 0.0, -0.5, 0.0, -0.5] if segment.endswith("prox") else \
@@ -148,12 +154,12 @@ def test_tactile_array_responds_when_its_segment_presses(segment):
     r.step()
     assert np.all(r.read_tactile().scalars == 0)
     v = np.zeros(7)
-    v[rm.HAND_JOINTS.index(segment)] = 0.5
+    v[HAND_JOINTS.index(segment)] = 0.5
     for _ in range(40):
         r.send_hand_velocities(v)
         r.step()
     t = r.read_tactile()
-    k = rm.SEGMENTS.index(segment)
+    k = SEGMENTS.index(segment)
     assert t.scalars[k] > 0.05, t.scalars
     assert np.isclose(t.scalars[k], t.cells[k].sum() ** 0.7)
     others = [i for i in range(6) if i != k]
@@ -162,14 +168,15 @@ def test_tactile_array_responds_when_its_segment_presses(segment):
 
 
 
-@pytest.mark.parametrize("segment", [rm.SEGMENTS[k] for k in rm.FINGERTIPS])
+@pytest.mark.physics
+@pytest.mark.parametrize("segment", [SEGMENTS[k] for k in FINGERTIPS])
 def test_tactile_reading_holds_while_a_fingertip_keeps_pressing(segment):
     """Once a fingertip presses the probe and keeps pressing, no reading falls back to zero:
     a cell reports the mean over its sampling period, not one physics step's contact."""
     r = _pressing_probe(segment, [0.0, -0.3, 0.3, -0.3, 0.3, -0.3, 0.3])
     v = np.zeros(7)
-    v[rm.HAND_JOINTS.index(segment)] = 0.2
-    k = rm.SEGMENTS.index(segment)
+    v[HAND_JOINTS.index(segment)] = 0.2
+    k = SEGMENTS.index(segment)
     y = []
     for _ in range(80):
         r.send_hand_velocities(v)
@@ -198,6 +205,7 @@ def _trajectory(seed: int, config: SimConfig) -> np.ndarray:
     return np.array(out)
 
 
+@pytest.mark.physics
 def test_same_seed_same_trajectory():
     cfg = SimConfig(joint_noise_rad=1e-3, tactile_noise_mpa=0.01)
     a, b = _trajectory(3, cfg), _trajectory(3, cfg)
@@ -206,6 +214,7 @@ def test_same_seed_same_trajectory():
     assert not np.array_equal(a, c)
 
 
+@pytest.mark.physics
 def test_latency_delays_readings():
     r0 = SimRobot(None)
     r2 = SimRobot(None, SimConfig(latency_periods=2))

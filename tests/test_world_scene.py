@@ -4,16 +4,16 @@ import numpy as np
 import pytest
 
 from pbi.errors import InputError
+from pbi.robot.workcell import PILE_REACH_M
 from pbi.world.scene import (
-    PILE_REACH_M,
+    PAPER_SCENE,
     load_scene,
     random_scene,
     save_scene,
     scene_from_dict,
 )
-from tests.conftest import REPO
 
-PAPER = REPO / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 def base():

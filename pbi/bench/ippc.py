@@ -1,7 +1,7 @@
 """IPPC: success rates of the planners on PPDDL problems of the probabilistic competitions'
 domains, against the optimum where value iteration can run.
 
-Every folder of ``--dir`` (default: ``benchmarks/ppddl`` of the repository) is a domain: its
+Every folder of ``--dir`` (default: the problems packaged in ``pbi/data/ppddl``) is a domain: its
 problems are the ``p*.pddl`` files, read with the folder's ``domain.pddl`` when there is one
 (otherwise each file holds the domain and the problem). For each problem and planner,
 ``--episodes`` closed-loop episodes of at most ``--max-steps`` actions are run in the
@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pbi.data import packaged_path
 from pbi.errors import InputError, PbiError
 from pbi.reasoning.decision import PlannerSettings
 from pbi.reasoning.ppddl import GroundProblem, load_ppddl, ppddl_goal
@@ -43,8 +44,7 @@ from pbi.reasoning.value_iteration import optimal_goal_probability
 
 log = logging.getLogger(__name__)
 
-REPO = Path(__file__).resolve().parents[2]
-DEFAULT_DIR = REPO / "benchmarks" / "ppddl"
+DEFAULT_DIR = packaged_path("ppddl")
 DEFAULT_PLANNERS = ("prada", "prada-leaf", "lrtdp")
 WITHIN = 0.05
 
@@ -52,7 +52,7 @@ WITHIN = 0.05
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``pbi bench ippc``."""
     p.add_argument("--dir", default=str(DEFAULT_DIR),
-                   help="folder of domain folders (default: benchmarks/ppddl)")
+                   help="folder of domain folders (default: the packaged pbi/data/ppddl)")
     p.add_argument("--episodes", type=int, default=30,
                    help="episodes per problem and planner (default 30)")
     p.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),

@@ -10,7 +10,7 @@ triangle every stop has a spare, so a car that changes its tyre wherever it gets
 arrives: the optimal probability of reaching the goal is 1. The short way along the bottom row
 has no spares and arrives with probability 2^-(n-1).
 
-Run: python benchmarks/ppddl/triangle-tireworld/generate.py
+Run: python pbi/data/ppddl/triangle-tireworld/generate.py
 """
 
 from __future__ import annotations
