@@ -99,3 +99,32 @@ def test_simulate_ppddl_with_the_optimum():
     figures = json.loads(out.stdout.strip().splitlines()[-1])
     assert figures["optimal_success"] == pytest.approx(1.0)
     assert figures["episodes"] == 3
+
+
+def test_the_service_plans_from_beliefs_and_diagnoses_a_no_plan(ex):
+    cmd, env = pbi("plan", "--rules", str(ex / "rules_upright.json"), "--goal",
+                   str(ex / "goal_clearance.json"), "--serve", "--planner", "prada")
+    belief = {"objects": ["t", "a", "b", "h1"],
+              "facts": ["table(t)", "block(a)", "block(b)", "on(a,t)", "upright(a)",
+                        "upright(b)"],
+              "values": {"colour(a)": 1, "colour(b)": 1},
+              "beliefs": {"on(b,a)": 0.7, "on(b,h1)": 0.2}, "presence": {"h1": 0.5}}
+    bad = dict(belief, beliefs={"on(b,a)": 1.5})
+    lines = [json.dumps({"state": belief}), json.dumps({"state": bad})]
+    out = subprocess.run(cmd, env=env, input="\n".join(lines) + "\n", capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    first, second = (json.loads(x) for x in out.stdout.splitlines())
+    # b probably stands on a already; nothing the planner can do makes that certain, and it
+    # says which objects stand on a support it does not know
+    assert first["action"] is None
+    assert first["diagnosis"] == {"unreached": [], "unsupported": ["b", "h1"]}
+    assert set(second) == {"error"} and "beliefs['on(b,a)']" in second["error"]
+
+
+def test_one_shot_ppddl_plan_from_a_file_holding_domain_and_problem():
+    cmd, env = pbi("plan", "--ppddl", str(REPO / "tests" / "data" / "ppddl" / "combined.pddl"),
+                   "--planner", "lrtdp")
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1])["action"] == "toss()"

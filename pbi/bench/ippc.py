@@ -19,7 +19,8 @@ horizon ``--horizon``, ``--samples`` sampled sequences and the ``final`` objecti
 probability at the horizon, as the competitions score); LRTDP runs at most ``--trials`` trials
 per decision. ``--jobs`` (problem, planner) pairs run at once, in separate processes; the
 figures do not depend on it (each pair has its own seeded generators), the times do when the
-cores are shared.
+cores are shared. ``cpu_s`` sums the processor seconds of all pairs, a figure that other jobs
+sharing the machine change little; on free cores the wall time is about ``cpu_s`` / ``--jobs``.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from pbi.reasoning.value_iteration import optimal_goal_probability
 log = logging.getLogger(__name__)
 
 DEFAULT_DIR = packaged_path("ppddl")
-DEFAULT_PLANNERS = ("prada", "prada-leaf", "lrtdp")
+DEFAULT_PLANNERS = ("prada", "lrtdp")
 WITHIN = 0.05
 
 
@@ -60,16 +61,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--problems", default=None,
                    help="only problems whose 'domain/pNN' name contains one of these "
                         "comma-separated texts")
-    p.add_argument("--max-steps", type=int, default=200,
-                   help="actions per episode, and value iteration's horizon (default 200)")
+    p.add_argument("--max-steps", type=int, default=100,
+                   help="actions per episode, and value iteration's horizon (default 100)")
     p.add_argument("--vi-states", type=int, default=50_000,
                    help="value iteration only up to this many reachable states (default 50000)")
     p.add_argument("--horizon", type=int, default=10, help="PRADA horizon (default 10)")
     p.add_argument("--samples", type=int, default=500, help="PRADA samples (default 500)")
     p.add_argument("--trials", type=int, default=100,
                    help="LRTDP trials per decision at most (default 100)")
-    p.add_argument("--time-limit", type=float, default=0.5, metavar="S",
-                   help="seconds per decision, every planner (default 0.5)")
+    p.add_argument("--time-limit", type=float, default=0.2, metavar="S",
+                   help="seconds per decision, every planner (default 0.2)")
     p.add_argument("--jobs", type=int, default=2,
                    help="(problem, planner) pairs run at once in processes (default 2)")
 
@@ -129,10 +130,11 @@ def _optimum(gp: GroundProblem, args: Options) -> dict:
 
 def _task(kind: str, paths: tuple[Path, ...], name: str, args: Options, seed: int) -> dict:
     """One unit of work: the optimum of a problem, or one planner's episodes on it."""
+    cpu0 = time.process_time()
     gp = load_ppddl(*paths)
-    if kind == "optimum":
-        return _optimum(gp, args)
-    return _run_planner(name, gp, args, seed)
+    out = _optimum(gp, args) if kind == "optimum" else _run_planner(name, gp, args, seed)
+    out["cpu_s"] = round(time.process_time() - cpu0, 2)
+    return out
 
 
 def _run_planner(name: str, gp: GroundProblem, args: Options, seed: int) -> dict:
@@ -187,14 +189,17 @@ def run(args: argparse.Namespace) -> dict:
             log.info("%s %s: %s", pname, name or kind, result)
     problems = {p: {k: v for k, v in sorted(e.items(), key=lambda kv: _order(kv[0], names))}
                 for p, e in problems.items()}
+    cpu = sum(e.get("cpu_s", 0.0) for p in problems.values() for e in
+              [p] + [p[n] for n in names])
     return {"episodes": args.episodes, "max_steps": args.max_steps, "planners": names,
-            "problems": problems, **_headline(problems, names),
-            "wall_s": round(time.perf_counter() - t_start, 1)}
+            "time_limit_s": args.time_limit, "problems": problems,
+            **_headline(problems, names), "wall_s": round(time.perf_counter() - t_start, 1),
+            "cpu_s": round(cpu, 1), "jobs": args.jobs}
 
 
 def _order(key: str, names: list[str]) -> int:
-    return names.index(key) + 3 if key in names else ("optimal_success", "states",
-                                                      "vi_s").index(key)
+    fixed = ("optimal_success", "states", "vi_s", "cpu_s")
+    return names.index(key) + len(fixed) if key in names else fixed.index(key)
 
 
 def _headline(problems: dict, names: list[str]) -> dict:

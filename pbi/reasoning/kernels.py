@@ -158,6 +158,17 @@ def irrelevant_atoms(state: np.ndarray, ctx_ptr: np.ndarray, ctx_idx: np.ndarray
     return irrelevant
 
 
+@njit(cache=True)
+def irrelevant_atoms_many(states: np.ndarray, ctx_ptr: np.ndarray, ctx_idx: np.ndarray,
+                          ach_ptr: np.ndarray, ach_idx: np.ndarray,
+                          goal_atom: np.ndarray) -> np.ndarray:
+    """:func:`irrelevant_atoms` of each row of ``states`` (N, L)."""
+    out = np.empty(states.shape, dtype=np.uint8)
+    for s in range(states.shape[0]):
+        out[s] = irrelevant_atoms(states[s], ctx_ptr, ctx_idx, ach_ptr, ach_idx, goal_atom)
+    return out
+
+
 def compressed(lists: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(ptr, idx) of a list of index lists."""
     ptr = np.zeros(len(lists) + 1, dtype=np.int64)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from pbi.reasoning.ground import GroundModel
-from pbi.reasoning.kernels import compressed, irrelevant_atoms, rules_holding
+from pbi.reasoning.kernels import compressed, irrelevant_atoms_many, rules_holding
 
 Successors = tuple[tuple[int, tuple[tuple[float, int], ...]], ...]  # (action, ((p, s'), …))
 MEMO_SIZE = 400_000
@@ -98,15 +98,19 @@ class Abstraction:
 
     def key(self, bits: int) -> int:
         """The state with its irrelevant atoms cleared."""
+        return self.keys([bits])[0]
+
+    def keys(self, states: list[int]) -> list[int]:
+        """:meth:`key` of many states (computed together)."""
         if not self.active:
-            return bits
-        hit = self._memo.get(bits)
-        if hit is None:
-            x = state_vectors([bits], self.model.n_atoms)[0]
-            mask = irrelevant_atoms(x, *self._arrays)
-            clear = int.from_bytes(np.packbits(mask, bitorder="little").tobytes(), "little")
-            hit = bits & ~clear
-            if len(self._memo) >= MEMO_SIZE:
+            return list(states)
+        new = [s for s in dict.fromkeys(states) if s not in self._memo]
+        if new:
+            if len(self._memo) + len(new) > MEMO_SIZE:
                 self._memo.clear()
-            self._memo[bits] = hit
-        return hit
+            masks = irrelevant_atoms_many(state_vectors(new, self.model.n_atoms),
+                                          *self._arrays)
+            packed = np.packbits(masks, axis=1, bitorder="little")
+            for s, row in zip(new, packed, strict=True):
+                self._memo[s] = s & ~int.from_bytes(row.tobytes(), "little")
+        return [self._memo[s] for s in states]

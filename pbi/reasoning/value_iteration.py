@@ -22,7 +22,6 @@ V_k is increasing in k, so stopping early under-estimates V_∞ by less than the
 from __future__ import annotations
 
 import logging
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,30 +50,34 @@ def reachable(model: GroundModel, goal: GroundGoal, initial: int, max_states: in
               ) -> tuple[list[int], list[tuple[int, int, float, int]]]:
     """States reachable from ``initial`` (index 0) and the (state, action, p, next) table."""
     transitions = Transitions(model)
-    key = abstraction.key if abstraction is not None else (lambda s: s)
-    initial = key(initial)
+    keys = abstraction.keys if abstraction is not None else list
+    initial = keys([initial])[0]
     index = {initial: 0}
     states = [initial]
     rows: list[tuple[int, int, float, int]] = []
-    queue = deque([initial])
-    while queue:
-        s = queue.popleft()
-        i = index[s]
-        if goal.satisfied(model, s):
-            continue
-        for a, dist in transitions.successors(s):
-            for p, s2 in dist:
-                s2 = key(s2)
-                j = index.get(s2)
-                if j is None:
-                    if len(states) >= max_states:
-                        raise PbiError(
-                            f"value iteration: more than {max_states} reachable states; the "
-                            "problem is too large for the exact oracle")
-                    j = index[s2] = len(states)
-                    states.append(s2)
-                    queue.append(s2)
-                rows.append((i, a, p, j))
+    layer = [initial]
+    while layer:
+        expand = [s for s in layer if not goal.satisfied(model, s)]
+        succ = [transitions.successors(s) for s in expand]
+        raw = [s2 for table in succ for _, dist in table for _, s2 in dist]
+        mapped = dict(zip(raw, keys(raw), strict=True))
+        nxt = []
+        for s, table in zip(expand, succ, strict=True):
+            i = index[s]
+            for a, dist in table:
+                for p, s2 in dist:
+                    s2 = mapped[s2]
+                    j = index.get(s2)
+                    if j is None:
+                        if len(states) >= max_states:
+                            raise PbiError(
+                                f"value iteration: more than {max_states} reachable states; "
+                                "the problem is too large for the exact oracle")
+                        j = index[s2] = len(states)
+                        states.append(s2)
+                        nxt.append(s2)
+                    rows.append((i, a, p, j))
+        layer = nxt
     return states, rows
 
 

@@ -55,7 +55,7 @@ class FrozenValues(Mapping[K, V]):
 
     __slots__ = ("_d", "_hash")
 
-    def __init__(self, items: Mapping[K, V] | Iterable[tuple[K, V]] = ()):
+    def __init__(self, items: Mapping[K, V] | Iterable[tuple[K, V]] = ()) -> None:
         self._d: dict[K, V] = dict(items)
         self._hash: int | None = None
 

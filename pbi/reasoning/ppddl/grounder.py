@@ -134,7 +134,7 @@ def _static_conjuncts(f: Formula) -> list[tuple[bool, Atom | Equal]]:
 
 
 class _Grounder:
-    def __init__(self, domain: Domain, problem: Problem):
+    def __init__(self, domain: Domain, problem: Problem) -> None:
         self.domain = domain
         self.problem = problem
         self.dynamic: set[str] = set()

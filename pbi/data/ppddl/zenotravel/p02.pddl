@@ -1,9 +1,9 @@
-; p02: four cities, two aircraft, three people.
+; p02: four cities, one aircraft with two fuel levels of three, three people.
 (define (problem zeno-p02)
   (:domain zeno)
-  (:objects c1 c2 c3 c4 - city a1 a2 - aircraft ann bob cat - person f0 f1 f2 f3 - level)
+  (:objects c1 c2 c3 c4 - city a1 - aircraft ann bob cat - person f0 f1 f2 f3 - level)
   (:init (one-less f1 f0) (one-less f2 f1) (one-less f3 f2)
-         (aircraft-at a1 c1) (fuel a1 f2) (aircraft-at a2 c4) (fuel a2 f0)
+         (aircraft-at a1 c1) (fuel a1 f2)
          (person-at ann c2) (person-at bob c1) (person-at cat c4))
   (:goal (and (person-at ann c4) (person-at bob c3) (person-at cat c1)))
   (:goal-reward 1000)
