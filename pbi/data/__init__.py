@@ -3,7 +3,7 @@
 - ``rules/``: rule sets ("pbi-rules/1"), named by their file stem (``blocksworld``,
   ``blocksworld_hand``), with the experiences the learned one came from;
 - ``scenarios/``: scene files (``paper_clearance``);
-- ``ppddl/``: the PPDDL problems of ``pbi bench plan``.
+- ``ppddl/``: the PPDDL problems of ``pbi bench ippc``.
 
 Because they are package data, an installed pbi (not only a checkout) finds them. Commands that
 take a rule set or a scene accept a path or a packaged name: :func:`find_file` tries the path
