@@ -1,9 +1,9 @@
 """The main job behind ``make demo``: the most complete end-to-end run pbi has.
 
-The agent clears up the paper's scene (``scenarios/paper_clearance.yaml``: the clearance goal,
+The agent clears up the paper's scene (``paper_clearance``: the clearance goal,
 every colour in one single-coloured pile): it perceives the table with the stereo camera,
 abstracts what it sees into a relational state, plans with PRADA over the NID rules learned in
-simulation (``rules/blocksworld.json``), executes the chosen grab/puton with AICO, Eq. 8 and
+simulation (the packaged ``blocksworld`` rules), executes the chosen grab/puton with AICO, Eq. 8 and
 tactile feedback, perceives again and replans, until the goal holds on what it perceives or
 the step budget is spent. It writes under the output folder:
 
@@ -12,20 +12,23 @@ the step budget is spent. It writes under the output folder:
 - the agent's ``steps.jsonl`` (state, decision, motor result and timings of every step),
   ``video.mp4`` and ``summary.json`` (see docs/agent.md);
 - ``final.png`` (the video's last frame) and ``before_after.png`` (the overview before the run
-  beside it).
+  beside it);
+- ``report.html``: the run's report (:mod:`pbi.report.page`), with what it is drawn from.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import imageio.v2 as imageio
 import imageio.v3 as iio
 import numpy as np
 
-from pbi.agent.loop import AgentSettings, RunSummary
+from pbi.agent.loop import AgentSettings, RunSummary, StepRecord
+from pbi.data import packaged_path
 from pbi.files import write_json_atomic
 from pbi.reasoning.goals import load_goal
 from pbi.sim.agent_run import RunSettings, run_on_scene
@@ -35,8 +38,7 @@ from pbi.world.sim_robot import SimRobot
 
 log = logging.getLogger(__name__)
 
-REPO = Path(__file__).resolve().parents[1]
-LEARNED_RULES = REPO / "rules" / "blocksworld.json"
+LEARNED_RULES = packaged_path("rules", "blocksworld.json")
 
 
 def write_scene_images(scene, out: Path, seed: int) -> None:
@@ -54,8 +56,9 @@ def write_scene_images(scene, out: Path, seed: int) -> None:
 
 
 def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None,
-             max_steps: int = 8) -> RunSummary:
-    """Run the demo and return the agent's summary."""
+             max_steps: int = 8, on_step: Callable[[StepRecord], None] | None = None
+             ) -> RunSummary:
+    """Run the demo and return the agent's summary; ``on_step`` is called after each action."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     scenario = str(scenario or PAPER_SCENE)
@@ -65,6 +68,7 @@ def run_demo(out: str | os.PathLike, seed: int = 0, scenario: str | None = None,
     write_json_atomic(goal_path, {"builtin": "clearance"})
     summary = run_on_scene(scene, load_goal(goal_path), load_rules(LEARNED_RULES), out,
                            RunSettings(AgentSettings(max_steps=max_steps)), seed=seed,
+                           on_step=on_step,
                            extra={"scenario": scenario, "rules": str(LEARNED_RULES)})
     write_before_after(out)
     return summary

@@ -32,6 +32,7 @@ def exact_model() -> KinematicModel:
     return KinematicModel(SHAPES, ccd_tolerance=1e-10)
 
 
+@pytest.mark.physics
 def test_kinematics_match_the_simulated_robot(model):
     robot = SimRobot(None)
     q = np.array(HOME_Q) + 0.1

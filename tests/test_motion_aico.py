@@ -4,8 +4,6 @@ needed)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -28,9 +26,9 @@ from pbi.motion.trajectory_problem import Problem, final_only
 from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF, DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 
-PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 n = DOF
 #: the robot alone, for problems of linear task maps
 ROBOT = KinematicModel([])

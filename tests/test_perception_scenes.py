@@ -19,8 +19,10 @@ from pbi.perception.enrollment import enroll
 from pbi.perception.models import save_database
 from pbi.perception.perceiver import StereoPerception
 from pbi.sim.perception_truth import evaluate_scene
-from pbi.world.scene import load_scene, random_scene
+from pbi.world.scene import PAPER_SCENE, load_scene, random_scene
 from pbi.world.studio import PhotoStudio
+
+FORMATS = Path(__file__).resolve().parent / "data" / "formats"  # example files of docs/formats.md
 
 pytestmark = pytest.mark.render
 
@@ -28,7 +30,7 @@ pytestmark = pytest.mark.render
 #: reaches now is about 0.9 (docs/perception.md, "Known weaknesses")
 MAX_MISSED_FRACTION = 0.10
 
-PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 def pooled(scene):
@@ -102,10 +104,10 @@ def test_relational_state_equals_ground_truth(perceived):
     assert len(full) >= 10
 
 
-def test_paper_scene_gives_the_shared_example_state(perceived, shared_dir):
+def test_paper_scene_gives_the_shared_example_state(perceived):
     scene, _, result = perceived[0]
     assert scene.name == "paper_clearance"
-    expected = json.loads((shared_dir / "formats/examples/state_paper.json").read_text())
+    expected = json.loads((FORMATS / "state_paper.json").read_text())
     assert result.state["objects"] == expected["objects"]
     assert result.state["facts"] == sorted(expected["facts"])
     assert result.state["values"] == expected["values"]
@@ -120,7 +122,7 @@ def test_estimates_carry_confidence_and_unseen_objects_are_not_invented(perceive
                 assert not any(f"({oid}" in f or f",{oid})" in f for f in r.state["facts"])
 
 
-def test_cli_enroll_and_perceive(perceived, tmp_path, shared_dir, capsys):
+def test_cli_enroll_and_perceive(perceived, tmp_path, capsys):
     scene, db, _ = perceived[0]
     small = tmp_path / "small.npz"
     assert main(["vision", "enroll", "--scenario", str(PAPER), "--out", str(small),
@@ -134,7 +136,7 @@ def test_cli_enroll_and_perceive(perceived, tmp_path, shared_dir, capsys):
     assert main(["perceive", "--scenario", str(PAPER), "--db", str(full), "--out", str(out),
                  "--overlay", str(pic)]) == 0
     state = json.loads(out.read_text())
-    expected = json.loads((shared_dir / "formats/examples/state_paper.json").read_text())
+    expected = json.loads((FORMATS / "state_paper.json").read_text())
     assert state["facts"] == sorted(expected["facts"])
     import imageio.v3 as iio
 

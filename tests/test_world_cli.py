@@ -5,14 +5,14 @@ import sys
 
 import pytest
 
-from tests.conftest import REPO
-
 
 def pbi(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "pbi.cli.main", *args], capture_output=True,
                           text=True, cwd=cwd)
 
 
+@pytest.mark.physics
+@pytest.mark.render
 def test_random_scene_file_then_render(tmp_path):
     out = pbi("world", "random", "--objects", "5", "--seed", "3", "--out", str(tmp_path / "s.yaml"))
     assert out.returncode == 0, out.stderr
@@ -38,5 +38,5 @@ def test_random_scene_bad_count(tmp_path, n):
 
 
 def test_mjcf_prints_model():
-    r = pbi("world", "mjcf", "--scenario", str(REPO / "scenarios" / "paper_clearance.yaml"))
+    r = pbi("world", "mjcf", "--scenario", "paper_clearance")
     assert r.returncode == 0 and "<mujoco" in r.stdout and "tac_f1_dist_0_0" in r.stdout

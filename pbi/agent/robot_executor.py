@@ -42,7 +42,7 @@ import numpy as np
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
-from pbi.grasp.routines import grab, puton
+from pbi.grasp.routines import MotorResult, grab, puton
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
 from pbi.perception.fusion import PerceptionMemory, fuse
@@ -134,8 +134,12 @@ class RobotExecutor:
         shapes = [ObjectShape(o.id, o.radius_m, o.height_m) for o in self.specs]
         self.model = KinematicModel(shapes)
         self.belief = Belief(shapes)
+        #: the joints read at the last observation (the home posture before any)
+        self.measured_q = np.array(HOME_Q, float)
         self.lost: set[str] = set()  # dropped by a slip and not seen since
         self.report: dict = {}
+        #: the motor routine's result of the last action (None when none ran), for recording
+        self.last_result: MotorResult | None = None
 
     def observe(self) -> State:
         """Perceive the table (the arm where it is) and return the relational state."""
@@ -149,6 +153,7 @@ class RobotExecutor:
         if action.name not in ("grab", "puton") or len(action.args) != 1:
             raise ValueError(f"the robot knows grab(x) and puton(y), not {action}")
         t_sim0 = self.robot.time_s()
+        self.last_result = None
         held = self.belief.held_object
         if (action.name == "grab") == (held is not None):
             # grab while holding, or puton with an empty hand: the robot does not move
@@ -164,6 +169,7 @@ class RobotExecutor:
         routine = grab if action.name == "grab" else puton
         try:
             result = routine(self.robot, self.model, self.belief, action.args[0])
+            self.last_result = result
             motor = {"action": result.action, "success": result.success,
                      "reason": result.reason, "compute_s": result.compute_s,
                      "execution_s": result.execution_s,
@@ -181,6 +187,11 @@ class RobotExecutor:
         self.report = {"executor": self.name, **motor, "perceive_s":
                        time.perf_counter() - t0, "sim_s": self.robot.time_s() - t_sim0}
         return state
+
+    def measured(self) -> Configuration:
+        """The internal model at the joints of the last observation, with the belief as it is
+        now (the held object where the hand holds it)."""
+        return Configuration(self.model, self.belief, self.measured_q)
 
     # ------------------------------------------------------------------ helpers
     def _move_to(self, q_target: np.ndarray) -> None:
@@ -216,6 +227,7 @@ class RobotExecutor:
     def _observe(self) -> State:
         robot = self.robot
         joints = robot.read_joints()
+        self.measured_q = np.array(joints.q, float)
         measured = Configuration(self.model, self.belief, joints.q)
         held = self.belief.held_object
         objs, seen = self.source.observe(robot, measured, held)

@@ -24,15 +24,15 @@ from __future__ import annotations
 import logging
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 
 from pbi.errors import InputError
 from pbi.perception.enrollment import enroll
 from pbi.perception.perceiver import StereoPerception
+from pbi.progress import tracked
 from pbi.sim.perception_truth import VISIBLE_FRACTION, evaluate_scene
-from pbi.world.scene import load_scene, random_scene
+from pbi.world.scene import PAPER_SCENE, load_scene, random_scene
 from pbi.world.studio import PhotoStudio
 
 log = logging.getLogger(__name__)
@@ -49,10 +49,7 @@ def add_arguments(parser) -> None:
 
 
 def bench_scenes(n_random: int, seed: int, min_objects: int = 3, max_objects: int = 8):
-    scenes = []
-    paper = Path(__file__).resolve().parents[2] / "scenarios" / "paper_clearance.yaml"
-    if paper.is_file():
-        scenes.append(load_scene(paper))
+    scenes = [load_scene(PAPER_SCENE)]
     rng = np.random.default_rng(seed)
     for k in range(n_random):
         n = int(rng.integers(min_objects, max_objects + 1))
@@ -72,7 +69,7 @@ def run(args) -> dict:
     n_states = 0
     errors, seconds, cpu = [], [], []
     scenes = bench_scenes(args.scenes, args.seed, args.min_objects, args.max_objects)
-    for scene in scenes:
+    for scene in tracked(scenes, "bench vision", args.json, unit="scene"):
         db = enroll(scene.objects, PhotoStudio(), cache=cache)
         res = evaluate_scene(scene, StereoPerception(db), repeats=args.repeats)
         s = res.score

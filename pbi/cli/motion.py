@@ -9,6 +9,7 @@ from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.tasks import CollisionCost
 from pbi.errors import InputError
+from pbi.motion.plan_data import sweep_costs
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.motion.plots import plan_figure, render_posture
 from pbi.robot.description import DOF, HOME_Q
@@ -21,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     msub = p.add_subparsers(dest="motion_command", metavar="SUBCOMMAND")
     msub.required = True
     pl = msub.add_parser("plan", help="plan a reach/pre-grasp of an object (and a place)")
-    pl.add_argument("--scenario", required=True, help="scene file (.yaml or .toml)")
+    pl.add_argument("--scenario", required=True, help="scene file or packaged scenario name")
     pl.add_argument("--object", required=True, help="id of the object to reach")
     pl.add_argument("--place-on", help="then place it onto this object")
     pl.add_argument("--plot", help="write the figure (cost against time, postures) as PNG")
@@ -44,7 +45,7 @@ def _summary(plan) -> dict:
         "final_error_m": round(rep.final_error_m, 5),
         "min_clearance_m": round(rep.min_clearance_m, 5),
         "max_tilt_rad": round(rep.max_tilt_rad, 5),
-        "sweep_costs": [[round(s.wall_s, 4), round(s.cost, 6), s.accepted] for s in r.sweeps],
+        "sweep_costs": sweep_costs(r),
     }
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pbi.data import packaged_path
 from pbi.errors import InputError, SettingError
 from pbi.files import write_text_atomic
 from pbi.robot.objects import COLOURS, SIZES, ObjectSpec
@@ -29,8 +30,8 @@ from pbi.robot.workcell import (
     in_pile_region,
 )
 
-#: the paper's test scene, shipped with pbi
-PAPER_SCENE = Path(__file__).resolve().parents[2] / "scenarios" / "paper_clearance.yaml"
+#: the paper's test scene, shipped with pbi (``--scenario paper_clearance``)
+PAPER_SCENE = packaged_path("scenarios", "paper_clearance.yaml")
 
 #: pile positions used when a pile gives no ``at``, in order
 DEFAULT_SLOTS = ((0.55, -0.25), (0.55, 0.0), (0.55, 0.25), (0.40, -0.12), (0.40, 0.12),
