@@ -12,6 +12,7 @@ import mujoco
 from pbi.cli.flags import naming_flags
 from pbi.errors import InputError
 from pbi.robot.description import ARM_DOF, DOF, HAND_DOF, JOINTS, SEGMENTS, TACTILE_SHAPE
+from pbi.robot.workcell import VIEWS
 from pbi.world.camera import stereo_calibration
 from pbi.world.model import WorldModel, world_mjcf
 from pbi.world.scene import load_scene, random_scene, save_scene
@@ -67,6 +68,14 @@ def world_info() -> dict:
                    "cx": round(float(cal.left.K[0, 2]), 4),
                    "cy": round(float(cal.left.K[1, 2]), 4)},
         "control": {"arm_rate_hz": 100, "hand_rate_hz": 10, "timestep_s": wm.model.opt.timestep},
+        "ptu": {"pan_limits_rad": list(wm.ptu.pan_limits_rad),
+                "tilt_limits_rad": list(wm.ptu.tilt_limits_rad),
+                "max_speed_rad_s": wm.ptu.max_speed_rad_s,
+                "acceleration_rad_s2": wm.ptu.acceleration_rad_s2,
+                "command_latency_s": wm.ptu.command_latency_s,
+                "reading_latency_s": wm.ptu.reading_latency_s,
+                "resolution_rad": wm.ptu.resolution_rad,
+                "views": {k: list(v) for k, v in VIEWS.items()}},
     }
 
 
@@ -83,6 +92,9 @@ def cmd_info(args) -> int:
           f"({t['cell_unit']})")
     print(f"stereo camera: {c['width']}x{c['height']} per eye, baseline {c['baseline_m']} m, "
           f"fx {c['fx']} px")
+    u = info["ptu"]
+    print(f"pan-tilt unit: pan {u['pan_limits_rad']} rad, tilt {u['tilt_limits_rad']} rad, "
+          f"{u['max_speed_rad_s']} rad/s, views {', '.join(u['views'])}")
     return 0
 
 

@@ -7,8 +7,12 @@ camera), so that a real robot driver could implement it:
   a position smoothing with a half-decay time of about 20 ms;
 - ``send_hand_velocities(qdot_ref)`` (7,) rad/s, at about 10 Hz; each joint reaches the
   commanded velocity with constant acceleration;
+- ``send_ptu_positions(angles)`` (2,) rad: (pan, tilt) of the stereo rig's pan-tilt unit,
+  reached with the unit's own speed, acceleration and latency
+  (:class:`pbi.robot.workcell.PanTiltUnit`); ``read_ptu()`` its encoder positions;
 - ``read_joints()``, ``read_tactile()`` (six 6 x 14 arrays and their scalars),
-  ``capture_stereo()`` (at 2–4 Hz), and a clock ``time_s()``;
+  ``capture_stereo()`` (at 2–4 Hz; each frame's calibration is the rig's pose at the pan-tilt
+  unit's reading when the frame was taken), and a clock ``time_s()``;
 - ``step()`` advances the robot by one control period (on hardware: waits for the next tick).
 
 Commands outside the joint limits are clipped and counted; commands with NaN or the wrong shape
@@ -47,6 +51,17 @@ class JointState:
     @property
     def hand(self) -> np.ndarray:
         return self.q[7:]
+
+
+@dataclass(frozen=True)
+class PanTiltState:
+    """Pan-tilt unit readings at ``time_s``: ``angles`` (2,) (pan, tilt) rad, ``velocities``
+    (2,) rad/s, and whether the unit is still moving toward its last command."""
+
+    time_s: float
+    angles: np.ndarray
+    velocities: np.ndarray
+    moving: bool
 
 
 @dataclass(frozen=True)
@@ -135,6 +150,10 @@ class Robot(Protocol):
 
     def send_hand_velocities(self, qdot_ref: np.ndarray) -> None: ...
 
+    def send_ptu_positions(self, angles: np.ndarray) -> None: ...
+
+    def read_ptu(self) -> PanTiltState: ...
+
     def read_joints(self) -> JointState: ...
 
     def read_tactile(self) -> TactileReading: ...
@@ -153,4 +172,9 @@ class Robot(Protocol):
     @property
     def joint_limits(self) -> np.ndarray:
         """(14, 2) lower and upper limits, rad."""
+        ...
+
+    @property
+    def ptu_limits(self) -> np.ndarray:
+        """(2, 2) lower and upper limits of the pan-tilt unit's (pan, tilt), rad."""
         ...

@@ -15,36 +15,20 @@ in both.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
-import cv2
 import mujoco
 import numpy as np
 
 from pbi.perception.localisation import ObjectEstimate
+from pbi.perception.visibility import silhouette_fraction
 from pbi.robot.description import VIEW_POSTURE_Q
 from pbi.robot.objects import ObjectSpec
 from pbi.symbols.abstraction import ObjectBelief, beliefs, relational_state
 from pbi.world.sim_robot import SimConfig, SimRobot
 
 VISIBLE_FRACTION = 0.75
-
-
-def in_frame_fraction(cal, spec: ObjectSpec, pos: np.ndarray, rot: np.ndarray) -> float:
-    """The fraction of a cylinder's projected silhouette (convex hull of its rims) that lies
-    inside the image."""
-    a = np.linspace(0, 2 * math.pi, 64, endpoint=False)
-    ring = np.c_[spec.radius_m * np.cos(a), spec.radius_m * np.sin(a), np.zeros_like(a)]
-    pts = np.concatenate([ring + (0, 0, -spec.height_m / 2), ring + (0, 0, spec.height_m / 2)])
-    uv = cal.project(pts @ rot.T + pos).astype(np.float32)
-    hull = cv2.convexHull(uv)
-    total = float(cv2.contourArea(hull))
-    box = np.array([[-0.5, -0.5], [cal.width - 0.5, -0.5], [cal.width - 0.5, cal.height - 0.5],
-                    [-0.5, cal.height - 0.5]], np.float32)
-    inside, _ = cv2.intersectConvexConvex(hull, box)
-    return float(inside) / total if total > 0 else 0.0
 
 
 def visible_fractions(robot) -> dict[str, tuple[float, float]]:
@@ -77,7 +61,7 @@ def visible_fractions(robot) -> dict[str, tuple[float, float]]:
                 alone = int((renderer.render()[:, :, 0] == vis_geom[oid]).sum())
                 model.geom_group[:] = saved
                 seen = int((seg == vis_geom[oid]).sum())
-                inside = in_frame_fraction(c, a, *gt[oid])
+                inside = silhouette_fraction(c, a.radius_m, a.height_m, *gt[oid])
                 out[oid].append(min(seen / alone, 1.0) * inside if alone else 0.0)
     finally:
         model.geom_group[:] = saved

@@ -17,7 +17,7 @@ import numpy as np
 from pbi.robot.description import DOF, JOINT_MAP, JOINTS, SEGMENTS, TACTILE_SHAPE
 from pbi.robot.mjcf import RobotModelOptions, cell_name, workcell_mjcf
 from pbi.robot.objects import ObjectSpec, cylinder_mesh, object_texture, texture_png
-from pbi.robot.workcell import StereoRig
+from pbi.robot.workcell import PanTiltUnit, StereoRig
 from pbi.world.scene import Scene
 
 TIMESTEP_S = 0.002
@@ -72,9 +72,15 @@ def add_sun(world: ET.Element) -> None:
 def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
                options: RobotModelOptions | None = None,
                overview_camera: bool = True,
-               fixtures: tuple[Fixture, ...] = ()) -> tuple[str, dict[str, bytes]]:
-    """The MJCF text and its assets for ``scene`` (``None``: the robot and table only)."""
+               fixtures: tuple[Fixture, ...] = (),
+               ptu: PanTiltUnit | None = None) -> tuple[str, dict[str, bytes]]:
+    """The MJCF text and its assets for ``scene`` (``None``: the robot and table only).
+
+    The two eyes are cameras of the mocap body ``stereo_head``, the pan-tilt unit's head
+    (frame: x forward, y left, z up; origin the mount point), at its neutral pose; the
+    simulator moves the body as the unit turns."""
     rig = rig or StereoRig()
+    ptu = ptu or PanTiltUnit()
     cell = workcell_mjcf(f"pbi_{scene.name if scene else 'robot'}", options)
     root, world = cell.root, cell.worldbody
     opt = ET.SubElement(root, "option", timestep=f"{TIMESTEP_S}", integrator="implicitfast",
@@ -110,10 +116,15 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
                       size=_fmt([fx.radius_m, fx.height_m / 2]), rgba="0.6 0.6 0.65 1",
                       group="0", **{"class": "object"})
 
-    right, up, fwd = rig.axes()
-    for name, pos in zip(("stereo_left", "stereo_right"), rig.eye_positions(), strict=True):
-        ET.SubElement(world, "camera", name=name, pos=_fmt(pos),
-                      xyaxes=_fmt(np.concatenate([right, up])), fovy=f"{rig.fovy_deg:.6g}")
+    origin, rot = ptu.head_frame(rig, (0.0, 0.0))
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, rot.ravel())
+    head = ET.SubElement(world, "body", name="stereo_head", mocap="true", pos=_fmt(origin),
+                         quat=_fmt(quat))
+    df, du = ptu.centre_offset_m
+    for name, side in (("stereo_left", 1.0), ("stereo_right", -1.0)):
+        ET.SubElement(head, "camera", name=name, pos=_fmt([df, side * rig.baseline_m / 2, du]),
+                      xyaxes="0 -1 0 0 0 1", fovy=f"{rig.fovy_deg:.6g}")
     if overview_camera:
         ov = StereoRig(centre=(1.55, -1.05, 0.95), target=(0.45, 0.0, 0.12), baseline_m=0.0,
                        fovy_deg=45.0)
@@ -128,11 +139,12 @@ class WorldModel:
     """A compiled world model with the indices of robot joints, actuators, sensors, objects."""
     def __init__(self, scene: Scene | None, rig: StereoRig | None = None,
                  options: RobotModelOptions | None = None,
-                 fixtures: tuple[Fixture, ...] = ()):
+                 fixtures: tuple[Fixture, ...] = (), ptu: PanTiltUnit | None = None):
         self.scene = scene
         self.rig = rig or StereoRig()
+        self.ptu = ptu or PanTiltUnit()
         self.options = options or RobotModelOptions()
-        xml, assets = world_mjcf(scene, self.rig, self.options, fixtures=fixtures)
+        xml, assets = world_mjcf(scene, self.rig, self.options, fixtures=fixtures, ptu=self.ptu)
         self.xml = xml
         self.model = mujoco.MjModel.from_xml_string(xml, assets)
         m = self.model
@@ -167,6 +179,17 @@ class WorldModel:
         self.object_qpos = {o: int(m.jnt_qposadr[jid(f"obj_{o}_free")]) for o in self.object_ids}
         self.camera_ids = {n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, n)
                            for n in ("stereo_left", "stereo_right", "overview")}
+        #: the mocap index of the pan-tilt unit's head
+        self.head_mocap = int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
+                                                               "stereo_head")])
+
+    def set_head(self, data: mujoco.MjData, angles) -> None:
+        """Turn the pan-tilt unit's head to ``angles`` (pan, tilt) rad in ``data``."""
+        origin, rot = self.ptu.head_frame(self.rig, angles)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, rot.ravel())
+        data.mocap_pos[self.head_mocap] = origin
+        data.mocap_quat[self.head_mocap] = quat
 
     def set_robot_q(self, data: mujoco.MjData, q: np.ndarray) -> None:
         """Write the robot joint vector q (14,) into ``data.qpos``."""

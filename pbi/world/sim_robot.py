@@ -13,6 +13,15 @@ Hardware behaviour that the simulation reproduces (see :mod:`pbi.robot.interface
   against an object builds its force gradually, as the SDH's fingers do). Like a
   current-limited motor, the reference never runs more than ``hand_max_lag_rad`` ahead of a
   blocked finger, and the torque is limited.
+- **Pan-tilt unit.** The stereo rig's two axes (:class:`~pbi.robot.workcell.PanTiltUnit`)
+  move every control period toward the commanded angles with a trapezoidal profile: the speed
+  toward the target is min(v_max, v_stop(e)), reached with acceleration a, where v_stop is the
+  highest speed from which whole periods of deceleration a stop on the remaining angle e
+  (v_stop = a dt (sqrt(1/4 + 2 |e| / (a dt^2)) - 1/2), about sqrt(2 a |e|)); a command takes effect after the unit's command latency, a reading is its
+  reading latency old, targets and readings are whole steps of the unit; the head (the mocap
+  body carrying both eyes) follows the true angles. A stereo frame's calibration is computed
+  from the reading when it is taken, as a driver computes it from the encoders (so a frame
+  taken while the head moves is slightly off, as on hardware).
 - **Sensors.** A tactile cell integrates over its sampling period: it reports the mean of the
   normal force over the physics steps of the last control period (a contact between two stiff
   bodies makes and breaks from one 2 ms physics step to the next; a real array's charge
@@ -39,10 +48,11 @@ from pbi.robot.interface import (
     CONTROL_PERIOD_S,
     CommandError,
     JointState,
+    PanTiltState,
     StereoFrame,
     TactileReading,
 )
-from pbi.world.camera import StereoRenderer, stereo_calibration
+from pbi.world.camera import StereoRenderer
 from pbi.world.model import Fixture, WorldModel
 from pbi.world.scene import Scene
 
@@ -66,6 +76,7 @@ class SimConfig:
     latency_periods: int = 0  # sensor latency in control periods (10 ms)
     settle_s: float = 0.3  # physics run before the robot starts, so objects come to rest
     initial_q: tuple[float, ...] = tuple(HOME_Q)
+    initial_ptu: tuple[float, float] = (0.0, 0.0)  # (pan, tilt) rad, the rig's neutral view
 
     def __post_init__(self):
         if not 2.0 <= self.camera_rate_hz <= 4.0:
@@ -80,12 +91,15 @@ class CommandStats:
     arm_clipped: int = 0
     hand_commands: int = 0
     hand_clipped: int = 0
+    ptu_commands: int = 0
+    ptu_clipped: int = 0
     refused: int = 0
     refusals: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         return {"arm_commands": self.arm_commands, "arm_clipped": self.arm_clipped,
                 "hand_commands": self.hand_commands, "hand_clipped": self.hand_clipped,
+                "ptu_commands": self.ptu_commands, "ptu_clipped": self.ptu_clipped,
                 "refused": self.refused}
 
 
@@ -122,8 +136,17 @@ class SimRobot:
             maxlen=self.config.latency_periods + 1)
         self._renderer: StereoRenderer | None = None
         self._frame: StereoFrame | None = None
-        self._calibration = stereo_calibration(self.model, self.data, self.world.rig.width,
-                                               self.world.rig.height)
+        self.ptu = self.world.ptu
+        ptu0 = np.clip(np.array(self.config.initial_ptu, float), self.ptu.limits()[:, 0],
+                       self.ptu.limits()[:, 1])
+        self._ptu_angles = ptu0.copy()
+        self._ptu_velocity = np.zeros(2)
+        self._ptu_target = ptu0.copy()
+        self._ptu_commands: collections.deque = collections.deque()  # (effective time, target)
+        self._ptu_history: collections.deque = collections.deque(
+            maxlen=int(round(self.ptu.reading_latency_s / CONTROL_PERIOD_S)) + 1)
+        self.world.set_head(self.data, self._ptu_angles)
+        mujoco.mj_forward(self.model, self.data)
         self.step_callbacks: list = []  # called after every control period with this robot
         n_settle = int(round(self.config.settle_s / CONTROL_PERIOD_S))
         for _ in range(n_settle):
@@ -131,6 +154,7 @@ class SimRobot:
         self.data.time = 0.0
         self._history.clear()
         self._record_sensors()
+        self._record_ptu()
 
     # ------------------------------------------------------------------ physics
     def _set_servo_gains(self) -> None:
@@ -179,6 +203,31 @@ class SimRobot:
             touch += d.sensordata[self.world.tactile_adr]
         self._touch_mean = touch / self._substeps
 
+    def _ptu_period(self) -> None:
+        """One control period of the pan-tilt unit (module docstring)."""
+        now = float(self.data.time)
+        while self._ptu_commands and self._ptu_commands[0][0] <= now + 1e-9:
+            self._ptu_target = self._ptu_commands.popleft()[1]
+        dt, u = CONTROL_PERIOD_S, self.ptu
+        err = self._ptu_target - self._ptu_angles
+        dv = u.acceleration_rad_s2 * dt
+        # the highest speed from which whole periods of deceleration stop on the target
+        v_stop = dv * (np.sqrt(0.25 + 2.0 * np.abs(err) / (dv * dt)) - 0.5)
+        v_want = np.sign(err) * np.minimum(u.max_speed_rad_s, v_stop)
+        self._ptu_velocity += np.clip(v_want - self._ptu_velocity, -dv, dv)
+        step = self._ptu_velocity * dt
+        arrive = np.abs(step) >= np.abs(err)  # this period reaches the target: stop on it
+        self._ptu_angles = np.where(arrive, self._ptu_target, self._ptu_angles + step)
+        self._ptu_velocity = np.where(arrive, 0.0, self._ptu_velocity)
+        self.world.set_head(self.data, self._ptu_angles)
+
+    def _record_ptu(self) -> None:
+        res = self.ptu.resolution_rad
+        moving = bool(np.any(self._ptu_velocity != 0.0)
+                      or np.any(self._ptu_target != self._ptu_angles) or self._ptu_commands)
+        self._ptu_history.append((float(self.data.time), np.round(self._ptu_angles / res) * res,
+                                  self._ptu_velocity.copy(), moving))
+
     def _record_sensors(self) -> None:
         d = self.data
         cells = self._touch_mean / self._cell_area / 1e6
@@ -220,10 +269,25 @@ class SimRobot:
             self.stats.hand_clipped += 1
         self._hand_vref = clipped
 
+    def send_ptu_positions(self, angles) -> None:
+        """Pan-tilt reference (2,) rad; clipped to the unit's limits, in effect after its
+        command latency."""
+        a = self._check("send_ptu_positions(angles)", angles, (2,))
+        lim = self.ptu.limits()
+        clipped = np.clip(a, lim[:, 0], lim[:, 1])
+        self.stats.ptu_commands += 1
+        if np.any(clipped != a):
+            self.stats.ptu_clipped += 1
+        res = self.ptu.resolution_rad  # a stepper stops on whole steps
+        self._ptu_commands.append((self.time_s() + self.ptu.command_latency_s,
+                                   np.round(clipped / res) * res))
+
     def step(self) -> None:
         """Advance one control period (10 ms) of simulated time."""
+        self._ptu_period()
         self._physics_period()
         self._record_sensors()
+        self._record_ptu()
         for cb in self.step_callbacks:
             cb(self)
 
@@ -234,6 +298,14 @@ class SimRobot:
     @property
     def joint_limits(self) -> np.ndarray:
         return self.limits.copy()
+
+    @property
+    def ptu_limits(self) -> np.ndarray:
+        return self.ptu.limits()
+
+    def read_ptu(self) -> PanTiltState:
+        t, angles, velocities, moving = self._ptu_history[0]
+        return PanTiltState(t, angles.copy(), velocities.copy(), moving)
 
     @property
     def camera_period_s(self) -> float:
@@ -257,7 +329,9 @@ class SimRobot:
 
     @property
     def calibration(self):
-        return self._calibration
+        """The stereo calibration at the head's true pose now (for rendering checks; a frame
+        carries the calibration of the pan-tilt unit's reading)."""
+        return self.ptu.calibration(self.world.rig, self._ptu_angles)
 
     def _render_pair(self):
         if self._renderer is None:
@@ -276,7 +350,8 @@ class SimRobot:
                 left = np.clip(left + self._rng.normal(0, s, left.shape), 0, 255).astype(np.uint8)
                 right = np.clip(right + self._rng.normal(0, s, right.shape), 0,
                                 255).astype(np.uint8)
-            self._frame = StereoFrame(self.time_s(), left, right, self._calibration)
+            cal = self.ptu.calibration(self.world.rig, self.read_ptu().angles)
+            self._frame = StereoFrame(self.time_s(), left, right, cal)
         return self._frame
 
     def render(self, camera: str = "overview") -> np.ndarray:
