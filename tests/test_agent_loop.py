@@ -129,24 +129,29 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
     assert runs["service"]["outcome"] == "goal_reached"
 
 
-def test_an_object_lost_by_a_slip_is_out_and_breaks_clearance():
-    from pbi.agent.robot_executor import with_lost_objects
+def test_an_object_lost_or_unseen_breaks_clearance():
+    """A known object the robot cannot locate is in the state (its support unknown, or out
+    when lost and not found in any view), so clearance cannot hold on the piles it sees."""
+    import numpy as np
+
+    from pbi.perception.memory import ObjectTrack
     from pbi.reasoning.goals import clearance_holds
-    from pbi.symbols.state import State
+    from pbi.symbols.belief_state import belief_state, map_state
     from pbi.world.scene import PAPER_SCENE, load_scene
 
     scene = load_scene(PAPER_SCENE)
-    sorted_piles = {"objects": ["t", "r1", "r2", "g1", "g2"],
-                    "facts": ["table(t)", "block(r1)", "block(r2)", "block(g1)", "block(g2)",
-                              "on(r2,t)", "on(r1,r2)", "on(g1,t)", "on(g2,g1)"],
-                    "values": {"colour(r1)": 1, "colour(r2)": 1, "colour(g1)": 2,
-                               "colour(g2)": 2, "size(r1)": 2, "size(r2)": 2, "size(g1)": 2,
-                               "size(g2)": 2}}
-    assert clearance_holds(State.from_json(sorted_piles))  # r3 simply missing: looks sorted
-    state = State.from_json(with_lost_objects(sorted_piles, scene.objects, {"r3"}))
-    assert "r3" in state.objects
-    assert any(str(a) == "out(r3)" for a in state.facts)
-    assert not clearance_holds(state)
-    # nothing lost: unchanged
-    assert with_lost_objects(sorted_piles, scene.objects, set())["objects"] == \
-        sorted_piles["objects"]
+    cov = np.eye(3) * 1e-6
+    up = np.array([0.0, 0.0, 1.0])
+    poses = {"r2": (0.5, 0.0, 0.05), "r1": (0.5, 0.0, 0.15), "g1": (0.6, 0.2, 0.05),
+             "g2": (0.6, 0.2, 0.15)}
+    tracks = {o: ObjectTrack(o, "seen", np.array(p), cov, up, 0.001, 1.0)
+              for o, p in poses.items()}
+    tracks["r3"] = ObjectTrack("r3", "lost")
+    for gone in ((), ("r3",)):
+        rel = belief_state(scene.objects, tracks, gone=gone)
+        state = State.from_json(map_state(rel.json))
+        assert "r3" in state.objects and not clearance_holds(state)
+        assert any(str(a) == "out(r3)" for a in state.facts) == bool(gone)
+        assert ("r3" in rel.unsupported) != bool(gone)
+    tracks["r3"] = ObjectTrack("r3", "seen", np.array([0.5, 0.0, 0.2425]), cov, up, 0.001, 1.0)
+    assert clearance_holds(State.from_json(map_state(belief_state(scene.objects, tracks).json)))

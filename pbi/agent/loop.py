@@ -1,24 +1,34 @@
-"""The agent loop: perceive → relational state → plan → act → perceive again → replan.
+"""The agent loop: perceive → relational belief → plan → act → perceive again → replan.
 
 One run, for a scene, a goal and a rule set:
 
     s_0 = executor.reset(world)                      (perception in the view posture)
     for k = 0, 1, ..., max_steps − 1:
-        if goal(s_k): stop — "goal_reached"
+        while a look can change the belief:         (pbi.agent.looking.next_look)
+            s_k = executor.look(view)                (another view of the stereo rig)
+        if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
         d_k = planner(rules, goal, s_k)              (PRADA over the ground rules, DESIGN.md §7)
-        if d_k has no action: stop — "no_plan"       (goal unreachable or nothing helps)
+        if d_k has no action:                        (a diagnosis, not an end)
+            look from a view not taken since the last action, else
+            take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
+            else stop — "no_plan": nothing can change the belief
         s_{k+1} = executor.act(d_k.action)           (grab/puton, then perception again)
     at the end: "goal_reached" if goal(s_K) else "step_budget"
 
 Replanning after every action is what makes the loop robust: a failed grasp, a toppled pile or
 a misperceived object simply gives another state to plan from. The goal is judged on the
-*perceived* state, as the agent knows no other.
+*perceived* state (the most probable state of the robot's belief), as the agent knows no
+other; an executor that can look (the robot's) declares it reached only after the views that
+:func:`~pbi.agent.looking.next_look` asks for. Executors without views (the symbolic one)
+never look.
 
 Every step is one JSON line of ``steps.jsonl`` in the run folder (written and flushed as it
 happens): the state, the planner's decision (action, plan, value, time), the executor's report
-(for the simulated robot: the motor routine's result), the next state and the wall-clock
-timings. ``summary.json`` holds the outcome. The planner is seeded with the run's seed, the
-executor with a seed derived from it, so a run is reproducible.
+(for the simulated robot: the motor routine's result and the belief), the next state and the
+wall-clock timings; a look is a line ``{"step": "look", "view", "why", "state", "result"}``.
+``summary.json`` holds the outcome and why the run stopped (``stopped_because``, with the
+last no-plan ``diagnosis``). The planner is seeded with the run's seed, the executor with a
+seed derived from it, so a run is reproducible.
 """
 
 from __future__ import annotations
@@ -36,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from pbi.agent.executor import Executor
+from pbi.agent.looking import diagnosis, next_look, reveal_action
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
 from pbi.reasoning.planner import PLANNERS, PlannerSettings, make_planner, plan_state
@@ -95,14 +106,26 @@ class RunSummary:
     plan_s_total: float = 0.0
     act_s_total: float = 0.0
     files: dict = field(default_factory=dict)
+    stopped_because: str = ""
+    diagnosis: dict | None = None
+    looks: int = 0
+    look_s_total: float = 0.0  # wall-clock seconds of the looks
+    look_sim_s_total: float = 0.0  # simulated (robot) seconds of the looks
+    act_sim_s_total: float = 0.0
+    reveals: int = 0
 
     def to_json(self) -> dict:
         return {"outcome": self.outcome, "goal_reached": self.goal_reached,
+                "stopped_because": self.stopped_because, "diagnosis": self.diagnosis,
                 "steps": self.steps, "actions": list(self.actions), "reason": self.reason,
+                "looks": self.looks, "reveals": self.reveals,
                 "final_state": self.final_state.to_json(),
                 "timings": {"wall_s": round(self.wall_s, 3),
                             "plan_s_total": round(self.plan_s_total, 3),
-                            "act_s_total": round(self.act_s_total, 3)},
+                            "act_s_total": round(self.act_s_total, 3),
+                            "act_sim_s_total": round(self.act_sim_s_total, 3),
+                            "look_s_total": round(self.look_s_total, 3),
+                            "look_sim_s_total": round(self.look_sim_s_total, 3)},
                 "files": self.files}
 
 
@@ -136,47 +159,93 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     state = executor.reset(world)
     log.info("initial state: %s", sorted(str(a) for a in state.facts))
     actions: list[str] = []
-    plan_total = act_total = 0.0
-    outcome, reason = "step_budget", None
-    with open(steps_path, "w") as f:
-        f.write(json.dumps({"step": "reset", "state": state.to_json(),
-                            "result": executor.report}) + "\n")
+    totals = {"plan": 0.0, "act": 0.0, "act_sim": 0.0, "look": 0.0, "look_sim": 0.0}
+    looks = reveals = 0
+    outcome, reason, why, diag = "step_budget", None, "", None
+    can_look = callable(getattr(executor, "look", None))
+
+    def write(f, obj: dict, sync: bool = False) -> None:
+        f.write(json.dumps(obj) + "\n")
         f.flush()
+        if sync:
+            os.fsync(f.fileno())
+
+    def look(f, view: str, why_: str) -> State:
+        nonlocal looks
+        t0 = time.perf_counter()
+        nxt = executor.look(view)
+        totals["look"] += time.perf_counter() - t0
+        totals["look_sim"] += float(executor.report.get("sim_s", 0.0))
+        looks += 1
+        log.info("look from %s: %s", view, why_)
+        write(f, {"step": "look", "view": view, "why": why_, "state": nxt.to_json(),
+                  "result": executor.report})
+        return nxt
+
+    with open(steps_path, "w") as f:
+        write(f, {"step": "reset", "state": state.to_json(), "result": executor.report})
         for k in range(max_steps):
+            while can_look:
+                wanted = next_look(executor, goal.satisfied(state))
+                if wanted is None:
+                    break
+                state = look(f, wanted.view, wanted.why)
             if goal.satisfied(state):
-                outcome = "goal_reached"
+                outcome, why = "goal_reached", "the goal holds in the perceived state"
                 break
             t0 = time.perf_counter()
             decision = decide(state)
             plan_s = time.perf_counter() - t0
-            plan_total += plan_s
+            totals["plan"] += plan_s
             action = decision.get("action")
             if action is None:
-                outcome, reason = "no_plan", decision.get("reason", "no plan")
-                f.write(json.dumps({"step": k, "state": state.to_json(), "action": None,
-                                    "decision": decision,
-                                    "timings": {"plan_s": round(plan_s, 6)}}) + "\n")
-                f.flush()
-                break
+                diag = diagnosis(decision, getattr(executor, "relational", None))
+                decision = {**decision, "diagnosis": diag}
+                write(f, {"step": k, "state": state.to_json(), "action": None,
+                          "decision": decision, "timings": {"plan_s": round(plan_s, 6)}})
+                remaining = [v for v in getattr(executor, "views", ()) if
+                             v not in executor.looked] if can_look else []
+                reveal = reveal_action(executor, state) if can_look else None
+                if remaining:
+                    state = look(f, remaining[0], "no plan: " + decision.get("reason", ""))
+                    continue
+                if reveal is not None:
+                    action, why_reveal = reveal
+                    decision = {"action": action, "plan": [action], "value": 0.0,
+                                "time_s": 0.0, "reveal": why_reveal, "diagnosis": diag}
+                    reveals += 1
+                else:
+                    outcome, reason = "no_plan", decision.get("reason", "no plan")
+                    why = ("no plan, and nothing can change the belief: every view was taken"
+                           " since the last action and no action reveals a hidden object"
+                           if can_look else "no plan")
+                    break
             t1 = time.perf_counter()
             nxt = executor.act(parse_atom(action, "planner answer: action"))
             act_s = time.perf_counter() - t1
-            act_total += act_s
+            totals["act"] += act_s
+            totals["act_sim"] += float(executor.report.get("sim_s", 0.0))
             rec = StepRecord(k, state, decision, dict(executor.report), nxt, plan_s, act_s)
-            f.write(json.dumps(rec.to_json()) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+            write(f, rec.to_json(), sync=True)
             log.info("step %d: %s -> %s", k, action, executor.report.get("success", ""))
             if on_step:
                 on_step(rec)
             actions.append(action)
             state = nxt
         else:
+            while can_look:
+                wanted = next_look(executor, goal.satisfied(state))
+                if wanted is None:
+                    break
+                state = look(f, wanted.view, wanted.why)
             if goal.satisfied(state):
-                outcome = "goal_reached"
+                outcome, why = "goal_reached", "the goal holds in the perceived state"
+            else:
+                why = f"the step budget of {max_steps} actions is spent"
     summary = RunSummary(outcome, goal.satisfied(state), len(actions), tuple(actions), state,
-                         reason, time.perf_counter() - t_start, plan_total, act_total,
-                         {"steps": steps_path.name})
+                         reason, time.perf_counter() - t_start, totals["plan"], totals["act"],
+                         {"steps": steps_path.name}, why, diag, looks, totals["look"],
+                         totals["look_sim"], totals["act_sim"], reveals)
     return summary
 
 

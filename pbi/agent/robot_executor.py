@@ -6,15 +6,24 @@ the home posture, runs the motor routine (:func:`pbi.grasp.routines.grab` /
 :func:`~pbi.grasp.routines.puton`) with the robot's internal model as belief, returns to the
 view posture and observes again.
 
-Observing: ``frames`` stereo frames at the camera's rate are perceived and fused
-(:func:`pbi.perception.fusion.fuse`), kept in a :class:`~pbi.perception.fusion.PerceptionMemory`
-(objects hidden now keep their last estimate; the object in hand is forgotten, so that after a
-slip it is not remembered on its old pile), written into the internal model (objects not in
-hand), and abstracted to a relational state with the tactile scalars and the internal model's
-fingertip positions (:func:`pbi.symbols.abstraction.relational_state`). Only the robot interface
-is used — joints, tactile, stereo images. Where the objects come from is an
-:class:`ObjectSource`: :class:`StereoObjects` by default; the simulation harness can put the
-simulator's truth there, for debugging only (:mod:`pbi.sim.executor`).
+Observing: the stereo rig's pan-tilt unit turns to a view (:data:`pbi.robot.workcell.VIEWS`)
+and waits for a frame taken after it stopped; ``frames`` stereo frames at the camera's rate are
+perceived and fused (:func:`pbi.perception.fusion.fuse`) and taken into the object memory
+(:class:`~pbi.perception.memory.ObjectMemory`: Kalman updates, misses in view, growing
+uncertainty of unseen objects, the held object following the hand, objects set down where the
+hand put them, objects lost by a slip searched for). The tracks are written into the internal
+model and turned into a relational belief with the tactile scalars
+(:func:`pbi.symbols.belief_state.belief_state`): marginals of on/upright/inhand and
+hypothesised hidden support, formats.md's ``beliefs``/``presence``. The state an observation
+returns is that belief's most probable state (:func:`~pbi.symbols.belief_state.map_state`);
+the whole belief is ``relational`` and is in the report (``belief``). ``look(view)`` observes
+from another view without moving the arm (the arm stays in the view posture, out of every
+view); after an action the state is observed from the view that shows the action's place
+best. A lost object that no view has shown since it was lost is ``out`` (off the table as far
+as the robot knows). Only the robot interface is used — joints, tactile, pan-tilt readings,
+stereo images. Where the object estimates come from is an :class:`ObjectSource`:
+:class:`StereoObjects` by default; the simulation harness can put the simulator's truth there,
+for debugging only (:mod:`pbi.sim.executor`).
 
 An action the hand cannot begin — grab while the internal model holds an object, puton with
 an empty hand — is not attempted: the robot stays still, the report says ``not_attempted`` and
@@ -42,17 +51,15 @@ from pbi.belief.internal_model import InternalModel, ObjectShape
 from pbi.grasp.routines import grab, puton
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
-from pbi.perception.fusion import PerceptionMemory, fuse
+from pbi.perception.fusion import FusedEstimate, fuse
+from pbi.perception.memory import ObjectMemory
 from pbi.perception.perceiver import StereoPerception
+from pbi.perception.visibility import views_showing
 from pbi.robot.description import HOME_Q, VIEW_POSTURE_Q
-from pbi.robot.interface import CONTROL_PERIOD_S, CommandError, Robot
+from pbi.robot.interface import CONTROL_PERIOD_S, CommandError, Robot, StereoCalibration
 from pbi.robot.objects import ObjectSpec
-from pbi.symbols.abstraction import (
-    ObjectBelief,
-    beliefs,
-    fingertip_positions,
-    relational_state,
-)
+from pbi.robot.workcell import VIEWS, PanTiltUnit, StereoRig
+from pbi.symbols.belief_state import RelationalBelief, belief_state, map_state
 from pbi.symbols.literal import Atom
 from pbi.symbols.state import State
 
@@ -82,45 +89,43 @@ def _jsonable(obj):
 
 
 class ObjectSource(Protocol):
-    """Where an executor's object beliefs come from."""
+    """Where an executor's object estimates come from."""
 
-    def observe(self, robot: Robot, belief: InternalModel, held: str | None
-                ) -> tuple[list[ObjectBelief], set[str]]:
-        """(the objects believed now, the ids seen now); ``held`` the object in hand."""
+    def observe(self, robot: Robot) -> tuple[tuple[FusedEstimate, ...], StereoCalibration]:
+        """The estimates of the objects shown now, and the view's calibration."""
         ...
 
 
 class StereoObjects:
-    """Objects from stereo perception: ``frames`` frames fused, remembered while hidden."""
+    """Objects from stereo perception: ``frames`` frames fused."""
 
     def __init__(self, specs: Sequence[ObjectSpec], perception: StereoPerception,
                  frames: int = 2):
         self.specs = tuple(specs)
         self.perception = perception
         self.frames = frames
-        self.memory = PerceptionMemory()
 
-    def observe(self, robot: Robot, belief: InternalModel, held: str | None
-                ) -> tuple[list[ObjectBelief], set[str]]:
+    def observe(self, robot: Robot) -> tuple[tuple[FusedEstimate, ...], StereoCalibration]:
         percepts = []
         period_steps = int(round(robot.camera_period_s / CONTROL_PERIOD_S)) + 1
+        frame = None
         for k in range(self.frames):
             if k:
                 for _ in range(period_steps):
                     robot.step()
-            percepts.append(self.perception.perceive(robot.capture_stereo()))
-        if held is not None:  # its remembered pose is where it stood before the grasp
-            self.memory.forget(held)
-        estimates = self.memory.update(fuse(percepts), robot.time_s())
-        estimates = [e for e in estimates if e.id != held]
-        return beliefs(self.specs, estimates, belief), {e.id for e in estimates}
+            frame = robot.capture_stereo()
+            percepts.append(self.perception.perceive(frame))
+        assert frame is not None
+        return fuse(percepts), frame.calibration
 
 
 class RobotExecutor:
     """grab/puton on a robot, states from an object source (see the module docstring)."""
 
     def __init__(self, robot: Robot, specs: Sequence[ObjectSpec], source: ObjectSource,
-                 move_s: float = 2.0, name: str = "robot"):
+                 move_s: float = 2.0, name: str = "robot",
+                 views: dict[str, tuple[float, float]] | None = None,
+                 rig: StereoRig | None = None, ptu: PanTiltUnit | None = None):
         self.robot = robot
         self.specs = tuple(specs)
         self.source = source
@@ -129,14 +134,48 @@ class RobotExecutor:
         self.view_q = np.array(VIEW_POSTURE_Q, float)
         self.belief = InternalModel([ObjectShape(o.id, o.radius_m, o.height_m)
                                      for o in self.specs])
-        self.lost: set[str] = set()  # dropped by a slip and not seen since
+        self.memory = ObjectMemory(self.specs)
+        self.rig = rig or StereoRig()
+        self.ptu = ptu or PanTiltUnit()
+        #: the pan-tilt unit's views (name -> (pan, tilt)) and their calibrations
+        self.views = dict(views or VIEWS)
+        self.view_calibrations = {k: self.ptu.calibration(self.rig, v)
+                                  for k, v in self.views.items()}
+        self.view = next(iter(self.views))
+        #: views observed from since the last action
+        self.looked: set[str] = set()
+        #: objects dropped by a slip -> the views observed from since; gone: lost everywhere
+        self.searching: dict[str, set[str]] = {}
+        self.gone: set[str] = set()
+        self.relational: RelationalBelief | None = None
         self.report: dict = {}
 
+    @property
+    def lost(self) -> set[str]:
+        """Objects dropped by a slip and not seen since."""
+        return set(self.searching) | self.gone
+
     def observe(self) -> State:
-        """Perceive the table (the arm where it is) and return the relational state."""
-        t0 = time.perf_counter()
+        """Perceive the table from the current view (the arm where it is); the state."""
+        t0, sim0 = time.perf_counter(), self.robot.time_s()
         state = self._observe()
-        self.report = {"executor": self.name, "perceive_s": time.perf_counter() - t0}
+        self.report = {"executor": self.name, "view": self.view,
+                       "perceive_s": time.perf_counter() - t0,
+                       "sim_s": self.robot.time_s() - sim0, **self._belief_report()}
+        return state
+
+    def look(self, view: str) -> State:
+        """Turn the stereo rig to ``view`` and observe from there (the arm stays)."""
+        if view not in self.views:
+            raise ValueError(f"unknown view {view!r}; views: {', '.join(self.views)}")
+        t0, sim0 = time.perf_counter(), self.robot.time_s()
+        self._turn_to(view)
+        t1 = time.perf_counter()
+        state = self._observe()
+        self.report = {"executor": self.name, "look": view, "view": view,
+                       "perceive_s": time.perf_counter() - t1,
+                       "look_s": time.perf_counter() - t0,
+                       "sim_s": self.robot.time_s() - sim0, **self._belief_report()}
         return state
 
     def act(self, action: Atom) -> State:
@@ -145,6 +184,7 @@ class RobotExecutor:
             raise ValueError(f"the robot knows grab(x) and puton(y), not {action}")
         t_sim0 = self.robot.time_s()
         held = self.belief.held_object
+        place = self._place_of(action.args[0])  # where it stands before the action
         if (action.name == "grab") == (held is not None):
             # grab while holding, or puton with an empty hand: the robot does not move
             why = f"the hand holds {held}" if held else "the hand holds nothing"
@@ -153,7 +193,8 @@ class RobotExecutor:
             self.report = {"executor": self.name, "action": str(action), "success": False,
                            "reason": None, "not_attempted": why, "compute_s": 0.0,
                            "execution_s": 0.0, "perceive_s": time.perf_counter() - t0,
-                           "sim_s": self.robot.time_s() - t_sim0}
+                           "sim_s": self.robot.time_s() - t_sim0, "view": self.view,
+                           **self._belief_report()}
             return state
         self._move_to(np.array(HOME_Q, float))
         routine = grab if action.name == "grab" else puton
@@ -167,17 +208,74 @@ class RobotExecutor:
             log.warning("%s: the robot refused a command: %s", action, exc)
             motor = {"action": str(action), "success": False, "reason": "collision",
                      "compute_s": 0.0, "execution_s": 0.0, "error": str(exc)}
+        now = self.robot.time_s()
+        moved = held if held is not None else action.args[0]
         if not motor["success"] and motor["reason"] == "slip":
             # the object left the hand somewhere unknown: no belief of its pose survives
-            self.lost.add(held if held is not None else action.args[0])
+            self.memory.lose(moved, now)
+            self.searching[moved] = set()
+            self.gone.discard(moved)
+        elif action.name == "puton" and self.belief.held_object is None and held is not None:
+            pos, mat = self.belief.object_pose(held)
+            self.memory.placed(held, pos, mat[:, 2], now)
+            place = pos
+        self.looked = set()
         self._move_to(self.view_q)
+        t_look0 = time.perf_counter()
+        self._turn_to(self._best_view(place))
         t0 = time.perf_counter()
         state = self._observe()
-        self.report = {"executor": self.name, **motor, "perceive_s":
-                       time.perf_counter() - t0, "sim_s": self.robot.time_s() - t_sim0}
+        self.report = {"executor": self.name, **motor, "view": self.view,
+                       "turn_s": t0 - t_look0, "perceive_s": time.perf_counter() - t0,
+                       "sim_s": self.robot.time_s() - t_sim0, **self._belief_report()}
         return state
 
     # ------------------------------------------------------------------ helpers
+    def _place_of(self, object_id: str) -> np.ndarray | None:
+        """Where an action happens: the believed position of its object (None: unknown)."""
+        if object_id not in self.memory.specs:
+            return None
+        t = self.memory.track(object_id)
+        return None if t.position is None else np.asarray(t.position, float)
+
+    def _best_view(self, place: np.ndarray | None) -> str:
+        """The view that shows ``place`` (a pile's position) best, from its foot to the
+        highest pile; the current view when none does or the place is unknown."""
+        if place is None:
+            return self.view
+        top = 0.3
+        pos = (float(place[0]), float(place[1]), top / 2)
+        shown = views_showing(self.view_calibrations, 0.04, top, pos, min_fraction=0.9)
+        return shown[0] if shown else self.view
+
+    def _turn_to(self, view: str, timeout_s: float = 5.0) -> None:
+        """Turn the pan-tilt unit to ``view``, wait until its reading has stopped there, and
+        for a camera frame begun after that."""
+        robot = self.robot
+        target = np.asarray(self.views[view], float)
+        self.view = view
+        r = robot.read_ptu()
+        if not r.moving and np.allclose(r.angles, target, atol=1e-3):
+            return
+        robot.send_ptu_positions(target)
+        t_end = robot.time_s() + timeout_s
+        while robot.time_s() < t_end:
+            robot.step()
+            r = robot.read_ptu()
+            if not r.moving and np.allclose(r.angles, target, atol=1e-3):
+                break
+        else:
+            log.warning("the pan-tilt unit did not reach view %s within %.1f s", view, timeout_s)
+        for _ in range(int(round(robot.camera_period_s / CONTROL_PERIOD_S)) + 1):
+            robot.step()  # the next frame is taken after the unit stopped
+
+    def _belief_report(self) -> dict:
+        rel = self.relational
+        if rel is None:
+            return {}
+        return {"belief": rel.json, "unsupported": list(rel.unsupported),
+                "tracks": dict(self.memory.summary())}
+
     def _move_to(self, q_target: np.ndarray) -> None:
         """Move the arm to ``q_target[:7]``, the hand held still: an AICO plan on the internal
         model (COL and LIM, a held object included) followed with feedback; when no plan keeps
@@ -212,28 +310,47 @@ class RobotExecutor:
         joints = robot.read_joints()
         self.belief.set_q(joints.q)
         held = self.belief.held_object
-        objs, seen = self.source.observe(robot, self.belief, held)
-        self.lost -= seen  # seen again
-        objs = [o for o in objs if o.id not in self.lost]
-        for o in objs:
-            if o.id != held:
-                self.belief.set_object_pose(o.id, np.asarray(o.position, float),
-                                            _quat_z_to(o.axis))
+        fused, cal = self.source.observe(robot)
+        now = robot.time_s()
+        self.memory.update(fused, cal, now, exclude=() if held is None else (held,))
+        if held is not None:
+            pos, mat = self.belief.object_pose(held)
+            self.memory.held(held, pos, mat[:, 2], now)
+        self.looked.add(self.view)
+        for oid in list(self.searching):
+            if self.memory.track(oid).located:
+                del self.searching[oid]
+            else:
+                self.searching[oid].add(self.view)
+                if self.searching[oid] >= set(self.views):
+                    del self.searching[oid]
+                    self.gone.add(oid)
+        self.gone = {o for o in self.gone if not self.memory.track(o).located}
+        tracks = {t.id: t for t in self.memory.tracks}
         tactile = robot.read_tactile()
-        obj = relational_state(objs, tactile.scalars, fingertip_positions(self.belief))
-        return State.from_json(with_lost_objects(obj, self.specs, self.lost),
-                               "perceived state")
+        rel = belief_state(self.specs, tracks, held, tactile.scalars, self.gone)
+        self.relational = rel
+        self._sync_internal_model(rel, held)
+        return State.from_json(map_state(rel.json), "perceived state")
+
+    def _sync_internal_model(self, rel: RelationalBelief, held: str | None) -> None:
+        """The internal model takes every located track (not the held object, which follows
+        the hand) and the hidden known supports of probability at least 1/2; objects without
+        a pose leave it (no phantom obstacles)."""
+        placed: dict[str, np.ndarray] = {}
+        for h in rel.hypotheses:
+            if h.known and h.probability >= 0.5:
+                for oid, pos in zip(h.objects, h.positions, strict=True):
+                    placed[oid] = pos
+        for t in self.memory.tracks:
+            if t.id == held:
+                continue
+            if t.located:
+                self.belief.set_object_pose(t.id, np.asarray(t.position, float),
+                                            _quat_z_to(t.axis))
+            elif t.id in placed:
+                self.belief.set_object_pose(t.id, placed[t.id])
+            else:
+                self.belief.set_object_pose(t.id, (0.0, 0.0, -5.0))
 
 
-def with_lost_objects(state: dict, specs: Sequence[ObjectSpec], lost: set[str]) -> dict:
-    """The relational state (formats.md JSON) with each lost object that perception did not
-    report added as ``out(x)``: off the table as far as the robot knows, on nothing."""
-    out = {"objects": list(state["objects"]), "facts": list(state["facts"]),
-           "values": dict(state["values"])}
-    for o in specs:
-        if o.id in lost and o.id not in out["objects"]:
-            out["objects"].append(o.id)
-            out["facts"] += [f"block({o.id})", f"out({o.id})"]
-            out["values"].update({f"size({o.id})": o.size_id, f"colour({o.id})": o.colour_id})
-    out["facts"] = sorted(out["facts"])
-    return out

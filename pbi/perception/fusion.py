@@ -7,21 +7,21 @@ of another. pbi copes in three ways:
    posture turned about the base joint (arm_1 = 2.5 rad) so that the hand stands behind the
    base, out of both eyes' view (in the home posture itself the hand hides the table's far
    corner in the right eye). It is reached before every perception step.
-2. **Fusion of frames.** :func:`fuse` combines the percepts of several frames (the camera
-   gives 2–4 per second). An object seen in any frame is reported; its position is the
+2. **Fusion of frames.** :func:`fuse` combines the percepts of several frames of one view (the
+   camera gives 2–4 per second). An object seen in any frame is reported; its position is the
    confidence-weighted mean of its per-frame centres, its axis the weighted mean axis
    (normalised), its confidence 1 - prod_i (1 - c_i). This removes image-noise outliers and
-   recovers objects that were hidden in some frames while the arm moved.
-3. **Memory.** :class:`PerceptionMemory` keeps each object's last fused estimate with the time
-   it was last seen. Objects not seen in the newest frames stay in the belief as *remembered*
-   (never as seen) with their confidence decayed by exp(-age / ``memory_time_constant_s``),
-   until they are seen again. The relational abstraction then uses seen and remembered
-   objects; an object that was never seen is never invented.
+   recovers objects that were hidden in some frames while the arm moved. Frames of one view
+   share the view's geometry and the enrolled model points' errors, so their errors are not
+   independent: the fused covariance and tilt deviation are those of the frame with the
+   smallest covariance (no reduction by averaging) and the presence is the largest frame's.
+3. **Memory.** :class:`pbi.perception.memory.ObjectMemory` keeps a track of every known object
+   across views and actions (Kalman updates, growing uncertainty, objects moved by the hand,
+   objects lost and searched for).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,8 +34,8 @@ from pbi.perception.perceiver import Percept
 @dataclass(frozen=True)
 class FusedEstimate:
     """An object's estimate over several frames: ``position`` (3,), ``axis`` (3,) unit,
-    ``confidence``, ``frames`` in which it was seen, ``last_seen_s``, and ``seen`` (False: a
-    remembered estimate, not seen in the newest frames)."""
+    ``confidence``, ``frames`` in which it was seen, ``last_seen_s``, ``position_cov`` (3, 3)
+    m^2, ``tilt_std_rad`` and ``presence`` (module docstring, step 2)."""
 
     id: str
     position: np.ndarray
@@ -43,7 +43,9 @@ class FusedEstimate:
     confidence: float
     frames: int
     last_seen_s: float
-    seen: bool = True
+    position_cov: np.ndarray
+    tilt_std_rad: float
+    presence: float
 
 
 def fuse(percepts: Sequence[Percept]) -> tuple[FusedEstimate, ...]:
@@ -66,31 +68,8 @@ def fuse(percepts: Sequence[Percept]) -> tuple[FusedEstimate, ...]:
         axis = np.sum([wi * a for wi, a in zip(w, axes, strict=True)], 0)
         axis /= np.linalg.norm(axis)
         conf = 1.0 - float(np.prod([1.0 - e.confidence for e, _ in es]))
-        out.append(FusedEstimate(oid, pos, axis, conf, len(es), max(t for _, t in es)))
+        best = min((e for e, _ in es), key=lambda e: float(np.trace(e.position_cov)))
+        out.append(FusedEstimate(oid, pos, axis, conf, len(es), max(t for _, t in es),
+                                 best.position_cov, best.tilt_std_rad,
+                                 max(e.presence for e, _ in es)))
     return tuple(out)
-
-
-class PerceptionMemory:
-    """The last fused estimate of every object ever seen, with its age."""
-    def __init__(self, memory_time_constant_s: float = 30.0):
-        self.tau = memory_time_constant_s
-        self._known: dict[str, FusedEstimate] = {}
-
-    def update(self, fused: Sequence[FusedEstimate], now_s: float) -> tuple[FusedEstimate, ...]:
-        """Take the newest fused estimates; return all objects: seen ones and remembered
-        ones (``seen`` False, confidence decayed with their age)."""
-        for f in fused:
-            self._known[f.id] = f
-        current = {f.id for f in fused}
-        out = []
-        for oid, f in self._known.items():
-            if oid in current:
-                out.append(f)
-            else:
-                decay = math.exp(-max(now_s - f.last_seen_s, 0.0) / self.tau)
-                out.append(FusedEstimate(oid, f.position, f.axis, f.confidence * decay,
-                                         f.frames, f.last_seen_s, seen=False))
-        return tuple(out)
-
-    def forget(self, object_id: str) -> None:
-        self._known.pop(object_id, None)

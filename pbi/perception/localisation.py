@@ -34,12 +34,24 @@ correction):
    (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
    would overlap (x/y distance below 0.9 (r_a + r_b) and vertical overlap) cannot both be right:
    the one with fewer pairs is dropped. Objects not seen are reported as not seen.
+6. **How sure.** The pose's covariance is the Gauss-Newton one at the final pose over the six
+   parameters (w, c) of the tilted model, Sigma = s^2 (J^T J)^-1, with J the Jacobian of the 4n
+   stereo reprojection residuals and s^2 = max(sum r^2 / (4n - 6), ``residual_floor_px``^2) (the
+   residual variance, never believed below the floor). Enrolled model points carry errors of
+   their own that do not average out over one object's pairs (they are the same points in every
+   frame), so ``model_point_m``^2 I is added to the centre's block. The estimate carries the
+   centre's 3 x 3 block and the tilt's standard deviation per direction (the rotation block's
+   components across the axis). Its *presence* probability, that the identification is right,
+   follows from a chance-consistency model: a wrong identity that passes the decision has odds
+   ``false_identity_odds`` at ``min_inliers`` pairs, and each further pair consistent with the
+   same rigid cylinder is a coincidence of probability ``chance_pair_probability``: presence = 1
+   / (1 + odds q^(n - min_inliers)).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -68,6 +80,11 @@ class LocalisationParameters:
     ncc_half_px: int = 5  # 0: no correlation search for keypoints without a partner
     ncc_min: float = 0.85
     ncc_margin: float = 0.05
+    model_point_m: float = 0.0015  # standard deviation of an enrolled model point's error
+    residual_floor_px: float = 0.3  # the smallest residual standard deviation believed
+    #: odds of a wrong identity at min_inliers pairs (pbi bench vision: 0 wrong of 113)
+    false_identity_odds: float = 0.02
+    chance_pair_probability: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -77,7 +94,10 @@ class ObjectEstimate:
     ``position`` (3,) the cylinder's centre (world, m); ``axis`` (3,) its unit axis; ``yaw``
     (rad) the texture seam's direction about the axis; ``raw_point`` (3,) the mean-disparity
     point before the geometric correction; ``left_uv``, ``right_uv`` (n, 2) the inlier pairs;
-    ``rms_px`` their reprojection error; ``confidence`` in [0, 1].
+    ``rms_px`` their reprojection error; ``confidence`` in [0, 1]; ``position_cov`` (3, 3) the
+    centre's covariance (m^2), ``tilt_std_rad`` the standard deviation of the axis's tilt, and
+    ``presence`` the probability that the identification is right (module docstring, step 6;
+    the defaults say nothing is known of the estimate's uncertainty).
     """
 
     id: str
@@ -90,6 +110,9 @@ class ObjectEstimate:
     raw_point: np.ndarray
     left_uv: np.ndarray
     right_uv: np.ndarray
+    position_cov: np.ndarray = field(default_factory=lambda: np.eye(3) * 1e-4)
+    tilt_std_rad: float = 0.05
+    presence: float = 1.0
 
     @property
     def tilt_rad(self) -> float:
@@ -345,21 +368,48 @@ class StereoLocaliser:
         pl, pr = self._project(X)
         return np.concatenate([pl - uv_l, pr - uv_r], axis=1)  # (n, 4)
 
+    def _jacobian(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                  uv_r: np.ndarray, dofs: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The residuals (4n,) at (R, c) and their Jacobian (4n, len(dofs)) over the pose
+        parameters ``dofs`` of (w, c) (finite differences), R = exp([w]x) R_0."""
+        eps = 1e-6
+        r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
+        J = np.empty((len(r0), len(dofs)))
+        for col, j in enumerate(dofs):
+            dw, dc = np.zeros(3), np.zeros(3)
+            (dw if j < 3 else dc)[j % 3] = eps
+            J[:, col] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
+                         - r0) / eps
+        return r0, J
+
+    def uncertainty(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                    uv_r: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """(the centre's covariance (3, 3), the tilt's standard deviation, presence) of a pose
+        fitted to n pairs (module docstring, step 6)."""
+        p = self.params
+        r, J = self._jacobian(R, c, P, uv_l, uv_r, list(range(6)))
+        n = len(P)
+        s2 = max(float(r @ r) / max(4 * n - 6, 1), p.residual_floor_px ** 2)
+        cov = s2 * np.linalg.pinv(J.T @ J)
+        pos_cov = cov[3:, 3:] + p.model_point_m ** 2 * np.eye(3)
+        a = R[:, 2]
+        e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        E = np.stack([e1, e2])  # rotations about axes across the cylinder's tilt it
+        tilt_var = float(np.trace(E @ cov[:3, :3] @ E.T)) / 2
+        presence = 1.0 / (1.0 + p.false_identity_odds
+                          * p.chance_pair_probability ** max(n - p.min_inliers, 0))
+        return (pos_cov + pos_cov.T) / 2, math.sqrt(max(tilt_var, 0.0)), presence
+
     def refine(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                uv_r: np.ndarray, upright: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Gauss-Newton on the stereo reprojection error over (w, c), R = exp([w]x) R0;
         ``upright``: only w_z varies (yaw and centre, the axis stays vertical)."""
         R, c = R0.copy(), c0.copy()
-        eps = 1e-6
         dofs = [2, 3, 4, 5] if upright else list(range(6))
         for _ in range(self.params.gauss_newton_iterations):
-            r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
-            J = np.empty((len(r0), len(dofs)))
-            for col, j in enumerate(dofs):
-                dw, dc = np.zeros(3), np.zeros(3)
-                (dw if j < 3 else dc)[j % 3] = eps
-                J[:, col] = (self._residuals(_rot(dw) @ R, c + dc, P, uv_l, uv_r).ravel()
-                             - r0) / eps
+            r0, J = self._jacobian(R, c, P, uv_l, uv_r, dofs)
             H = J.T @ J + 1e-6 * np.eye(len(dofs))
             step = np.zeros(6)
             step[dofs] = -np.linalg.solve(H, J.T @ r0)
@@ -426,8 +476,9 @@ class StereoLocaliser:
         x_dir = R[:, 0]
         yaw = math.atan2(x_dir[1], x_dir[0])
         conf = (1 - math.exp(-n / 8)) * math.exp(-rms ** 2 / 2)
+        pos_cov, tilt_std, presence = self.uncertainty(R, c, P, uv_l, uv_r)
         return ObjectEstimate(self.db.objects[owner].id, c, axis, yaw, conf, n, rms, raw,
-                              uv_l, uv_r)
+                              uv_l, uv_r, pos_cov, tilt_std, presence)
 
 
 def resolve_conflicts(estimates: list[ObjectEstimate], db: ModelDatabase

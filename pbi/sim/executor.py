@@ -16,15 +16,17 @@ world: ``reset(scene)`` sets the world up and returns the observed state.
 
 from __future__ import annotations
 
+import numpy as np
+
 from pbi.agent.executor import SymbolicExecutor
 from pbi.agent.robot_executor import RobotExecutor, StereoObjects
 from pbi.belief.internal_model import InternalModel
 from pbi.perception.enrollment import enroll
+from pbi.perception.fusion import FusedEstimate
 from pbi.perception.perceiver import StereoPerception
 from pbi.robot.description import TABLE, VIEW_POSTURE_Q
-from pbi.robot.interface import Robot
+from pbi.robot.interface import Robot, StereoCalibration
 from pbi.robot.objects import ObjectSpec
-from pbi.symbols.abstraction import ObjectBelief
 from pbi.symbols.literal import Atom
 from pbi.symbols.state import State
 from pbi.world.scene import Scene
@@ -61,18 +63,19 @@ class SceneSymbolicExecutor(SymbolicExecutor):
 
 
 class TruthObjects:
-    """Object beliefs from the simulator's true poses: **for debugging only**."""
+    """Object estimates from the simulator's true poses, certain and all shown in every
+    view: **for debugging only**."""
 
     def __init__(self, robot: SimRobot, specs: tuple[ObjectSpec, ...]):
         self.sim = robot
         self.specs = specs
 
-    def observe(self, robot: Robot, belief: InternalModel, held: str | None
-                ) -> tuple[list[ObjectBelief], set[str]]:
+    def observe(self, robot: Robot) -> tuple[tuple[FusedEstimate, ...], StereoCalibration]:
         truth = self.sim.debug_ground_truth_poses()
-        objs = [ObjectBelief(o.id, truth[o.id][0], truth[o.id][1][:, 2], o.radius_m,
-                             o.height_m, o.size_id, o.colour_id) for o in self.specs]
-        return objs, {o.id for o in objs}
+        t = robot.time_s()
+        out = tuple(FusedEstimate(o.id, truth[o.id][0], truth[o.id][1][:, 2], 1.0, 1, t,
+                                  np.eye(3) * 1e-8, 1e-4, 1.0) for o in self.specs)
+        return out, self.sim.calibration
 
 
 class SimExecutor:
@@ -116,7 +119,7 @@ class SimExecutor:
             db = enroll(scene.objects, PhotoStudio(), cache=self._enroll_cache)
             source = StereoObjects(scene.objects, StereoPerception(db), self.frames)
         self.executor = RobotExecutor(self.robot, scene.objects, source, self.move_s,
-                                      self.name)
+                                      self.name, rig=self.robot.world.rig, ptu=self.robot.ptu)
         if self.video:
             self.recorder = VideoRecorder()
             self.robot.step_callbacks.append(self.recorder)
@@ -126,6 +129,11 @@ class SimExecutor:
         if self.executor is None:
             raise RuntimeError("act() before reset()")
         return self.executor.act(action)
+
+    def look(self, view: str) -> State:
+        if self.executor is None:
+            raise RuntimeError("look() before reset()")
+        return self.executor.look(view)
 
     def save_video(self, path):
         if self.recorder is None or not self.recorder.frames:

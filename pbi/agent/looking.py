@@ -1,0 +1,205 @@
+"""Looking again: when the agent takes another view, and what it does when no plan helps.
+
+Looking is an action with a cost (turning the pan-tilt unit, waiting for a frame, perceiving),
+so the agent takes it only when it can change the belief in a way that matters:
+
+1. **Inconsistent belief.** An object's support is unknown or hypothesised (a known object not
+   seen, one lost by a slip, a support the camera did not see under an object that is seen;
+   :attr:`~pbi.symbols.belief_state.RelationalBelief.unsupported` and ``hypotheses``).
+2. **Uncertain belief.** A marginal of ``on``, ``upright`` or ``inhand`` lies between
+   ``uncertain`` and 1 - ``uncertain``.
+3. **Before declaring the goal reached.** The goal holds in the belief's most probable state.
+
+In each case the next view is one not observed from since the last action, the one that shows
+the places in question best (a hypothesis's place; for an object with no place, the views in
+their order). When every view has been taken since the last action, looking cannot change
+the belief any more.
+
+**When no plan helps** (the planner answers without an action and the goal does not hold),
+the answer is a diagnosis (:func:`diagnosis`): the goal literals no sampled plan reached, as
+the planner says, and the objects whose support is unknown, as the belief says. The agent then
+looks again (above); when every view has been taken, it takes an action that reveals a hidden
+object (:func:`reveal_action`): a known object that no view shows may stand where, in every
+view, a pile nearer to the camera hides it; grabbing that pile's top object (the hand empty)
+uncovers the place. When neither can change the belief, the agent stops and says why.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbi.perception.memory import hidden_by_others
+from pbi.perception.visibility import stereo_fraction, views_showing
+from pbi.robot.description import TABLE
+from pbi.robot.workcell import PILE_REGION, in_pile_region
+from pbi.symbols.belief_state import RelationalBelief
+
+_LIT = re.compile(r"^(on|upright|inhand)\((.*)\)$")
+
+
+@dataclass(frozen=True)
+class LookSettings:
+    uncertain: float = 0.1
+    #: a view shows a place when this fraction of a pile there is in both eyes
+    min_fraction: float = 0.9
+    #: grid step (m) of the places searched for a hidden object
+    search_step_m: float = 0.04
+
+
+@dataclass(frozen=True)
+class Look:
+    """The next view and why."""
+
+    view: str
+    why: str
+
+
+def uncertain_literals(rel: RelationalBelief, settings: LookSettings) -> list[str]:
+    """The on/upright/inhand literals whose marginal is neither nearly 0 nor nearly 1."""
+    u = settings.uncertain
+    return [k for k, p in rel.json.get("beliefs", {}).items()
+            if _LIT.match(k) and u < p < 1 - u]
+
+
+def next_look(executor, goal_holds: bool, settings: LookSettings | None = None) -> Look | None:
+    """The view to take next (module docstring), or None. ``executor``: a robot executor
+    (views, their calibrations, the views ``looked`` since the last action, the
+    ``relational`` belief and the object ``memory``)."""
+    s = settings or LookSettings()
+    rel: RelationalBelief | None = getattr(executor, "relational", None)
+    if rel is None or not getattr(executor, "views", None):
+        return None
+    remaining = [v for v in executor.views if v not in executor.looked]
+    if not remaining:
+        return None
+    cals = {v: executor.view_calibrations[v] for v in remaining}
+    if rel.hypotheses:
+        for h in sorted(rel.hypotheses, key=lambda h: -h.probability):
+            pos = h.positions[0]
+            shown = views_showing(cals, 0.034, 0.30, (pos[0], pos[1], 0.15),
+                                  min_fraction=s.min_fraction)
+            if shown:
+                return Look(shown[0], f"support of {h.above} not seen "
+                                      f"({'/'.join(h.objects)}, p={h.probability:.2f})")
+    if rel.unsupported:
+        return Look(remaining[0], "not located: " + ", ".join(rel.unsupported))
+    unsure = uncertain_literals(rel, s)
+    if unsure:
+        places = []
+        for lit in unsure:
+            for arg in _LIT.match(lit).group(2).split(","):
+                t = executor.memory.track(arg) if arg in executor.memory.specs else None
+                if t is not None and t.position is not None:
+                    places.append(t.position)
+        for pos in places:
+            shown = views_showing(cals, 0.034, 0.30, (pos[0], pos[1], 0.15),
+                                  min_fraction=s.min_fraction)
+            if shown:
+                return Look(shown[0], "uncertain: " + ", ".join(unsure))
+    if goal_holds:
+        return Look(remaining[0], "the goal holds: checking from another view")
+    return None
+
+
+def diagnosis(decision: Mapping, rel: RelationalBelief | None) -> dict:
+    """What a planner's no-plan answer means (formats.md, "Planner service"): the planner's
+    own ``diagnosis`` when it gives one, else the belief's; ``unsupported`` always includes the
+    belief's objects whose support is unknown."""
+    d = dict(decision.get("diagnosis") or {})
+    unreached = list(d.get("unreached", []))
+    unsupported = list(d.get("unsupported", []))
+    if rel is not None:
+        unsupported += [o for o in rel.unsupported if o not in unsupported]
+    return {"unreached": unreached, "unsupported": unsupported}
+
+
+def _tops(state_facts: set[str], located: Mapping[str, np.ndarray]) -> dict[str, str]:
+    """Located object -> the top object of its pile (by the state's on facts)."""
+    on = {}
+    for f in state_facts:
+        m = re.match(r"^on\((\w+),(\w+)\)$", f)
+        if m:
+            on[m.group(2)] = m.group(1)
+    out = {}
+    for o in located:
+        top = o
+        seen = {o}
+        while top in on and on[top] not in seen:
+            top = on[top]
+            seen.add(top)
+        out[o] = top
+    return out
+
+
+def reveal_action(executor, state, settings: LookSettings | None = None) -> tuple[str, str] | None:
+    """A grab that uncovers a place where an object no view shows may stand, with the
+    reason; None when the hand is full, nothing is unsupported, or no pile hides a place."""
+    s = settings or LookSettings()
+    rel: RelationalBelief | None = getattr(executor, "relational", None)
+    if rel is None or executor.belief.held_object is not None:
+        return None
+    memory = executor.memory
+    missing = [o for o in rel.unsupported if o in memory.specs]
+    if not missing:
+        return None
+    located = {t.id: np.asarray(t.position, float) for t in memory.tracks
+               if t.located and t.status != "held"}
+    if not located:
+        return None
+    cals = executor.view_calibrations
+    others = [(memory.specs[o], p) for o, p in located.items()]
+    (x0, x1), (y0, y1) = PILE_REGION
+    votes: dict[str, int] = {}
+    for oid in missing:
+        spec = memory.specs[oid]
+        for x in np.arange(x0, x1 + 1e-9, s.search_step_m):
+            for y in np.arange(y0, y1 + 1e-9, s.search_step_m):
+                if not in_pile_region((x, y)):
+                    continue
+                pos = np.array([x, y, spec.height_m / 2])
+                if any(np.linalg.norm(pos[:2] - p[:2]) < spec.radius_m + memory.specs[o].radius_m
+                       for o, p in located.items()):
+                    continue  # occupied
+                hider = None
+                for cal in cals.values():
+                    if stereo_fraction(cal, spec.radius_m, spec.height_m, pos) < 0.98:
+                        continue  # not in this view at all: says nothing
+                    if not hidden_by_others(cal, spec, pos, others, 0.3):
+                        hider = None
+                        break  # this view would have shown it
+                    hider = _nearest_hider(cal, pos, located)
+                if hider is not None:
+                    votes[hider] = votes.get(hider, 0) + 1
+    if not votes:
+        return None
+    facts = {str(a) for a in state.facts}
+    tops = _tops(facts, located)
+    best = max(sorted(votes), key=lambda o: votes[o])
+    top = tops.get(best, best)
+    if top == TABLE:
+        return None
+    return (f"grab({top})", f"reveal: the pile of {best} may hide "
+                            f"{', '.join(missing)} in every view")
+
+
+def _nearest_hider(cal, pos: np.ndarray, located: Mapping[str, np.ndarray]) -> str | None:
+    """The located object nearest to the line of sight from the left eye to ``pos`` and in
+    front of it."""
+    eye = cal.left.position
+    ray = pos - eye
+    dist = float(np.linalg.norm(ray))
+    ray /= dist
+    best, best_d = None, np.inf
+    for o, p in located.items():
+        v = p - eye
+        along = float(v @ ray)
+        if not 0 < along < dist:
+            continue
+        off = float(np.linalg.norm(v - along * ray))
+        if off < best_d:
+            best, best_d = o, off
+    return best

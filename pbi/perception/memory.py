@@ -1,0 +1,225 @@
+"""Memory of the objects across views and actions: one track per known object.
+
+A track is what the robot believes of one object: its centre x (3,) with covariance P
+(3, 3), its axis with the tilt's standard deviation, a *presence* probability (that the object
+is at x) and a status. The memory is updated from the fused estimates of one view
+(:func:`pbi.perception.fusion.fuse`) and from what the hand did:
+
+- **Seen.** A detection z with covariance S that is consistent with the track (Mahalanobis
+  distance d^2 = (z - x)^T (P + S)^-1 (z - x) below ``gate_chi2``) is a Kalman update:
+  K = P (P + S)^-1, x <- x + K (z - x), P <- (I - K) P. An inconsistent one means the object
+  moved (pushed, toppled, put down elsewhere): the track restarts from the detection. The
+  presence odds multiply by the detection's own odds (independent evidence).
+- **Not seen although in view.** When a view shows the track's place (both eyes' silhouette
+  fractions at least ``min_view_fraction``, :mod:`pbi.perception.visibility`) and no other
+  track nearer to the camera hides it, a missing detection multiplies the presence odds by
+  ``miss_likelihood_ratio`` = P(missed | there) / P(missed | not there). A track whose presence
+  falls below ``lost_presence`` is no longer believed where it was: its status becomes
+  ``lost`` and the robot searches for it.
+- **Neither.** An object that is not touched and not seen keeps its belief with growing
+  uncertainty: P <- P + q^2 dt I between updates (``drift_m_per_sqrt_s`` = q).
+- **Moved by the hand.** While held the track follows the hand (the internal model's held
+  pose, standard deviation ``held_std_m``, status ``held``); set down it is where the hand put
+  it (``placed_std_m``, status ``placed``) until it is seen.
+- **Slipped.** An object the hand lost is ``lost``: nothing of its pose survives.
+
+Statuses: ``seen`` (in the newest view), ``remembered`` (seen before, not now), ``held``,
+``placed``, ``lost``, ``unseen`` (never seen). Only the first four have a pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pbi.perception.visibility import rim_points, stereo_fraction
+from pbi.robot.interface import StereoCalibration
+from pbi.robot.objects import ObjectSpec
+
+LOCATED = ("seen", "remembered", "held", "placed")
+STATUSES = LOCATED + ("lost", "unseen")
+
+
+@dataclass(frozen=True)
+class MemoryParameters:
+    drift_m_per_sqrt_s: float = 5e-4
+    gate_chi2: float = 16.0  # 3 degrees of freedom, p ~ 0.001
+    miss_likelihood_ratio: float = 0.1
+    lost_presence: float = 0.5
+    min_view_fraction: float = 0.98
+    held_std_m: float = 0.005
+    placed_std_m: float = 0.01
+    #: another track nearer to the eye hides this one when their silhouettes' boxes overlap
+    #: by more than this fraction of this one's box
+    hidden_overlap: float = 0.3
+
+
+@dataclass(frozen=True)
+class ObjectTrack:
+    """The belief about one known object (module docstring). ``position`` (3,) m,
+    ``position_cov`` (3, 3) m^2, ``axis`` (3,) unit; ``None`` without a pose."""
+
+    id: str
+    status: str
+    position: np.ndarray | None = None
+    position_cov: np.ndarray | None = None
+    axis: np.ndarray | None = None
+    tilt_std_rad: float = 0.0
+    presence: float = 0.0
+    last_seen_s: float | None = None
+    updated_s: float = 0.0
+
+    @property
+    def located(self) -> bool:
+        return self.status in LOCATED
+
+
+def _odds(p: float) -> float:
+    p = min(max(p, 1e-12), 1 - 1e-12)
+    return p / (1 - p)
+
+
+def _prob(odds: float) -> float:
+    return odds / (1 + odds)
+
+
+def _box(cal_eye, spec: ObjectSpec, pos) -> tuple[np.ndarray, float] | None:
+    pts = rim_points(spec.radius_m, spec.height_m, pos)
+    pc = pts @ cal_eye.R.T + cal_eye.t
+    if np.any(pc[:, 2] <= 1e-6):
+        return None
+    uv = (pc @ cal_eye.K.T)[:, :2] / pc[:, 2:3]
+    return np.r_[uv.min(0), uv.max(0)], float(np.linalg.norm(np.asarray(pos) - cal_eye.position))
+
+
+def hidden_by_others(cal: StereoCalibration, spec: ObjectSpec, pos,
+                     others: Iterable[tuple[ObjectSpec, np.ndarray]], overlap: float) -> bool:
+    """Whether another object nearer to an eye covers more than ``overlap`` of this one's
+    silhouette box in that eye."""
+    for eye in (cal.left, cal.right):
+        me = _box(eye, spec, pos)
+        if me is None:
+            return True
+        (b, d) = me
+        area = max((b[2] - b[0]) * (b[3] - b[1]), 1e-9)
+        for ospec, opos in others:
+            o = _box(eye, ospec, opos)
+            if o is None or o[1] >= d:
+                continue
+            ob = o[0]
+            w = min(b[2], ob[2]) - max(b[0], ob[0])
+            h = min(b[3], ob[3]) - max(b[1], ob[1])
+            if w > 0 and h > 0 and w * h / area > overlap:
+                return True
+    return False
+
+
+class ObjectMemory:
+    """Tracks of the known objects ``specs`` (module docstring)."""
+
+    def __init__(self, specs: Sequence[ObjectSpec], params: MemoryParameters | None = None):
+        self.specs = {s.id: s for s in specs}
+        self.params = params or MemoryParameters()
+        self._tracks: dict[str, ObjectTrack] = {s.id: ObjectTrack(s.id, "unseen")
+                                                for s in specs}
+        self.moved: set[str] = set()  # objects whose tracks restarted in the newest update
+
+    def track(self, object_id: str) -> ObjectTrack:
+        return self._tracks[object_id]
+
+    @property
+    def tracks(self) -> tuple[ObjectTrack, ...]:
+        return tuple(self._tracks.values())
+
+    def predict(self, now_s: float) -> None:
+        """Grow the covariance of every located track not held by q^2 dt."""
+        q2 = self.params.drift_m_per_sqrt_s ** 2
+        for oid, t in self._tracks.items():
+            if t.located and t.status != "held" and now_s > t.updated_s:
+                self._tracks[oid] = replace(t, position_cov=t.position_cov
+                                            + q2 * (now_s - t.updated_s) * np.eye(3),
+                                            updated_s=now_s)
+
+    def update(self, fused: Sequence, cal: StereoCalibration, now_s: float,
+               exclude: Iterable[str] = ()) -> None:
+        """Take the fused estimates of one view with calibration ``cal`` at ``now_s``;
+        objects in ``exclude`` (the one in hand) are left alone."""
+        p = self.params
+        self.predict(now_s)
+        skip = set(exclude)
+        detected = {f.id: f for f in fused if f.id not in skip}
+        self.moved = set()
+        for oid, t in list(self._tracks.items()):
+            if oid in skip:
+                continue
+            if t.status == "seen":
+                t = replace(t, status="remembered")
+            f = detected.get(oid)
+            if f is not None:
+                self._tracks[oid] = self._detected(t, f, now_s)
+            elif t.located and t.status != "held" and self._shows(cal, oid, t.position):
+                odds = _odds(t.presence) * p.miss_likelihood_ratio
+                pres = _prob(odds)
+                if pres < p.lost_presence:
+                    self._tracks[oid] = ObjectTrack(oid, "lost", updated_s=now_s)
+                else:
+                    self._tracks[oid] = replace(t, presence=pres)
+            else:
+                self._tracks[oid] = t
+
+    def _detected(self, t: ObjectTrack, f, now_s: float) -> ObjectTrack:
+        z, S = np.asarray(f.position, float), np.asarray(f.position_cov, float)
+        if t.located and t.status != "held":
+            C = t.position_cov + S
+            d = z - t.position
+            if float(d @ np.linalg.solve(C, d)) < self.params.gate_chi2:
+                K = t.position_cov @ np.linalg.inv(C)
+                x = t.position + K @ d
+                P = (np.eye(3) - K) @ t.position_cov
+                w = 1.0 / t.tilt_std_rad ** 2 if t.tilt_std_rad > 0 else 0.0
+                wf = 1.0 / max(f.tilt_std_rad, 1e-6) ** 2
+                a0 = t.axis if t.axis @ f.axis >= 0 else -t.axis
+                axis = w * a0 + wf * np.asarray(f.axis, float)
+                axis /= np.linalg.norm(axis)
+                presence = _prob(_odds(t.presence) * _odds(f.presence))
+                return ObjectTrack(t.id, "seen", x, (P + P.T) / 2, axis,
+                                   1.0 / math.sqrt(w + wf), presence, now_s, now_s)
+            self.moved.add(t.id)
+        return ObjectTrack(t.id, "seen", z.copy(), S.copy(), np.asarray(f.axis, float).copy(),
+                           float(f.tilt_std_rad), float(f.presence), now_s, now_s)
+
+    def _shows(self, cal: StereoCalibration, oid: str, pos) -> bool:
+        spec = self.specs[oid]
+        if stereo_fraction(cal, spec.radius_m, spec.height_m, pos) < self.params.min_view_fraction:
+            return False
+        others = [(self.specs[o], t.position) for o, t in self._tracks.items()
+                  if o != oid and t.located]
+        return not hidden_by_others(cal, spec, pos, others, self.params.hidden_overlap)
+
+    # ------------------------------------------------------------------ the hand
+    def held(self, object_id: str, position, axis, now_s: float) -> None:
+        """The hand holds the object: its track is the hand's pose of it."""
+        s = self.params.held_std_m
+        t = self._tracks[object_id]
+        self._tracks[object_id] = ObjectTrack(object_id, "held", np.asarray(position, float),
+                                              s * s * np.eye(3), np.asarray(axis, float), 0.02,
+                                              1.0, t.last_seen_s, now_s)
+
+    def placed(self, object_id: str, position, axis, now_s: float) -> None:
+        """The hand set the object down at ``position``."""
+        s = self.params.placed_std_m
+        t = self._tracks[object_id]
+        self._tracks[object_id] = ObjectTrack(object_id, "placed", np.asarray(position, float),
+                                              s * s * np.eye(3), np.asarray(axis, float), 0.03,
+                                              0.95, t.last_seen_s, now_s)
+
+    def lose(self, object_id: str, now_s: float) -> None:
+        """The object left the hand somewhere unknown."""
+        self._tracks[object_id] = ObjectTrack(object_id, "lost", updated_s=now_s)
+
+    def summary(self) -> Mapping[str, str]:
+        """Object id -> status."""
+        return {o: t.status for o, t in self._tracks.items()}
