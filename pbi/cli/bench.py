@@ -21,6 +21,7 @@ BENCHMARKS: dict[str, str] = {
     "grasp": "pbi.bench.grasp",
     "learn": "pbi.bench.learn",
     "plan": "pbi.bench.plan",
+    "agent": "pbi.bench.agent",
 }
 
 

@@ -56,16 +56,23 @@ def run_on_scene(scene: Scene, goal: Goal, rules: RuleSet, out: Path, settings: 
                  seed: int = 0, world_rules: RuleSet | None = None,
                  files: tuple[str, str] | None = None,
                  on_step: Callable[[StepRecord], None] | None = None,
-                 extra: dict | None = None) -> RunSummary:
+                 extra: dict | None = None,
+                 make_executor: Callable[[int], SimExecutor] | None = None,
+                 finish: Callable[[object, RunSummary], dict] | None = None) -> RunSummary:
     """Run the agent on ``scene`` toward ``goal`` with ``rules`` and write the run folder
     ``out``. ``files``: the (rules, goal) files, which the planner service reads; ``extra``:
-    more fields for ``summary.json``."""
+    more fields for ``summary.json``. A harness may build the simulated robot's executor
+    itself (``make_executor(executor_seed)``, e.g. with faults) and read the world before it
+    is closed (``finish(executor, summary)`` returns more fields for ``summary.json``)."""
     if out.exists() and not out.is_dir():
         raise InputError(str(out), "exists and is not a folder")
     planner_seed, executor_seed = agent_seeds(seed)
-    if settings.executor == "symbolic":
-        executor: SceneSymbolicExecutor | SimExecutor = SceneSymbolicExecutor(
-            world_rules or rules, seed=executor_seed)
+    more: dict = {}
+    executor: SceneSymbolicExecutor | SimExecutor
+    if make_executor is not None:
+        executor = make_executor(executor_seed)
+    elif settings.executor == "symbolic":
+        executor = SceneSymbolicExecutor(world_rules or rules, seed=executor_seed)
     else:
         executor = SimExecutor(seed=executor_seed, ground_truth=settings.executor != "sim",
                                video=settings.video)
@@ -85,11 +92,13 @@ def run_on_scene(scene: Scene, goal: Goal, rules: RuleSet, out: Path, settings: 
             video = executor.save_video(out / "video.mp4")
             if video is not None:
                 run_files["video"] = video.name
+        if finish is not None:
+            more = finish(executor, summary)
     finally:
         executor.close()
         if isinstance(planner, ServicePlanner):
             planner.close()
     fields = {"goal": goal.to_json(), "seed": seed, "executor": settings.executor,
-              "planner": settings.agent.planner, **(extra or {}), "files": run_files}
+              "planner": settings.agent.planner, **(extra or {}), **more, "files": run_files}
     write_summary(summary, out, fields)
     return summary

@@ -16,6 +16,8 @@ world: ``reset(scene)`` sets the world up and returns the observed state.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from pbi.agent.executor import SymbolicExecutor
@@ -82,7 +84,9 @@ class SimExecutor:
     """grab/puton on the simulated robot, states from perception (see the module docstring)."""
 
     def __init__(self, seed: int = 0, ground_truth: bool = False, video: bool = False,
-                 frames: int = 2, move_s: float = 2.0, config: SimConfig | None = None):
+                 frames: int = 2, move_s: float = 2.0, config: SimConfig | None = None,
+                 make_robot: Callable[..., SimRobot] = SimRobot):
+        self.make_robot = make_robot  # (scene, config, seed) -> the simulated robot
         self.seed = seed
         self.ground_truth = ground_truth
         self.video = video
@@ -108,11 +112,34 @@ class SimExecutor:
             raise RuntimeError("no belief before reset()")
         return self.executor.belief
 
+    # what the agent's looking policy reads of the robot executor (pbi.agent.looking)
+    @property
+    def relational(self):
+        return self.executor.relational if self.executor is not None else None
+
+    @property
+    def views(self) -> dict:
+        return self.executor.views if self.executor is not None else {}
+
+    @property
+    def view_calibrations(self) -> dict:
+        return self.executor.view_calibrations if self.executor is not None else {}
+
+    @property
+    def looked(self) -> set[str]:
+        return self.executor.looked if self.executor is not None else set()
+
+    @property
+    def memory(self):
+        if self.executor is None:
+            raise RuntimeError("no memory before reset()")
+        return self.executor.memory
+
     def reset(self, scene: Scene) -> State:
         self.close()
         base = self.config or SimConfig()
         cfg = SimConfig(**{**base.__dict__, "initial_q": tuple(VIEW_POSTURE_Q)})
-        self.robot = SimRobot(scene, cfg, seed=self.seed)
+        self.robot = self.make_robot(scene, cfg, seed=self.seed)
         if self.ground_truth:
             source = TruthObjects(self.robot, scene.objects)
         else:

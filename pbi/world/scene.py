@@ -296,15 +296,7 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> None:
     write_text_atomic(path, text)
 
 
-def random_scene(n_objects: int, seed: int, max_height: int = 3) -> Scene:
-    """A random valid scene of ``n_objects`` (both sizes and colours, piles up to ``max_height``).
-
-    Pile positions are drawn in :func:`in_pile_region` by rejection so that neighbouring piles leave
-    room for the fingers.
-    """
-    if not 1 <= n_objects <= 12:
-        raise SettingError("n_objects", f"expected 1..12 objects, got {n_objects}")
-    rng = np.random.default_rng(seed)
+def _random_objects(n_objects: int, rng: np.random.Generator) -> list[ObjectSpec]:
     objects = []
     counts = {"red": 0, "green": 0}
     for _ in range(n_objects):
@@ -314,6 +306,39 @@ def random_scene(n_objects: int, seed: int, max_height: int = 3) -> Scene:
         _, r, h = SIZES[size]
         objects.append(ObjectSpec(f"{colour[0]}{counts[colour]}", size, colour,
                                   int(rng.integers(1, 10**6)), r, h))
+    return objects
+
+
+def colour_pile_heights(objects) -> dict[str, float]:
+    """Colour -> the height (m) of all the objects of that colour stacked: the pile the
+    clearance goal asks for."""
+    out: dict[str, float] = {}
+    for o in objects:
+        out[o.colour] = out.get(o.colour, 0.0) + o.height_m
+    return out
+
+
+def random_scene(n_objects: int, seed: int, max_height: int = 3,
+                 buildable_m: float | None = None) -> Scene:
+    """A random valid scene of ``n_objects`` (both sizes and colours, piles up to ``max_height``).
+
+    Pile positions are drawn in :func:`in_pile_region` by rejection so that neighbouring piles leave
+    room for the fingers. With ``buildable_m``, the objects' colours and sizes are drawn again
+    until every colour's objects stacked are at most that high (:func:`colour_pile_heights`:
+    the clearance goal is then a pile the robot may build).
+    """
+    if not 1 <= n_objects <= 12:
+        raise SettingError("n_objects", f"expected 1..12 objects, got {n_objects}")
+    rng = np.random.default_rng(seed)
+    objects = _random_objects(n_objects, rng)
+    if buildable_m is not None:
+        for _ in range(100_000):
+            if max(colour_pile_heights(objects).values()) <= buildable_m + 1e-9:
+                break
+            objects = _random_objects(n_objects, rng)
+        else:
+            raise SettingError("n_objects", f"no colours and sizes of {n_objects} objects stack "
+                                            f"within {buildable_m} m per colour")
     order = list(rng.permutation(n_objects))
     piles_ids: list[list[str]] = []
     while order:

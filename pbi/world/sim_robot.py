@@ -13,15 +13,15 @@ Hardware behaviour that the simulation reproduces (see :mod:`pbi.robot.interface
   against an object builds its force gradually, as the SDH's fingers do). Like a
   current-limited motor, the reference never runs more than ``hand_max_lag_rad`` ahead of a
   blocked finger, and the torque is limited.
-- **Pan-tilt unit.** The stereo rig's two axes (:class:`~pbi.robot.workcell.PanTiltUnit`)
-  move every control period toward the commanded angles with a trapezoidal profile: the speed
-  toward the target is min(v_max, v_stop(e)), reached with acceleration a, where v_stop is the
-  highest speed from which whole periods of deceleration a stop on the remaining angle e
-  (v_stop = a dt (sqrt(1/4 + 2 |e| / (a dt^2)) - 1/2), about sqrt(2 a |e|)); a command takes effect after the unit's command latency, a reading is its
-  reading latency old, targets and readings are whole steps of the unit; the head (the mocap
-  body carrying both eyes) follows the true angles. A stereo frame's calibration is computed
-  from the reading when it is taken, as a driver computes it from the encoders (so a frame
-  taken while the head moves is slightly off, as on hardware).
+- **Pan-tilt unit.** The stereo rig's two axes (:class:`~pbi.robot.workcell.PanTiltUnit`) move
+  every control period toward the commanded angles with a trapezoidal profile: the speed toward
+  the target is min(v_max, v_stop(e)), reached with acceleration a, where v_stop is the highest
+  speed from which whole periods of deceleration a stop on the remaining angle e (v_stop = a dt
+  (sqrt(1/4 + 2 |e| / (a dt^2)) - 1/2), about sqrt(2 a |e|)); a command takes effect after the
+  unit's command latency, a reading is its reading latency old, targets and readings are whole
+  steps of the unit; the head (the mocap body carrying both eyes) follows the true angles. A
+  stereo frame's calibration is computed from the reading when it is taken, as a driver computes
+  it from the encoders (so a frame taken while the head moves is slightly off, as on hardware).
 - **Sensors.** A tactile cell integrates over its sampling period: it reports the mean of the
   normal force over the physics steps of the last control period (a contact between two stiff
   bodies makes and breaks from one 2 ms physics step to the next; a real array's charge
