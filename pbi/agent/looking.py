@@ -135,9 +135,12 @@ def _tops(state_facts: set[str], located: Mapping[str, np.ndarray]) -> dict[str,
     return out
 
 
-def reveal_action(executor, state, settings: LookSettings | None = None) -> tuple[str, str] | None:
+def reveal_action(executor, state, settings: LookSettings | None = None,
+                  done: frozenset[str] = frozenset()) -> tuple[str, str] | None:
     """A grab that uncovers a place where an object no view shows may stand, with the
-    reason; None when the hand is full, nothing is unsupported, or no pile hides a place."""
+    reason; None when the hand is full, nothing is unsupported, or no pile hides a place.
+    Objects in ``done`` (grabbed to reveal before) are not grabbed for it again: moving one
+    object back and forth would reveal nothing new."""
     s = settings or LookSettings()
     rel: RelationalBelief | None = getattr(executor, "relational", None)
     if rel is None or executor.belief.held_object is not None:
@@ -178,6 +181,9 @@ def reveal_action(executor, state, settings: LookSettings | None = None) -> tupl
         return None
     facts = {str(a) for a in state.facts}
     tops = _tops(facts, located)
+    votes = {o: v for o, v in votes.items() if tops.get(o, o) not in done}
+    if not votes:
+        return None
     best = max(sorted(votes), key=lambda o: votes[o])
     top = tops.get(best, best)
     if top == TABLE:

@@ -161,6 +161,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     actions: list[str] = []
     totals = {"plan": 0.0, "act": 0.0, "act_sim": 0.0, "look": 0.0, "look_sim": 0.0}
     looks = reveals = 0
+    revealed: set[str] = set()
     outcome, reason, why, diag = "step_budget", None, "", None
     can_look = callable(getattr(executor, "look", None))
 
@@ -184,7 +185,8 @@ def run_agent(executor: Executor, world: object, goal: Goal,
 
     with open(steps_path, "w") as f:
         write(f, {"step": "reset", "state": state.to_json(), "result": executor.report})
-        for k in range(max_steps):
+        k = 0
+        while True:
             while can_look:
                 wanted = next_look(executor, goal.satisfied(state))
                 if wanted is None:
@@ -192,6 +194,9 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 state = look(f, wanted.view, wanted.why)
             if goal.satisfied(state):
                 outcome, why = "goal_reached", "the goal holds in the perceived state"
+                break
+            if k >= max_steps:
+                why = f"the step budget of {max_steps} actions is spent"
                 break
             t0 = time.perf_counter()
             decision = decide(state)
@@ -205,21 +210,22 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                           "decision": decision, "timings": {"plan_s": round(plan_s, 6)}})
                 remaining = [v for v in getattr(executor, "views", ()) if
                              v not in executor.looked] if can_look else []
-                reveal = reveal_action(executor, state) if can_look else None
-                if remaining:
+                if remaining:  # looking again may change the belief: then replan
                     state = look(f, remaining[0], "no plan: " + decision.get("reason", ""))
                     continue
-                if reveal is not None:
-                    action, why_reveal = reveal
-                    decision = {"action": action, "plan": [action], "value": 0.0,
-                                "time_s": 0.0, "reveal": why_reveal, "diagnosis": diag}
-                    reveals += 1
-                else:
+                reveal = (reveal_action(executor, state, done=frozenset(revealed))
+                          if can_look else None)
+                if reveal is None:
                     outcome, reason = "no_plan", decision.get("reason", "no plan")
                     why = ("no plan, and nothing can change the belief: every view was taken"
                            " since the last action and no action reveals a hidden object"
                            if can_look else "no plan")
                     break
+                action, why_reveal = reveal
+                revealed.add(action[action.index("(") + 1:-1])
+                decision = {"action": action, "plan": [action], "value": 0.0, "time_s": 0.0,
+                            "reveal": why_reveal, "diagnosis": diag}
+                reveals += 1
             t1 = time.perf_counter()
             nxt = executor.act(parse_atom(action, "planner answer: action"))
             act_s = time.perf_counter() - t1
@@ -232,16 +238,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 on_step(rec)
             actions.append(action)
             state = nxt
-        else:
-            while can_look:
-                wanted = next_look(executor, goal.satisfied(state))
-                if wanted is None:
-                    break
-                state = look(f, wanted.view, wanted.why)
-            if goal.satisfied(state):
-                outcome, why = "goal_reached", "the goal holds in the perceived state"
-            else:
-                why = f"the step budget of {max_steps} actions is spent"
+            k += 1
     summary = RunSummary(outcome, goal.satisfied(state), len(actions), tuple(actions), state,
                          reason, time.perf_counter() - t_start, totals["plan"], totals["act"],
                          {"steps": steps_path.name}, why, diag, looks, totals["look"],

@@ -210,6 +210,8 @@ class RobotExecutor:
                      "compute_s": 0.0, "execution_s": 0.0, "error": str(exc)}
         now = self.robot.time_s()
         moved = held if held is not None else action.args[0]
+        if action.name == "grab" and motor.get("reason") == "no_contact":
+            self.memory.felt_nothing(action.args[0], now)  # not where it was believed
         if not motor["success"] and motor["reason"] == "slip":
             # the object left the hand somewhere unknown: no belief of its pose survives
             self.memory.lose(moved, now)

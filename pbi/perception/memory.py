@@ -17,7 +17,11 @@ is at x) and a status. The memory is updated from the fused estimates of one vie
   falls below ``lost_presence`` is no longer believed where it was: its status becomes
   ``lost`` and the robot searches for it.
 - **Neither.** An object that is not touched and not seen keeps its belief with growing
-  uncertainty: P <- P + q^2 dt I between updates (``drift_m_per_sqrt_s`` = q).
+  uncertainty: P <- P + q^2 dt I between updates (``drift_m_per_sqrt_s`` = q). But an object
+  believed to stand on one that has moved (its track restarted) and not seen since did not
+  stay where it was: it is ``lost``.
+- **Felt nothing.** When the hand closed where the track says the object is and felt nothing,
+  the presence odds multiply by ``touch_miss_likelihood_ratio`` (usually down to ``lost``).
 - **Moved by the hand.** While held the track follows the hand (the internal model's held
   pose, standard deviation ``held_std_m``, status ``held``); set down it is where the hand put
   it (``placed_std_m``, status ``placed``) until it is seen.
@@ -50,6 +54,7 @@ class MemoryParameters:
     miss_likelihood_ratio: float = 0.1
     lost_presence: float = 0.5
     min_view_fraction: float = 0.98
+    touch_miss_likelihood_ratio: float = 0.01
     held_std_m: float = 0.005
     placed_std_m: float = 0.01
     #: another track nearer to the eye hides this one when their silhouettes' boxes overlap
@@ -126,6 +131,7 @@ class ObjectMemory:
         self._tracks: dict[str, ObjectTrack] = {s.id: ObjectTrack(s.id, "unseen")
                                                 for s in specs}
         self.moved: set[str] = set()  # objects whose tracks restarted in the newest update
+        self._previous: dict[str, np.ndarray] = {}  # where a moved object was before
 
     def track(self, object_id: str) -> ObjectTrack:
         return self._tracks[object_id]
@@ -152,6 +158,7 @@ class ObjectMemory:
         skip = set(exclude)
         detected = {f.id: f for f in fused if f.id not in skip}
         self.moved = set()
+        self._previous = {}
         for oid, t in list(self._tracks.items()):
             if oid in skip:
                 continue
@@ -169,6 +176,34 @@ class ObjectMemory:
                     self._tracks[oid] = replace(t, presence=pres)
             else:
                 self._tracks[oid] = t
+        for oid in sorted(self.moved):
+            self._lose_above(oid, now_s, skip | set(detected))
+
+    def _lose_above(self, moved: str, now_s: float, keep: set[str]) -> None:
+        """Tracks believed above an object that moved, not seen now, are lost (recursively)."""
+        old = self._previous.get(moved)
+        if old is None:
+            return
+        rb = self.specs[moved].radius_m
+        for oid, t in list(self._tracks.items()):
+            if oid in keep or oid == moved or not t.located or t.status == "held":
+                continue
+            near = float(np.linalg.norm(t.position[:2] - old[:2])) < self.specs[oid].radius_m + rb
+            if near and t.position[2] > old[2]:
+                self._previous[oid] = t.position
+                self._tracks[oid] = ObjectTrack(oid, "lost", updated_s=now_s)
+                self._lose_above(oid, now_s, keep)
+
+    def felt_nothing(self, object_id: str, now_s: float) -> None:
+        """The hand closed where the object was believed and touched nothing."""
+        t = self._tracks[object_id]
+        if not t.located:
+            return
+        pres = _prob(_odds(t.presence) * self.params.touch_miss_likelihood_ratio)
+        if pres < self.params.lost_presence:
+            self._tracks[object_id] = ObjectTrack(object_id, "lost", updated_s=now_s)
+        else:
+            self._tracks[object_id] = replace(t, presence=pres)
 
     def _detected(self, t: ObjectTrack, f, now_s: float) -> ObjectTrack:
         z, S = np.asarray(f.position, float), np.asarray(f.position_cov, float)
@@ -188,6 +223,7 @@ class ObjectMemory:
                 return ObjectTrack(t.id, "seen", x, (P + P.T) / 2, axis,
                                    1.0 / math.sqrt(w + wf), presence, now_s, now_s)
             self.moved.add(t.id)
+            self._previous[t.id] = t.position
         return ObjectTrack(t.id, "seen", z.copy(), S.copy(), np.asarray(f.axis, float).copy(),
                            float(f.tilt_std_rad), float(f.presence), now_s, now_s)
 

@@ -1,0 +1,111 @@
+"""Relational beliefs from uncertain poses: upright and on marginals, hidden support (a known
+object not seen, or one the robot does not know), inhand from touch, the most probable state."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from pbi.perception.memory import ObjectTrack
+from pbi.robot.objects import ObjectSpec
+from pbi.symbols.abstraction import relational_state
+from pbi.symbols.belief_state import BeliefParameters, belief_state, map_state
+from pbi.symbols.abstraction import ObjectBelief
+from pbi.symbols.state import State
+
+A = ObjectSpec("a", "big", "red", 1, 0.034, 0.10)
+B = ObjectSpec("b", "small", "red", 2, 0.026, 0.085)
+C = ObjectSpec("c", "big", "green", 3, 0.034, 0.10)
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def track(oid, pos, std=0.002, axis=UP, tilt_std=0.005, presence=1.0, status="seen"):
+    return ObjectTrack(oid, status, np.array(pos, float), np.eye(3) * std ** 2,
+                       np.asarray(axis, float), tilt_std, presence)
+
+
+def test_certain_poses_give_the_abstractions_state():
+    tracks = {"a": track("a", [0.5, 0.0, 0.085 + 0.05]), "b": track("b", [0.5, 0.0, 0.0425]),
+              "c": track("c", [0.6, 0.2, 0.05], std=1e-5)}
+    rel = belief_state([A, B, C], tracks)
+    assert "beliefs" not in rel.json and "presence" not in rel.json
+    exact = relational_state([ObjectBelief(o.id, tracks[o.id].position, UP, o.radius_m,
+                                           o.height_m, o.size_id, o.colour_id)
+                              for o in (A, B, C)])
+    assert rel.json["facts"] == exact["facts"] and rel.json["values"] == exact["values"]
+    assert rel.unsupported == () and rel.hypotheses == ()
+
+
+def test_upright_marginal_is_the_rice_cdf_of_the_tilt():
+    tilt = 0.04
+    axis = np.array([math.sin(tilt), 0.0, math.cos(tilt)])
+    rel = belief_state([A], {"a": track("a", [0.5, 0, 0.05], axis=axis, tilt_std=0.02)})
+    # Monte Carlo of |tilt vector| < 0.05 around (0.04, 0) with sigma 0.02 per component
+    rng = np.random.default_rng(0)
+    v = rng.normal([tilt, 0.0], 0.02, (200_000, 2))
+    expected = float(np.mean(np.linalg.norm(v, axis=1) < 0.05))
+    assert rel.marginal("upright(a)") == pytest.approx(expected, abs=0.01)
+
+
+def test_on_marginal_from_the_vertical_uncertainty():
+    """a 1.5 cm above b's top with 1 cm of vertical uncertainty: the table is out of the
+    question, the hidden-support options are far less likely, so on(a,b) takes the mass."""
+    tracks = {"a": track("a", [0.5, 0.0, 0.085 + 0.015 + 0.05], std=0.01),
+              "b": track("b", [0.5, 0.0, 0.0425], std=0.001)}
+    rel = belief_state([A, B], tracks)
+    assert 0.9 < rel.marginal("on(a,b)") <= 1.0
+    # beyond the x/y offset disc (0.054 m) by four standard deviations: b hardly carries a,
+    # and a support the camera did not see becomes the better explanation
+    off = dict(tracks, a=track("a", [0.5 + 0.054 + 0.04, 0.0, 0.135], std=0.01))
+    rel = belief_state([A, B], off)
+    assert rel.marginal("on(a,b)") < 0.5 and rel.marginal("on(a,h1)") > 0.5
+
+
+def test_a_pile_whose_lower_object_was_not_seen():
+    """a seen 0.1 m above the table over nothing it can see; b (0.085 m) and c (0.1 m) are
+    known and not located: c fits the gap, so on(a,c), on(c,t) and upright(c) take most of the
+    mass; b does not fit."""
+    tracks = {"a": track("a", [0.5, 0.0, 0.10 + 0.05]), "b": ObjectTrack("b", "unseen"),
+              "c": ObjectTrack("c", "unseen")}
+    rel = belief_state([A, B, C], tracks)
+    p = BeliefParameters()
+    s = math.sqrt(0.002 ** 2 + (p.abstraction.on_gap_m / 2) ** 2)
+    w_c = p.hidden_known_prior * norm.pdf(0.0, scale=s)
+    w_b = p.hidden_known_prior * norm.pdf(0.015, scale=s)
+    w_u = p.unknown_prior / (0.35 - p.min_hidden_support_m)
+    assert rel.marginal("on(a,c)") == pytest.approx(w_c / (w_c + w_b + w_u), abs=2e-3)
+    assert rel.marginal("on(c,t)") == pytest.approx(rel.marginal("on(a,c)"), abs=1e-3)
+    assert rel.marginal("on(a,b)") < 0.25
+    hyp = max(rel.hypotheses, key=lambda h: h.probability)
+    assert hyp.objects == ("c",) and hyp.known
+    assert hyp.positions[0] == pytest.approx([0.5, 0.0, 0.05])
+    assert set(rel.unsupported) >= {"b", "c"}  # neither was seen
+
+
+def test_unknown_support_is_a_hypothesised_object_with_presence():
+    rel = belief_state([A], {"a": track("a", [0.5, 0.0, 0.20 + 0.05])})
+    assert "h1" in rel.json["objects"]
+    assert rel.marginal("on(a,h1)") > 0.98 and rel.marginal("on(h1,t)") > 0.98
+    assert "size(h1)" not in rel.json["values"] and "colour(h1)" not in rel.json["values"]
+    assert rel.unsupported == ("h1",)
+    # a doubtful detection of a makes the support doubtful too
+    rel = belief_state([A], {"a": track("a", [0.5, 0.0, 0.25], presence=0.7)})
+    assert rel.json["presence"]["h1"] == pytest.approx(0.7, abs=1e-3)
+    assert rel.json["beliefs"]["block(h1)"] == pytest.approx(0.7, abs=1e-3)
+    most = map_state(rel.json)
+    assert "h1" in most["objects"] and "on(a,h1)" in most["facts"]
+    rel = belief_state([A], {"a": track("a", [0.5, 0.0, 0.25], presence=0.3)})
+    most = map_state(rel.json)
+    assert "h1" not in most["objects"] and not any("h1" in f for f in most["facts"])
+    State.from_json(most)  # a valid state
+
+
+def test_inhand_from_touch():
+    held = {"a": track("a", [0.4, 0.0, 0.3], status="held")}
+    two = np.array([0.0, 0.3, 0.0, 0.3, 0.0, 0.0])
+    one = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
+    assert belief_state([A], held, "a", two).marginal("inhand(a)") == 1.0
+    assert belief_state([A], held, "a", one).marginal("inhand(a)") == pytest.approx(0.5)
+    assert belief_state([A], held, "a", np.zeros(6)).marginal("inhand(a)") == 0.0
+    assert not any(f.startswith("on(a") for f in belief_state([A], held, "a", two).json["facts"])
