@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -14,16 +15,18 @@ from pbi.sim.executor import SceneSymbolicExecutor, scene_state
 from pbi.symbols.literal import parse_literal
 from pbi.symbols.rules import load_rules
 from pbi.symbols.state import State
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
+
+FORMATS = Path(__file__).resolve().parent / "data" / "formats"  # example files of docs/formats.md
 
 SETTINGS = AgentSettings(max_steps=12, planning=PlannerSettings(samples=200))
 
 
 @pytest.fixture()
-def paper(shared_dir, request):
-    ex = shared_dir / "formats" / "examples"
-    scene = load_scene(request.config.rootpath / "scenarios" / "paper_clearance.yaml")
-    return scene, load_rules(ex / "rules_example.json"), ex
+def paper(request):
+    ex = FORMATS
+    scene = load_scene(PAPER_SCENE)
+    return scene, load_rules(ex / "rules_blocks.json"), ex
 
 
 def test_the_paper_scene_has_the_paper_state(paper):
@@ -86,9 +89,9 @@ def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, reques
     _, _, ex = paper
     out = tmp_path / "run"
     code = main(["agent", "--scenario",
-                 str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                 str(PAPER_SCENE),
                  "--goal", str(ex / "goal_clearance.json"), "--rules",
-                 str(ex / "rules_example.json"), "--out", str(out), "--executor", "symbolic",
+                 str(ex / "rules_blocks.json"), "--out", str(out), "--executor", "symbolic",
                  "--samples", "200", "--max-steps", "12"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
@@ -102,8 +105,8 @@ def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, reques
 def test_cli_bad_arguments(paper, tmp_path, capsys, request):
     _, _, ex = paper
     base = ["agent", "--scenario",
-            str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
-            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_example.json"),
+            str(PAPER_SCENE),
+            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_blocks.json"),
             "--out", str(tmp_path / "run"), "--executor", "symbolic"]
     assert main([*base, "--max-steps", "0"]) == 2
     assert "--max-steps: expected an integer ≥ 1" in capsys.readouterr().err
@@ -119,9 +122,9 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
     for name, extra in (("inproc", []), ("service", ["--planner-service"])):
         out = tmp_path / name
         code = main(["agent", "--scenario",
-                     str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                     str(PAPER_SCENE),
                      "--goal", str(ex / "goal_clearance.json"), "--rules",
-                     str(ex / "rules_example.json"), "--out", str(out), "--executor",
+                     str(ex / "rules_blocks.json"), "--out", str(out), "--executor",
                      "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3", *extra])
         assert code == 0
         runs[name] = json.loads((out / "summary.json").read_text())
@@ -137,7 +140,6 @@ def test_an_object_lost_or_unseen_breaks_clearance():
     from pbi.perception.memory import ObjectTrack
     from pbi.reasoning.goals import clearance_holds
     from pbi.symbols.belief_state import belief_state, map_state
-    from pbi.world.scene import PAPER_SCENE, load_scene
 
     scene = load_scene(PAPER_SCENE)
     cov = np.eye(3) * 1e-6

@@ -9,9 +9,8 @@ from scipy.stats import norm
 
 from pbi.perception.memory import ObjectTrack
 from pbi.robot.objects import ObjectSpec
-from pbi.symbols.abstraction import relational_state
+from pbi.symbols.abstraction import ObjectBelief, relational_state
 from pbi.symbols.belief_state import BeliefParameters, belief_state, map_state
-from pbi.symbols.abstraction import ObjectBelief
 from pbi.symbols.state import State
 
 A = ObjectSpec("a", "big", "red", 1, 0.034, 0.10)

@@ -18,11 +18,11 @@ from pbi.robot.workcell import (
     StereoRig,
     in_pile_region,
 )
+from pbi.sim.perception_truth import visible_fractions
 from pbi.world.camera import stereo_calibration
 from pbi.world.model import WorldModel
 from pbi.world.scene import Pile, Scene
 from pbi.world.sim_robot import SimRobot
-from pbi.sim.perception_truth import visible_fractions
 
 
 def test_neutral_pose_is_the_rigs_and_kinematics_match_the_model():
