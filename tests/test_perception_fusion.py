@@ -1,21 +1,19 @@
-"""Fusion of frames and the memory of hidden objects."""
-
-import math
+"""Fusion of the frames of one view."""
 
 import numpy as np
 import pytest
 
 from pbi.perception.features import Keypoints
-from pbi.perception.fusion import PerceptionMemory, fuse
+from pbi.perception.fusion import fuse
 from pbi.perception.localisation import ObjectEstimate
 from pbi.perception.matching import ImageMatches
 from pbi.perception.perceiver import Percept
 
 
-def est(oid, pos, conf, axis=(0, 0, 1)):
+def est(oid, pos, conf, axis=(0, 0, 1), std=0.002, presence=0.99):
     z = np.zeros((0, 2))
     return ObjectEstimate(oid, np.array(pos, float), np.array(axis, float), 0.0, conf, 8, 0.3,
-                          np.array(pos, float), z, z)
+                          np.array(pos, float), z, z, np.eye(3) * std ** 2, 0.01, presence)
 
 
 def percept(t, estimates):
@@ -36,11 +34,8 @@ def test_fuse_weights_by_confidence_and_combines_confidences():
     assert b.frames == 1 and b.last_seen_s == 0.0
 
 
-def test_memory_keeps_hidden_objects_as_remembered():
-    mem = PerceptionMemory(memory_time_constant_s=10.0)
-    mem.update(fuse([percept(0.0, [est("a", [0, 0, 0], 0.9), est("b", [1, 0, 0], 0.8)])]), 0.0)
-    out = {f.id: f for f in mem.update(fuse([percept(5.0, [est("a", [0, 0, 0], 0.9)])]), 5.0)}
-    assert out["a"].seen and not out["b"].seen
-    assert out["b"].confidence == pytest.approx(0.8 * math.exp(-0.5))
-    mem.forget("b")
-    assert [f.id for f in mem.update((), 6.0)] == ["a"]
+def test_frames_of_one_view_do_not_shrink_the_covariance():
+    f = fuse([percept(0.0, [est("a", [0, 0, 0], 0.6, std=0.003, presence=0.9)]),
+              percept(0.33, [est("a", [0, 0, 0], 0.6, std=0.002, presence=0.99)])])
+    assert f[0].position_cov[0, 0] == pytest.approx(0.002 ** 2)  # the better frame's
+    assert f[0].presence == pytest.approx(0.99)

@@ -50,6 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from pbi.agent.loop import AgentSettings, RunSummary
+from pbi.data import find_file
 from pbi.errors import InputError, SettingError
 from pbi.files import read_json, write_json_atomic
 from pbi.reasoning.goals import goal_from_json, load_goal
@@ -64,7 +65,7 @@ from pbi.world.scene import Scene, load_scene, random_scene
 
 log = logging.getLogger(__name__)
 
-RULES = Path(__file__).resolve().parents[2] / "rules" / "blocksworld.json"
+RULES = "blocksworld"  # the packaged learned rules (pbi/data/rules)
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ class CampaignSpec:
     scenarios: tuple[str, ...] = ()
     faults: bool = False
     out: str = ""
-    rules: str = str(RULES)
+    rules: str = RULES
     goal: dict = field(default_factory=lambda: {"builtin": "clearance"})
     max_steps: int = 24
     samples: int = 500
@@ -143,7 +144,7 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
         return read_json(done)
     scene, seed = scene_of(spec, index)
     goal = goal_from_json(spec.goal, "campaign goal")
-    rules = load_rules(spec.rules)
+    rules = load_rules(find_file("rules", spec.rules, "--rules"))
     settings = RunSettings(AgentSettings(spec.max_steps, "prada",
                                          PlannerSettings(spec.horizon, spec.samples)),
                            executor="sim", video=False)
@@ -259,15 +260,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--objects", default="4-8", metavar="LO-HI",
                         help="objects per random scene (default 4-8)")
     parser.add_argument("--scenario", action="append", default=[], metavar="FILE",
-                        help="a scene file to run as well (repeatable)")
+                        help="a scene file or packaged scenario to run as well (repeatable)")
     parser.add_argument("--faults", action="store_true",
                         help="inject one fault per run (pushes, topples, slips, missed "
                              "detections, camera noise, late control steps)")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     parser.add_argument("--out", metavar="DIR",
                         help="keep the run folders here (and resume from them)")
-    parser.add_argument("--rules", default=str(RULES), metavar="RULES.json",
-                        help="rules to plan with (default rules/blocksworld.json)")
+    parser.add_argument("--rules", default=RULES, metavar="RULES.json",
+                        help="rules to plan with, a file or packaged name (default "
+                             "blocksworld)")
     parser.add_argument("--goal", metavar="GOAL.json", help="goal (default: clearance)")
     parser.add_argument("--max-steps", type=int, default=24,
                         help="action budget per run (default 24)")
@@ -280,10 +282,12 @@ def run(args) -> dict:
         raise SettingError("--scenes", f"expected a number >= 0, got {args.scenes}")
     if args.workers < 1:
         raise SettingError("--workers", f"expected a number >= 1, got {args.workers}")
-    for f in args.scenario:
+    scenarios = [find_file("scenarios", f, "--scenario") for f in args.scenario]
+    for f in scenarios:
         load_scene(f)  # a bad file fails now, not in a worker
     goal = load_goal(args.goal).to_json() if args.goal else {"builtin": "clearance"}
-    load_rules(args.rules)
+    rules = find_file("rules", args.rules, "--rules")
+    load_rules(rules)
     tmp = None
     if args.out:
         out = Path(args.out)
@@ -291,8 +295,8 @@ def run(args) -> dict:
         tmp = tempfile.TemporaryDirectory(prefix="pbi-bench-agent-")
         out = Path(tmp.name)
     spec = CampaignSpec(args.seed, args.scenes, _objects(args.objects),
-                        tuple(str(Path(f).resolve()) for f in args.scenario), args.faults,
-                        str(out.resolve()), str(Path(args.rules).resolve()), goal,
+                        tuple(str(Path(f).resolve()) for f in scenarios), args.faults,
+                        str(out.resolve()), str(Path(rules).resolve()), goal,
                         args.max_steps, args.samples)
     _check_campaign(out, spec)
     t0 = time.perf_counter()
