@@ -48,6 +48,11 @@ class LookSettings:
     min_fraction: float = 0.9
     #: grid step (m) of the places searched for a hidden object
     search_step_m: float = 0.04
+    #: a place counts as hidden in a view when nearer objects cover this fraction of it in
+    #: one eye (perception misses partly hidden objects, the small ones especially)
+    partly_hidden: float = 0.1
+    #: how far from its last believed place a lost object is looked for (m, a deviation)
+    lost_spread_m: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -156,9 +161,10 @@ def reveal_action(executor, state, settings: LookSettings | None = None,
     cals = executor.view_calibrations
     others = [(memory.specs[o], p) for o, p in located.items()]
     (x0, x1), (y0, y1) = PILE_REGION
-    votes: dict[str, int] = {}
+    votes: dict[str, float] = {}
     for oid in missing:
         spec = memory.specs[oid]
+        last = memory.track(oid).last_position
         for x in np.arange(x0, x1 + 1e-9, s.search_step_m):
             for y in np.arange(y0, y1 + 1e-9, s.search_step_m):
                 if not in_pile_region((x, y)):
@@ -171,17 +177,20 @@ def reveal_action(executor, state, settings: LookSettings | None = None,
                 for cal in cals.values():
                     if stereo_fraction(cal, spec.radius_m, spec.height_m, pos) < 0.98:
                         continue  # not in this view at all: says nothing
-                    if not hidden_by_others(cal, spec, pos, others, 0.3):
+                    if not hidden_by_others(cal, spec, pos, others, s.partly_hidden):
                         hider = None
                         break  # this view would have shown it
                     hider = _nearest_hider(cal, pos, located)
                 if hider is not None:
-                    votes[hider] = votes.get(hider, 0) + 1
+                    # a lost object is most likely near where it was last believed to be
+                    w = 1.0 if last is None else float(np.exp(
+                        -np.sum((pos[:2] - last[:2]) ** 2) / (2 * s.lost_spread_m ** 2)))
+                    votes[hider] = votes.get(hider, 0.0) + w
     if not votes:
         return None
     facts = {str(a) for a in state.facts}
     tops = _tops(facts, located)
-    votes = {o: v for o, v in votes.items() if tops.get(o, o) not in done}
+    votes = {o: v for o, v in votes.items() if tops.get(o, o) not in done and v > 1e-3}
     if not votes:
         return None
     best = max(sorted(votes), key=lambda o: votes[o])

@@ -76,10 +76,18 @@ class ObjectTrack:
     presence: float = 0.0
     last_seen_s: float | None = None
     updated_s: float = 0.0
+    #: where a lost object was last believed to be (None: never located)
+    last_position: np.ndarray | None = None
 
     @property
     def located(self) -> bool:
         return self.status in LOCATED
+
+    def lost(self, now_s: float) -> ObjectTrack:
+        """This track, lost: no pose, the last one remembered."""
+        last = self.position if self.position is not None else self.last_position
+        return ObjectTrack(self.id, "lost", last_seen_s=self.last_seen_s, updated_s=now_s,
+                           last_position=last)
 
 
 def _odds(p: float) -> float:
@@ -171,7 +179,7 @@ class ObjectMemory:
                 odds = _odds(t.presence) * p.miss_likelihood_ratio
                 pres = _prob(odds)
                 if pres < p.lost_presence:
-                    self._tracks[oid] = ObjectTrack(oid, "lost", updated_s=now_s)
+                    self._tracks[oid] = t.lost(now_s)
                 else:
                     self._tracks[oid] = replace(t, presence=pres)
             else:
@@ -191,7 +199,7 @@ class ObjectMemory:
             near = float(np.linalg.norm(t.position[:2] - old[:2])) < self.specs[oid].radius_m + rb
             if near and t.position[2] > old[2]:
                 self._previous[oid] = t.position
-                self._tracks[oid] = ObjectTrack(oid, "lost", updated_s=now_s)
+                self._tracks[oid] = t.lost(now_s)
                 self._lose_above(oid, now_s, keep)
 
     def felt_nothing(self, object_id: str, now_s: float) -> None:
@@ -201,7 +209,7 @@ class ObjectMemory:
             return
         pres = _prob(_odds(t.presence) * self.params.touch_miss_likelihood_ratio)
         if pres < self.params.lost_presence:
-            self._tracks[object_id] = ObjectTrack(object_id, "lost", updated_s=now_s)
+            self._tracks[object_id] = t.lost(now_s)
         else:
             self._tracks[object_id] = replace(t, presence=pres)
 
@@ -253,8 +261,8 @@ class ObjectMemory:
                                               0.95, t.last_seen_s, now_s)
 
     def lose(self, object_id: str, now_s: float) -> None:
-        """The object left the hand somewhere unknown."""
-        self._tracks[object_id] = ObjectTrack(object_id, "lost", updated_s=now_s)
+        """The object left the hand somewhere unknown (near where the hand was)."""
+        self._tracks[object_id] = self._tracks[object_id].lost(now_s)
 
     def summary(self) -> Mapping[str, str]:
         """Object id -> status."""
