@@ -58,6 +58,7 @@ def test_one_agent_step_in_simulation_with_perception(tmp_path, request):
         start = scene.initial_poses()
         summary = run_agent(executor, scene, goal, planner.decide, tmp_path, max_steps=1)
         lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
+        lines = [x for x in lines if x["step"] != "look"]  # views taken to check the belief
         assert len(lines) == 2 and summary.steps == 1
         step = lines[1]
         action = step["action"]
@@ -75,3 +76,33 @@ def test_one_agent_step_in_simulation_with_perception(tmp_path, request):
     finally:
         executor.close()
 
+
+
+@pytest.mark.physics
+@pytest.mark.render
+def test_a_pile_cut_off_by_the_first_view_is_cleared_judged_on_the_truth(tmp_path):
+    """The neutral view shows g1 over nothing (its support r1 lies below the image): the agent
+    looks from the view that shows the place, finds r1, moves g1 onto g2 and declares the
+    goal only after checking from the other views; the simulator's truth agrees."""
+    from pbi.data import find_file
+    from pbi.sim.judge import truth_state
+
+    scene = load_scene(Path(__file__).resolve().parent / "data" / "agent" / "cut_off_pile.yaml")
+    rules = load_rules(find_file("rules", "blocksworld", "rules"))
+    goal = goal_from_json({"builtin": "clearance"})
+    settings = AgentSettings(max_steps=6, planning=PlannerSettings(samples=200))
+    planner = InProcessPlanner(rules, goal, settings, seed=0)
+    executor = SimExecutor(seed=0)
+    try:
+        summary = run_agent(executor, scene, goal, planner.decide, tmp_path, settings.max_steps)
+        lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
+        assert "r1" in lines[0]["result"]["unsupported"]  # not seen from the first view
+        first_look = next(x for x in lines if x["step"] == "look")
+        assert first_look["view"] == "near" and "support of g1" in first_look["why"]
+        assert summary.goal_reached and summary.outcome == "goal_reached"
+        assert lines[-1]["step"] == "look"  # the goal was checked from another view
+        truth = truth_state(executor.robot)
+        assert goal.satisfied(truth)
+        assert {"on(g1,g2)", "on(r1,t)"} <= {str(a) for a in truth.facts}
+    finally:
+        executor.close()

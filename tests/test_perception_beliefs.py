@@ -72,3 +72,37 @@ def test_a_pile_whose_lower_object_the_first_view_cuts_off():
                                                     for k in rel.json["beliefs"])
     finally:
         v.close()
+
+
+def test_an_object_hidden_behind_another_pile():
+    """d stands behind a pile that hides it in one eye from every view: it is never detected,
+    so the belief lists it without support (nothing invented where it is), the goal cannot
+    hold on the piles the camera sees, and the agent's reveal action grabs the top of the pile
+    that hides it."""
+    from types import SimpleNamespace
+
+    from pbi.agent.looking import reveal_action
+    from pbi.reasoning.goals import clearance_holds
+    from pbi.symbols.belief_state import map_state
+    from pbi.symbols.state import State
+
+    scene = load_scene(DATA / "hidden_behind_pile.yaml")
+    v = Viewer(scene)
+    try:
+        for view in VIEWS:
+            rel = v.look(view)
+            assert min(visible_fractions(v.robot)["d"]) < 0.5  # the premise, in every view
+        assert v.memory.track("d").status == "unseen"
+        assert {"on(b,a)", "on(c,b)", "on(a,t)"} <= set(rel.json["facts"])
+        assert rel.unsupported == ("d",)
+        assert not any("(d," in f or ",d)" in f for f in rel.json["facts"])
+        state = State.from_json(map_state(rel.json))
+        assert "d" in state.objects and not clearance_holds(state)
+        cals = {k: v.robot.ptu.calibration(v.robot.world.rig, a) for k, a in VIEWS.items()}
+        ex = SimpleNamespace(relational=rel, views=dict(VIEWS), view_calibrations=cals,
+                             looked=set(VIEWS), memory=v.memory,
+                             belief=SimpleNamespace(held_object=None))
+        action, why = reveal_action(ex, state)
+        assert action == "grab(c)" and "d" in why
+    finally:
+        v.close()

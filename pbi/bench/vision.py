@@ -66,7 +66,7 @@ def run(args) -> dict:
     cache: dict = {}
     n_est = n_false = n_vis = n_vis_hit = n_half = n_half_hit = 0
     n_states = 0
-    errors, seconds, cpu = [], [], []
+    errors, seconds, cpu, nees = [], [], [], []
     scenes = bench_scenes(args.scenes, args.seed, args.min_objects, args.max_objects)
     for scene in scenes:
         db = enroll(scene.objects, PhotoStudio(), cache=cache)
@@ -80,6 +80,7 @@ def run(args) -> dict:
         n_half += len(half)
         n_half_hit += sum(1 for k in half if k in s.identified)
         errors += list(s.errors_m.values())
+        nees += list(s.nees.values())
         seconds += res.seconds[1:] if len(res.seconds) > 1 else res.seconds
         cpu += res.cpu_seconds[1:] if len(res.cpu_seconds) > 1 else res.cpu_seconds
         n_states += res.state == res.truth_state
@@ -98,6 +99,9 @@ def run(args) -> dict:
         "recall_half_visible": round(n_half_hit / n_half, 4) if n_half else 1.0,
         "error_mm_median": round(float(np.median(err)), 2) if len(err) else None,
         "error_mm_p95": round(float(np.percentile(err, 95)), 2) if len(err) else None,
+        # the centres' normalised squared errors under their own covariances (3 expected)
+        "nees_mean": round(float(np.mean(nees)), 2) if nees else None,
+        "nees_median": round(float(np.median(nees)), 2) if nees else None,
         "state_match": round(n_states / len(scenes), 4) if scenes else 1.0,
         "pairs_per_s": round(len(seconds) / float(np.sum(seconds)), 2),
         "pairs_per_cpu_s": round(len(cpu) / float(np.sum(cpu)), 2),

@@ -16,7 +16,7 @@ in both.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -71,11 +71,14 @@ def visible_fractions(robot) -> dict[str, tuple[float, float]]:
 
 @dataclass(frozen=True)
 class FrameScore:
-    """One frame's result: visible ids, identified ids, wrong identities, position errors."""
+    """One frame's result: visible ids, identified ids, wrong identities, position errors, and
+    each identified centre's normalised squared error e^T Sigma^-1 e under its own covariance
+    (3 expected when the covariance is right)."""
     visible: tuple[str, ...]
     identified: tuple[str, ...]
     false_ids: tuple[str, ...]
     errors_m: dict[str, float]
+    nees: dict[str, float] = field(default_factory=dict)
 
 
 def score_frame(estimates: tuple[ObjectEstimate, ...] | list[ObjectEstimate],
@@ -85,15 +88,17 @@ def score_frame(estimates: tuple[ObjectEstimate, ...] | list[ObjectEstimate],
     """An estimate is a false identity when its position is not within the object's own
     cylinder (centre error above the object's radius): the label named another object."""
     vis = tuple(k for k, (a, b) in visible.items() if min(a, b) >= VISIBLE_FRACTION)
-    ident, false, errs = [], [], {}
+    ident, false, errs, nees = [], [], {}, {}
     for e in estimates:
-        err = float(np.linalg.norm(e.position - truth[e.id][0]))
+        d = e.position - truth[e.id][0]
+        err = float(np.linalg.norm(d))
         if err > specs[e.id].radius_m:
             false.append(e.id)
         else:
             ident.append(e.id)
             errs[e.id] = err
-    return FrameScore(vis, tuple(ident), tuple(false), errs)
+            nees[e.id] = float(d @ np.linalg.solve(e.position_cov, d))
+    return FrameScore(vis, tuple(ident), tuple(false), errs, nees)
 
 
 @dataclass(frozen=True)
