@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import norm
 
 from pbi.perception.memory import ObjectTrack
@@ -108,3 +110,46 @@ def test_inhand_from_touch():
     assert belief_state([A], held, "a", one).marginal("inhand(a)") == pytest.approx(0.5)
     assert belief_state([A], held, "a", np.zeros(6)).marginal("inhand(a)") == 0.0
     assert not any(f.startswith("on(a") for f in belief_state([A], held, "a", two).json["facts"])
+
+
+PRIMITIVE = {"table", "block", "on", "inhand", "upright", "out"}
+
+
+def _check_formats_belief_state(obj: dict) -> None:
+    """What formats.md ("Beliefs in a state") asks of a state with beliefs."""
+    objects = obj["objects"]
+    assert len(set(objects)) == len(objects) and objects[0] == "t"
+    facts, beliefs, presence = set(obj["facts"]), obj.get("beliefs", {}), obj.get("presence", {})
+    assert not facts & set(beliefs)
+    for lit, p in beliefs.items():
+        assert 0.0 < p < 1.0 and not lit.startswith("-")
+        name, args = lit[:lit.index("(")], lit[lit.index("(") + 1:-1].split(",")
+        assert name in PRIMITIVE and all(a in objects for a in args)
+    for o, p in presence.items():
+        assert o in objects and 0.0 < p < 1.0
+    State.from_json({k: obj[k] for k in ("objects", "facts", "values")})  # the exact part
+    State.from_json(map_state(obj))
+    if not beliefs and not presence:
+        assert set(obj) == {"objects", "facts", "values"}
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["seen", "remembered", "unseen", "lost", "placed"]),
+                          st.floats(0.4, 0.6), st.floats(-0.1, 0.1), st.floats(0.0, 0.3),
+                          st.floats(1e-3, 0.03), st.floats(0.3, 1.0)),
+                min_size=1, max_size=4),
+       st.booleans())
+def test_written_beliefs_follow_the_formats_contract(objs, hold):
+    specs = [ObjectSpec(f"o{k}", "big" if k % 2 else "small", "red" if k < 2 else "green", k,
+                        0.034 if k % 2 else 0.026, 0.10 if k % 2 else 0.085)
+             for k in range(len(objs))]
+    tracks = {}
+    for s, (status, x, y, z, std, pres) in zip(specs, objs, strict=True):
+        if status in ("unseen", "lost"):
+            tracks[s.id] = ObjectTrack(s.id, status)
+        else:
+            tracks[s.id] = track(s.id, [x, y, z + s.height_m / 2], std=std, presence=pres,
+                                 status=status)
+    held = specs[0].id if hold else None
+    rel = belief_state(specs, tracks, held, np.array([0.0, 0.3, 0.0, 0.3, 0.0, 0.0]))
+    _check_formats_belief_state(rel.json)

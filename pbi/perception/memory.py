@@ -246,19 +246,21 @@ class ObjectMemory:
     # ------------------------------------------------------------------ the hand
     def held(self, object_id: str, position, axis, now_s: float) -> None:
         """The hand holds the object: its track is the hand's pose of it."""
-        s = self.params.held_std_m
-        t = self._tracks[object_id]
-        self._tracks[object_id] = ObjectTrack(object_id, "held", np.asarray(position, float),
-                                              s * s * np.eye(3), np.asarray(axis, float), 0.02,
-                                              1.0, t.last_seen_s, now_s)
+        self._by_hand(object_id, "held", position, axis, self.params.held_std_m, 0.02, 1.0,
+                      now_s)
 
     def placed(self, object_id: str, position, axis, now_s: float) -> None:
         """The hand set the object down at ``position``."""
-        s = self.params.placed_std_m
+        self._by_hand(object_id, "placed", position, axis, self.params.placed_std_m, 0.03,
+                      0.95, now_s)
+
+    def _by_hand(self, object_id: str, status: str, position, axis, std_m: float,
+                 tilt_std_rad: float, presence: float, now_s: float) -> None:
         t = self._tracks[object_id]
-        self._tracks[object_id] = ObjectTrack(object_id, "placed", np.asarray(position, float),
-                                              s * s * np.eye(3), np.asarray(axis, float), 0.03,
-                                              0.95, t.last_seen_s, now_s)
+        self._tracks[object_id] = ObjectTrack(object_id, status, np.asarray(position, float),
+                                              std_m * std_m * np.eye(3),
+                                              np.asarray(axis, float), tilt_std_rad, presence,
+                                              t.last_seen_s, now_s)
 
     def lose(self, object_id: str, now_s: float) -> None:
         """The object left the hand somewhere unknown (near where the hand was)."""
