@@ -37,6 +37,7 @@ BENCHMARKS: dict[str, str] = {
     "learn": "pbi.bench.learn",
     "plan": "pbi.bench.plan",
     "ippc": "pbi.bench.ippc",
+    "agent": "pbi.bench.agent",
 }
 
 
