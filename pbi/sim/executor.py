@@ -18,17 +18,20 @@ world: ``reset(scene)`` sets the world up and returns the observed state.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import numpy as np
+
 from pbi.agent.executor import SymbolicExecutor
 from pbi.agent.robot_executor import RobotExecutor, StereoObjects
 from pbi.belief.belief import Belief
-from pbi.belief.configuration import Configuration
 from pbi.perception.enrollment import enroll
+from pbi.perception.fusion import FusedEstimate
 from pbi.perception.perceiver import StereoPerception
 from pbi.report.record import RunRecorder
 from pbi.robot.description import TABLE, VIEW_POSTURE_Q
-from pbi.robot.interface import Robot
+from pbi.robot.interface import Robot, StereoCalibration
 from pbi.robot.objects import ObjectSpec
-from pbi.symbols.abstraction import ObjectBelief
 from pbi.symbols.literal import Atom
 from pbi.symbols.state import State
 from pbi.world.scene import Scene
@@ -65,18 +68,19 @@ class SceneSymbolicExecutor(SymbolicExecutor):
 
 
 class TruthObjects:
-    """Object beliefs from the simulator's true poses: **for debugging only**."""
+    """Object estimates from the simulator's true poses, certain and all shown in every
+    view: **for debugging only**."""
 
     def __init__(self, robot: SimRobot, specs: tuple[ObjectSpec, ...]):
         self.sim = robot
         self.specs = specs
 
-    def observe(self, robot: Robot, measured: Configuration, held: str | None
-                ) -> tuple[list[ObjectBelief], set[str]]:
+    def observe(self, robot: Robot) -> tuple[tuple[FusedEstimate, ...], StereoCalibration]:
         truth = self.sim.debug_ground_truth_poses()
-        objs = [ObjectBelief(o.id, truth[o.id][0], truth[o.id][1][:, 2], o.radius_m,
-                             o.height_m, o.size_id, o.colour_id) for o in self.specs]
-        return objs, {o.id for o in objs}
+        t = robot.time_s()
+        out = tuple(FusedEstimate(o.id, truth[o.id][0], truth[o.id][1][:, 2], 1.0, 1, t,
+                                  np.eye(3) * 1e-8, 1e-4, 1.0) for o in self.specs)
+        return out, self.sim.calibration
 
 
 class SimExecutor:
@@ -84,7 +88,9 @@ class SimExecutor:
 
     def __init__(self, seed: int = 0, ground_truth: bool = False, video: bool = False,
                  frames: int = 2, move_s: float = 2.0, config: SimConfig | None = None,
-                 run_recorder: RunRecorder | None = None):
+                 run_recorder: RunRecorder | None = None,
+                 make_robot: Callable[..., SimRobot] = SimRobot):
+        self.make_robot = make_robot  # (scene, config, seed) -> the simulated robot
         self.seed = seed
         self.ground_truth = ground_truth
         self.video = video
@@ -111,18 +117,41 @@ class SimExecutor:
             raise RuntimeError("no belief before reset()")
         return self.executor.belief
 
+    # what the agent's looking policy reads of the robot executor (pbi.agent.looking)
+    @property
+    def relational(self):
+        return self.executor.relational if self.executor is not None else None
+
+    @property
+    def views(self) -> dict:
+        return self.executor.views if self.executor is not None else {}
+
+    @property
+    def view_calibrations(self) -> dict:
+        return self.executor.view_calibrations if self.executor is not None else {}
+
+    @property
+    def looked(self) -> set[str]:
+        return self.executor.looked if self.executor is not None else set()
+
+    @property
+    def memory(self):
+        if self.executor is None:
+            raise RuntimeError("no memory before reset()")
+        return self.executor.memory
+
     def reset(self, scene: Scene) -> State:
         self.close()
         base = self.config or SimConfig()
         cfg = SimConfig(**{**base.__dict__, "initial_q": tuple(VIEW_POSTURE_Q)})
-        self.robot = SimRobot(scene, cfg, seed=self.seed)
+        self.robot = self.make_robot(scene, cfg, seed=self.seed)
         if self.ground_truth:
             source = TruthObjects(self.robot, scene.objects)
         else:
             db = enroll(scene.objects, PhotoStudio(), cache=self._enroll_cache)
             source = StereoObjects(scene.objects, StereoPerception(db), self.frames)
         self.executor = RobotExecutor(self.robot, scene.objects, source, self.move_s,
-                                      self.name)
+                                      self.name, rig=self.robot.world.rig, ptu=self.robot.ptu)
         if self.video:
             self.recorder = VideoRecorder()
             self.robot.step_callbacks.append(self.recorder)
@@ -139,6 +168,11 @@ class SimExecutor:
         state = self.executor.act(action)
         self.run_recorder.end_act()
         return state
+
+    def look(self, view: str) -> State:
+        if self.executor is None:
+            raise RuntimeError("look() before reset()")
+        return self.executor.look(view)
 
     def save_video(self, path):
         if self.recorder is None or not self.recorder.frames:

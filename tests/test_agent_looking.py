@@ -1,0 +1,91 @@
+"""When the agent looks again and which view it takes; the action that reveals a hidden
+object; the no-plan diagnosis."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from pbi.agent.looking import diagnosis, next_look, reveal_action
+from pbi.perception.fusion import FusedEstimate
+from pbi.perception.memory import ObjectMemory
+from pbi.robot.objects import ObjectSpec
+from pbi.robot.workcell import VIEWS, PanTiltUnit, StereoRig
+from pbi.symbols.belief_state import belief_state, map_state
+from pbi.symbols.state import State
+
+SPECS = [ObjectSpec("a", "big", "red", 1, 0.034, 0.10),
+         ObjectSpec("b", "big", "red", 2, 0.034, 0.10),
+         ObjectSpec("c", "big", "green", 3, 0.034, 0.10),
+         ObjectSpec("d", "small", "green", 4, 0.026, 0.085)]
+CALS = {k: PanTiltUnit().calibration(StereoRig(), v) for k, v in VIEWS.items()}
+UP = np.array([0.0, 0.0, 1.0])
+
+
+def executor(positions, looked=(), held=None):
+    specs = [s for s in SPECS]
+    mem = ObjectMemory(specs)
+    mem.update([FusedEstimate(o, np.array(p, float), UP, 0.9, 1, 0.0, np.eye(3) * 1e-6, 0.005,
+                              0.999) for o, p in positions.items()], CALS["centre"], 0.0)
+    rel = belief_state(specs, {t.id: t for t in mem.tracks}, held)
+    return SimpleNamespace(relational=rel, views=dict(VIEWS), view_calibrations=CALS,
+                           looked=set(looked), memory=mem,
+                           belief=SimpleNamespace(held_object=held)), rel
+
+
+ALL = {"a": (0.6, -0.1, 0.05), "b": (0.45, 0.15, 0.05), "c": (0.6, 0.15, 0.05),
+       "d": (0.5, -0.3, 0.0425)}
+
+
+def test_a_consistent_certain_belief_needs_no_look_until_the_goal_holds():
+    ex, _ = executor(ALL, looked={"centre"})
+    assert next_look(ex, goal_holds=False) is None
+    look = next_look(ex, goal_holds=True)
+    assert look is not None and look.view == "near" and "goal" in look.why
+    ex.looked |= {"near", "far"}
+    assert next_look(ex, goal_holds=True) is None  # every view taken since the last action
+
+
+def test_a_hidden_support_is_looked_for_from_the_view_that_shows_its_place():
+    """b seen 0.1 m up over nothing near the camera: its support (c, not seen) stands
+    where only the near view shows a whole pile."""
+    pos = {"a": ALL["a"], "b": (0.38, 0.33, 0.15), "d": ALL["d"]}
+    ex, rel = executor(pos, looked={"centre"})
+    assert rel.hypotheses and rel.hypotheses[0].objects[-1] in ("c", "d", "h1")
+    look = next_look(ex, goal_holds=False)
+    assert look.view == "near" and "support of b" in look.why
+
+
+def test_an_unlocated_object_sends_the_agent_to_the_views_not_yet_taken():
+    pos = {k: v for k, v in ALL.items() if k != "d"}
+    ex, rel = executor(pos, looked={"centre"})
+    assert rel.unsupported == ("d",)
+    assert next_look(ex, goal_holds=False).view == "near"
+    ex.looked.add("near")
+    assert next_look(ex, goal_holds=False).view == "far"
+    ex.looked.add("far")
+    assert next_look(ex, goal_holds=False) is None
+
+
+def test_reveal_grabs_the_top_of_the_pile_that_hides_a_place_in_every_view():
+    """A three-object pile near the camera hides places behind it in every view; d is known
+    and nowhere seen, so the pile's top is grabbed to uncover them (once)."""
+    pile = {"a": (0.45, 0.15, 0.05), "b": (0.45, 0.15, 0.15), "c": (0.45, 0.15, 0.25)}
+    ex, rel = executor(pile, looked=set(VIEWS))
+    state = State.from_json(map_state(rel.json))
+    assert "on(c,b)" in {str(f) for f in state.facts}
+    action, why = reveal_action(ex, state)
+    assert action == "grab(c)" and "d" in why
+    assert reveal_action(ex, state, done=frozenset({"c"})) is None
+    ex_full, _ = executor(pile, looked=set(VIEWS), held="c")
+    assert reveal_action(ex_full, state) is None  # the hand is full
+    ex_all, rel_all = executor(ALL, looked=set(VIEWS))
+    assert reveal_action(ex_all, State.from_json(map_state(rel_all.json))) is None
+
+
+def test_diagnosis_merges_the_planners_and_the_beliefs():
+    pos = {k: v for k, v in ALL.items() if k != "d"}
+    _, rel = executor(pos)
+    d = diagnosis({"action": None, "reason": "no sampled plan improves on doing nothing",
+                   "diagnosis": {"unreached": ["on(d,c)"], "unsupported": ["b"]}}, rel)
+    assert d == {"unreached": ["on(d,c)"], "unsupported": ["b", "d"]}
+    assert diagnosis({"action": None}, None) == {"unreached": [], "unsupported": []}
