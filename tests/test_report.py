@@ -90,6 +90,27 @@ def test_report_of_a_symbolic_run_has_one_timeline_entry_per_step(tmp_path, requ
     assert "<script src=" not in html and "http://" not in html and "https://" not in html
 
 
+def test_looks_from_other_views_are_timeline_entries_between_the_steps(tmp_path, request):
+    out, _ = _symbolic_run(tmp_path, request)
+    path = out / "steps.jsonl"
+    lines = [json.loads(x) for x in path.read_text().splitlines()]
+    first = next(i for i, x in enumerate(lines) if isinstance(x["step"], int))
+    look = {"step": "look", "view": "far", "why": "an object stands on nothing seen",
+            "state": lines[first]["next"], "result": {"look": "far"}}
+    lines.insert(first + 1, look)
+    path.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    html = build_report(out).read_text()
+    n_steps = sum(isinstance(x["step"], int) for x in lines)
+    assert len(re.findall(r'<li class="step" data-step="\d+"', html)) == n_steps
+    entries = re.findall(r'<li class="(start|step|look|end)"', html)
+    assert entries[:3] == ["start", "step", "look"] and entries.count("look") == 1
+    assert "look: far" in html and "an object stands on nothing seen" in html
+    with path.open("a") as f:
+        f.write(json.dumps({**look, "step": "peek"}) + "\n")
+    with pytest.raises(InputError, match=r"steps.jsonl:\d+.*'peek'"):
+        build_report(out)
+
+
 def test_pbi_report_rebuilds_the_page_and_bad_runs_are_named(tmp_path, request, capsys):
     out, _ = _symbolic_run(tmp_path, request, steps=1)
     (out / "report.html").unlink()

@@ -57,6 +57,8 @@ from pbi.symbols.state import State, write_atomically
 log = logging.getLogger(__name__)
 
 OUTCOMES = ("goal_reached", "no_plan", "step_budget")
+#: the "step" of a line of steps.jsonl written by a look from another view
+LOOK = "look"
 
 
 @dataclass(frozen=True)
@@ -179,7 +181,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
         totals["look_sim"] += float(executor.report.get("sim_s", 0.0))
         looks += 1
         log.info("look from %s: %s", view, why_)
-        write(f, {"step": "look", "view": view, "why": why_, "state": nxt.to_json(),
+        write(f, {"step": LOOK, "view": view, "why": why_, "state": nxt.to_json(),
                   "result": executor.report})
         return nxt
 

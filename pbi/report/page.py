@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pbi.agent.loop import LOOK
 from pbi.data import find_file
 from pbi.errors import InputError, PbiError
 from pbi.files import read_json, write_text_atomic
@@ -94,13 +95,15 @@ def three_sources(modules: Path | None = None) -> tuple[str, str]:
 @dataclass(frozen=True)
 class RunLogs:
     """A run folder's logs: the summary (None while the run is unfinished), the reset line,
-    the step lines of ``steps.jsonl`` and the scene's objects (None for a symbolic run)."""
+    the step lines of ``steps.jsonl``, the look lines (each with ``after``: the number of step
+    lines before it) and the scene's objects (None for a symbolic run)."""
 
     folder: Path
     summary: dict | None
     reset: dict | None
     steps: tuple[dict, ...]
     objects: tuple[dict, ...] | None
+    looks: tuple[dict, ...] = ()
 
 
 def read_run(run_dir: str | os.PathLike) -> RunLogs:
@@ -110,7 +113,7 @@ def read_run(run_dir: str | os.PathLike) -> RunLogs:
     path = folder / "steps.jsonl"
     if not path.exists():
         raise InputError(str(path), "missing: a run folder holds steps.jsonl (pbi agent)")
-    reset, steps = None, []
+    reset, steps, looks = None, [], []
     for n, line in enumerate(path.read_text().splitlines(), 1):
         if not line.strip():
             continue
@@ -122,14 +125,17 @@ def read_run(run_dir: str | os.PathLike) -> RunLogs:
             raise InputError(f"{path}:{n}", "expected a step object with 'step' and 'state'")
         if obj["step"] == RESET:
             reset = obj
+        elif obj["step"] == LOOK:
+            looks.append({**obj, "after": len(steps)})
         elif isinstance(obj["step"], int):
             steps.append(obj)
         else:
-            raise InputError(f"{path}:{n}", f"step: expected an integer or 'reset', got "
-                                            f"{obj['step']!r}")
+            raise InputError(f"{path}:{n}", f"step: expected an integer, 'reset' or 'look', "
+                                            f"got {obj['step']!r}")
     summary = read_json(folder / "summary.json") if (folder / "summary.json").exists() else None
     objects = read_json(folder / OBJECTS_FILE) if (folder / OBJECTS_FILE).exists() else None
-    return RunLogs(folder, summary, reset, tuple(steps), tuple(objects) if objects else None)
+    return RunLogs(folder, summary, reset, tuple(steps), tuple(objects) if objects else None,
+                   tuple(looks))
 
 
 # ------------------------------------------------------------------ pieces of the page
@@ -458,8 +464,17 @@ def build_report(run_dir: str | os.PathLike, modules: Path | None = None) -> Pat
     if initial is not None:
         timeline.append(f'<li class="start" data-t0="0"><div class="head">start</div>'
                         f'{piles_svg(initial)}<div class="act">perceived</div></li>')
+    def looks_after(count: int) -> None:
+        for lk in logs.looks:
+            if lk["after"] == count:
+                timeline.append(
+                    f'<li class="look"><div class="head">look: {_e(lk.get("view", "?"))}</div>'
+                    f'{piles_svg(lk["state"])}<div class="act" title="{_e(lk.get("why", ""))}">'
+                    f'{_e(lk.get("why") or "looked again")}</div></li>')
+
+    looks_after(0)
     try:
-        for st in logs.steps:
+        for n_step, st in enumerate(logs.steps, 1):
             k = st["step"]
             rec = read_step(folder, k) or {}
             t0, t1 = rec.get("t_begin_s"), rec.get("t_end_s")
@@ -469,6 +484,7 @@ def build_report(run_dir: str | os.PathLike, modules: Path | None = None) -> Pat
                 f'<li class="step" data-step="{k}" data-t0="{"" if t0 is None else round(t0, 3)}">'
                 f'<div class="head">step {k} {_result_badge(st)}</div>{piles_svg(st["state"])}'
                 f'<div class="act">{_e(action or "no action")}</div></li>')
+            looks_after(n_step)
             plan = ((st.get("result") or {}).get("details") or {}).get("plan") or {}
             label = f"{'reach' if (action or '').startswith('grab') else 'place'} for {action}"
             figs = [_figure(fig2(RESET if k == 0 else k - 1), folder,
