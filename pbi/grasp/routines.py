@@ -183,6 +183,12 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args
     return ex
 
 
+def _hold_posture(hand_q: np.ndarray, p: MotorParameters) -> np.ndarray:
+    """The hand's reference while it carries an object: each finger joint ``squeeze_rad``
+    beyond ``hand_q`` (the knuckle unchanged), so that the fingers keep pressing on it."""
+    return hand_q + p.squeeze_rad * np.r_[0.0, np.ones(len(HAND_JOINT_INDICES) - 1)]
+
+
 def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
     tips = robot.read_tactile().scalars[list(FINGERTIPS)]
     return int(np.sum(tips > p.contact_threshold))
@@ -269,7 +275,7 @@ def grab(robot: Robot, belief: InternalModel, object_id: str,
     belief.set_q(robot.read_joints().q)
     details["in_hand_shift_m"] = round(_localise_in_hand(robot, belief, object_id, p), 4)
     belief.grasp_object(object_id)
-    hold = belief.q[list(HAND_JOINT_INDICES)] + p.squeeze_rad * np.r_[0.0, np.ones(6)]
+    hold = _hold_posture(belief.q[list(HAND_JOINT_INDICES)], p)
     _move_hand_centre(robot, belief, (0.0, 0.0, p.lift_m), p, hold, support=support)
     contacts = _fingertips_in_contact(robot, p)
     details["contacts_after_lift"] = contacts
@@ -301,7 +307,8 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
 
     if _fingertips_in_contact(robot, p) < p.min_contacts:
         return fail("slip")
-    q0 = robot.read_joints().q
+    q0 = robot.read_joints().q.copy()  # the place plan holds the hand in its carrying grip
+    q0[list(HAND_JOINT_INDICES)] = _hold_posture(q0[list(HAND_JOINT_INDICES)], p)
     spot = None
     if target_id == TABLE:
         spot = free_table_spot(belief, held)
@@ -317,7 +324,7 @@ def puton(robot: Robot, belief: InternalModel, target_id: str,
     if details["contacts_placed"] < p.min_contacts_placed:
         return fail("slip")
     # set it down: the plan ends PLACE_GAP_M above the support; lower the rest of the way
-    hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]
+    hold = _hold_posture(robot.read_joints().q[list(HAND_JOINT_INDICES)], p)
     _move_hand_centre(robot, belief, (0.0, 0.0, -(PLACE_GAP_M + p.set_down_extra_m)), p, hold,
                       support=target_id if target_id != TABLE else "table", speed_m_s=0.03)
     belief.set_q(robot.read_joints().q)
