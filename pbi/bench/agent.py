@@ -8,7 +8,8 @@ high, colours and sizes drawn so that each colour's clearance pile is one the ro
 at most ``MAX_PILE_HEIGHT_M``); every ``--scenario FILE`` follows. Scene i has its own seeds
 (from ``--seed`` and i), so a scene's result does not depend on which others run or on the
 worker count; the scenes are one function of their index (:func:`run_scene`) mapped over
-``--workers`` processes, results in index order.
+``--workers`` processes, or Ray tasks with ``--ray`` / ``--ray-address`` (:mod:`pbi.sim.engine`),
+results in index order.
 
 Each run is judged twice (:mod:`pbi.sim.judge`): the goal on the agent's final perceived state
 (``success_perceived``: the agent declared the goal reached) and on the simulator's true poses
@@ -29,20 +30,18 @@ in simulated seconds (``look_to_act_sim``).
 
 ``--faults`` injects one fault per run (:mod:`pbi.sim.faults`, the kinds in turn) and adds
 the figures per kind. ``--out DIR`` keeps each run's folder (``scene_NNN``) and its
-``result.json``; run again with the same ``--out`` and settings, finished scenes are read, not
-run again.
+``result.json`` and ``report.html`` (:mod:`pbi.report`); run again with the same ``--out`` and
+settings, finished scenes are read, not run again.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import statistics
 import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -53,10 +52,13 @@ from pbi.agent.loop import AgentSettings, RunSummary
 from pbi.data import find_file
 from pbi.errors import InputError, SettingError
 from pbi.files import read_json, write_json_atomic
+from pbi.progress import tracked
 from pbi.reasoning.goals import goal_from_json, load_goal
 from pbi.reasoning.planner import PlannerSettings
+from pbi.reasoning.registry import DEFAULT_PLANNER, planner_names
 from pbi.robot.workcell import MAX_PILE_HEIGHT_M
 from pbi.sim.agent_run import RunSettings, run_on_scene
+from pbi.sim.engine import EngineSpec, map_indexed
 from pbi.sim.executor import SimExecutor
 from pbi.sim.faults import FAULT_KINDS, FaultyExecutor, plan_fault
 from pbi.sim.judge import verdicts
@@ -66,6 +68,8 @@ from pbi.world.scene import Scene, load_scene, random_scene
 log = logging.getLogger(__name__)
 
 RULES = "blocksworld"  # the packaged learned rules (pbi/data/rules)
+#: numbered jobs (the scenes) on the process pool or Ray: pbi bench adds --ray and --ray-address
+USES_ENGINE = True
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,8 @@ class CampaignSpec:
     max_steps: int = 24
     samples: int = 500
     horizon: int = 5
+    planner: str = DEFAULT_PLANNER
+    report: bool = False  # each run's report.html (kept with --out)
 
     @property
     def total(self) -> int:
@@ -145,9 +151,9 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
     scene, seed = scene_of(spec, index)
     goal = goal_from_json(spec.goal, "campaign goal")
     rules = load_rules(find_file("rules", spec.rules, "--rules"))
-    settings = RunSettings(AgentSettings(spec.max_steps, "prada",
+    settings = RunSettings(AgentSettings(spec.max_steps, spec.planner,
                                          PlannerSettings(spec.horizon, spec.samples)),
-                           executor="sim", video=False)
+                           executor="sim", video=False, report=spec.report)
     fault = plan_fault(index, spec.seed) if spec.faults else None
     judged: dict = {}
 
@@ -189,19 +195,6 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
         "wall_s": time.perf_counter() - t0, **_timings(steps)})
     write_json_atomic(done, result)
     return result
-
-
-def map_in_order(fn: Callable[[int], dict], indices: Iterable[int],
-                 workers: int) -> Iterator[tuple[int, dict]]:
-    """``(i, fn(i))`` for each index, in index order, over ``workers`` processes (spawned:
-    each builds its own MuJoCo and EGL state); one worker runs in this process."""
-    order = list(indices)
-    if workers <= 1 or len(order) <= 1:
-        yield from ((i, fn(i)) for i in order)
-        return
-    ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(min(workers, len(order)), maxtasksperchild=1) as pool:
-        yield from zip(order, pool.imap(fn, order), strict=True)
 
 
 def _mean(xs) -> float | None:
@@ -264,7 +257,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--faults", action="store_true",
                         help="inject one fault per run (pushes, topples, slips, missed "
                              "detections, camera noise, late control steps)")
-    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="processes, or Ray tasks at once with --ray (default 2)")
+    parser.add_argument("--planner", default=DEFAULT_PLANNER, choices=planner_names(),
+                        help=f"the agent's planner (default {DEFAULT_PLANNER})")
     parser.add_argument("--out", metavar="DIR",
                         help="keep the run folders here (and resume from them)")
     parser.add_argument("--rules", default=RULES, metavar="RULES.json",
@@ -297,12 +293,15 @@ def run(args) -> dict:
     spec = CampaignSpec(args.seed, args.scenes, _objects(args.objects),
                         tuple(str(Path(f).resolve()) for f in scenarios), args.faults,
                         str(out.resolve()), str(Path(rules).resolve()), goal,
-                        args.max_steps, args.samples)
+                        args.max_steps, args.samples, planner=args.planner,
+                        report=bool(args.out))
     _check_campaign(out, spec)
     t0 = time.perf_counter()
     results = []
     try:
-        for i, r in map_in_order(partial(run_scene, spec), range(spec.total), args.workers):
+        engine = getattr(args, "engine", None) or EngineSpec(workers=args.workers)
+        jobs = map_indexed(partial(run_scene, spec), range(spec.total), engine)
+        for i, r in tracked(jobs, "bench agent", args.json, total=spec.total, unit="scene"):
             results.append(r)
             log.info("scene %d/%d (%s): true %s, perceived %s, %s", i + 1, spec.total,
                      r["scene"], r["success_true"], r["success_perceived"],

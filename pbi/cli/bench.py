@@ -23,6 +23,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pbi.cli.flags import add_engine_flags, engine_from_flags, naming_flags
 from pbi.files import write_json_atomic
 
 #: where ``--save`` writes ``NAME.json`` (relative to the working directory)
@@ -55,6 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"command and date to FILE (default {RESULTS_DIR / name}.json)")
         if hasattr(mod, "add_arguments"):
             mod.add_arguments(bp)
+        if getattr(mod, "USES_ENGINE", False):  # numbered jobs: --ray, --ray-address
+            add_engine_flags(bp)
         bp.set_defaults(func=lambda args, mod=mod, name=name: _run(name, mod, args))
 
 
@@ -122,6 +125,9 @@ def record(name: str, figures: dict, argv: list[str]) -> dict:
 
 
 def _run(name: str, mod, args) -> int:
+    if getattr(mod, "USES_ENGINE", False):
+        with naming_flags({"workers": "--workers"}):
+            args.engine = engine_from_flags(args)
     figures = mod.run(args)
     figures.setdefault("machine", machine())
     if not args.json:
