@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pbi.errors import InputError
+from pbi.errors import SettingError
 from pbi.reasoning.decision import PlannerSettings
 from pbi.reasoning.grounding import GroundingCache, ground_rules
 from pbi.reasoning.registry import PLANNERS, make_planner, planner_names
@@ -62,7 +62,7 @@ def test_imports_are_at_module_level():
 @pytest.mark.parametrize("field,value", [("horizon", 0), ("samples", -1), ("gamma", 1.5),
                                          ("time_limit_s", 0.0), ("objective", "best")])
 def test_settings_are_validated_with_the_setting_named(field, value):
-    with pytest.raises(InputError) as err:
+    with pytest.raises(SettingError) as err:
         PlannerSettings(**{field: value})
     assert err.value.where == field
     assert "--" not in str(err.value)
@@ -73,14 +73,14 @@ def test_the_command_line_adds_the_flag():
                           "x.pddl", "y.pddl", "--horizon", "0"], capture_output=True,
                          text=True, cwd=REPO, timeout=60)
     assert out.returncode == 2
-    assert "--horizon (horizon): expected a positive integer, got 0" in out.stderr
+    assert "--horizon: expected a positive integer, got 0 (setting horizon)" in out.stderr
 
 
 def test_the_registry_names_every_planner():
     assert planner_names() == tuple(PLANNERS)
     for name in planner_names():
         assert make_planner(name, seed=1).name == name
-    with pytest.raises(InputError, match="unknown planner 'best'"):
+    with pytest.raises(SettingError, match="unknown planner 'best'"):
         make_planner("best")
 
 

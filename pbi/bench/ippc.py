@@ -21,6 +21,8 @@ per decision. ``--jobs`` (problem, planner) pairs run at once, in separate proce
 figures do not depend on it (each pair has its own seeded generators), the times do when the
 cores are shared. ``cpu_s`` sums the processor seconds of all pairs, a figure that other jobs
 sharing the machine change little; on free cores the wall time is about ``cpu_s`` / ``--jobs``.
+On a terminal a progress bar counts the finished runs (value iteration or one planner's
+episodes on one problem); ``--json`` keeps it quiet.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy as np
 
 from pbi.data import packaged_path
 from pbi.errors import InputError, PbiError
+from pbi.progress import tracked
 from pbi.reasoning.decision import PlannerSettings
 from pbi.reasoning.ppddl import GroundProblem, load_ppddl, ppddl_goal
 from pbi.reasoning.registry import PLANNERS, make_planner
@@ -48,6 +51,9 @@ log = logging.getLogger(__name__)
 DEFAULT_DIR = packaged_path("ppddl")
 DEFAULT_PLANNERS = ("prada", "lrtdp")
 WITHIN = 0.05
+#: the flag of each planner setting, for error messages (``pbi bench`` names it)
+SETTING_FLAGS = {"horizon": "--horizon", "samples": "--samples",
+                 "time_limit_s": "--time-limit"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -166,6 +172,11 @@ def run(args: argparse.Namespace) -> dict:
         raise InputError("--episodes", "expected positive --episodes and --max-steps")
     if args.jobs < 1:
         raise InputError("--jobs", f"expected a positive integer, got {args.jobs}")
+    options = Options.of(args)
+    if args.trials < 1:
+        raise InputError("--trials", f"expected a positive integer, got {args.trials}")
+    for n in names:
+        _settings(n, options)  # a bad setting is reported before any work starts
     t_start = time.perf_counter()
     found = _problems(Path(args.dir), args.problems)
     for _, paths in found:
@@ -176,10 +187,10 @@ def run(args: argparse.Namespace) -> dict:
         tasks.extend((pname, "episodes", paths, name, k) for name in names)
     problems: dict = {pname: {} for pname, _ in found}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        options = Options.of(args)
         futures = {pool.submit(_task, kind, paths, name, options, args.seed * 1000 + k):
                    (pname, kind, name) for pname, kind, paths, name, k in tasks}
-        for future in as_completed(futures):
+        for future in tracked(as_completed(futures), "bench ippc", args.json,
+                              total=len(futures), unit="run"):
             pname, kind, name = futures[future]
             result = future.result()
             if kind == "optimum":

@@ -47,6 +47,9 @@ from pbi.symbols.state import State
 log = logging.getLogger(__name__)
 
 DEFAULT_RULES = packaged_path("rules", "blocksworld_hand.json")
+#: the flag of each planner setting, for error messages (``pbi bench`` names it)
+SETTING_FLAGS = {"horizon": "--horizon", "samples": "--samples",
+                 "time_limit_s": "--baseline-time or --lrtdp-time"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -2,7 +2,9 @@
 object of figures.
 
 Benchmarks live in :mod:`pbi.bench`, one module per name, each exposing
-``add_arguments(parser)`` (optional) and ``run(args) -> dict`` returning the figures.
+``add_arguments(parser)`` (optional), ``run(args) -> dict`` returning the figures and
+``SETTING_FLAGS`` (optional: setting name -> flag, so that an invalid setting is reported with
+the flag that set it).
 
 With ``--save`` the run is also written, atomically, as one JSON document to
 ``benchmarks/results/NAME.json`` (or FILE): the figures with what they were measured on and by
@@ -23,6 +25,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pbi.cli.flags import naming_flags
 from pbi.files import write_json_atomic
 
 #: where ``--save`` writes ``NAME.json`` (relative to the working directory)
@@ -121,7 +124,8 @@ def record(name: str, figures: dict, argv: list[str]) -> dict:
 
 
 def _run(name: str, mod, args) -> int:
-    figures = mod.run(args)
+    with naming_flags(getattr(mod, "SETTING_FLAGS", {})):
+        figures = mod.run(args)
     figures.setdefault("machine", machine())
     if not args.json:
         for key, value in figures.items():

@@ -17,6 +17,7 @@ import logging
 import sys
 from typing import TextIO
 
+from pbi.cli.flags import naming_flags
 from pbi.errors import InputError, PbiError
 from pbi.reasoning.decision import OBJECTIVES, Planner, PlannerSettings
 from pbi.reasoning.goals import Goal, load_goal
@@ -67,11 +68,8 @@ def settings_from_args(args: argparse.Namespace) -> PlannerSettings:
                      "objective": objective}
     if args.time_limit is not None:
         changes["time_limit_s"] = args.time_limit
-    try:
+    with naming_flags(SETTING_FLAGS):
         return default_settings(args.planner, **changes)
-    except InputError as exc:
-        flag = SETTING_FLAGS.get(exc.where)
-        raise InputError(f"{flag} ({exc.where})" if flag else exc.where, exc.message) from None
 
 
 def ppddl_files(files: list[str]) -> list[str]:

@@ -30,7 +30,7 @@ from typing import Protocol
 
 import numpy as np
 
-from pbi.errors import InputError
+from pbi.errors import SettingError
 from pbi.reasoning.goals import GroundGoal
 from pbi.reasoning.ground import GroundModel
 from pbi.reasoning.grounding import GroundingCache
@@ -86,7 +86,7 @@ def already_reached(model: GroundModel, goal: GroundGoal, bits: int,
 
 def _positive_int(name: str, value: object) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise InputError(name, f"expected a positive integer, got {value!r}")
+        raise SettingError(name, f"expected a positive integer, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -118,23 +118,23 @@ class PlannerSettings:
         _positive_int("samples", self.samples)
         _positive_int("sst_branching", self.sst_branching)
         if not 0 < self.gamma <= 1:
-            raise InputError("gamma", f"expected a discount in (0, 1], got {self.gamma}")
+            raise SettingError("gamma", f"expected a discount in (0, 1], got {self.gamma}")
         if self.time_limit_s is not None and not self.time_limit_s > 0:
-            raise InputError("time_limit_s", f"expected positive seconds or none, got "
-                             f"{self.time_limit_s}")
+            raise SettingError("time_limit_s", f"expected positive seconds or none, got "
+                               f"{self.time_limit_s}")
         if not 0 <= self.noise_spread <= 0.5:
-            raise InputError("noise_spread", f"expected a probability in [0, 0.5], got "
-                             f"{self.noise_spread}")
+            raise SettingError("noise_spread", f"expected a probability in [0, 0.5], got "
+                               f"{self.noise_spread}")
         if not self.uct_c >= 0:
-            raise InputError("uct_c", f"expected a non-negative constant, got {self.uct_c}")
+            raise SettingError("uct_c", f"expected a non-negative constant, got {self.uct_c}")
         if self.max_horizon is not None:
             _positive_int("max_horizon", self.max_horizon)
             if self.max_horizon < self.horizon:
-                raise InputError("max_horizon", f"expected at least the horizon "
-                                 f"({self.horizon}), got {self.max_horizon}")
+                raise SettingError("max_horizon", f"expected at least the horizon "
+                                   f"({self.horizon}), got {self.max_horizon}")
         if self.objective not in OBJECTIVES:
-            raise InputError("objective", f"unknown objective {self.objective!r}; expected "
-                             f"one of {', '.join(OBJECTIVES)}")
+            raise SettingError("objective", f"unknown objective {self.objective!r}; expected "
+                               f"one of {', '.join(OBJECTIVES)}")
 
 
 def objective_weights(horizon: int, gamma: float,
@@ -148,8 +148,8 @@ def objective_weights(horizon: int, gamma: float,
         w = [0.0] * horizon + [1.0]
         cost = 1e-3
     else:
-        raise InputError("objective", f"unknown objective {objective!r}; expected one of "
-                         f"{', '.join(OBJECTIVES)}")
+        raise SettingError("objective", f"unknown objective {objective!r}; expected one of "
+                           f"{', '.join(OBJECTIVES)}")
     tail = [sum(w[k + 1:]) for k in range(horizon + 1)]
     return w, tail, cost
 

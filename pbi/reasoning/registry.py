@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import replace
 
-from pbi.errors import InputError
+from pbi.errors import SettingError
 from pbi.reasoning.beliefs import decide_from_belief, with_diagnosis
 from pbi.reasoning.decision import Decision, Planner, PlannerSettings
 from pbi.reasoning.goals import Goal, goal_literals
@@ -73,8 +73,8 @@ def make_planner(name: str, settings: PlannerSettings | None = None, seed: int =
     generator."""
     factory = PLANNERS.get(name)
     if factory is None:
-        raise InputError("planner", f"unknown planner {name!r}; expected one of "
-                         f"{', '.join(PLANNERS)}")
+        raise SettingError("planner", f"unknown planner {name!r}; expected one of "
+                           f"{', '.join(PLANNERS)}")
     return factory(settings or PlannerSettings(), seed)
 
 
