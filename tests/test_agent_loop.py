@@ -125,7 +125,10 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
                      str(PAPER_SCENE),
                      "--goal", str(ex / "goal_clearance.json"), "--rules",
                      str(ex / "rules_blocks.json"), "--out", str(out), "--executor",
-                     "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3", *extra])
+                     "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3",
+                     # PRADA without a time limit decides the same on every run; a planner
+                     # that searches until a time limit depends on the machine's speed
+                     "--planner", "prada", *extra])
         assert code == 0
         runs[name] = json.loads((out / "summary.json").read_text())
     assert runs["service"]["actions"] == runs["inproc"]["actions"]

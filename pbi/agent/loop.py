@@ -38,7 +38,14 @@ import numpy as np
 from pbi.agent.executor import Executor
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
-from pbi.reasoning.planner import PLANNERS, PlannerSettings, make_planner, plan_state
+from pbi.reasoning.planner import (
+    DEFAULT_PLANNER,
+    PLANNERS,
+    PlannerSettings,
+    make_planner,
+    plan_state,
+    with_time_limit,
+)
 from pbi.symbols.literal import parse_atom
 from pbi.symbols.rules import RuleSet
 from pbi.symbols.state import State, write_atomically
@@ -50,10 +57,12 @@ OUTCOMES = ("goal_reached", "no_plan", "step_budget")
 
 @dataclass(frozen=True)
 class AgentSettings:
-    """The loop's budget, the planner by name and its settings (defaults: DESIGN.md §7)."""
+    """The loop's budget, the planner by name and its settings (defaults: DESIGN.md §7; a
+    planner that searches until a time limit gets the default one when ``planning`` sets
+    none)."""
 
     max_steps: int = 10
-    planner: str = "prada"
+    planner: str = DEFAULT_PLANNER
     planning: PlannerSettings = field(default_factory=PlannerSettings)
 
     def __post_init__(self) -> None:
@@ -107,12 +116,15 @@ class RunSummary:
 
 
 class InProcessPlanner:
-    """pbi.reasoning's planner (PRADA by default) called in this process."""
+    """pbi.reasoning's planner (the registry's default planner unless told) called in this
+    process."""
 
     def __init__(self, rules: RuleSet, goal, settings: AgentSettings, seed: int):
         self.rules = rules
         self.goal = goal
-        self.planner = make_planner(settings.planner, settings.planning, seed=seed)
+        self.planner = make_planner(settings.planner,
+                                    with_time_limit(settings.planner, settings.planning),
+                                    seed=seed)
 
     def decide(self, state: State) -> dict:
         return plan_state(self.planner, self.rules, self.goal, state).to_json()
@@ -198,6 +210,8 @@ class ServicePlanner:
                "--seed", str(seed), "--horizon", str(settings.planning.horizon),
                "--samples", str(settings.planning.samples),
                "--gamma", str(settings.planning.gamma)]
+        if settings.planning.time_limit_s is not None:  # else the service's default limit
+            cmd += ["--time-limit", str(settings.planning.time_limit_s)]
         self.process = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         text=True, bufsize=1)
 

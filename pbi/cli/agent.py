@@ -16,12 +16,13 @@ from pbi.agent.loop import AgentSettings, StepRecord
 from pbi.cli.flags import naming_flags
 from pbi.reasoning.goals import load_goal
 from pbi.reasoning.planner import PLANNERS, PlannerSettings
+from pbi.reasoning.registry import SEARCH_TIME_LIMIT_S
 from pbi.sim.agent_run import EXECUTORS, RunSettings, run_on_scene
 from pbi.symbols.rules import load_rules
 from pbi.world.scene import load_scene
 
 FLAGS = {"max_steps": "--max-steps", "planner": "--planner", "horizon": "--horizon",
-         "samples": "--samples", "executor": "--executor"}
+         "samples": "--samples", "time_limit_s": "--time-limit", "executor": "--executor"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +41,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--horizon", type=int, default=d.planning.horizon,
                    help=f"planning horizon (default {d.planning.horizon})")
     p.add_argument("--samples", type=int, default=d.planning.samples,
-                   help=f"sampled action sequences per decision (default {d.planning.samples})")
+                   help=f"PRADA: sampled action sequences per decision; LRTDP: trials at "
+                        f"most (default {d.planning.samples})")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help=f"seconds per decision (default {SEARCH_TIME_LIMIT_S} for the planners "
+                        f"that search until a time limit, none for PRADA)")
     p.add_argument("--planner-service", action="store_true",
                    help="ask a `pbi plan --serve` child process instead of planning in-process")
     p.add_argument("--executor", choices=EXECUTORS, default="sim",
@@ -64,7 +69,8 @@ def _show(rec: StepRecord) -> None:
 
 def run(args: argparse.Namespace) -> int:
     with naming_flags(FLAGS):
-        planning = PlannerSettings(horizon=args.horizon, samples=args.samples)
+        planning = PlannerSettings(horizon=args.horizon, samples=args.samples,
+                                   time_limit_s=args.time_limit)
         settings = RunSettings(AgentSettings(args.max_steps, args.planner, planning),
                                executor=args.executor, video=not args.no_video,
                                planner_service=args.planner_service,

@@ -10,7 +10,15 @@ from pbi.reasoning.decision import (
     already_reached,
     objective_weights,
 )
-from pbi.reasoning.registry import PLANNERS, make_planner, plan_state, planner_names
+from pbi.reasoning.registry import (
+    DEFAULT_PLANNER,
+    PLANNERS,
+    make_planner,
+    plan_state,
+    planner_names,
+    with_time_limit,
+)
 
-__all__ = ["OBJECTIVES", "PLANNERS", "Decision", "PlannerSettings", "already_reached",
-           "make_planner", "objective_weights", "plan_state", "planner_names"]
+__all__ = ["DEFAULT_PLANNER", "OBJECTIVES", "PLANNERS", "Decision", "PlannerSettings",
+           "already_reached", "make_planner", "objective_weights", "plan_state", "planner_names",
+           "with_time_limit"]

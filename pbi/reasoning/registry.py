@@ -48,7 +48,9 @@ PLANNERS: dict[str, PlannerFactory] = {
 }
 
 
-DEFAULT_PLANNER = "prada"  # the planner of `pbi plan`, `pbi simulate` and the agent
+# The planner of `pbi plan`, `pbi simulate` and the agent: the best of `pbi bench ippc` at the
+# time limit, and as good as PRADA on `pbi bench plan` (docs/benchmarks.md, "Planning").
+DEFAULT_PLANNER = "lrtdp"
 SEARCHING = ("uct", "sst", "lrtdp")  # planners that search until a time limit
 SEARCH_TIME_LIMIT_S = 0.2  # their seconds per decision unless told otherwise
 
@@ -58,9 +60,15 @@ def default_settings(name: str, **changes: object) -> PlannerSettings:
     defaults of :class:`PlannerSettings` and ``changes``, with a time limit of
     :data:`SEARCH_TIME_LIMIT_S` per decision for the planners that search until one (unless
     ``changes`` sets ``time_limit_s``)."""
-    if name in SEARCHING and "time_limit_s" not in changes:
-        changes["time_limit_s"] = SEARCH_TIME_LIMIT_S
-    return PlannerSettings(**changes)  # type: ignore[arg-type]
+    return with_time_limit(name, PlannerSettings(**changes))  # type: ignore[arg-type]
+
+
+def with_time_limit(name: str, settings: PlannerSettings) -> PlannerSettings:
+    """``settings``, with :data:`SEARCH_TIME_LIMIT_S` seconds per decision when planner
+    ``name`` searches until a time limit and ``settings`` sets none."""
+    if name in SEARCHING and settings.time_limit_s is None:
+        return replace(settings, time_limit_s=SEARCH_TIME_LIMIT_S)
+    return settings
 
 
 def planner_names() -> tuple[str, ...]:
