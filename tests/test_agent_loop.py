@@ -155,3 +155,18 @@ def test_an_object_lost_by_a_slip_is_out_and_breaks_clearance():
     # nothing lost: unchanged
     assert with_lost_objects(sorted_piles, scene.objects, set())["objects"] == \
         sorted_piles["objects"]
+
+
+def test_the_agent_plans_with_the_default_planner_and_its_time_limit(paper):
+    from pbi.reasoning.registry import DEFAULT_PLANNER, SEARCH_TIME_LIMIT_S, SEARCHING
+
+    _, rules, _ = paper
+    goal = Goal(builtin="clearance")
+    assert AgentSettings().planner == DEFAULT_PLANNER
+    default = InProcessPlanner(rules, goal, AgentSettings(), seed=0).planner
+    limit = SEARCH_TIME_LIMIT_S if DEFAULT_PLANNER in SEARCHING else None
+    assert default.settings.time_limit_s == limit
+    prada = InProcessPlanner(rules, goal, AgentSettings(planner="prada"), seed=0).planner
+    assert prada.name == "prada" and prada.settings.time_limit_s is None  # PRADA unchanged
+    told = AgentSettings(planner="lrtdp", planning=PlannerSettings(time_limit_s=0.05))
+    assert InProcessPlanner(rules, goal, told, seed=0).planner.settings.time_limit_s == 0.05
