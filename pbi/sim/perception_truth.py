@@ -15,36 +15,20 @@ in both.
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-import cv2
 import mujoco
 import numpy as np
 
 from pbi.perception.localisation import ObjectEstimate
+from pbi.perception.visibility import silhouette_fraction
 from pbi.robot.description import VIEW_POSTURE_Q
 from pbi.robot.objects import ObjectSpec
 from pbi.symbols.abstraction import ObjectBelief, beliefs, relational_state
 from pbi.world.sim_robot import SimConfig, SimRobot
 
 VISIBLE_FRACTION = 0.75
-
-
-def in_frame_fraction(cal, spec: ObjectSpec, pos: np.ndarray, rot: np.ndarray) -> float:
-    """The fraction of a cylinder's projected silhouette (convex hull of its rims) that lies
-    inside the image."""
-    a = np.linspace(0, 2 * math.pi, 64, endpoint=False)
-    ring = np.c_[spec.radius_m * np.cos(a), spec.radius_m * np.sin(a), np.zeros_like(a)]
-    pts = np.concatenate([ring + (0, 0, -spec.height_m / 2), ring + (0, 0, spec.height_m / 2)])
-    uv = cal.project(pts @ rot.T + pos).astype(np.float32)
-    hull = cv2.convexHull(uv)
-    total = float(cv2.contourArea(hull))
-    box = np.array([[-0.5, -0.5], [cal.width - 0.5, -0.5], [cal.width - 0.5, cal.height - 0.5],
-                    [-0.5, cal.height - 0.5]], np.float32)
-    inside, _ = cv2.intersectConvexConvex(hull, box)
-    return float(inside) / total if total > 0 else 0.0
 
 
 def visible_fractions(robot) -> dict[str, tuple[float, float]]:
@@ -77,7 +61,7 @@ def visible_fractions(robot) -> dict[str, tuple[float, float]]:
                 alone = int((renderer.render()[:, :, 0] == vis_geom[oid]).sum())
                 model.geom_group[:] = saved
                 seen = int((seg == vis_geom[oid]).sum())
-                inside = in_frame_fraction(c, a, *gt[oid])
+                inside = silhouette_fraction(c, a.radius_m, a.height_m, *gt[oid])
                 out[oid].append(min(seen / alone, 1.0) * inside if alone else 0.0)
     finally:
         model.geom_group[:] = saved
@@ -87,11 +71,14 @@ def visible_fractions(robot) -> dict[str, tuple[float, float]]:
 
 @dataclass(frozen=True)
 class FrameScore:
-    """One frame's result: visible ids, identified ids, wrong identities, position errors."""
+    """One frame's result: visible ids, identified ids, wrong identities, position errors, and
+    each identified centre's normalised squared error e^T Sigma^-1 e under its own covariance
+    (3 expected when the covariance is right)."""
     visible: tuple[str, ...]
     identified: tuple[str, ...]
     false_ids: tuple[str, ...]
     errors_m: dict[str, float]
+    nees: dict[str, float] = field(default_factory=dict)
 
 
 def score_frame(estimates: tuple[ObjectEstimate, ...] | list[ObjectEstimate],
@@ -101,15 +88,17 @@ def score_frame(estimates: tuple[ObjectEstimate, ...] | list[ObjectEstimate],
     """An estimate is a false identity when its position is not within the object's own
     cylinder (centre error above the object's radius): the label named another object."""
     vis = tuple(k for k, (a, b) in visible.items() if min(a, b) >= VISIBLE_FRACTION)
-    ident, false, errs = [], [], {}
+    ident, false, errs, nees = [], [], {}, {}
     for e in estimates:
-        err = float(np.linalg.norm(e.position - truth[e.id][0]))
+        d = e.position - truth[e.id][0]
+        err = float(np.linalg.norm(d))
         if err > specs[e.id].radius_m:
             false.append(e.id)
         else:
             ident.append(e.id)
             errs[e.id] = err
-    return FrameScore(vis, tuple(ident), tuple(false), errs)
+            nees[e.id] = float(d @ np.linalg.solve(e.position_cov, d))
+    return FrameScore(vis, tuple(ident), tuple(false), errs, nees)
 
 
 @dataclass(frozen=True)
