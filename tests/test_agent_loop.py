@@ -125,7 +125,10 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
                      str(PAPER_SCENE),
                      "--goal", str(ex / "goal_clearance.json"), "--rules",
                      str(ex / "rules_blocks.json"), "--out", str(out), "--executor",
-                     "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3", *extra])
+                     "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3",
+                     # PRADA without a time limit decides the same on every run; a planner
+                     # that searches until a time limit depends on the machine's speed
+                     "--planner", "prada", *extra])
         assert code == 0
         runs[name] = json.loads((out / "summary.json").read_text())
     assert runs["service"]["actions"] == runs["inproc"]["actions"]
@@ -157,3 +160,18 @@ def test_an_object_lost_or_unseen_breaks_clearance():
         assert ("r3" in rel.unsupported) != bool(gone)
     tracks["r3"] = ObjectTrack("r3", "seen", np.array([0.5, 0.0, 0.2425]), cov, up, 0.001, 1.0)
     assert clearance_holds(State.from_json(map_state(belief_state(scene.objects, tracks).json)))
+
+
+def test_the_agent_plans_with_the_default_planner_and_its_time_limit(paper):
+    from pbi.reasoning.registry import DEFAULT_PLANNER, SEARCH_TIME_LIMIT_S, SEARCHING
+
+    _, rules, _ = paper
+    goal = Goal(builtin="clearance")
+    assert AgentSettings().planner == DEFAULT_PLANNER
+    default = InProcessPlanner(rules, goal, AgentSettings(), seed=0).planner
+    limit = SEARCH_TIME_LIMIT_S if DEFAULT_PLANNER in SEARCHING else None
+    assert default.settings.time_limit_s == limit
+    prada = InProcessPlanner(rules, goal, AgentSettings(planner="prada"), seed=0).planner
+    assert prada.name == "prada" and prada.settings.time_limit_s is None  # PRADA unchanged
+    told = AgentSettings(planner="lrtdp", planning=PlannerSettings(time_limit_s=0.05))
+    assert InProcessPlanner(rules, goal, told, seed=0).planner.settings.time_limit_s == 0.05

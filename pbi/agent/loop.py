@@ -7,7 +7,7 @@ One run, for a scene, a goal and a rule set:
         while a look can change the belief:         (pbi.agent.looking.next_look)
             s_k = executor.look(view)                (another view of the stereo rig)
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
-        d_k = planner(rules, goal, s_k)              (PRADA over the ground rules, DESIGN.md §7)
+        d_k = planner(rules, goal, s_k)              (LRTDP by default, or PRADA: DESIGN.md §7)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
             take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
@@ -49,7 +49,14 @@ from pbi.agent.executor import Executor
 from pbi.agent.looking import diagnosis, next_look, reveal_action
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
-from pbi.reasoning.planner import PLANNERS, PlannerSettings, make_planner, plan_state
+from pbi.reasoning.planner import (
+    DEFAULT_PLANNER,
+    PLANNERS,
+    PlannerSettings,
+    make_planner,
+    plan_state,
+    with_time_limit,
+)
 from pbi.symbols.literal import parse_atom
 from pbi.symbols.rules import RuleSet
 from pbi.symbols.state import State, write_atomically
@@ -63,10 +70,12 @@ LOOK = "look"
 
 @dataclass(frozen=True)
 class AgentSettings:
-    """The loop's budget, the planner by name and its settings (defaults: DESIGN.md §7)."""
+    """The loop's budget, the planner by name and its settings (defaults: DESIGN.md §7; a
+    planner that searches until a time limit gets the default one when ``planning`` sets
+    none)."""
 
     max_steps: int = 10
-    planner: str = "prada"
+    planner: str = DEFAULT_PLANNER
     planning: PlannerSettings = field(default_factory=PlannerSettings)
 
     def __post_init__(self) -> None:
@@ -132,12 +141,15 @@ class RunSummary:
 
 
 class InProcessPlanner:
-    """pbi.reasoning's planner (PRADA by default) called in this process."""
+    """pbi.reasoning's planner (the registry's default planner unless told) called in this
+    process."""
 
     def __init__(self, rules: RuleSet, goal, settings: AgentSettings, seed: int):
         self.rules = rules
         self.goal = goal
-        self.planner = make_planner(settings.planner, settings.planning, seed=seed)
+        self.planner = make_planner(settings.planner,
+                                    with_time_limit(settings.planner, settings.planning),
+                                    seed=seed)
 
     def decide(self, state: State) -> dict:
         return plan_state(self.planner, self.rules, self.goal, state).to_json()
@@ -266,6 +278,8 @@ class ServicePlanner:
                "--seed", str(seed), "--horizon", str(settings.planning.horizon),
                "--samples", str(settings.planning.samples),
                "--gamma", str(settings.planning.gamma)]
+        if settings.planning.time_limit_s is not None:  # else the service's default limit
+            cmd += ["--time-limit", str(settings.planning.time_limit_s)]
         self.process = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         text=True, bufsize=1)
 

@@ -1,15 +1,15 @@
 """The agent on many scenes, judged on what it perceived and on the simulator's truth.
 
-Each scene runs as ``pbi agent`` runs it (:func:`pbi.sim.agent_run.run_on_scene`: the
-simulated robot with stereo perception, PRADA over the learned rules, the clearance goal by
-default). Scenes ``0 .. --scenes - 1`` are random (:func:`pbi.world.scene.random_scene` over
-the whole pile region: ``--objects LO-HI`` objects, both sizes and colours, piles up to 3
-high, colours and sizes drawn so that each colour's clearance pile is one the robot may build,
-at most ``MAX_PILE_HEIGHT_M``); every ``--scenario FILE`` follows. Scene i has its own seeds
-(from ``--seed`` and i), so a scene's result does not depend on which others run or on the
-worker count; the scenes are one function of their index (:func:`run_scene`) mapped over
-``--workers`` processes, or Ray tasks with ``--ray`` / ``--ray-address`` (:mod:`pbi.sim.engine`),
-results in index order.
+Each scene runs as ``pbi agent`` runs it (:func:`pbi.sim.agent_run.run_on_scene`: the simulated
+robot with stereo perception, the default planner (``--planner``) over the learned rules, the
+clearance goal by default). Scenes ``0 .. --scenes - 1`` are random
+(:func:`pbi.world.scene.random_scene` over the whole pile region: ``--objects LO-HI`` objects,
+both sizes and colours, piles up to 3 high, colours and sizes drawn so that each colour's
+clearance pile is one the robot may build, at most ``MAX_PILE_HEIGHT_M``); every ``--scenario
+FILE`` follows. Scene i has its own seeds (from ``--seed`` and i), so a scene's result does not
+depend on which others run or on the worker count; the scenes are one function of their index
+(:func:`run_scene`) mapped over ``--workers`` processes, or Ray tasks with ``--ray`` /
+``--ray-address`` (:mod:`pbi.sim.engine`), results in index order.
 
 Each run is judged twice (:mod:`pbi.sim.judge`): the goal on the agent's final perceived state
 (``success_perceived``: the agent declared the goal reached) and on the simulator's true poses
@@ -270,7 +270,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--max-steps", type=int, default=24,
                         help="action budget per run (default 24)")
     parser.add_argument("--samples", type=int, default=500,
-                        help="PRADA's sampled sequences per decision (default 500)")
+                        help="PRADA: sampled sequences per decision; LRTDP: trials at most "
+                             "(default 500)")
 
 
 def run(args) -> dict:

@@ -2,7 +2,9 @@
 object of figures.
 
 Benchmarks live in :mod:`pbi.bench`, one module per name, each exposing
-``add_arguments(parser)`` (optional) and ``run(args) -> dict`` returning the figures.
+``add_arguments(parser)`` (optional), ``run(args) -> dict`` returning the figures and
+``SETTING_FLAGS`` (optional: setting name -> flag, so that an invalid setting is reported with
+the flag that set it).
 
 With ``--save`` the run is also written, atomically, as one JSON document to
 ``benchmarks/results/NAME.json`` (or FILE): the figures with what they were measured on and by
@@ -128,7 +130,8 @@ def _run(name: str, mod, args) -> int:
     if getattr(mod, "USES_ENGINE", False):
         with naming_flags({"workers": "--workers"}):
             args.engine = engine_from_flags(args)
-    figures = mod.run(args)
+    with naming_flags(getattr(mod, "SETTING_FLAGS", {})):
+        figures = mod.run(args)
     figures.setdefault("machine", machine())
     if not args.json:
         for key, value in figures.items():
