@@ -118,10 +118,9 @@ def test_state_file_round_trip_and_paper_example(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]
 
 
-def test_belief_example_follows_the_contract_and_is_refused_by_name():
-    """The belief-state example keeps the rules of docs/formats.md ("Beliefs"); pbi's reader does
-    not implement beliefs yet and refuses such a state, naming the fields, rather than reading it
-    as an exact state."""
+def test_belief_example_follows_the_contract_and_is_read():
+    """The belief-state example keeps the rules of docs/formats.md ("Beliefs"), and pbi's reader
+    reads its marginals and presences as written."""
     obj = json.loads((FORMATS / "state_paper_beliefs.json").read_text())
     exact = State.from_json({k: obj[k] for k in ("objects", "facts", "values")})
     objects = set(obj["objects"])
@@ -132,9 +131,13 @@ def test_belief_example_follows_the_contract_and_is_refused_by_name():
         assert lit.atom.name not in ("clear", "inhandNil", "above", "height")
         assert 0 < p < 1
     assert set(obj["presence"]) <= objects and all(0 < p < 1 for p in obj["presence"].values())
-    with pytest.raises(InputError) as err:
-        load_state(FORMATS / "state_paper_beliefs.json")
-    assert "beliefs" in err.value.message and "presence" in err.value.message
+    state = load_state(FORMATS / "state_paper_beliefs.json")
+    assert state.facts == exact.facts and state.uncertain
+    for text, p in obj["beliefs"].items():
+        atom = parse_literal(text).atom
+        expected = min([p] + [obj["presence"].get(x, 1.0) for x in atom.args])
+        assert state.marginal(atom) == pytest.approx(expected)
+    assert dict(state.presence) == obj["presence"]
 
 
 @pytest.mark.parametrize("obj, where, what", [
