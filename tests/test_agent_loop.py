@@ -175,3 +175,43 @@ def test_the_agent_plans_with_the_default_planner_and_its_time_limit(paper):
     assert prada.name == "prada" and prada.settings.time_limit_s is None  # PRADA unchanged
     told = AgentSettings(planner="lrtdp", planning=PlannerSettings(time_limit_s=0.05))
     assert InProcessPlanner(rules, goal, told, seed=0).planner.settings.time_limit_s == 0.05
+
+
+class _BeliefExecutor:
+    """An executor that keeps a relational belief, as the robot's does: one uncertain support."""
+
+    name = "belief-stub"
+
+    def __init__(self):
+        self.report: dict = {}
+        belief = {"objects": ["t", "a", "b"],
+                  "facts": ["table(t)", "block(a)", "block(b)", "on(b,t)", "upright(a)",
+                            "upright(b)"],
+                  "values": {}, "beliefs": {"on(a,b)": 0.7}}
+        self.relational = type("Rel", (), {"json": belief, "unsupported": ()})()
+        self.map = State.from_json({**{k: belief[k] for k in ("objects", "values")},
+                                    "facts": belief["facts"] + ["on(a,b)"]})
+
+    def reset(self, world):
+        return self.map
+
+    def act(self, action):
+        raise AssertionError("no action expected")
+
+
+@pytest.mark.parametrize("from_beliefs", [True, False])
+def test_the_planner_gets_the_belief_with_its_marginals(tmp_path, from_beliefs):
+    seen: list[State] = []
+
+    def decide(state: State) -> dict:
+        seen.append(state)
+        return {"action": None, "plan": [], "value": 0.0, "time_s": 0.0, "reason": "stub"}
+
+    goal = goal_from_json({"literals": ["on(b,a)"]}, "goal")
+    summary = run_agent(_BeliefExecutor(), None, goal, decide, tmp_path, 3,
+                        plan_from_beliefs=from_beliefs)
+    assert summary.outcome == "no_plan" and len(seen) == 1
+    if from_beliefs:
+        assert seen[0].uncertain and seen[0].beliefs == {parse_literal("on(a,b)").atom: 0.7}
+    else:
+        assert not seen[0].uncertain and parse_literal("on(a,b)").atom in seen[0].facts

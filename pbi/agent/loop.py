@@ -7,7 +7,7 @@ One run, for a scene, a goal and a rule set:
         while a look can change the belief:         (pbi.agent.looking.next_look)
             s_k = executor.look(view)                (another view of the stereo rig)
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
-        d_k = planner(rules, goal, s_k)              (LRTDP by default, or PRADA: DESIGN.md §7)
+        d_k = planner(rules, goal, b_k)              (LRTDP by default, or PRADA: DESIGN.md §7)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
             take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
@@ -15,6 +15,11 @@ One run, for a scene, a goal and a rule set:
         s_{k+1} = executor.act(d_k.action)           (grab/puton, then perception again)
     at the end: "goal_reached" if goal(s_K) else "step_budget"
 
+The planner gets the belief b_k itself (formats.md, "Beliefs"): the state with the marginals of
+the uncertain literals and the presence of hypothesised objects, when the executor keeps one
+(the robot's, :attr:`relational`); PRADA's frontier starts from those marginals, the planners
+that search exact states take its most likely state (:mod:`pbi.reasoning.beliefs`).
+``AgentSettings(plan_from_beliefs=False)`` gives the planner the most probable state s_k instead.
 Replanning after every action is what makes the loop robust: a failed grasp, a toppled pile or
 a misperceived object simply gives another state to plan from. The goal is judged on the
 *perceived* state (the most probable state of the robot's belief), as the agent knows no
@@ -77,6 +82,8 @@ class AgentSettings:
     max_steps: int = 10
     planner: str = DEFAULT_PLANNER
     planning: PlannerSettings = field(default_factory=PlannerSettings)
+    #: plan from the belief's marginals (else from its most probable state)
+    plan_from_beliefs: bool = True
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
@@ -161,12 +168,22 @@ def agent_seeds(seed: int) -> tuple[int, int]:
     return int(a), int(b)
 
 
+def planning_state(executor: Executor, state: State) -> State:
+    """What the planner plans from: the executor's relational belief (with its marginals and
+    presences) when it keeps one, else ``state``."""
+    rel = getattr(executor, "relational", None)
+    if rel is None:
+        return state
+    return State.from_json(rel.json, "belief")
+
+
 def run_agent(executor: Executor, world: object, goal: Goal,
               decide: Callable[[State], dict], out_dir: Path, max_steps: int,
-              on_step: Callable[[StepRecord], None] | None = None) -> RunSummary:
+              on_step: Callable[[StepRecord], None] | None = None,
+              plan_from_beliefs: bool = True) -> RunSummary:
     """Run the loop (module docstring); writes ``steps.jsonl`` and ``summary.json`` in
     ``out_dir``. ``decide(state)`` returns a planner answer as in formats.md ("Planner
-    service")."""
+    service"); it gets the belief (:func:`planning_state`) if ``plan_from_beliefs``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     steps_path = out_dir / "steps.jsonl"
     t_start = time.perf_counter()
@@ -213,7 +230,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 why = f"the step budget of {max_steps} actions is spent"
                 break
             t0 = time.perf_counter()
-            decision = decide(state)
+            decision = decide(planning_state(executor, state) if plan_from_beliefs else state)
             plan_s = time.perf_counter() - t0
             totals["plan"] += plan_s
             action = decision.get("action")

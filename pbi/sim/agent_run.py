@@ -94,7 +94,8 @@ def run_on_scene(scene: Scene, goal: Goal, rules: RuleSet, out: Path, settings: 
         planner = InProcessPlanner(rules, goal, settings.agent, planner_seed)
     try:
         summary = run_agent(executor, scene, goal, planner.decide, out,
-                            settings.agent.max_steps, on_step)
+                            settings.agent.max_steps, on_step,
+                            plan_from_beliefs=settings.agent.plan_from_beliefs)
         run_files = dict(summary.files)
         if isinstance(executor, SimExecutor) and settings.video:
             video = executor.save_video(out / "video.mp4")
