@@ -104,7 +104,8 @@ class Configuration:
     def _carry(self) -> None:
         """The held object's world frames from the palm's: those forward kinematics would give
         its body and geom (the geom sits at the body's origin; the body's inertial frame and
-        mocap pose, which no query reads, are left)."""
+        mocap pose, which no query reads, are left); called only while an object is held."""
+        assert self._carried is not None
         b, g, rel_p, rel_m = self._carried
         d, palm = self.data, self.model.palm_body
         pp = d.xpos[palm]

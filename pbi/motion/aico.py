@@ -392,7 +392,7 @@ class AicoSolver:
         sweeps: list[Sweep] = []
         best_cost = np.inf
         saved = None
-        start = (None, None)
+        start: tuple[float | None, float | None] = (None, None)
         if self.warm:
             # a warm start is the first accepted trajectory: a sweep must improve on it
             best_cost = float(sum(self.costs(self.b)))

@@ -46,6 +46,17 @@ class Linearisation:
     model's ``Hq``, ``gq``, ``cq``, ``Hv``, ``gv``, ``cv``."""
 
     __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
+    q: np.ndarray
+    items: list[Item]
+    Ra: np.ndarray
+    R: np.ndarray
+    r: np.ndarray
+    Hq: np.ndarray
+    gq: np.ndarray
+    cq: float
+    Hv: np.ndarray
+    gv: np.ndarray
+    cv: float
 
     @classmethod
     def at(cls, q: np.ndarray, items: list[Item], tasks: list[ScheduledTask], t: int

@@ -204,7 +204,7 @@ def beliefs(specs, estimates, internal_model: ObjectPoses | None = None
         e = by_id.get(s.id)
         if e is not None:
             pos, axis = np.asarray(e.position, float), np.asarray(e.axis, float)
-        elif s.id in modelled:
+        elif internal_model is not None and s.id in modelled:
             pos, mat = internal_model.object_pose(s.id)
             if pos[2] < -1.0:  # never placed
                 continue
