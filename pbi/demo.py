@@ -2,8 +2,8 @@
 
 The agent clears up the paper's scene (``paper_clearance``: the clearance goal,
 every colour in one single-coloured pile): it perceives the table with the stereo camera,
-abstracts what it sees into a relational state, plans with the agent's default planner (LRTDP,
-:data:`pbi.reasoning.registry.DEFAULT_PLANNER`) over the NID rules learned in simulation (the
+abstracts what it sees into a relational state, plans with the agent's default planner (PRADA,
+:data:`pbi.reasoning.registry.AGENT_PLANNER`) over the NID rules learned in simulation (the
 packaged ``blocksworld`` rules), executes the chosen grab/puton with AICO, Eq. 8 and
 tactile feedback, perceives again and replans, until the goal holds on what it perceives or
 the step budget is spent. It writes under the output folder:

@@ -11,6 +11,7 @@ from pbi.agent.loop import AgentSettings, InProcessPlanner, agent_seeds, run_age
 from pbi.cli.main import main
 from pbi.reasoning.goals import Goal, goal_from_json
 from pbi.reasoning.planner import PlannerSettings
+from pbi.reasoning.registry import AGENT_PLANNER, SEARCH_TIME_LIMIT_S, SEARCHING
 from pbi.sim.executor import SceneSymbolicExecutor, scene_state
 from pbi.symbols.literal import parse_literal
 from pbi.symbols.rules import load_rules
@@ -163,13 +164,11 @@ def test_an_object_lost_or_unseen_breaks_clearance():
 
 
 def test_the_agent_plans_with_the_default_planner_and_its_time_limit(paper):
-    from pbi.reasoning.registry import DEFAULT_PLANNER, SEARCH_TIME_LIMIT_S, SEARCHING
-
     _, rules, _ = paper
     goal = Goal(builtin="clearance")
-    assert AgentSettings().planner == DEFAULT_PLANNER
+    assert AgentSettings().planner == AGENT_PLANNER
     default = InProcessPlanner(rules, goal, AgentSettings(), seed=0).planner
-    limit = SEARCH_TIME_LIMIT_S if DEFAULT_PLANNER in SEARCHING else None
+    limit = SEARCH_TIME_LIMIT_S if AGENT_PLANNER in SEARCHING else None
     assert default.settings.time_limit_s == limit
     prada = InProcessPlanner(rules, goal, AgentSettings(planner="prada"), seed=0).planner
     assert prada.name == "prada" and prada.settings.time_limit_s is None  # PRADA unchanged

@@ -7,7 +7,7 @@ One run, for a scene, a goal and a rule set:
         while a look can change the belief:         (pbi.agent.looking.next_look)
             s_k = executor.look(view)                (another view of the stereo rig)
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
-        d_k = planner(rules, goal, b_k)              (LRTDP by default, or PRADA: DESIGN.md §7)
+        d_k = planner(rules, goal, b_k)              (PRADA by default: DESIGN.md §7)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
             take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
@@ -55,7 +55,7 @@ from pbi.agent.looking import diagnosis, next_look, reveal_action
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
 from pbi.reasoning.planner import (
-    DEFAULT_PLANNER,
+    AGENT_PLANNER,
     PLANNERS,
     PlannerSettings,
     make_planner,
@@ -80,7 +80,7 @@ class AgentSettings:
     none)."""
 
     max_steps: int = 10
-    planner: str = DEFAULT_PLANNER
+    planner: str = AGENT_PLANNER
     planning: PlannerSettings = field(default_factory=PlannerSettings)
     #: plan from the belief's marginals (else from its most probable state)
     plan_from_beliefs: bool = True

@@ -55,7 +55,7 @@ from pbi.files import read_json, write_json_atomic
 from pbi.progress import tracked
 from pbi.reasoning.goals import goal_from_json, load_goal
 from pbi.reasoning.planner import PlannerSettings
-from pbi.reasoning.registry import DEFAULT_PLANNER, planner_names
+from pbi.reasoning.registry import AGENT_PLANNER, planner_names
 from pbi.robot.workcell import MAX_PILE_HEIGHT_M
 from pbi.sim.agent_run import RunSettings, run_on_scene
 from pbi.sim.engine import EngineSpec, map_indexed
@@ -87,7 +87,7 @@ class CampaignSpec:
     max_steps: int = 24
     samples: int = 500
     horizon: int = 5
-    planner: str = DEFAULT_PLANNER
+    planner: str = AGENT_PLANNER
     report: bool = False  # each run's report.html (kept with --out)
 
     @property
@@ -259,8 +259,8 @@ def add_arguments(parser) -> None:
                              "detections, camera noise, late control steps)")
     parser.add_argument("--workers", type=int, default=2,
                         help="processes, or Ray tasks at once with --ray (default 2)")
-    parser.add_argument("--planner", default=DEFAULT_PLANNER, choices=planner_names(),
-                        help=f"the agent's planner (default {DEFAULT_PLANNER})")
+    parser.add_argument("--planner", default=AGENT_PLANNER, choices=planner_names(),
+                        help=f"the agent's planner (default {AGENT_PLANNER})")
     parser.add_argument("--out", metavar="DIR",
                         help="keep the run folders here (and resume from them)")
     parser.add_argument("--rules", default=RULES, metavar="RULES.json",

@@ -11,6 +11,7 @@ from pbi.reasoning.decision import (
     objective_weights,
 )
 from pbi.reasoning.registry import (
+    AGENT_PLANNER,
     DEFAULT_PLANNER,
     PLANNERS,
     make_planner,
@@ -19,6 +20,8 @@ from pbi.reasoning.registry import (
     with_time_limit,
 )
 
-__all__ = ["DEFAULT_PLANNER", "OBJECTIVES", "PLANNERS", "Decision", "PlannerSettings",
-           "already_reached", "make_planner", "objective_weights", "plan_state", "planner_names",
-           "with_time_limit"]
+__all__ = [
+    "AGENT_PLANNER", "DEFAULT_PLANNER", "OBJECTIVES", "PLANNERS", "Decision", "PlannerSettings",
+    "already_reached", "make_planner", "objective_weights", "plan_state", "planner_names",
+    "with_time_limit",
+]
