@@ -8,12 +8,22 @@ import numpy as np
 import pytest
 
 from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
+from pbi.bench.control import REACH_TARGET
 from pbi.cli.main import main
-from pbi.control.reach import reach
+from pbi.control.eq8 import PhaseSpace
+from pbi.control.reach import SAFETY_BAND_M, reach
 from pbi.control.runner import trajectory_clearance
-from pbi.control.tasks import COLLISION_MARGIN_M
+from pbi.control.tasks import (
+    COLLISION_MARGIN_M,
+    HAND_JOINT_INDICES,
+    EndEffectorPosition,
+    JointVector,
+)
+from pbi.motion import warm_start
+from pbi.robot.description import DOF, HOME_Q
+from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.model import Fixture
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
@@ -73,3 +83,22 @@ def test_cli_reach_reports_json(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["reached"] and out["final_error_m"] < 0.01 and not out["limits_crossed"]
     assert out["min_clearance_m"] >= COLLISION_MARGIN_M
+
+
+def test_the_control_benchmarks_reach_target_is_free_of_collisions():
+    """The benchmark's 40 cm reach is a free reach: the posture nearest to home that puts the
+    hand centre on its target (Gauss-Newton IK without COL, the hand held) has every collision
+    pair outside COL's band, so that COL does not hold the hand off the target."""
+    belief = belief_from_scene(load_scene(PAPER_SCENE))
+    model = KinematicModel(belief.objects)
+    c = Configuration(model, belief, HOME_Q)
+    start = c.site_position("hand_centre")
+    hand = np.asarray(HOME_Q)[list(HAND_JOINT_INDICES)]
+    tasks = [(EndEffectorPosition(target=REACH_TARGET), 1e8),
+             (JointVector(HAND_JOINT_INDICES, target=hand, name="hand"), 1e3)]
+    x = warm_start._ik_gauss_newton(c, PhaseSpace(), np.r_[HOME_Q, np.zeros(DOF)], tasks, 200)
+    c.update(x[:DOF])
+    assert np.linalg.norm(c.site_position("hand_centre") - REACH_TARGET) < 1e-3
+    assert abs(np.linalg.norm(np.asarray(REACH_TARGET) - start) - 0.4) < 0.005
+    pairs = model.collision_pairs(None)
+    assert c.min_distance(pairs, 0.2) >= COLLISION_MARGIN_M + SAFETY_BAND_M

@@ -13,6 +13,16 @@ Figures:
 - ``reach_error_m``, ``reach_time_s``, ``reach_min_clearance_m``: a reach from the home posture
   to a hand-centre target 40 cm away (final error, simulated time until at rest within 5 mm,
   smallest distance of any collidable pair along the measured trajectory).
+
+The reach is meant to measure a free 40 cm reach: at its target (:data:`REACH_TARGET`) no
+collision pair is inside COL's band. The earlier target, (0.5, 0.3, 0.28), is not free since
+the home posture's centric grip (knuckle at 60 degrees): the posture nearest to home that puts
+the hand centre there brings finger f3's distal segment to 2.2 cm from object r3, inside the
+3.5 cm from which COL counts a pair (margin and band, :data:`pbi.control.reach.SAFETY_BAND_M`).
+COL then holds the hand off: the reach stopped at the 3 s timeout 11.8 mm short, with
+``f3_dist_geom``-``obj_r3_col`` at 0.0350 m, where COL's push balances EFF's pull (the same on
+every CPU: it is the task set's equilibrium, not a matter of speed). 5 cm higher the target
+is equally far from home (0.400 m) and no object is within 6 cm of the hand there.
 """
 
 from __future__ import annotations
@@ -22,6 +32,7 @@ import os
 
 import numpy as np
 
+from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.reach import reach, reach_tasks
 from pbi.control.runner import Controller, run_controller, trajectory_clearance
@@ -29,7 +40,8 @@ from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimConfig, SimRobot
 
-REACH_TARGET = (0.5, 0.3, 0.28)
+#: the free reach's hand-centre target (world, m), 0.400 m from the home posture's hand centre
+REACH_TARGET = (0.5, 0.3, 0.33)
 #: hand-centre targets visited in turn during the paced run (world, m)
 TOUR = ((0.5, 0.3, 0.28), (0.45, -0.1, 0.3), (0.35, -0.35, 0.32), (0.6, 0.05, 0.25),
         (0.3, 0.25, 0.35), (0.55, -0.2, 0.33))
@@ -67,6 +79,8 @@ def run(args) -> dict:
     robot = SimRobot(scene, SimConfig(), seed=args.seed)
     belief = belief_from_scene(scene)
     model = KinematicModel(belief.objects)
+    start = Configuration(model, belief, robot.read_joints().q).site_position("hand_centre")
+    distance = float(np.linalg.norm(np.asarray(REACH_TARGET) - start))
     res = reach(robot, model, belief, REACH_TARGET, timeout_s=3.0)
     clearance = trajectory_clearance(model, belief, res.log.q,
                                      model.collision_pairs(belief.held_object))
@@ -94,7 +108,7 @@ def run(args) -> dict:
         "scheduler": policy,
         "reach_error_m": round(res.final_error_m, 5),
         "reach_time_s": round(float(res.log.time_s[-1]), 3),
-        "reach_distance_m": 0.4,
+        "reach_distance_m": round(distance, 4),
         "reach_min_clearance_m": round(clearance, 5),
         "collision_pairs": len(tasks[3].pairs),
     }
