@@ -28,14 +28,16 @@ def test_grab_and_puton_on_the_paper_scene():
     robot = SimRobot(scene)
     belief = belief_from_scene(scene)
     model = KinematicModel(belief.objects)
-    g = grab(robot, model, belief, "r1")
+    g = grab(robot, model, belief, "r1")  # anytime plans by default
     assert g.success and g.reason is None, g.details
+    assert g.details["plan"]["anytime"]["fallback"] is None, g.details
     tips = g.tactile.fingertips
     assert np.all(tips[-1] >= 0.9 * 0.2), tips[-1]  # the three fingertips reached y* = 0.2
     assert belief.held_object == "r1"
     assert g.execution_s > 0 and g.compute_s > 0
     u = puton(robot, model, belief, "r2")
     assert u.success and u.reason is None, u.details
+    assert u.details["plan"]["anytime"]["fallback"] is None, u.details
     assert belief.held_object is None
     poses = robot.debug_ground_truth_poses()
     (p1, R1), (p2, _) = poses["r1"], poses["r2"]
@@ -70,6 +72,34 @@ def test_bad_requests_are_clear_errors():
         grab(None, model, belief, "zz")
     with pytest.raises(InputError, match="holds nothing"):
         puton(None, model, belief, "a")
+
+
+@pytest.mark.parametrize("anytime", [True, False])
+def test_the_routines_plan_anytime_by_default_and_one_shot_when_asked(monkeypatch, anytime):
+    """grab asks the planner for an anytime plan unless MotorParameters(anytime=False); the
+    planning is stubbed (an unusable plan), the request is what is checked."""
+    asked = {}
+
+    def planner(*args, anytime=None):
+        asked["anytime"] = anytime
+        report = SimpleNamespace(converged=False, reason="stub", min_clearance_m=0.0,
+                                 usable=False)
+        return SimpleNamespace(report=report, result=SimpleNamespace(sweeps=()), time_s=0.0)
+
+    class Robot:
+        def time_s(self):
+            return 0.0
+
+        def read_joints(self):
+            return SimpleNamespace(q=np.array(HOME_Q))
+
+    belief = Belief([ObjectShape("a", 0.034, 0.1)])
+    monkeypatch.setattr(routines, "plan_reach", planner)
+    monkeypatch.setattr(routines, "_safe_posture", lambda *a, **k: None)
+    params = routines.MotorParameters(anytime=anytime)
+    g = grab(Robot(), KinematicModel(belief.objects), belief, "a", params)
+    assert g.reason == "unreachable"
+    assert asked["anytime"] == (params.anytime_settings if anytime else None)
 
 
 def test_free_table_spot_keeps_the_pile_gap():

@@ -24,6 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", help="write the fingertip tactile signals (closing) as PNG")
     p.add_argument("--video", help="write a video of the run (MP4)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the simulation")
+    p.add_argument("--one-shot", action="store_true",
+                   help="plan each reach and place in one shot before moving (default: anytime "
+                        "plans, the arm starts on the first window while the rest is refined)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_grasp)
 
@@ -51,7 +54,7 @@ def cmd_grasp(args) -> int:
         robot.step_callbacks.append(recorder)
     belief = belief_from_scene(scene)
     model = KinematicModel(belief.objects)
-    params = MotorParameters()
+    params = MotorParameters(anytime=not args.one_shot)
     out: dict = {"scenario": args.scenario, "results": []}
     try:
         g = grab(robot, model, belief, args.object, params)

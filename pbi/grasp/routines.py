@@ -1,6 +1,8 @@
 """The two motor routines the planner chooses from: grab(x) and puton(y).
 
-``grab(x)``: AICO reach and pre-grasp of x on the internal model → feedback execution (Eq. 8
+``grab(x)``: AICO reach and pre-grasp of x on the internal model (by default an anytime plan,
+:mod:`pbi.motion.anytime`: the arm starts on a short first window while the rest is refined;
+``MotorParameters(anytime=False)`` plans in one shot) → feedback execution (Eq. 8
 with the backward messages, COL and LIM active) → tactile grasp (TAC of the fingertips to y*)
 → lift (Eq. 8: the hand centre raised, the hand's grasp posture held with a slight squeeze,
 the hand axis vertical, COL and LIM on).
@@ -57,6 +59,7 @@ from pbi.grasp.tactile import (
     open_fingers,
     open_hand,
 )
+from pbi.motion.anytime import AnytimePlan, AnytimeSettings
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_place, plan_reach
 from pbi.motion.problems import PLACE_GAP_M, support_below
@@ -90,6 +93,10 @@ class MotorParameters:
     contact_threshold: float = 0.02  # tactile scalar above which a tip is in contact
     collision_threshold: float = 0.05  # a reading above this before closing is a collision
     horizon: int = 400
+    #: reach and place as anytime plans (:mod:`pbi.motion.anytime`: the first window executed
+    #: at once, the rest refined while the arm moves); False: the one-shot plan
+    anytime: bool = True
+    anytime_settings: AnytimeSettings = field(default_factory=AnytimeSettings)
     rho_upright: float = 1e6  # the hand axis kept vertical while lifting, lowering, retracting
     tactile: TactileParameters = field(default_factory=TactileParameters)
 
@@ -113,13 +120,6 @@ class _Clock:
         self.robot = robot
         self.sim0 = robot.time_s()
         self.compute = 0.0
-
-    def plan(self, fn, *args):
-        t0 = time.perf_counter()
-        try:
-            return fn(*args)
-        finally:
-            self.compute += time.perf_counter() - t0
 
     @property
     def executed(self) -> float:
@@ -177,13 +177,28 @@ def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id
                       exclude=(object_id,) if object_id else ())
 
 
-def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args):
-    """Plan with AICO (``planner(*args)``, timed as compute) and follow the plan with feedback;
-    ``None`` when the plan is not usable. The plan's figures go into ``details``."""
-    plan = clock.plan(planner, *args)
+def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args,
+                      p: MotorParameters):
+    """Plan with AICO (``planner(*args, anytime=...)``, timed as compute) and follow the plan
+    with feedback; ``None`` when the plan is not usable. The plan's figures go into
+    ``details``. An anytime plan's refinement runs while the arm moves: only the time before
+    the first command and any wait at the switch count as compute (the refinement is computed
+    first in simulation, see :mod:`pbi.motion.anytime`)."""
+    t0 = time.perf_counter()
+    plan = planner(*args, anytime=p.anytime_settings if p.anytime else None)
+    elapsed = time.perf_counter() - t0
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4)}
+    if isinstance(plan, AnytimePlan):
+        tm = plan.timing
+        hidden = max(0.0, tm.refine_s - tm.wait_s)  # computed while the arm moves
+        clock.compute += elapsed - hidden
+        details["plan"]["anytime"] = {
+            "first_motion_s": round(tm.first_motion_s, 4), "refine_s": round(tm.refine_s, 4),
+            "wait_s": round(tm.wait_s, 4), "switch": plan.switch, "fallback": plan.fallback}
+    else:
+        clock.compute += elapsed
     if not plan.report.usable:
         return None
     ex = execute(robot, plan.problem, plan.result)
@@ -262,7 +277,7 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
 
     q0 = robot.read_joints().q
     ex = _plan_and_execute(robot, clock, details, plan_reach, model, belief, q0, object_id,
-                           p.horizon)
+                           p.horizon, p=p)
     if ex is None:
         return fail("unreachable")
     if robot.read_tactile().scalars.max() > p.collision_threshold:
@@ -318,7 +333,7 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
             return fail("unreachable")
         details["table_xy"] = [round(v, 3) for v in spot]
     ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
-                           target_id, p.horizon, None, spot)
+                           target_id, p.horizon, None, spot, p=p)
     if ex is None:
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)

@@ -12,7 +12,9 @@ unrolled forward) started at the damping floor. On the paper scene that is as go
 sequential schedule's (reach cost 514.8 against 515.0, place 94.8 against 96.1, the same
 clearances and final errors) in fewer sweeps (reach 1 against 3, place 5 against 5-6) that
 cost less each (every moved slice is linearised once per sweep, no forward messages); see
-docs/motion.md.
+docs/motion.md. With ``anytime`` settings a reach or place is an anytime plan instead
+(:func:`pbi.motion.anytime.plan_anytime`): a short first window to start moving at once, the
+rest refined while the robot moves.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.motion.aico import AicoParameters, AicoResult, solve
+from pbi.motion.anytime import AnytimePlan, AnytimeSettings, plan_anytime
 from pbi.motion.assessment import PlanReport, assess
 from pbi.motion.problems import place_problem, posture_problem, reach_problem
 from pbi.motion.trajectory_problem import Problem
@@ -47,7 +50,10 @@ class Plan:
     time_s: float
 
 
-def _solve(prob: Problem, params: AicoParameters | None) -> Plan:
+def _solve(prob: Problem, params: AicoParameters | None,
+           anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
+    if anytime is not None:
+        return plan_anytime(prob, params or PLAN_PARAMETERS, anytime)
     t0 = time.perf_counter()
     init = initial_trajectory(prob)
     res = solve(prob, params or PLAN_PARAMETERS, init=init)
@@ -56,9 +62,11 @@ def _solve(prob: Problem, params: AicoParameters | None) -> Plan:
 
 
 def plan_reach(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
-               T: int = 400, params: AicoParameters | None = None) -> Plan:
-    """A reach and pre-grasp of ``object_id`` from q0."""
-    return _solve(reach_problem(model, belief, q0, object_id, T), params)
+               T: int = 400, params: AicoParameters | None = None,
+               anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
+    """A reach and pre-grasp of ``object_id`` from q0; with ``anytime``, an anytime plan
+    (:mod:`pbi.motion.anytime`)."""
+    return _solve(reach_problem(model, belief, q0, object_id, T), params, anytime)
 
 
 def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
@@ -70,13 +78,14 @@ def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
 
 def plan_place(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
                onto_id: str, T: int = 400, params: AicoParameters | None = None,
-               table_xy=None) -> Plan:
+               table_xy=None, anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
     """Place ``held_id`` onto ``onto_id`` (an object, or "t": the table at ``table_xy``); if
-    the belief does not hold it yet, it is grasped where it is at q0."""
+    the belief does not hold it yet, it is grasped where it is at q0. With ``anytime``, an
+    anytime plan (:mod:`pbi.motion.anytime`)."""
     if belief.held_object != held_id:
         belief.hold(Configuration(model, belief, q0).grasp(held_id))
     return _solve(place_problem(model, belief, q0, held_id, onto_id, T, table_xy=table_xy),
-                  params)
+                  params, anytime)
 
 
 def plan_posture(model: KinematicModel, belief: Belief, q0: np.ndarray, q_target: np.ndarray,
