@@ -9,12 +9,19 @@ import pytest
 
 from pbi.belief import Configuration, KinematicModel
 from pbi.control.runner import Controller
-from pbi.control.tasks import COLLISION_MARGIN_M
+from pbi.control.tasks import COLLISION_MARGIN_M, CollisionCost
 from pbi.errors import SettingError
-from pbi.motion.anytime import AnytimeSettings, plan_anytime, stitch, sub_problem
+from pbi.motion.anytime import (
+    AnytimeSettings,
+    plan_anytime,
+    stitch,
+    sub_problem,
+    window_clearance,
+)
 from pbi.motion.assessment import MARGIN_SLACK_M
 from pbi.motion.planner import PLAN_PARAMETERS, grasp_posture
 from pbi.motion.problems import place_problem, reach_problem
+from pbi.motion.trajectory_problem import Problem
 from pbi.robot.description import DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
@@ -95,6 +102,26 @@ def test_the_anytime_plan_keeps_the_margin_and_reaches_its_goal(plans, which):
     tm = plan.timing
     assert tm.routine_s == pytest.approx(tm.first_motion_s + tm.execution_s + tm.wait_s)
     assert tm.execution_s == pytest.approx(plan.problem.T * plan.problem.phase.params.tau_s)
+
+
+def test_the_window_clearance_is_the_collision_tasks_clearance_slice_by_slice(plans):
+    """Screened over all slices at once, it equals each slice's collision task (with that
+    slice's pair mask) queried alone; a 10 cm margin puts pairs inside it."""
+    plan = plans["place"]  # its collision task switches pairs off at the start and the end
+    prob, b = plan.problem, plan.result.b
+    probe = Problem(prob.model, prob.belief, prob.x0, prob.T, [], prob.phase)
+    for st in prob.tasks:
+        if isinstance(st.task, CollisionCost):
+            wide = copy.copy(st.task)
+            wide.margin_m = 0.1
+            probe.schedule(wide, st.rho, st.nu, st.live, st.pair_masks)
+    c = Configuration(prob.model, prob.belief)
+    naive = np.inf
+    for t in range(prob.T + 1):
+        c.update(b[t, :DOF])
+        naive = min(naive, *(st.task_at(t).clearance(c) for st in probe.tasks))
+    assert naive < 0.05
+    assert window_clearance(probe, b, prob.T) == pytest.approx(naive, abs=1e-12)
 
 
 def test_anytime_plans_are_deterministic(plans):

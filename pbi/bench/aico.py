@@ -17,6 +17,19 @@ Before the timed solves, one reach and one place are solved untimed: the first s
 process loads the compiled message recursions (:mod:`pbi.motion.messages`; compiles them, in a
 fresh installation). ``warmup_s`` is its time, reach and place together.
 
+``anytime``: the same reach and place as anytime plans (:mod:`pbi.motion.anytime`: a first
+window of 100 slices executed at once, the rest refined from its predicted state at slice 50
+while the robot moves), ``--repeats`` times each, against the one-shot plans above, per problem:
+``first_motion_s`` (median wall time from the request to the first command: the warm start,
+the window's sweeps and its clearance check), ``refine_s`` (the refinement's compute time),
+``wait_s`` (how long the robot waits at the switch: max(0, refine_s - 0.5 s)), ``routine_s``
+(first_motion_s + the execution of the T slices at tau, 4 s, + wait_s) and
+``one_shot_routine_s`` (the one-shot ``time_s`` + 4 s), all medians; from the first plan (all
+are identical) ``min_clearance_m`` and ``final_error_m`` of the trajectory the controller
+follows (the window's slices up to the switch, then the refinement's; pbi's model, as the
+assessment measures), the one-shot plan's for comparison, the window's and the refinement's
+sweeps, the cost and convergence.
+
 ``--peer komo`` adds ``komo``: the same reach solved by KOMO (rai's ``robotic``, an optional
 extra: ``make setup-komo``) in the same run, measured on the same internal model, and its
 ``ratio`` (ours / theirs ``time_s``); see :mod:`pbi.bench.komo_peer`.
@@ -30,6 +43,7 @@ import time
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.bench import komo_peer
+from pbi.motion.anytime import AnytimeSettings
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.robot.description import DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
@@ -62,19 +76,47 @@ def _figures(plan, plans) -> dict:
     }
 
 
+def _anytime_figures(plans, one_shot: dict) -> dict:
+    first = plans[0]
+    timings = [p.timing for p in plans]
+    med = lambda xs: round(statistics.median(xs), 4)  # noqa: E731
+    execution = first.timing.execution_s
+    return {
+        "first_motion_s": med([t.first_motion_s for t in timings]),
+        "first_motion_s_all": [round(t.first_motion_s, 4) for t in timings],
+        "refine_s": med([t.refine_s for t in timings]),
+        "wait_s": med([t.wait_s for t in timings]),
+        "routine_s": med([t.routine_s for t in timings]),
+        "one_shot_routine_s": round(one_shot["time_s"] + execution, 4),
+        "execution_s": round(execution, 4),
+        "min_clearance_m": round(first.report.min_clearance_m, 5),
+        "one_shot_min_clearance_m": one_shot["min_clearance_m"],
+        "final_error_m": round(first.report.final_error_m, 5),
+        "one_shot_final_error_m": one_shot["final_error_m"],
+        "cost": round(first.result.cost, 6),
+        "one_shot_cost": one_shot["cost"],
+        "window_sweeps": len(first.window.sweeps),
+        "refine_sweeps": len(first.refined.sweeps) if first.refined is not None else None,
+        "switch": first.switch,
+        "window": first.window_problem.T,
+        "converged": first.report.converged,
+        "fallback": first.fallback,
+    }
+
+
 def run(args) -> dict:
     scene = load_scene(PAPER_SCENE)
     if getattr(args, "peer", None) == "komo":
 
         komo_peer.import_robotic()  # fail before the benchmark runs, not after
 
-    def reach_and_place():
+    def reach_and_place(anytime: AnytimeSettings | None = None):
         belief = belief_from_scene(scene)
         model = KinematicModel(belief.objects)
-        reach = plan_reach(model, belief, HOME_Q, args.object)
+        reach = plan_reach(model, belief, HOME_Q, args.object, anytime=anytime)
         q = grasp_posture(reach.result.b[-1, :DOF])
         belief.hold(Configuration(model, belief, q).grasp(args.object))
-        return reach, plan_place(model, belief, q, args.object, args.place_on)
+        return reach, plan_place(model, belief, q, args.object, args.place_on, anytime=anytime)
 
     t0 = time.perf_counter()
     reach_and_place()
@@ -85,6 +127,10 @@ def run(args) -> dict:
            "place": _figures(places[0], places),
            "horizon": reaches[0].problem.T,
            "warmup_s": round(warmup, 4)}
+    any_reaches, any_places = zip(*(reach_and_place(AnytimeSettings())
+                                    for _ in range(max(args.repeats, 1))), strict=True)
+    out["anytime"] = {"reach": _anytime_figures(any_reaches, out["reach"]),
+                      "place": _anytime_figures(any_places, out["place"])}
     if getattr(args, "peer", None) == "komo":
         komo = komo_peer.peer_figures(lambda: belief_from_scene(scene), HOME_Q,
                                       args.object, args.repeats,

@@ -170,16 +170,27 @@ def stitch(head: AicoResult, tail: AicoResult, switch: int) -> AicoResult:
 def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
     """The smallest distance, over slices 0..``last`` of the beliefs b, among the pairs each
     collision task of ``problem`` counts at that slice and finds inside its margin (its margin
-    when none is): whether the executed part of a window keeps the margin. Cheaper than the
-    assessment's clearance (no exact distance beyond the margin)."""
+    when none is): whether the executed part of a window keeps the margin. The pairs' distance
+    bounds are screened over all the slices at once; exact distances only where a counted
+    pair's bound is inside the margin."""
     configuration = Configuration(problem.model, problem.belief)
     n = problem.phase.n
-    best = np.inf
+    poses = []
     for t in range(last + 1):
         configuration.update(b[t, :n])
-        for st in problem.tasks:
-            if isinstance(st.task, CollisionCost) and st.active(t):
-                best = min(best, st.task_at(t).clearance(configuration))
+        poses.append(configuration.geom_poses())
+    xpos, xmat = np.array([p[0] for p in poses]), np.array([p[1] for p in poses])
+    best = np.inf
+    for st in problem.tasks:
+        if not isinstance(st.task, CollisionCost):
+            continue
+        best = min(best, st.task.margin_m)
+        near = st.task.pairs.lower_bounds_many(xpos, xmat) < st.task.margin_m
+        if st.pair_masks is not None:
+            near &= st.pair_masks[:last + 1]
+        for t in np.flatnonzero(near.any(axis=1) & (st.rho[:last + 1] > 0)):
+            configuration.update(b[t, :n])
+            best = min(best, st.task_at(int(t)).clearance(configuration))
     return float(best)
 
 
