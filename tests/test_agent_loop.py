@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -14,16 +15,18 @@ from pbi.sim.executor import SceneSymbolicExecutor, scene_state
 from pbi.symbols.literal import parse_literal
 from pbi.symbols.rules import load_rules
 from pbi.symbols.state import State
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
+
+FORMATS = Path(__file__).resolve().parent / "data" / "formats"  # example files of docs/formats.md
 
 SETTINGS = AgentSettings(max_steps=12, planning=PlannerSettings(samples=200))
 
 
 @pytest.fixture()
-def paper(shared_dir, request):
-    ex = shared_dir / "formats" / "examples"
-    scene = load_scene(request.config.rootpath / "scenarios" / "paper_clearance.yaml")
-    return scene, load_rules(ex / "rules_example.json"), ex
+def paper(request):
+    ex = FORMATS
+    scene = load_scene(PAPER_SCENE)
+    return scene, load_rules(ex / "rules_blocks.json"), ex
 
 
 def test_the_paper_scene_has_the_paper_state(paper):
@@ -86,9 +89,9 @@ def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, reques
     _, _, ex = paper
     out = tmp_path / "run"
     code = main(["agent", "--scenario",
-                 str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                 str(PAPER_SCENE),
                  "--goal", str(ex / "goal_clearance.json"), "--rules",
-                 str(ex / "rules_example.json"), "--out", str(out), "--executor", "symbolic",
+                 str(ex / "rules_blocks.json"), "--out", str(out), "--executor", "symbolic",
                  "--samples", "200", "--max-steps", "12"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
@@ -102,8 +105,8 @@ def test_cli_symbolic_run_writes_log_and_summary(paper, tmp_path, capsys, reques
 def test_cli_bad_arguments(paper, tmp_path, capsys, request):
     _, _, ex = paper
     base = ["agent", "--scenario",
-            str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
-            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_example.json"),
+            str(PAPER_SCENE),
+            "--goal", str(ex / "goal_clearance.json"), "--rules", str(ex / "rules_blocks.json"),
             "--out", str(tmp_path / "run"), "--executor", "symbolic"]
     assert main([*base, "--max-steps", "0"]) == 2
     assert "--max-steps: expected an integer ≥ 1" in capsys.readouterr().err
@@ -119,9 +122,9 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
     for name, extra in (("inproc", []), ("service", ["--planner-service"])):
         out = tmp_path / name
         code = main(["agent", "--scenario",
-                     str(request.config.rootpath / "scenarios" / "paper_clearance.yaml"),
+                     str(PAPER_SCENE),
                      "--goal", str(ex / "goal_clearance.json"), "--rules",
-                     str(ex / "rules_example.json"), "--out", str(out), "--executor",
+                     str(ex / "rules_blocks.json"), "--out", str(out), "--executor",
                      "symbolic", "--samples", "100", "--max-steps", "12", "--seed", "3", *extra])
         assert code == 0
         runs[name] = json.loads((out / "summary.json").read_text())
@@ -129,24 +132,28 @@ def test_planner_service_gives_the_same_run_as_in_process(paper, tmp_path, reque
     assert runs["service"]["outcome"] == "goal_reached"
 
 
-def test_an_object_lost_by_a_slip_is_out_and_breaks_clearance():
-    from pbi.agent.robot_executor import with_lost_objects
+def test_an_object_lost_or_unseen_breaks_clearance():
+    """A known object the robot cannot locate is in the state (its support unknown, or out
+    when lost and not found in any view), so clearance cannot hold on the piles it sees."""
+    import numpy as np
+
+    from pbi.perception.memory import ObjectTrack
     from pbi.reasoning.goals import clearance_holds
-    from pbi.symbols.state import State
-    from pbi.world.scene import PAPER_SCENE, load_scene
+    from pbi.symbols.belief_state import belief_state, map_state
 
     scene = load_scene(PAPER_SCENE)
-    sorted_piles = {"objects": ["t", "r1", "r2", "g1", "g2"],
-                    "facts": ["table(t)", "block(r1)", "block(r2)", "block(g1)", "block(g2)",
-                              "on(r2,t)", "on(r1,r2)", "on(g1,t)", "on(g2,g1)"],
-                    "values": {"colour(r1)": 1, "colour(r2)": 1, "colour(g1)": 2,
-                               "colour(g2)": 2, "size(r1)": 2, "size(r2)": 2, "size(g1)": 2,
-                               "size(g2)": 2}}
-    assert clearance_holds(State.from_json(sorted_piles))  # r3 simply missing: looks sorted
-    state = State.from_json(with_lost_objects(sorted_piles, scene.objects, {"r3"}))
-    assert "r3" in state.objects
-    assert any(str(a) == "out(r3)" for a in state.facts)
-    assert not clearance_holds(state)
-    # nothing lost: unchanged
-    assert with_lost_objects(sorted_piles, scene.objects, set())["objects"] == \
-        sorted_piles["objects"]
+    cov = np.eye(3) * 1e-6
+    up = np.array([0.0, 0.0, 1.0])
+    poses = {"r2": (0.5, 0.0, 0.05), "r1": (0.5, 0.0, 0.15), "g1": (0.6, 0.2, 0.05),
+             "g2": (0.6, 0.2, 0.15)}
+    tracks = {o: ObjectTrack(o, "seen", np.array(p), cov, up, 0.001, 1.0)
+              for o, p in poses.items()}
+    tracks["r3"] = ObjectTrack("r3", "lost")
+    for gone in ((), ("r3",)):
+        rel = belief_state(scene.objects, tracks, gone=gone)
+        state = State.from_json(map_state(rel.json))
+        assert "r3" in state.objects and not clearance_holds(state)
+        assert any(str(a) == "out(r3)" for a in state.facts) == bool(gone)
+        assert ("r3" in rel.unsupported) != bool(gone)
+    tracks["r3"] = ObjectTrack("r3", "seen", np.array([0.5, 0.0, 0.2425]), cov, up, 0.001, 1.0)
+    assert clearance_holds(State.from_json(map_state(belief_state(scene.objects, tracks).json)))

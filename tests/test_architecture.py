@@ -18,8 +18,10 @@ ROOT = Path(__file__).resolve().parents[1] / "pbi"
 LAYERS: dict[str, tuple[str, ...]] = {
     "errors": (),
     "files": ("errors",),
+    "data": ("errors",),
+    "progress": (),
     "robot": ("errors", "files"),
-    "world": ("robot",),
+    "world": ("robot", "data"),
     "symbols": ("robot",),
     "belief": ("robot",),
     "perception": ("robot",),
@@ -29,8 +31,9 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "reasoning": ("symbols",),
     "learning": ("reasoning",),
     "agent": ("grasp", "perception", "learning"),
-    "sim": ("agent", "world"),
-    "bench": ("sim",),
+    "report": ("agent", "data"),
+    "sim": ("agent", "world", "report"),
+    "bench": ("sim", "progress"),
     "demo": ("sim",),
     "cli": ("bench", "demo"),
 }

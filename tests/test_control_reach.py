@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -26,7 +24,7 @@ from pbi.world.model import Fixture
 from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
 
-PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 @pytest.mark.physics

@@ -11,11 +11,10 @@ from pbi.errors import InputError
 from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, puton
 from pbi.robot.description import ARM_DOF, FINGERTIPS, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
-from tests.conftest import REPO
 
-PAPER = REPO / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 def _tilt(R: np.ndarray) -> float:

@@ -6,14 +6,14 @@ import pytest
 from pbi.errors import InputError
 from pbi.robot.workcell import PILE_REACH_M
 from pbi.world.scene import (
+    PAPER_SCENE,
     load_scene,
     random_scene,
     save_scene,
     scene_from_dict,
 )
-from tests.conftest import REPO
 
-PAPER = REPO / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 def base():

@@ -24,15 +24,15 @@ from __future__ import annotations
 import logging
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 
 from pbi.errors import InputError
 from pbi.perception.enrollment import enroll
 from pbi.perception.perceiver import StereoPerception
+from pbi.progress import tracked
 from pbi.sim.perception_truth import VISIBLE_FRACTION, evaluate_scene
-from pbi.world.scene import load_scene, random_scene
+from pbi.world.scene import PAPER_SCENE, load_scene, random_scene
 from pbi.world.studio import PhotoStudio
 
 log = logging.getLogger(__name__)
@@ -49,10 +49,7 @@ def add_arguments(parser) -> None:
 
 
 def bench_scenes(n_random: int, seed: int, min_objects: int = 3, max_objects: int = 8):
-    scenes = []
-    paper = Path(__file__).resolve().parents[2] / "scenarios" / "paper_clearance.yaml"
-    if paper.is_file():
-        scenes.append(load_scene(paper))
+    scenes = [load_scene(PAPER_SCENE)]
     rng = np.random.default_rng(seed)
     for k in range(n_random):
         n = int(rng.integers(min_objects, max_objects + 1))
@@ -70,9 +67,9 @@ def run(args) -> dict:
     cache: dict = {}
     n_est = n_false = n_vis = n_vis_hit = n_half = n_half_hit = 0
     n_states = 0
-    errors, seconds, cpu = [], [], []
+    errors, seconds, cpu, nees = [], [], [], []
     scenes = bench_scenes(args.scenes, args.seed, args.min_objects, args.max_objects)
-    for scene in scenes:
+    for scene in tracked(scenes, "bench vision", args.json, unit="scene"):
         db = enroll(scene.objects, PhotoStudio(), cache=cache)
         res = evaluate_scene(scene, StereoPerception(db), repeats=args.repeats)
         s = res.score
@@ -84,6 +81,7 @@ def run(args) -> dict:
         n_half += len(half)
         n_half_hit += sum(1 for k in half if k in s.identified)
         errors += list(s.errors_m.values())
+        nees += list(s.nees.values())
         seconds += res.seconds[1:] if len(res.seconds) > 1 else res.seconds
         cpu += res.cpu_seconds[1:] if len(res.cpu_seconds) > 1 else res.cpu_seconds
         n_states += res.state == res.truth_state
@@ -102,6 +100,9 @@ def run(args) -> dict:
         "recall_half_visible": round(n_half_hit / n_half, 4) if n_half else 1.0,
         "error_mm_median": round(float(np.median(err)), 2) if len(err) else None,
         "error_mm_p95": round(float(np.percentile(err, 95)), 2) if len(err) else None,
+        # the centres' normalised squared errors under their own covariances (3 expected)
+        "nees_mean": round(float(np.mean(nees)), 2) if nees else None,
+        "nees_median": round(float(np.median(nees)), 2) if nees else None,
         "state_match": round(n_states / len(scenes), 4) if scenes else 1.0,
         "pairs_per_s": round(len(seconds) / float(np.sum(seconds)), 2),
         "pairs_per_cpu_s": round(len(cpu) / float(np.sum(cpu)), 2),

@@ -17,7 +17,7 @@ def cholesky_factor(M: np.ndarray, scratch: bool = False) -> tuple[np.ndarray, i
     """A Cholesky factor of symmetric M from its lower triangle, and which triangle of the
     returned array holds it (1: lower, L; 0: upper, L^T). A C-contiguous ``scratch`` M is
     factored in place: its transpose is the same matrix in Fortran order, whose upper triangle
-    is M's lower one (no copy: 0.8 against 2.9 us at 28 x 28)."""
+    is M's lower one (no copy)."""
     if scratch and M.flags.c_contiguous:
         c, info = lapack.dpotrf(M.T, lower=0, clean=0, overwrite_a=1)
         lower = 0
@@ -39,7 +39,7 @@ def cholesky_solve(M: np.ndarray, b: np.ndarray, scratch: bool = False) -> np.nd
 def cholesky_half_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
     """L^-1 B for the Cholesky factor M = L L^T (one triangular solve); M is scratch."""
     c, lower = cholesky_factor(M, True)
-    # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool (~0.3 ms at this size)
+    # BLAS trsm: LAPACK's trtrs wakes OpenBLAS's thread pool, which costs more than the solve
     if lower:
         return blas.dtrsm(1.0, c, B, lower=1)
     return blas.dtrsm(1.0, c, B, lower=0, trans_a=1)  # c = L^T: L^-1 B = (L^T)^-T B
@@ -49,6 +49,6 @@ def cholesky_inverse(M: np.ndarray) -> np.ndarray:
     """M^-1 via its Cholesky factor, symmetrised (set-up only)."""
     c, lower = cholesky_factor(M)
     # solved against the identity: OpenBLAS's potri on a loaded machine wakes its thread pool
-    # (~0.1 s for a 28 x 28 matrix), the triangular solves stay single-threaded
+    # (far costlier than the work at this size), the triangular solves stay single-threaded
     inv, _ = lapack.dpotrs(c, np.eye(M.shape[0]), lower=lower)
     return 0.5 * (inv + inv.T)

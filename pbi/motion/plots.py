@@ -50,11 +50,14 @@ def plot_costs(ax, runs) -> None:
 
 
 def render_posture(configuration: Configuration, pairs: CollisionPairs, margin_m: float,
-                   show_m: float = 0.05, size=(480, 360), lookat=None) -> np.ndarray:
+                   show_m: float = 0.05, size=(480, 360), lookat=None,
+                   renderer: mujoco.Renderer | None = None) -> np.ndarray:
     """(H, W, 3) image of the internal model at the configuration with the proximities of
-    ``pairs`` closer than ``show_m`` marked."""
+    ``pairs`` closer than ``show_m`` marked; ``renderer``: one to reuse (of the kinematic
+    model's ``mj_model``, ``size`` pixels), else one is made."""
     w, h = size
-    renderer = mujoco.Renderer(configuration.model.mj_model, h, w)
+    own = renderer is None
+    renderer = renderer or mujoco.Renderer(configuration.model.mj_model, h, w)
     try:
         opt = mujoco.MjvOption()
         opt.geomgroup[:] = 1  # the believed objects are in group 3
@@ -78,7 +81,8 @@ def render_posture(configuration: Configuration, pairs: CollisionPairs, margin_m
                 scn.ngeom += 1
         return renderer.render().copy()
     finally:
-        renderer.close()
+        if own:
+            renderer.close()
 
 
 def _add(scn, kind, size, pos, rgba) -> None:
