@@ -94,6 +94,7 @@ def test_the_routines_plan_anytime_by_default_and_one_shot_when_asked(monkeypatc
 
     belief = Belief([ObjectShape("a", 0.034, 0.1)])
     monkeypatch.setattr(routines, "plan_reach", planner)
+    monkeypatch.setattr(routines, "plan_figure_data", lambda plan: {})
     monkeypatch.setattr(routines, "_safe_posture", lambda *a, **k: None)
     params = routines.MotorParameters(anytime=anytime)
     g = grab(Robot(), KinematicModel(belief.objects), belief, "a", params)

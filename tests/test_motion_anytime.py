@@ -24,10 +24,9 @@ from pbi.motion.problems import place_problem, reach_problem
 from pbi.motion.trajectory_problem import Problem
 from pbi.robot.description import DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
-from pbi.world.scene import load_scene
-from tests.conftest import REPO
+from pbi.world.scene import PAPER_SCENE, load_scene
 
-PAPER = REPO / "scenarios" / "paper_clearance.yaml"
+PAPER = PAPER_SCENE
 
 
 @pytest.fixture(scope="module")
