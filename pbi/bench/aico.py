@@ -21,7 +21,8 @@ fresh installation). ``warmup_s`` is its time, reach and place together.
 window of 100 slices executed at once, the rest refined from its predicted state at slice 50
 while the robot moves), ``--repeats`` times each, against the one-shot plans above, per problem:
 ``first_motion_s`` (median wall time from the request to the first command: the warm start,
-the window's sweeps and its clearance check), ``refine_s`` (the refinement's compute time),
+the window's sweeps and its clearance check; ``first_motion_parts_s``: each of the three,
+median), ``refine_s`` (the refinement's compute time),
 ``wait_s`` (how long the robot waits at the switch: max(0, refine_s - 0.5 s)), ``routine_s``
 (first_motion_s + the execution of the T slices at tau, 4 s, + wait_s) and
 ``one_shot_routine_s`` (the one-shot ``time_s`` + 4 s), all medians; from the first plan (all
@@ -110,6 +111,8 @@ def _anytime_figures(plans, one_shot: dict) -> dict:
     return {
         "first_motion_s": med([t.first_motion_s for t in timings]),
         "first_motion_s_all": [round(t.first_motion_s, 4) for t in timings],
+        "first_motion_parts_s": {name: med([dict(t.parts_s)[name] for t in timings])
+                                 for name, _ in first.timing.parts_s},
         "refine_s": med([t.refine_s for t in timings]),
         "wait_s": med([t.wait_s for t in timings]),
         "routine_s": med([t.routine_s for t in timings]),

@@ -95,12 +95,14 @@ class AnytimeTiming:
     """Wall times (s) of an anytime plan (the module docstring): ``first_motion_s`` from the
     request to the first command; ``refine_s`` the refinement's compute time; ``wait_s`` how
     long the robot waits at the switch; ``routine_s`` until the T slices are executed;
-    ``execution_s`` = T tau."""
+    ``execution_s`` = T tau; ``parts_s``: where ``first_motion_s`` went (``warm_start``,
+    ``window``: its sweeps, ``check``: its clearance)."""
 
     first_motion_s: float
     refine_s: float
     wait_s: float
     execution_s: float
+    parts_s: tuple[tuple[str, float], ...] = ()
 
     @property
     def routine_s(self) -> float:
@@ -209,14 +211,17 @@ def plan_anytime(problem: Problem, params: AicoParameters,
     start = problem if s.warm_start_ik is None else replace(
         problem, info={**problem.info, "warm_start_ik": s.warm_start_ik})
     init = initial_trajectory(start)
+    t1 = time.perf_counter()
     head = sub_problem(problem, 0, W, problem.x0)
     n = problem.phase.n
     end = JointVector(target=init[W, :n], velocity_target=init[W, n:], name="window end")
     head.schedule(end, rho=final_only(s.end_rho, W), nu=final_only(s.end_nu, W))
     window = solve(head, replace(params, max_sweeps=min(params.max_sweeps, s.window_sweeps)),
                    init=init[:W + 1])
+    t2 = time.perf_counter()
     clearance = window_clearance(head, window.b, ts)
     first_motion = time.perf_counter() - t0
+    parts = (("warm_start", t1 - t0), ("window", t2 - t1), ("check", t0 + first_motion - t2))
     margin = min((st.task.margin_m for st in problem.tasks if isinstance(st.task, CollisionCost)),
                  default=COLLISION_MARGIN_M)
     ready = window.converged and clearance >= margin - MARGIN_SLACK_M
@@ -225,7 +230,7 @@ def plan_anytime(problem: Problem, params: AicoParameters,
                else f"window clearance {clearance:.3f} m")
         full = solve(problem, params, init=init)
         first_motion = time.perf_counter() - t0
-        timing = AnytimeTiming(first_motion, 0.0, 0.0, T * tau)
+        timing = AnytimeTiming(first_motion, 0.0, 0.0, T * tau, parts)
         return AnytimePlan(problem, head, window, None, ts, full, assess(problem, full),
                            clearance, timing, why)
     r0 = time.perf_counter()
@@ -234,6 +239,6 @@ def plan_anytime(problem: Problem, params: AicoParameters,
     refined = solve(tail_problem, params, init=tail_init)
     result = stitch(window, refined, ts)
     refine = time.perf_counter() - r0
-    timing = AnytimeTiming(first_motion, refine, max(0.0, refine - ts * tau), T * tau)
+    timing = AnytimeTiming(first_motion, refine, max(0.0, refine - ts * tau), T * tau, parts)
     return AnytimePlan(problem, head, window, refined, ts, result, assess(problem, result),
                        clearance, timing)
