@@ -48,7 +48,7 @@ import time
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.bench import komo_peer
-from pbi.errors import InputError
+from pbi.errors import InputError, SettingError
 from pbi.motion.anytime import AnytimeSettings
 from pbi.motion.planner import grasp_posture, plan_place, plan_reach
 from pbi.progress import tracked
@@ -76,6 +76,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="solves per problem (default 5)")
     parser.add_argument("--object", default="r2", help="object to reach (default r2)")
     parser.add_argument("--place-on", default="r1", help="pile top to place on (default r1)")
+    parser.add_argument("--window", type=int, default=AnytimeSettings.window,
+                        help="the anytime plans' first window, slices (default 100)")
+    parser.add_argument("--switch", type=int, default=AnytimeSettings.switch,
+                        help="the anytime plans' switch slice (default 50)")
     parser.add_argument("--peer", choices=["komo"], default=None,
                         help="also solve the problems with a peer optimiser (komo: rai's KOMO, "
                              "needs `make setup-komo`)")
@@ -174,6 +178,11 @@ def run_komo(scene, args, reach, ours: dict) -> tuple[dict, dict]:
 
 def run(args) -> dict:
     scene = load_scene(PAPER_SCENE)
+    try:
+        settings = AnytimeSettings(window=getattr(args, "window", AnytimeSettings.window),
+                                   switch=getattr(args, "switch", AnytimeSettings.switch))
+    except SettingError as exc:  # window and switch come from --window and --switch
+        raise InputError(f"--{exc.where}", exc.message) from exc
     if getattr(args, "peer", None) == "komo":
         _komo_names(args)
         komo_peer.import_robotic()  # fail before the benchmark runs, not after
@@ -196,7 +205,7 @@ def run(args) -> dict:
            "place": _figures(places[0], places),
            "horizon": reaches[0].problem.T,
            "warmup_s": round(warmup, 4)}
-    any_reaches, any_places = zip(*(reach_and_place(AnytimeSettings()) for _ in tracked(
+    any_reaches, any_places = zip(*(reach_and_place(settings) for _ in tracked(
         range(max(args.repeats, 1)), "bench aico anytime", args.json, unit="repeat")),
                                   strict=True)
     out["anytime"] = {"reach": _anytime_figures(any_reaches, out["reach"]),
