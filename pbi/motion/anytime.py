@@ -16,7 +16,9 @@ AicoResult`). For a problem P over the slices t = 0..T with the warm start x^ws 
    every joint angle below tolerance and its cost's relative change below ``cost_tolerance``:
    the window's task costs have converged). The window is good enough to start when it
    converged and keeps the collision margin (less the assessment's slack) on the slices
-   0..t_s it will execute; otherwise the one-shot plan is solved and executed instead.
+   0..t_s it will execute (:func:`window_clearance`); otherwise the one-shot plan is solved
+   (from the same warm start) and executed instead. The warm start's inverse kinematics is
+   Gauss-Newton by default (``warm_start_ik``), the cheaper of the two.
 2. **Execution starts** with the window's slices; the feedback controller (Eq. 8 with the
    plan's backward messages, :mod:`pbi.motion.execution`) follows them.
 3. **Refinement.** While slices 1..t_s are executed (t_s = ``switch``), the sub-problem

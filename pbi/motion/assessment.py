@@ -61,12 +61,11 @@ class PlanReport:
 
 
 def assess(problem: Problem, result: AicoResult, tolerance_m: float = GOAL_TOLERANCE_M,
-           margin_slack_m: float = MARGIN_SLACK_M, slices: range | None = None) -> PlanReport:
+           margin_slack_m: float = MARGIN_SLACK_M) -> PlanReport:
     """Check a solved plan: converged, goal reached within ``tolerance_m``, no pair closer
     than the margin minus ``margin_slack_m``, and for a place, the object within
     :data:`DESCENT_TOLERANCE_M` of right above its place all through the descent; otherwise
-    ``converged`` is false with a reason. ``slices``: the clearance, tilt and descent are
-    measured over these slices only (default all; the final error is the last slice's)."""
+    ``converged`` is false with a reason."""
     model, belief = problem.model, problem.belief
     T = problem.T
     b = result.b
@@ -111,7 +110,7 @@ def assess(problem: Problem, result: AicoResult, tolerance_m: float = GOAL_TOLER
     tilt = 0.0
     sideways = 0.0  # a place's largest horizontal offset from its place during the descent
     descent = land if "support" in problem.info else T + 1
-    for t in range(T + 1) if slices is None else slices:
+    for t in range(T + 1):
         c.update(b[t, :DOF])
         if t >= descent:
             sideways = max(sideways, float(np.hypot(*(goal.compute(c)[0] - goal.target)[:2])))
