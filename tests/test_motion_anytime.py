@@ -151,6 +151,14 @@ def test_stitching_needs_the_tail_to_start_at_the_switch(plans):
         stitch(plan.window, plan.refined, plan.switch + 1)
 
 
+def test_a_window_that_has_not_converged_falls_back_to_the_one_shot_plan(plans):
+    prob = plans["place"].problem  # its window needs two sweeps
+    plan = plan_anytime(prob, PLAN_PARAMETERS, AnytimeSettings(window_sweeps=1))
+    assert plan.fallback == "window not converged (max_sweeps)"
+    assert plan.refined is None and plan.timing.wait_s == 0.0
+    assert plan.result.b.shape == (prob.T + 1, 2 * DOF) and plan.report.converged
+
+
 def test_bad_anytime_settings_are_setting_errors():
     with pytest.raises(SettingError, match="switch"):
         AnytimeSettings(window=50, switch=50)
