@@ -12,7 +12,9 @@ AicoResult`). For a problem P over the slices t = 0..T with the warm start x^ws 
        rho_end |q^ws_W - q_W|^2 + nu_end |qdot^ws_W - qdot_W|^2,
 
    a joint-vector task that stands in for what the slices after W want. AICO from
-   x^ws_{0:W}, at most ``window_sweeps`` sweeps, to its own convergence (a sweep's change of
+   x^ws_{0:W}, at most ``window_sweeps`` sweeps (default 50, as many as a one-shot plan may
+   take: the window's convergence is the criterion, not a count of sweeps; the paper-scene
+   reach's and place's windows take 1 and 2), to its own convergence (a sweep's change of
    every joint angle below tolerance and its cost's relative change below ``cost_tolerance``:
    the window's task costs have converged). The window is good enough to start when it
    converged and keeps the collision margin (less the assessment's slack) on the slices
@@ -72,7 +74,7 @@ class AnytimeSettings:
 
     window: int = 100
     switch: int = 50
-    window_sweeps: int = 5
+    window_sweeps: int = 50
     end_rho: float = 1e5
     end_nu: float = 1e3
     #: the warm start's inverse kinematics (``pbi.motion.warm_start.WARM_START_IK``), or None
