@@ -194,9 +194,11 @@ def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
         near = st.task.pairs.lower_bounds_many(xpos, xmat) < st.task.margin_m
         if st.pair_masks is not None:
             near &= st.pair_masks[:last + 1]
-        for t in np.flatnonzero(near.any(axis=1) & (st.rho[:last + 1] > 0)):
-            configuration.update(b[t, :n])
-            best = min(best, st.task_at(int(t)).clearance(configuration))
+        for k in np.flatnonzero(near.any(axis=1) & (st.rho[:last + 1] > 0)):
+            configuration.update(b[k, :n])
+            task = st.task_at(int(k))
+            assert isinstance(task, CollisionCost)  # a collision task's variant per slice
+            best = min(best, task.clearance(configuration))
     return float(best)
 
 

@@ -54,6 +54,10 @@ def _solve(prob: Problem, params: AicoParameters | None,
            anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
     if anytime is not None:
         return plan_anytime(prob, params or PLAN_PARAMETERS, anytime)
+    return _solve_one_shot(prob, params)
+
+
+def _solve_one_shot(prob: Problem, params: AicoParameters | None) -> Plan:
     t0 = time.perf_counter()
     init = initial_trajectory(prob)
     res = solve(prob, params or PLAN_PARAMETERS, init=init)
@@ -91,4 +95,4 @@ def plan_place(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: s
 def plan_posture(model: KinematicModel, belief: Belief, q0: np.ndarray, q_target: np.ndarray,
                  T: int = 200, params: AicoParameters | None = None) -> Plan:
     """A collision-free move of the arm from q0 to the arm posture ``q_target[:7]``."""
-    return _solve(posture_problem(model, belief, q0, q_target, T), params)
+    return _solve_one_shot(posture_problem(model, belief, q0, q_target, T), params)
