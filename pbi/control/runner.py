@@ -96,13 +96,15 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
                    backward: Callable[[int], BackwardMessage | None] | None = None,
                    state: str = "reference", resync_rad: float = 0.1,
                    realtime: bool = False,
-                   before_step: Callable[[Controller, int], None] | None = None) -> RunLog:
+                   before_step: Callable[[Controller, int], None] | None = None,
+                   hand_offset: np.ndarray | None = None) -> RunLog:
     """Run ``controller`` on ``robot`` for at most ``max_steps`` periods of 10 ms.
 
     ``until(controller, k)`` ends the run when true (checked after each period);
     ``backward(k)`` gives the backward message for step k (AICO feedback execution);
-    ``before_step(controller, k)`` may change targets and precisions; ``realtime`` paces the
-    loop to the wall clock and counts the periods that overran.
+    ``hand_offset`` (7,) is added to the hand's reference (a grip that keeps squeezing what it
+    holds); ``before_step(controller, k)`` may change targets and precisions; ``realtime``
+    paces the loop to the wall clock and counts the periods that overran.
     """
     if state not in ("reference", "measured"):
         raise ValueError(f"state: expected 'reference' or 'measured', got {state!r}")
@@ -115,7 +117,7 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
         gc.disable()  # no collector pauses inside a paced loop (collected after it)
     try:
         stop = _loop(robot, controller, max_steps, until, backward, state, resync_rad, realtime,
-                     before_step, times, q_ref, q_meas, step_ms, clear, missed)
+                     before_step, hand_offset, times, q_ref, q_meas, step_ms, clear, missed)
     finally:
         if realtime and gc_was_enabled:
             gc.enable()
@@ -124,7 +126,7 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
 
 
 def _loop(robot, controller, max_steps, until, backward, state, resync_rad, realtime,
-          before_step, times, q_ref, q_meas, step_ms, clear, missed) -> str:
+          before_step, hand_offset, times, q_ref, q_meas, step_ms, clear, missed) -> str:
     n = DOF
     t_next = time.perf_counter()
     for k in range(max_steps):
@@ -146,7 +148,8 @@ def _loop(robot, controller, max_steps, until, backward, state, resync_rad, real
         step_ms.append((time.perf_counter() - t0) * 1e3)
         robot.send_arm_positions(x[:ARM_DOF])
         if k % HAND_EVERY == 0:
-            hand = x[n + ARM_DOF:] + 0.5 * (x[ARM_DOF:n] - j.q[ARM_DOF:]) / HAND_PERIOD_S
+            ref = x[ARM_DOF:n] if hand_offset is None else x[ARM_DOF:n] + hand_offset
+            hand = x[n + ARM_DOF:] + 0.5 * (ref - j.q[ARM_DOF:]) / HAND_PERIOD_S
             robot.send_hand_velocities(hand)
         robot.step()
         if realtime:

@@ -179,7 +179,7 @@ def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id
 
 
 def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args,
-                      p: MotorParameters):
+                      p: MotorParameters, hand_offset: np.ndarray | None = None):
     """Plan with AICO (``planner(*args, anytime=...)``, timed as compute) and follow the plan
     with feedback; ``None`` when the plan is not usable. The plan's figures go into
     ``details``. An anytime plan's refinement runs while the arm moves: only the time before
@@ -203,15 +203,20 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args
         clock.compute += elapsed
     if not plan.report.usable:
         return None
-    ex = execute(robot, plan.problem, plan.result)
+    ex = execute(robot, plan.problem, plan.result, hand_offset=hand_offset)
     details["tracking_max_rad"] = round(ex.tracking_max_rad, 4)
     return ex
 
 
+def _squeeze(p: MotorParameters) -> np.ndarray:
+    """(7,) what the hand's reference adds while it carries an object: ``squeeze_rad`` on each
+    finger joint (the knuckle unchanged), so that the fingers keep pressing on it."""
+    return p.squeeze_rad * np.r_[0.0, np.ones(len(HAND_JOINT_INDICES) - 1)]
+
+
 def _hold_posture(hand_q: np.ndarray, p: MotorParameters) -> np.ndarray:
-    """The hand's reference while it carries an object: each finger joint ``squeeze_rad``
-    beyond ``hand_q`` (the knuckle unchanged), so that the fingers keep pressing on it."""
-    return hand_q + p.squeeze_rad * np.r_[0.0, np.ones(len(HAND_JOINT_INDICES) - 1)]
+    """The hand's reference while it carries an object: ``hand_q`` squeezed (:func:`_squeeze`)."""
+    return hand_q + _squeeze(p)
 
 
 def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
@@ -333,16 +338,16 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
 
     if _fingertips_in_contact(robot, p) < p.min_contacts:
         return fail("slip")
-    q0 = robot.read_joints().q.copy()  # the place plan holds the hand in its carrying grip
-    q0[list(HAND_JOINT_INDICES)] = _hold_posture(q0[list(HAND_JOINT_INDICES)], p)
+    q0 = robot.read_joints().q
     spot = None
     if target_id == TABLE:
         spot = free_table_spot(belief, held)
         if spot is None:
             return fail("unreachable")
         details["table_xy"] = [round(v, 3) for v in spot]
+    # planned at the measured grip; executed with the carrying squeeze on the hand's reference
     ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
-                           target_id, p.horizon, None, spot, p=p)
+                           target_id, p.horizon, None, spot, p=p, hand_offset=_squeeze(p))
     if ex is None:
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)

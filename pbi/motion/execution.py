@@ -38,9 +38,10 @@ class ExecutionResult:
     final_error_m: float
 
 
-def execute(robot: Robot, problem: Problem, plan: AicoResult, settle_steps: int = 50
-            ) -> ExecutionResult:
-    """Follow ``plan`` on ``robot`` with Eq. 8 and the plan's backward messages."""
+def execute(robot: Robot, problem: Problem, plan: AicoResult, settle_steps: int = 50,
+            hand_offset: np.ndarray | None = None) -> ExecutionResult:
+    """Follow ``plan`` on ``robot`` with Eq. 8 and the plan's backward messages;
+    ``hand_offset`` (7,) is added to the hand's reference (see :func:`run_controller`)."""
     T = problem.T
     live = [st for st in problem.tasks if st.live]
     ctl = Controller(problem.model, problem.belief, [st.task for st in live],
@@ -55,7 +56,7 @@ def execute(robot: Robot, problem: Problem, plan: AicoResult, settle_steps: int 
 
     log = run_controller(robot, ctl, T + settle_steps,
                          backward=lambda k: plan.feedback(min(k + 1, T)),
-                         before_step=set_live)
+                         before_step=set_live, hand_offset=hand_offset)
     steps = min(len(log.q), T)
     dev = np.abs(log.q[:steps] - plan.b[1:steps + 1, :DOF]).max(axis=1)
     measured = Configuration(problem.model, problem.belief, robot.read_joints().q)
