@@ -176,3 +176,23 @@ def test_imports_inside_functions_only_for_optional_dependencies(module):
     inner = [(name, line) for name, in_function, line in _imports(module)
              if in_function and name.split(".")[0] not in OPTIONAL]
     assert not inner, f"{MODULES[module]}: imports inside functions: {inner}"
+
+
+def test_docs_architecture_names_every_module():
+    """docs/architecture.md is drawn from the code: its table names every module of pbi."""
+    page = (ROOT.parent / "docs" / "architecture.md").read_text()
+    rows = {line.split("|")[1].strip().strip("`"): line for line in page.splitlines()
+            if line.startswith("| `pbi")}
+    missing = []
+    for path in sorted(ROOT.rglob("*.py")):
+        rel = path.relative_to(ROOT)
+        if rel.name == "__init__.py" and len(rel.parts) > 1:
+            continue
+        package = "pbi" if len(rel.parts) == 1 else f"pbi.{rel.parts[0]}"
+        inner = "/".join(rel.parts[1:]) if len(rel.parts) > 1 else rel.name
+        row = rows.get(package, "")
+        if f"`{rel.name}`" not in row and f"`{inner}`" not in row and rel.name != "__init__.py":
+            missing.append(str(rel))
+    packages = {f"pbi.{p}" for p in LAYERS if (ROOT / p).is_dir()} | {"pbi"}
+    assert set(rows) >= packages, f"packages without a row: {sorted(packages - set(rows))}"
+    assert not missing, f"modules docs/architecture.md does not name: {missing}"
