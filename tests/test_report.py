@@ -22,7 +22,7 @@ from pbi.report.record import belief_snapshot
 from pbi.report.replay import TrajectoryRecorder, world_geometry
 from pbi.sim.agent_run import RunSettings, run_on_scene
 from pbi.symbols.rules import RuleSet
-from pbi.world.scene import load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimRobot
 
 STATE = {"objects": ["t", "a", "b", "c", "d"],
@@ -186,3 +186,14 @@ def test_report_of_a_simulated_run_draws_every_figure(tmp_path, request):
     assert "Figures not drawn" in html and "fig5_1.png" in html  # named, the rest still there
     assert html.count('id="replay-data"') == 1 and 'src="video.mp4"' in html
     assert "Predicted outcomes" in html  # the rules the summary names, now packaged
+
+
+def test_a_run_without_three_js_fails_before_it_starts(tmp_path, monkeypatch):
+    """The report needs three.js; a run that could not write it stops before acting, with the
+    error naming what is missing, so no run is lost to it."""
+    monkeypatch.setenv("PBI_WEB_MODULES", str(tmp_path / "nowhere"))
+    out = tmp_path / "run"
+    with pytest.raises(MissingWebModules, match="three.js is missing"):
+        run_on_scene(load_scene(PAPER_SCENE), goal_from_json({"builtin": "clearance"}), None, out,
+                     RunSettings(AgentSettings(max_steps=1), executor="symbolic"), seed=0)
+    assert not (out / "steps.jsonl").exists()

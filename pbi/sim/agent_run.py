@@ -28,7 +28,7 @@ from pbi.agent.loop import (
 )
 from pbi.errors import InputError, SettingError
 from pbi.reasoning.goals import Goal
-from pbi.report.page import build_report
+from pbi.report.page import build_report, three_sources
 from pbi.report.record import RunRecorder
 from pbi.sim.executor import SceneSymbolicExecutor, SimExecutor
 from pbi.symbols.rules import RuleSet
@@ -73,6 +73,8 @@ def run_on_scene(scene: Scene, goal: Goal, rules: RuleSet, out: Path, settings: 
     is closed (``finish(executor, summary)`` returns more fields for ``summary.json``)."""
     if out.exists() and not out.is_dir():
         raise InputError(str(out), "exists and is not a folder")
+    if settings.report:
+        three_sources()  # a report that cannot be built fails now, before the run, not after it
     planner_seed, executor_seed = agent_seeds(seed)
     more: dict = {}
     executor: SceneSymbolicExecutor | SimExecutor
