@@ -50,7 +50,7 @@ import numpy as np
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
-from pbi.grasp.routines import MotorResult, grab, puton
+from pbi.grasp.routines import MotorParameters, MotorResult, carrying_squeeze, grab, puton
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
 from pbi.perception.fusion import FusedEstimate, fuse
@@ -304,7 +304,10 @@ class RobotExecutor:
         plan = plan_posture(self.model, self.belief, q, q1,
                             max(int(round(self.move_s / 0.01)), 1))
         if plan.report.usable:
-            execute(robot, plan.problem, plan.result, settle_steps=30)
+            # an object in the hand is carried in the squeezing grip, as grab and puton carry it
+            squeeze = (carrying_squeeze(MotorParameters())
+                       if self.belief.held_object is not None else None)
+            execute(robot, plan.problem, plan.result, settle_steps=30, hand_offset=squeeze)
             return
         log.warning("no collision-free plan to the posture (%s): moving in joint space",
                     plan.report.reason)

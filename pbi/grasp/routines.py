@@ -208,15 +208,16 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args
     return ex
 
 
-def _squeeze(p: MotorParameters) -> np.ndarray:
+def carrying_squeeze(p: MotorParameters) -> np.ndarray:
     """(7,) what the hand's reference adds while it carries an object: ``squeeze_rad`` on each
     finger joint (the knuckle unchanged), so that the fingers keep pressing on it."""
     return p.squeeze_rad * np.r_[0.0, np.ones(len(HAND_JOINT_INDICES) - 1)]
 
 
 def _hold_posture(hand_q: np.ndarray, p: MotorParameters) -> np.ndarray:
-    """The hand's reference while it carries an object: ``hand_q`` squeezed (:func:`_squeeze`)."""
-    return hand_q + _squeeze(p)
+    """The hand's reference while it carries an object: ``hand_q`` squeezed
+    (:func:`carrying_squeeze`)."""
+    return hand_q + carrying_squeeze(p)
 
 
 def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
@@ -347,7 +348,8 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
         details["table_xy"] = [round(v, 3) for v in spot]
     # planned at the measured grip; executed with the carrying squeeze on the hand's reference
     ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
-                           target_id, p.horizon, None, spot, p=p, hand_offset=_squeeze(p))
+                           target_id, p.horizon, None, spot, p=p,
+                           hand_offset=carrying_squeeze(p))
     if ex is None:
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)
