@@ -277,8 +277,8 @@ def add_arguments(parser) -> None:
 def run(args) -> dict:
     if args.scenes < 0:
         raise SettingError("--scenes", f"expected a number >= 0, got {args.scenes}")
-    if args.workers < 1:
-        raise SettingError("--workers", f"expected a number >= 1, got {args.workers}")
+    # the CLI maps --workers/--ray to an engine; EngineSpec checks the worker count either way
+    engine = getattr(args, "engine", None) or EngineSpec(workers=args.workers)
     scenarios = [find_file("scenarios", f, "--scenario") for f in args.scenario]
     for f in scenarios:
         load_scene(f)  # a bad file fails now, not in a worker
@@ -300,7 +300,6 @@ def run(args) -> dict:
     t0 = time.perf_counter()
     results = []
     try:
-        engine = getattr(args, "engine", None) or EngineSpec(workers=args.workers)
         jobs = map_indexed(partial(run_scene, spec), range(spec.total), engine)
         for i, r in tracked(jobs, "bench agent", args.json, total=spec.total, unit="scene"):
             results.append(r)
