@@ -66,6 +66,28 @@ def test_lrtdp_solves_the_triangle_tire_worlds():
         assert all(r.success for r in runs)
 
 
+def test_lrtdp_keeps_the_labelled_action_of_a_solved_state():
+    # h_add overestimates, so values can fall after a state is labelled solved and make an
+    # action look better whose outcomes were never searched; on p04 with this seed that
+    # action ran into a dead end in the third episode
+    gp = load_ppddl(BENCH / "triangle-tireworld" / "domain.pddl",
+                    BENCH / "triangle-tireworld" / "p04.pddl")
+    settings = PlannerSettings(samples=100, time_limit_s=None)
+    assert all(r.success for r in episodes("lrtdp", settings, gp, 30, max_steps=100, seed=3))
+    planner = make_planner("lrtdp", settings, seed=3)
+    goal = ppddl_goal(gp)
+    first = planner.decide(gp.model, goal, gp.initial)
+    search = planner.search(gp.model, goal)
+    s = search.key(gp.initial)
+    assert s in search.solved
+    labelled = search.greedy[s]
+    for a, dist in search.successors(s):  # every other action now looks free
+        if a != labelled:
+            for _, s2 in dist:
+                search.value[s2] = 0.0
+    assert planner.decide(gp.model, goal, gp.initial).action == first.action
+
+
 def test_prada_sees_beyond_its_horizon_with_the_leaf_value_or_a_growing_horizon():
     gp = load_ppddl(DATA / "line.pddl")  # the goal is 11 moves away
     goal = ppddl_goal(gp)

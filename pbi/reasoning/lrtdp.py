@@ -26,10 +26,12 @@ relaxation (computed for all successors of a state at once), which rarely overes
 much compared with D, so the dead-end-aware ordering of actions is kept. Each decision runs
 trials until the current state is solved, ``samples`` trials were run, or ``time_limit_s``
 passed; the values and labels are kept for later decisions on the same model and goal. The
-greedy action is the decision; its ``value`` is the estimated probability of reaching the goal
-under the greedy policy (P(s) = Σ_{s'} P(s'|s,a) P(s'), 1 at goals, 0 at dead ends, 1 at
-unexpanded states the relaxation does not call dead ends). No action when V(s) = D: nothing
-applicable leads anywhere the goal can be reached from.
+decision is the greedy action, and in a solved state the action it was labelled with: h_add
+can overestimate, so values elsewhere may fall after the labelling and make an action look
+better whose outcomes were never searched. The decision's ``value`` is the estimated
+probability of reaching the goal under the greedy policy (P(s) = Σ_{s'} P(s'|s,a) P(s'), 1
+at goals, 0 at dead ends, 1 at unexpanded states the relaxation does not call dead ends). No
+action when V(s) = D: nothing applicable leads anywhere the goal can be reached from.
 """
 
 from __future__ import annotations
@@ -197,6 +199,7 @@ class Search:
             if abs(v - self.value[x]) > EPSILON:
                 ok = False
                 continue
+            self.greedy[x] = a  # the policy labelled below is this action's
             for _, s2 in self.outcomes_of(x, a):
                 if s2 not in self.solved and s2 not in seen:
                     seen.add(s2)
@@ -248,7 +251,11 @@ class Lrtdp(BasePlanner):
                 time.perf_counter() < deadline:
             search.trial(bits, self.rng)
             trials += 1
-        search.update(bits)
+        if bits not in search.solved:
+            search.update(bits)
+        # a solved state keeps the action it was labelled with: with an inadmissible h, values
+        # elsewhere can fall later and make another action look better whose outcomes were
+        # never searched (and may be dead ends)
         a = search.greedy.get(bits)
         if a is None or search.value[bits] >= DEAD_END:
             return Decision(None, (), 0.0, "no applicable action leads to a state from which "
