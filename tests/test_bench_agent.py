@@ -78,6 +78,13 @@ def test_a_campaign_resumes_from_its_run_folders(tmp_path, capsys):
     assert first["failures"] == {"step_budget": 1}
     scene = tmp_path / "scene_000"
     assert (scene / "result.json").is_file() and (scene / "report.html").is_file()
+    # the truth after the reset and after every look and action, for tracing a failure
+    trace = [json.loads(x) for x in (scene / "truth.jsonl").read_text().splitlines()]
+    assert trace[0]["after"] == "reset"
+    assert [t["after"] for t in trace if not t["after"].startswith(("reset", "look "))] == \
+        [s["action"] for s in map(json.loads, (scene / "steps.jsonl").read_text().splitlines())
+         if isinstance(s.get("step"), int) and s.get("action")]
+    assert trace[-1]["facts"] == json.loads((scene / "result.json").read_text())["truth_facts"]
     assert main(args) == 0  # read back, not run again
     again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert again["runs"] == first["runs"]

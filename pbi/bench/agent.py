@@ -30,8 +30,10 @@ in simulated seconds (``look_to_act_sim``).
 
 ``--faults`` injects one fault per run (:mod:`pbi.sim.faults`, the kinds in turn) and adds
 the figures per kind. ``--out DIR`` keeps each run's folder (``scene_NNN``) and its
-``result.json`` and ``report.html`` (:mod:`pbi.report`); run again with the same ``--out`` and
-settings, finished scenes are read, not run again.
+``result.json`` (with the true final facts), ``report.html`` (:mod:`pbi.report`) and
+``truth.jsonl``, the simulator's true relational state after the reset and after every look
+and action (:class:`TruthTrace`, read by nothing but the person tracing a failure); run
+again with the same ``--out`` and settings, finished scenes are read, not run again.
 """
 
 from __future__ import annotations
@@ -60,9 +62,11 @@ from pbi.robot.workcell import MAX_PILE_HEIGHT_M
 from pbi.sim.agent_run import RunSettings, run_on_scene
 from pbi.sim.engine import EngineSpec, map_indexed
 from pbi.sim.executor import SimExecutor
-from pbi.sim.faults import FAULT_KINDS, FaultyExecutor, plan_fault
-from pbi.sim.judge import verdicts
+from pbi.sim.faults import FAULT_KINDS, FaultPlan, FaultyExecutor, plan_fault
+from pbi.sim.judge import truth_state, verdicts
+from pbi.symbols.literal import Atom
 from pbi.symbols.rules import load_rules
+from pbi.symbols.state import State
 from pbi.world.scene import Scene, load_scene, random_scene
 
 log = logging.getLogger(__name__)
@@ -93,6 +97,54 @@ class CampaignSpec:
     @property
     def total(self) -> int:
         return self.scenes + len(self.scenarios)
+
+
+class TruthTrace:
+    """Mixed into a simulated executor by the campaign (never by the agent): after the reset
+    and after every action and look, the simulator's true relational state is appended to
+    ``path`` (``truth.jsonl`` in the scene's folder), so that a failure judged on the truth
+    can be traced to the step where the world and the belief parted."""
+
+    trace_path: Path
+
+    def _trace(self, after: str) -> None:
+        truth = truth_state(self.robot).to_json()  # type: ignore[attr-defined]
+        line = {"after": after, "facts": [f for f in truth["facts"]
+                                          if not f.startswith(("block(", "table("))]}
+        with self.trace_path.open("a") as f:
+            f.write(json.dumps(line) + "\n")
+
+    def reset(self, scene: Scene) -> State:
+        self.trace_path.unlink(missing_ok=True)
+        state = super().reset(scene)  # type: ignore[misc]
+        self._trace("reset")
+        return state
+
+    def act(self, action: Atom) -> State:
+        state = super().act(action)  # type: ignore[misc]
+        self._trace(str(action))
+        return state
+
+    def look(self, view: str) -> State:
+        state = super().look(view)  # type: ignore[misc]
+        self._trace(f"look {view}")
+        return state
+
+
+class TracedSimExecutor(TruthTrace, SimExecutor):
+    """:class:`SimExecutor` with the campaign's :class:`TruthTrace`."""
+
+    def __init__(self, trace_path: Path, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.trace_path = trace_path
+
+
+class TracedFaultyExecutor(TruthTrace, FaultyExecutor):
+    """:class:`FaultyExecutor` with the campaign's :class:`TruthTrace`."""
+
+    def __init__(self, trace_path: Path, fault: FaultPlan, **kwargs) -> None:
+        super().__init__(fault, **kwargs)
+        self.trace_path = trace_path
 
 
 def scene_of(spec: CampaignSpec, index: int) -> tuple[Scene, int]:
@@ -157,10 +209,12 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
     fault = plan_fault(index, spec.seed) if spec.faults else None
     judged: dict = {}
 
+    trace = folder / "truth.jsonl"
+
     def make(executor_seed: int) -> SimExecutor:
         if fault is None:
-            return SimExecutor(seed=executor_seed)
-        return FaultyExecutor(fault, seed=executor_seed)
+            return TracedSimExecutor(trace, seed=executor_seed)
+        return TracedFaultyExecutor(trace, fault, seed=executor_seed)
 
     def finish(executor, summary: RunSummary) -> dict:
         judged.update(verdicts(goal, summary.final_state, executor.robot))
@@ -188,6 +242,8 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
         "outcome": summary.outcome, "stopped_because": summary.stopped_because,
         "diagnosis": summary.diagnosis, "success_true": true, "success_perceived": perceived,
         "failure": _failure(summary.outcome, perceived, true, judged["truth_state"]),
+        "truth_facts": [f for f in judged["truth_state"]["facts"]
+                        if not f.startswith(("block(", "table("))],
         "fault_applied": judged.get("fault_applied"),
         "actions": summary.steps, "looks": summary.looks, "reveals": summary.reveals,
         "look_s": summary.look_s_total, "act_s": summary.act_s_total,
