@@ -9,10 +9,14 @@ import pytest
 
 from pbi.data import packaged_path
 from pbi.reasoning.decision import PlannerSettings
+from pbi.reasoning.goals import goal_from_json, goal_literals
+from pbi.reasoning.heuristic import DEAD_END
 from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
 from pbi.reasoning.registry import make_planner
 from pbi.reasoning.simulator import run_ppddl_episode
 from pbi.reasoning.value_iteration import optimal_goal_probability
+from pbi.symbols.rules import load_rules
+from pbi.symbols.state import State
 
 DATA = Path(__file__).parent / "data" / "ppddl"
 BENCH = packaged_path("ppddl")
@@ -86,6 +90,31 @@ def test_lrtdp_keeps_the_labelled_action_of_a_solved_state():
             for _, s2 in dist:
                 search.value[s2] = 0.0
     assert planner.decide(gp.model, goal, gp.initial).action == first.action
+
+
+def test_lrtdp_finds_the_traps_its_heuristic_cannot_see():
+    # the learned rules can knock the held object off the table, from where the clearance goal
+    # is out of reach; the clearance count never says so, and the values of those states
+    # would climb by one per backup while trials ran into them (the agent then alternated
+    # between putting g1 on g2 and g2 on g1)
+    rules = load_rules(packaged_path("rules") / "blocksworld.json")
+    goal = goal_from_json({"builtin": "clearance"})
+    state = State.from_json({
+        "objects": ["t", "r1", "g1", "g2"],
+        "facts": ["block(g1)", "block(g2)", "block(r1)", "inhand(g1)", "on(g2,t)", "on(r1,t)",
+                  "table(t)", "upright(g1)", "upright(g2)", "upright(r1)"],
+        "values": {"colour(g1)": 2, "colour(g2)": 2, "colour(r1)": 1, "size(g1)": 1,
+                   "size(g2)": 2, "size(r1)": 2}}, "test")
+    planner = make_planner("lrtdp", PlannerSettings(samples=100, time_limit_s=None))
+    model, bits = planner.grounding.ground(rules, state, goal_literals(goal, state))
+    compiled = planner.grounding.compile_goal(goal, model, state)
+    d = planner.decide(model, compiled, bits)
+    search = planner.search(model, compiled)
+    assert search.key(bits) in search.solved  # within 100 trials
+    assert d.action == "puton(g2)"
+    fell = [x for x in search.value if any(a.startswith("out(") for a in model.decode(x))]
+    assert fell and all(search.value[x] == DEAD_END for x in fell)
+    assert 0.9 < d.value < 1.0  # the rules' risk of dropping it
 
 
 def test_prada_sees_beyond_its_horizon_with_the_leaf_value_or_a_growing_horizon():

@@ -12,7 +12,11 @@ of about (1 − p)·D + (its expected cost), so with D far above any plan's cost
 tens of actions) the optimal policy maximises the probability of reaching the goal first and
 minimises the expected number of actions second — the competitions' criterion. A state is
 known to be a dead end when the relaxed distance of the all-outcomes determinisation
-(:mod:`pbi.reasoning.heuristic`) is infinite or no action applies; then V = D at once.
+(:mod:`pbi.reasoning.heuristic`) is infinite or no action applies; then V = D at once. Traps
+the relaxation cannot see (the clearance goal's count sees none: an object knocked off the
+table under learned rules) are found by expanding the whole reachable set of the current state
+when it is small enough (:meth:`Search.find_dead_ends`): a state from which no goal state can
+be reached gets V = D, instead of a value that climbs by one per backup while trials run into it.
 
 Trials start at the current state, follow the greedy action (least Q, ties to the first
 action), update V by a Bellman backup at each state — an outcome that leaves the state as it
@@ -42,6 +46,8 @@ from collections import OrderedDict
 from collections.abc import Callable
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse.linalg import spsolve
 
 from pbi.reasoning.decision import BasePlanner, Decision, PlannerSettings, already_reached
 from pbi.reasoning.goals import GroundGoal, clearance_distance
@@ -52,6 +58,13 @@ from pbi.reasoning.mdp import Abstraction, Successors, Transitions
 EPSILON = 1e-3
 MAX_TRIAL_DEPTH = 1_000
 SEARCHES_KEPT = 8
+#: the trap analysis (:meth:`Search.find_dead_ends`) runs while the states reachable from the
+#: current one are at most this many, in at most this share of a decision's time limit
+MAX_CLOSURE_STATES = 20_000
+CLOSURE_TIME_SHARE = 0.5
+#: an analysed reachable set of at most this many states is solved exactly at once
+#: (:meth:`Search.solve_exactly`) instead of by trials
+MAX_EXACT_STATES = 500
 
 
 def goal_distance(model: GroundModel, goal: GroundGoal) -> Callable[[list[int]], np.ndarray]:
@@ -82,6 +95,8 @@ class Search:
         self.greedy: dict[int, int] = {}
         self.solved: set[int] = set()
         self._goal: dict[int, bool] = {}
+        self._analysed: set[int] = set()  # states whose whole reachable set was analysed
+        self._too_large = False
 
     def is_goal(self, s: int) -> bool:
         g = self._goal.get(s)
@@ -128,6 +143,131 @@ class Search:
             succ = self._succ[s] = raw
             self._see([s2 for _, dist in succ for _, s2 in dist])
         return succ
+
+    def find_dead_ends(self, root: int, deadline: float) -> bool:
+        """Expand every state reachable from ``root`` (all actions, all outcomes; goals and
+        known dead ends not expanded) and give V = D to each from which no goal state can be
+        reached at all. The heuristic sees such traps only where its relaxation does (the
+        clearance goal's count never does: an object off the table under learned rules), and
+        without this their values would climb by one per backup towards D while trials keep
+        running into them. False when the reachable set exceeds :data:`MAX_CLOSURE_STATES` or
+        the deadline comes first; then the search goes on without it and it is not tried again
+        for this search (a new root within an analysed set needs no new analysis)."""
+        if root in self._analysed or self._too_large:
+            return root in self._analysed
+        order, seen = [root], {root}
+        i = 0
+        while i < len(order):
+            if len(order) > MAX_CLOSURE_STATES or time.perf_counter() > deadline:
+                self._too_large = True
+                return False
+            x = order[i]
+            i += 1
+            if self.is_goal(x) or self.value.get(x, 0.0) >= DEAD_END:
+                continue
+            for _, dist in self.successors(x):
+                for _, y in dist:
+                    if y not in seen:
+                        seen.add(y)
+                        order.append(y)
+        pred: dict[int, set[int]] = {}
+        for x in order:
+            if x in self._succ:
+                for _, dist in self._succ[x]:
+                    for _, y in dist:
+                        pred.setdefault(y, set()).add(x)
+        reaches = {x for x in order if self.is_goal(x)}
+        stack = list(reaches)
+        while stack:
+            for x in pred.get(stack.pop(), ()):
+                if x not in reaches:
+                    reaches.add(x)
+                    stack.append(x)
+        for x in order:
+            if x not in reaches:
+                self.value[x], self.success[x] = DEAD_END, 0.0
+                self.greedy.pop(x, None)
+                self.solved.add(x)
+        self._analysed.update(order)
+        return True
+
+    def solve_exactly(self, root: int) -> None:
+        """Policy iteration over the analysed reachable set of ``root`` (after
+        :meth:`find_dead_ends`): every policy evaluated by one sparse linear solve, improved
+        where an action is better by more than 1e-9, starting from giving up everywhere (V = D,
+        a proper policy, so every later one is proper too, each action costing 1). The values,
+        success probabilities and actions are exact, and every state is labelled solved. Where
+        the learned rules make every route risky (the clearance goal: a small chance at each
+        puton of knocking an object off the table) the values are thousands of actions' worth
+        and trials converge slowly, so two routes that differ by two actions are told apart only
+        this way within a decision's time."""
+        live = [x for x in self._analysed if not self.is_goal(x) and
+                self.value.get(x, 0.0) < DEAD_END]
+        if not live:
+            return
+        index = {x: i for i, x in enumerate(live)}
+        n = len(live)
+        rows, cols, probs, const, goal_p, owner, act = [], [], [], [], [], [], []
+        for i, x in enumerate(live):
+            for a, dist in self.successors(x):
+                if sum(p for p, y in dist if y == x) >= 1.0 - 1e-12:
+                    continue  # changes nothing
+                k = len(owner)
+                owner.append(i)
+                act.append(a)
+                c = g = 0.0
+                for p, y in dist:
+                    j = index.get(y)
+                    if j is not None:
+                        rows.append(k)
+                        cols.append(j)
+                        probs.append(p)
+                    elif self.is_goal(y):
+                        g += p
+                    else:
+                        c += p * DEAD_END
+                const.append(c)
+                goal_p.append(g)
+        m = len(owner)
+        transition = sparse.csr_matrix((probs, (rows, cols)), shape=(m, n))
+        owner_a, const_a, goal_a = np.array(owner), np.array(const), np.array(goal_p)
+        policy = np.full(n, -1)  # a row of ``transition`` per state; -1: give up
+        value = np.full(n, DEAD_END)
+        for _ in range(1_000):
+            q = 1.0 + transition @ value + const_a
+            best_q = np.full(n, np.inf)
+            np.minimum.at(best_q, owner_a, q)
+            current = np.where(policy >= 0, q[np.maximum(policy, 0)], DEAD_END)
+            better = best_q < current - 1e-9
+            if not better.any():
+                break
+            # the first action of least Q for each state that improves
+            first = np.full(n, m)
+            hits = np.flatnonzero(q <= best_q[owner_a] + 1e-12)
+            np.minimum.at(first, owner_a[hits], hits)
+            policy = np.where(better, first, policy)
+            value = self._evaluate(transition, policy, 1.0 + const_a, DEAD_END)
+        success = self._evaluate(transition, policy, goal_a, 0.0)
+        for i, x in enumerate(live):
+            self.value[x] = float(value[i])
+            self.success[x] = float(success[i])
+            if policy[i] >= 0:
+                self.greedy[x] = act[policy[i]]
+            else:
+                self.value[x] = DEAD_END
+                self.greedy.pop(x, None)
+            self.solved.add(x)
+
+    @staticmethod
+    def _evaluate(transition: sparse.csr_matrix, policy: np.ndarray, rhs: np.ndarray,
+                  give_up: float) -> np.ndarray:
+        """x = rhs[π] + P_π x on the states that act, x = ``give_up`` where they give up."""
+        n = len(policy)
+        acting = policy >= 0
+        chosen = transition[np.maximum(policy, 0)]
+        chosen = sparse.diags(acting.astype(float)) @ chosen
+        b = np.where(acting, rhs[np.maximum(policy, 0)], give_up)
+        return np.asarray(spsolve((sparse.identity(n, format="csr") - chosen).tocsc(), b))
 
     def backup(self, s: int) -> tuple[float, int | None, float]:
         """(min(D, min_a Q(s, a)), the greedy action, P under it) without storing them."""
@@ -246,6 +386,10 @@ class Lrtdp(BasePlanner):
         bits = search.key(bits)
         search._see([bits])
         deadline = math.inf if s.time_limit_s is None else start + s.time_limit_s
+        if search.find_dead_ends(bits, math.inf if s.time_limit_s is None else
+                                 start + CLOSURE_TIME_SHARE * s.time_limit_s) and \
+                bits not in search.solved and len(search._analysed) <= MAX_EXACT_STATES:
+            search.solve_exactly(bits)
         trials = 0
         while bits not in search.solved and trials < s.samples and \
                 time.perf_counter() < deadline:
