@@ -34,7 +34,7 @@ from pbi.files import write_json_atomic
 from pbi.reasoning.goals import load_goal
 from pbi.sim.agent_run import RunSettings, run_on_scene
 from pbi.symbols.rules import load_rules
-from pbi.world.scene import PAPER_SCENE, load_scene
+from pbi.world.scene import PAPER_SCENE, Scene, load_scene
 from pbi.world.sim_robot import SimRobot
 
 log = logging.getLogger(__name__)
@@ -42,7 +42,7 @@ log = logging.getLogger(__name__)
 LEARNED_RULES = packaged_path("rules", "blocksworld.json")
 
 
-def write_scene_images(scene, out: Path, seed: int) -> None:
+def write_scene_images(scene: Scene, out: Path, seed: int) -> None:
     """What the stereo camera and the overview camera see before anything moves."""
     robot = SimRobot(scene, seed=seed)
     try:
@@ -82,8 +82,11 @@ def write_before_after(out: Path) -> None:
     if not video.exists():
         return
     final = None
-    with imageio.get_reader(video) as reader:
-        for frame in reader:
+    # bound before the with, as in pbi.world.video; iter_data() is what iterating the reader
+    # does (imageio's stubs type the reader's __iter__ as returning an array)
+    reader = imageio.get_reader(video)
+    with reader:
+        for frame in reader.iter_data():
             final = frame
     if final is None:
         return

@@ -19,7 +19,7 @@ class InputError(PbiError):
     wrong and what was expected.
     """
 
-    def __init__(self, where: str, message: str):
+    def __init__(self, where: str, message: str) -> None:
         self.where = where
         self.message = message
         super().__init__(f"{where}: {message}" if where else message)

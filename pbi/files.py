@@ -12,6 +12,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from pbi.errors import InputError
 
@@ -46,7 +47,7 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     write_bytes_atomic(path, text.encode())
 
 
-def read_json(path: str | os.PathLike):
+def read_json(path: str | os.PathLike) -> Any:
     """The JSON document in ``path``; errors name the file (and the line of a syntax error)."""
     p = Path(path)
     try:
@@ -59,6 +60,6 @@ def read_json(path: str | os.PathLike):
         raise InputError(f"{p}:{exc.lineno}", f"not valid JSON: {exc.msg}") from exc
 
 
-def write_json_atomic(path: str | os.PathLike, obj, indent: int | None = 2) -> None:
+def write_json_atomic(path: str | os.PathLike, obj: Any, indent: int | None = 2) -> None:
     """Write one JSON document (and a final newline) to ``path`` atomically."""
     write_text_atomic(path, json.dumps(obj, indent=indent) + "\n")

@@ -47,7 +47,7 @@ class Executor(Protocol[W]):
 class SymbolicExecutor:
     """A relational world: successors sampled from ``rules`` with a seeded generator."""
 
-    def __init__(self, rules: RuleSet, seed: int = 0):
+    def __init__(self, rules: RuleSet, seed: int = 0) -> None:
         self.rules = rules
         self.rng = np.random.default_rng(seed)
         self.state: State | None = None

@@ -151,7 +151,7 @@ class InProcessPlanner:
     """pbi.reasoning's planner (the registry's default planner unless told) called in this
     process."""
 
-    def __init__(self, rules: RuleSet, goal, settings: AgentSettings, seed: int):
+    def __init__(self, rules: RuleSet, goal, settings: AgentSettings, seed: int) -> None:
         self.rules = rules
         self.goal = goal
         self.planner = make_planner(settings.planner,
@@ -289,7 +289,7 @@ def write_summary(summary: RunSummary, out_dir: Path, extra: dict | None = None)
 class ServicePlanner:
     """The planner service (formats.md, "Planner service") in a child process: one request
     ``{"state": STATE}`` a line on its stdin, one answer a line on its stdout."""
-    def __init__(self, rules_path: str, goal_path: str, settings: AgentSettings, seed: int):
+    def __init__(self, rules_path: str, goal_path: str, settings: AgentSettings, seed: int) -> None:
         cmd = [sys.executable, "-m", "pbi.cli.main", "plan", "--rules", str(rules_path),
                "--goal", str(goal_path), "--serve", "--planner", settings.planner,
                "--seed", str(seed), "--horizon", str(settings.planning.horizon),

@@ -102,7 +102,7 @@ class StereoObjects:
     """Objects from stereo perception: ``frames`` frames fused."""
 
     def __init__(self, specs: Sequence[ObjectSpec], perception: StereoPerception,
-                 frames: int = 2):
+                 frames: int = 2) -> None:
         self.specs = tuple(specs)
         self.perception = perception
         self.frames = frames
@@ -127,7 +127,7 @@ class RobotExecutor:
     def __init__(self, robot: Robot, specs: Sequence[ObjectSpec], source: ObjectSource,
                  move_s: float = 2.0, name: str = "robot",
                  views: dict[str, tuple[float, float]] | None = None,
-                 rig: StereoRig | None = None, ptu: PanTiltUnit | None = None):
+                 rig: StereoRig | None = None, ptu: PanTiltUnit | None = None) -> None:
         self.robot = robot
         self.specs = tuple(specs)
         self.source = source

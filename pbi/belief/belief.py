@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.errors import InputError
 
@@ -48,7 +49,7 @@ class Belief:
     """The believed objects, their poses and the grasp of the held one (see the module
     docstring)."""
 
-    def __init__(self, objects: Sequence[ObjectShape] = ()):
+    def __init__(self, objects: Sequence[ObjectShape] = ()) -> None:
         if len(objects) > MAX_OBJECTS:
             raise InputError("objects", f"at most {MAX_OBJECTS} objects, got {len(objects)}")
         ids = [o.id for o in objects]
@@ -70,8 +71,8 @@ class Belief:
             raise InputError("object", f"unknown object id {object_id!r} (known: {known})")
         return shape
 
-    def set_object_pose(self, object_id: str, position, quaternion=(1.0, 0.0, 0.0, 0.0)
-                        ) -> None:
+    def set_object_pose(self, object_id: str, position: ArrayLike,
+                        quaternion: ArrayLike = (1.0, 0.0, 0.0, 0.0)) -> None:
         """The object's centre (world, m) and orientation (w, x, y, z), as perceived."""
         self.shape(object_id)
         self._poses[object_id] = (np.array(position, float), np.array(quaternion, float))
@@ -90,7 +91,7 @@ class Belief:
         self._grasp = grasp
         self.revision += 1
 
-    def release(self, position, quaternion) -> None:
+    def release(self, position: ArrayLike, quaternion: ArrayLike) -> None:
         """The held object is let go at this pose (where the hand holds it now)."""
         if self._grasp is None:
             raise InputError("release", "the hand holds nothing")

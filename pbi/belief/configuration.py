@@ -45,7 +45,7 @@ class Configuration:
     """Forward kinematics, Jacobians and distances at one q (see the module docstring)."""
 
     def __init__(self, model: KinematicModel, belief: Belief, q: np.ndarray | None = None,
-                 tactile_scalars: np.ndarray | None = None):
+                 tactile_scalars: np.ndarray | None = None) -> None:
         if [o.id for o in model.objects] != [o.id for o in belief.objects]:
             raise InputError("belief", "the belief's objects must be the kinematic model's "
                              f"({[o.id for o in model.objects]}), got "

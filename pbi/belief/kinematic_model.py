@@ -56,7 +56,7 @@ class KinematicModel:
     """
 
     def __init__(self, objects: Sequence[ObjectShape] = (), ccd_tolerance: float | None = None,
-                 ccd_iterations: int | None = None):
+                 ccd_iterations: int | None = None) -> None:
         self.objects: tuple[ObjectShape, ...] = tuple(objects)
         cell = workcell_mjcf("pbi_internal_model",
                              RobotModelOptions(tactile_sites=False, actuators=False))

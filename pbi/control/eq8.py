@@ -67,7 +67,7 @@ class ControlParameters:
     q_vel: float = 1e-7
     n: int = N_DOF
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("tau_s", "h_rate", "q_pos", "q_vel"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: expected a positive number, got {getattr(self, name)}")
@@ -88,7 +88,7 @@ class BackwardMessage:
 
 class PhaseSpace:
     """The constant matrices of the pseudo-dynamics: A, B, H, Q, S, S^{-1}, S^{-1} A."""
-    def __init__(self, params: ControlParameters | None = None):
+    def __init__(self, params: ControlParameters | None = None) -> None:
         p = params or ControlParameters()
         self.params = p
         n, tau = p.n, p.tau_s

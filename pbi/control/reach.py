@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
@@ -53,7 +54,7 @@ class ReachPrecisions:
     lim: float = 1e6
 
 
-def reach_tasks(model: KinematicModel, belief: Belief, target, q: np.ndarray,
+def reach_tasks(model: KinematicModel, belief: Belief, target: ArrayLike, q: np.ndarray,
                 precisions: ReachPrecisions | None = None,
                 exclude_objects: tuple[str, ...] = ()) -> list[TaskVariable]:
     """The typical task set: EFF at ``target`` (3,), VEL damping, the hand held at its posture
@@ -84,8 +85,9 @@ def min_jerk(s: float) -> float:
     return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
-def reach(robot: Robot, model: KinematicModel, belief: Belief, target, timeout_s: float = 3.0,
-          tolerance_m: float = 0.005, params: ControlParameters | None = None,
+def reach(robot: Robot, model: KinematicModel, belief: Belief, target: ArrayLike,
+          timeout_s: float = 3.0, tolerance_m: float = 0.005,
+          params: ControlParameters | None = None,
           precisions: ReachPrecisions | None = None, realtime: bool = False,
           speed_m_s: float = 0.25) -> ReachResult:
     """Drive the hand centre to ``target`` (world, m) with Eq. 8 on ``robot``.
@@ -109,7 +111,7 @@ def reach(robot: Robot, model: KinematicModel, belief: Belief, target, timeout_s
         if k % 5 or (k + 1) * CONTROL_PERIOD_S < duration:
             return False
         err = np.linalg.norm(target - c.configuration.site_position("hand_centre"))
-        return err < tolerance_m and np.abs(c.x[c.phase.n:c.phase.n + 7]).max() < 0.02
+        return bool(err < tolerance_m and np.abs(c.x[c.phase.n:c.phase.n + 7]).max() < 0.02)
 
     log = run_controller(robot, ctl, int(round(timeout_s / CONTROL_PERIOD_S)), until=done,
                          realtime=realtime, before_step=move_target)

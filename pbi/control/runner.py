@@ -69,7 +69,7 @@ class Controller:
     (``configuration``: at the last step's linearisation point)."""
 
     def __init__(self, model: KinematicModel, belief: Belief, tasks: list[TaskVariable],
-                 params: ControlParameters | None = None, linearise_at: str = "prediction"):
+                 params: ControlParameters | None = None, linearise_at: str = "prediction") -> None:
         self.configuration = Configuration(model, belief)
         self.linearise_at = linearise_at
         self.tasks = list(tasks)
@@ -110,7 +110,12 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
         raise ValueError(f"state: expected 'reference' or 'measured', got {state!r}")
     j = robot.read_joints()
     controller.reset(j.q, j.qdot if state == "measured" else None)
-    times, q_ref, q_meas, step_ms, clear, missed = [], [], [], [], [], []
+    times: list[float] = []
+    q_ref: list[np.ndarray] = []
+    q_meas: list[np.ndarray] = []
+    step_ms: list[float] = []
+    clear: list[float] = []
+    missed: list[bool] = []
     stop = "max_steps"
     gc_was_enabled = gc.isenabled()
     if realtime:
@@ -125,8 +130,13 @@ def run_controller(robot: Robot, controller: Controller, max_steps: int,
                   np.array(clear), np.array(missed, bool), stop)
 
 
-def _loop(robot, controller, max_steps, until, backward, state, resync_rad, realtime,
-          before_step, hand_offset, times, q_ref, q_meas, step_ms, clear, missed) -> str:
+def _loop(robot: Robot, controller: Controller, max_steps: int,
+          until: Callable[[Controller, int], bool] | None,
+          backward: Callable[[int], BackwardMessage | None] | None, state: str,
+          resync_rad: float, realtime: bool,
+          before_step: Callable[[Controller, int], None] | None, hand_offset: np.ndarray | None,
+          times: list[float], q_ref: list[np.ndarray], q_meas: list[np.ndarray],
+          step_ms: list[float], clear: list[float], missed: list[bool]) -> str:
     n = DOF
     t_next = time.perf_counter()
     for k in range(max_steps):

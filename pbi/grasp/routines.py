@@ -117,7 +117,7 @@ class MotorResult:
 
 
 class _Clock:
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.sim0 = robot.time_s()
         self.compute = 0.0

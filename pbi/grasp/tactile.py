@@ -125,7 +125,7 @@ def _hold_tasks(model: KinematicModel, q: np.ndarray, p: TactileParameters) -> l
 class _SpeedLimited:
     """The robot, with hand velocity commands clipped to ``vmax`` (rad/s): the fingers meet the
     object gently, however large the tactile error is before contact."""
-    def __init__(self, robot: Robot, vmax: float):
+    def __init__(self, robot: Robot, vmax: float) -> None:
         self._robot = robot
         self._vmax = float(vmax)
 
@@ -140,7 +140,7 @@ class _SpeedLimited:
 class _Recorder:
     """Reads the tactile scalars after every period (for the trace and the stop test)."""
 
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.t: list[float] = []
         self.y: list[np.ndarray] = []

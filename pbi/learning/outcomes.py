@@ -121,7 +121,7 @@ def learn_parameters(
 class _Problem:
     """The examples of one rule, grouped by their change sets, for outcome coverage queries."""
 
-    def __init__(self, items: Sequence[tuple[Example, Mapping[str, str]]]):
+    def __init__(self, items: Sequence[tuple[Example, Mapping[str, str]]]) -> None:
         self.items = items
         self.deltas: list[frozenset[Literal] | None] = [lift_changes(e, b) for e, b in items]
         self.groups: dict[frozenset[Literal], list[int]] = {}

@@ -86,7 +86,7 @@ class ActionScorer:
 
     def __init__(self, examples: Sequence[Example], alpha: float, p_min: float,
                  noise_floor: float, q: float, min_support: int = 1,
-                 noise_prior: float = 0.0):
+                 noise_prior: float = 0.0) -> None:
         self.examples = list(examples)
         self.alpha = alpha
         self.p_min = p_min

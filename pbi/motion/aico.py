@@ -79,6 +79,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
+from typing import Never
 
 import numpy as np
 
@@ -165,7 +166,7 @@ class AicoResult:
         return BackwardMessage(self.V_inv[t] + self.R_plan[t], self.V_inv_v[t] + self.r_plan[t])
 
 
-def _not_positive_definite(t: int):
+def _not_positive_definite(t: int) -> Never:
     raise np.linalg.LinAlgError(f"backward message at slice {t}: W^-1 + V^-1 + R is not "
                                 "positive definite")
 
@@ -183,7 +184,7 @@ class AicoSolver:
     docstring); :meth:`run` sweeps to convergence, :func:`solve` is both in one call."""
 
     def __init__(self, problem: Problem, params: AicoParameters | None = None,
-                 init: np.ndarray | None = None):
+                 init: np.ndarray | None = None) -> None:
         self.p = params or AicoParameters()
         if self.p.schedule not in SCHEDULES:
             raise ValueError(f"schedule: expected 'sequential' or 'parallel', got "

@@ -122,7 +122,7 @@ class TrajectoryLinearisation:
     """Every slice's :class:`Linearisation` of a problem's tasks (``lin``, T+1, None until
     computed), on a configuration of its own, and the arrays they stack into."""
 
-    def __init__(self, problem: Problem, relinearise_rad: float):
+    def __init__(self, problem: Problem, relinearise_rad: float) -> None:
         self.problem = problem
         self.relinearise_rad = relinearise_rad
         self.configuration = Configuration(problem.model, problem.belief)

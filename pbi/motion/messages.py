@@ -28,7 +28,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def backward_step(Va, Ra, W_inv, tau, L, t, P, Y):
+def backward_step(Va, Ra, W_inv, tau, L, t, P, Y) -> bool:
     """Va[t] from Va[t+1] and Ra[t+1]; L[t+1] = the lower Cholesky factor of W^-1 + P.
     ``P`` and ``Y`` (2n, 2n+1) are scratch. Returns False (Va[t] untouched) if K is not
     positive definite."""
@@ -96,7 +96,7 @@ def backward_pass(Va, Ra, W_inv, tau, L):
 
 
 @njit(cache=True)
-def unroll(L, h, W_inv_A, b):
+def unroll(L, h, W_inv_A, b) -> None:
     """b[t] = K_t^-1 (h[t] + W^-1 A b[t-1]) for t = 1..T from b[0], K_t = L[t] L[t]^T."""
     n2 = b.shape[1]
     c = np.empty(n2)

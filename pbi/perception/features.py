@@ -54,7 +54,7 @@ class Keypoints:
 class FeatureDetector:
     """SIFT detection and description; one instance is reused for every image."""
 
-    def __init__(self, params: SiftParameters | None = None):
+    def __init__(self, params: SiftParameters | None = None) -> None:
         self.params = params or SiftParameters()
         p = self.params
         self._sift = cv2.SIFT_create(nfeatures=p.n_features, nOctaveLayers=p.n_octave_layers,

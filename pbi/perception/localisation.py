@@ -149,7 +149,7 @@ class StereoLocaliser:
     """Pairs, RANSAC homography, mean disparity and the cylinder fit, per object."""
 
     def __init__(self, db: ModelDatabase, cal: StereoCalibration,
-                 params: LocalisationParameters | None = None):
+                 params: LocalisationParameters | None = None) -> None:
         if not is_rectified(cal):
             raise PbiError("stereo calibration: pbi's localisation expects a rectified pair "
                            "(equal K and R, baseline along x); rectify the images first")

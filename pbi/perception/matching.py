@@ -55,7 +55,7 @@ class ImageMatches:
 class DescriptorIndex:
     """A FLANN index over a database's descriptors, built once and queried per image."""
 
-    def __init__(self, db: ModelDatabase, params: MatchParameters | None = None):
+    def __init__(self, db: ModelDatabase, params: MatchParameters | None = None) -> None:
         self.db = db
         self.params = params or MatchParameters()
         p = self.params

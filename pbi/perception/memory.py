@@ -133,7 +133,7 @@ def hidden_by_others(cal: StereoCalibration, spec: ObjectSpec, pos,
 class ObjectMemory:
     """Tracks of the known objects ``specs`` (module docstring)."""
 
-    def __init__(self, specs: Sequence[ObjectSpec], params: MemoryParameters | None = None):
+    def __init__(self, specs: Sequence[ObjectSpec], params: MemoryParameters | None = None) -> None:
         self.specs = {s.id: s for s in specs}
         self.params = params or MemoryParameters()
         self._tracks: dict[str, ObjectTrack] = {s.id: ObjectTrack(s.id, "unseen")

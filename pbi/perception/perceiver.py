@@ -69,7 +69,7 @@ class Percept:
 class StereoPerception:
     """Identification and localisation of the enrolled objects in stereo frames."""
 
-    def __init__(self, db: ModelDatabase, params: PerceptionParameters | None = None):
+    def __init__(self, db: ModelDatabase, params: PerceptionParameters | None = None) -> None:
         self.db = db
         self.params = params or PerceptionParameters()
         cv2.setNumThreads(self.params.threads)

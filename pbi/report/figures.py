@@ -98,7 +98,7 @@ class PostureFigures:
     """Fig. 3 of every action of a run, on one internal model of the run's objects and one
     renderer (making a renderer costs more than drawing with it)."""
 
-    def __init__(self, specs: dict[str, ObjectSpec]):
+    def __init__(self, specs: dict[str, ObjectSpec]) -> None:
         self.model = KinematicModel([ObjectShape(o.id, o.radius_m, o.height_m)
                                      for o in specs.values()])
         m = self.model.mj_model  # for the figure only: label colours, a brighter headlight

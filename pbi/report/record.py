@@ -81,7 +81,7 @@ def belief_snapshot(configuration: Configuration) -> dict:
 class _RecordingPerception:
     """A stereo perception that keeps its last frame and percept for the recorder."""
 
-    def __init__(self, inner, recorder: RunRecorder):
+    def __init__(self, inner, recorder: RunRecorder) -> None:
         self._inner = inner
         self._recorder = recorder
 
@@ -97,7 +97,7 @@ class _RecordingPerception:
 class RunRecorder:
     """Per-step artifacts of a simulated run (module docstring) in ``out``."""
 
-    def __init__(self, out: str | os.PathLike, fps: float = 25.0):
+    def __init__(self, out: str | os.PathLike, fps: float = 25.0) -> None:
         self.out = Path(out)
         self.fps = fps
         self.trajectory: TrajectoryRecorder | None = None

@@ -95,7 +95,7 @@ class TrajectoryRecorder:
     """A step callback (``robot.step_callbacks.append(recorder)``) keeping the moving bodies'
     world poses ``fps`` times per simulated second."""
 
-    def __init__(self, robot, object_colours: dict[str, str], fps: float = 25.0):
+    def __init__(self, robot, object_colours: dict[str, str], fps: float = 25.0) -> None:
         self.fps = float(fps)
         self.geometry = world_geometry(robot.model, robot.data, object_colours)
         self.bodies = np.array(self.geometry["moving_bodies"], int)

@@ -35,6 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 ARM_JOINTS = ("arm_1", "arm_2", "arm_3", "arm_4", "arm_5", "arm_6", "arm_7")
 HAND_JOINTS = ("knuckle", "f1_prox", "f1_dist", "f2_prox", "f2_dist", "f3_prox", "f3_dist")
@@ -95,7 +96,7 @@ class RobotParameters:
         return np.array(arm + hand, dtype=float)
 
 
-def _frozen(values) -> np.ndarray:
+def _frozen(values: ArrayLike) -> np.ndarray:
     a = np.array(values, dtype=float)
     a.setflags(write=False)
     return a

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.robot.description import (
     ARM_JOINTS,
@@ -49,11 +50,11 @@ class RobotModelOptions:
     params: RobotParameters = field(default_factory=RobotParameters)
 
 
-def _fmt(values) -> str:
+def _fmt(values: ArrayLike) -> str:
     return " ".join(f"{v:.6g}" for v in np.atleast_1d(values))
 
 
-def _sub(parent: ET.Element, tag: str, **attrs) -> ET.Element:
+def _sub(parent: ET.Element, tag: str, **attrs: ArrayLike) -> ET.Element:
     return ET.SubElement(parent, tag, {k: (_fmt(v) if not isinstance(v, str) else v)
                                        for k, v in attrs.items()})
 
@@ -64,7 +65,7 @@ def cell_name(segment: str, i: int, j: int) -> str:
 
 
 def build_robot(parent: ET.Element, worldbody: ET.Element, options: RobotModelOptions,
-                base_pos=(0.0, 0.0, 0.0)) -> None:
+                base_pos: ArrayLike = (0.0, 0.0, 0.0)) -> None:
     """Add the robot's bodies to ``worldbody`` and its actuators/sensors to ``parent`` (mujoco).
 
     Joint ranges are the physical limits; the robot interface clips commands to them.
@@ -234,7 +235,7 @@ def _table_and_floor(asset: ET.Element, world: ET.Element) -> None:
                   conaffinity="1", group="0")
 
 
-def _fmt9(v) -> str:
+def _fmt9(v: ArrayLike) -> str:
     return " ".join(f"{x:.9g}" for x in np.atleast_1d(v))
 
 

@@ -65,7 +65,7 @@ def object_texture(spec: ObjectSpec) -> np.ndarray:
     img = np.empty((h, w, 3), dtype=np.uint8)
     img[:] = np.clip(base + rng.normal(0, 8, 3), 0, 255).astype(np.uint8)[::-1]  # BGR
 
-    def shade():
+    def shade() -> tuple[int, ...]:
         kind = rng.random()
         if kind < 0.3:  # darker or lighter label colour
             return tuple(int(c) for c in np.clip(base * rng.choice([0.1, 0.3, 1.8]), 0, 255))
@@ -104,7 +104,8 @@ def texture_png(image: np.ndarray) -> bytes:
     return io.BytesIO(buf.tobytes()).getvalue()
 
 
-def cylinder_mesh(radius: float, height: float, segments: int = 48):
+def cylinder_mesh(radius: float, height: float,
+                  segments: int = 48) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A closed cylinder mesh centred at the origin with texture coordinates.
 
     Returns ``(vertices (V, 3), faces (F, 3), texcoords (V, 2))`` laid out for

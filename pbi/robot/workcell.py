@@ -23,7 +23,7 @@ robot computes it from the unit's readings, as a real driver does from its encod
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -47,7 +47,7 @@ MAX_PILE_HEIGHT_M = 0.35
 MIN_PILE_GAP_M = 0.10
 
 
-def in_pile_region(xy) -> bool:
+def in_pile_region(xy: Sequence[float]) -> bool:
     """Whether a pile may stand at ``xy``: inside :data:`PILE_REGION` and within
     :data:`PILE_REACH_M` of the robot's base axis."""
     (x0, x1), (y0, y1) = PILE_REGION
@@ -118,7 +118,8 @@ class PanTiltUnit:
         """(2, 2) lower and upper limits of (pan, tilt), rad."""
         return np.array([self.pan_limits_rad, self.tilt_limits_rad], float)
 
-    def head_axes(self, rig: StereoRig, angles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def head_axes(self, rig: StereoRig, angles: Sequence[float] | np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Unit vectors (right, up, forward) of the rig at ``angles`` (pan, tilt)."""
         _, _, f0 = rig.axes()
         a = math.atan2(f0[1], f0[0]) + float(angles[0])
@@ -133,20 +134,23 @@ class PanTiltUnit:
         df, du = self.centre_offset_m
         return np.asarray(rig.centre, float) - df * f0 - du * u0
 
-    def head_frame(self, rig: StereoRig, angles) -> tuple[np.ndarray, np.ndarray]:
+    def head_frame(self, rig: StereoRig,
+                   angles: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The head's frame at ``angles``: its origin M (3,) and rotation (3, 3) whose columns
         are forward, left and up (world)."""
         x, u, f = self.head_axes(rig, angles)
         return self.mount(rig), np.stack([f, -x, u], axis=1)
 
-    def eye_positions(self, rig: StereoRig, angles) -> tuple[np.ndarray, np.ndarray]:
+    def eye_positions(self, rig: StereoRig,
+                      angles: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World positions (3,) of the left and the right eye at ``angles``."""
         x, u, f = self.head_axes(rig, angles)
         df, du = self.centre_offset_m
         c = self.mount(rig) + df * f + du * u
         return c - x * rig.baseline_m / 2, c + x * rig.baseline_m / 2
 
-    def calibration(self, rig: StereoRig, angles) -> StereoCalibration:
+    def calibration(self, rig: StereoRig,
+                    angles: Sequence[float] | np.ndarray) -> StereoCalibration:
         """The stereo pair's calibration (OpenCV conventions) with the head at ``angles``."""
         x, u, f = self.head_axes(rig, angles)
         R = np.stack([x, -u, f])  # camera x right, y down, z forward

@@ -54,7 +54,7 @@ RENDER_ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM")
 class JobError(RuntimeError):
     """``fn(index)`` raised an exception (in a worker, whose traceback the message carries)."""
 
-    def __init__(self, index: int, details: str):
+    def __init__(self, index: int, details: str) -> None:
         super().__init__(f"job {index} failed:\n{details}")
         self.index = index
 
@@ -133,7 +133,7 @@ def _pool_worker(fn: Callable[[int], Any], conn: multiprocessing.connection.Conn
 
 
 class _Worker:
-    def __init__(self, ctx, fn: Callable[[int], Any]):
+    def __init__(self, ctx, fn: Callable[[int], Any]) -> None:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_pool_worker, args=(fn, child), daemon=True)
         self.proc.start()

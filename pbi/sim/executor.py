@@ -71,7 +71,7 @@ class TruthObjects:
     """Object estimates from the simulator's true poses, certain and all shown in every
     view: **for debugging only**."""
 
-    def __init__(self, robot: SimRobot, specs: tuple[ObjectSpec, ...]):
+    def __init__(self, robot: SimRobot, specs: tuple[ObjectSpec, ...]) -> None:
         self.sim = robot
         self.specs = specs
 
@@ -89,7 +89,7 @@ class SimExecutor:
     def __init__(self, seed: int = 0, ground_truth: bool = False, video: bool = False,
                  frames: int = 2, move_s: float = 2.0, config: SimConfig | None = None,
                  run_recorder: RunRecorder | None = None,
-                 make_robot: Callable[..., SimRobot] = SimRobot):
+                 make_robot: Callable[..., SimRobot] = SimRobot) -> None:
         self.make_robot = make_robot  # (scene, config, seed) -> the simulated robot
         self.seed = seed
         self.ground_truth = ground_truth

@@ -70,7 +70,7 @@ class FaultySimRobot(SimRobot):
     """The simulated robot with hooks a fault uses: hidden objects in frames, image noise,
     late arm commands."""
 
-    def __init__(self, scene: Scene | None, config: SimConfig | None = None, seed: int = 0):
+    def __init__(self, scene: Scene | None, config: SimConfig | None = None, seed: int = 0) -> None:
         super().__init__(scene, config, seed)
         self.hide_objects: set[str] = set()  # not drawn in frames while set
         self.noise_grey = 0.0
@@ -157,7 +157,7 @@ class FaultyExecutor(SimExecutor):
     """:class:`~pbi.sim.executor.SimExecutor` on a :class:`FaultySimRobot` that injects one
     fault (module docstring); ``applied`` says whether and how it happened."""
 
-    def __init__(self, plan: FaultPlan, **kwargs):
+    def __init__(self, plan: FaultPlan, **kwargs) -> None:
         super().__init__(make_robot=FaultySimRobot, **kwargs)
         self.plan = plan
         self.rng = np.random.default_rng(plan.seed)
@@ -286,7 +286,7 @@ class FaultyExecutor(SimExecutor):
 class _Slip:
     """A step callback: the fingers' friction drops for 0.4 s from ``start``."""
 
-    def __init__(self, owner: FaultyExecutor, k: int, start: float, fingers: list[int]):
+    def __init__(self, owner: FaultyExecutor, k: int, start: float, fingers: list[int]) -> None:
         self.owner, self.k, self.start, self.fingers = owner, k, start, fingers
         self.saved = owner.sim.model.geom_friction[fingers].copy()
         self.on = self.done = False

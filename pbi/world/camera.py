@@ -9,9 +9,11 @@ f_x = f_y = (H / 2) / tan(fovy / 2).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.robot.interface import CameraCalibration, StereoCalibration
 
@@ -37,15 +39,20 @@ def stereo_calibration(model: mujoco.MjModel, data: mujoco.MjData, width: int,
     return StereoCalibration(left, right, float(np.linalg.norm(left.position - right.position)))
 
 
+#: a sphere drawn into a rendered image: (position (3,), radius_m, rgba (4,))
+Marker = tuple[ArrayLike, float, ArrayLike]
+
+
 class StereoRenderer:
     """Renders the left and right eyes (and the overview camera) of a model offscreen."""
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int):
+    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
         self.model = model
         self.width, self.height = width, height
         self._renderer = mujoco.Renderer(model, height, width)
 
-    def render(self, data: mujoco.MjData, camera: str, markers=()) -> np.ndarray:
+    def render(self, data: mujoco.MjData, camera: str,
+               markers: Iterable[Marker] = ()) -> np.ndarray:
         """(H, W, 3) uint8 RGB image from a named camera.
 
         ``markers``: spheres drawn into the image, each ``(position (3,), radius_m, rgba)``;
@@ -64,7 +71,8 @@ class StereoRenderer:
             scn.ngeom += 1
         return self._renderer.render().copy()
 
-    def render_pair(self, data: mujoco.MjData, markers=()) -> tuple[np.ndarray, np.ndarray]:
+    def render_pair(self, data: mujoco.MjData,
+                    markers: Sequence[Marker] = ()) -> tuple[np.ndarray, np.ndarray]:
         return (self.render(data, "stereo_left", markers),
                 self.render(data, "stereo_right", markers))
 
@@ -73,7 +81,7 @@ class StereoRenderer:
             self._renderer.close()
             self._renderer = None
 
-    def __del__(self):  # the EGL context must go before the interpreter tears down
+    def __del__(self) -> None:  # the EGL context must go before the interpreter tears down
         try:
             self.close()
         except Exception:  # noqa: BLE001 - nothing useful to do at interpreter exit

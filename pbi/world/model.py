@@ -8,11 +8,13 @@ use. ``pbi world mjcf --scenario FILE`` prints the MJCF for inspection.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from xml.etree import ElementTree as ET
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.robot.description import DOF, JOINT_MAP, JOINTS, SEGMENTS, TACTILE_SHAPE
 from pbi.robot.mjcf import RobotModelOptions, cell_name, workcell_mjcf
@@ -34,7 +36,7 @@ class Fixture:
     quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
 
-def _fmt(v) -> str:
+def _fmt(v: ArrayLike) -> str:
     return " ".join(f"{x:.9g}" for x in np.atleast_1d(v))
 
 
@@ -87,7 +89,7 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
                         cone="elliptic", impratio="10")
     ET.SubElement(opt, "flag", multiccd="enable")
     add_visual_settings(root, rig)
-    obj_def = ET.SubElement(cell.default, "default", **{"class": "object"})
+    obj_def = ET.SubElement(cell.default, "default", {"class": "object"})
     ET.SubElement(obj_def, "geom", condim="4", friction="1.0 0.02 0.001", solref="0.004 1",
                   solimp="0.95 0.99 0.001")
     assets: dict[str, bytes] = {}
@@ -102,9 +104,10 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
         b = ET.SubElement(world, "body", name=f"obj_{o.id}", pos=_fmt(p.pos),
                           euler=f"0 0 {p.yaw:.6g}")
         ET.SubElement(b, "freejoint", name=f"obj_{o.id}_free")
-        ET.SubElement(b, "geom", name=f"obj_{o.id}_col", type="cylinder",
-                      size=_fmt([o.radius_m, o.height_m / 2]), mass=f"{o.mass_kg:.6g}",
-                      group="3", rgba="1 1 1 0.3", **{"class": "object"})
+        col = ET.SubElement(b, "geom", name=f"obj_{o.id}_col", type="cylinder",
+                            size=_fmt([o.radius_m, o.height_m / 2]), mass=f"{o.mass_kg:.6g}",
+                            group="3", rgba="1 1 1 0.3")
+        col.set("class", "object")  # `class` is a Python keyword: set after the others
         ET.SubElement(b, "geom", name=f"obj_{o.id}_vis", type="mesh", mesh=f"mesh_{o.id}",
                       material=f"mat_{o.id}", contype="0", conaffinity="0", group="2",
                       density="0")
@@ -112,9 +115,10 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
     for fx in fixtures:
         b = ET.SubElement(world, "body", name=f"fixture_{fx.name}", pos=_fmt(fx.pos),
                           quat=_fmt(fx.quat))
-        ET.SubElement(b, "geom", name=f"fixture_{fx.name}", type="cylinder",
-                      size=_fmt([fx.radius_m, fx.height_m / 2]), rgba="0.6 0.6 0.65 1",
-                      group="0", **{"class": "object"})
+        geom = ET.SubElement(b, "geom", name=f"fixture_{fx.name}", type="cylinder",
+                             size=_fmt([fx.radius_m, fx.height_m / 2]), rgba="0.6 0.6 0.65 1",
+                             group="0")
+        geom.set("class", "object")
 
     origin, rot = ptu.head_frame(rig, (0.0, 0.0))
     quat = np.empty(4)
@@ -139,7 +143,7 @@ class WorldModel:
     """A compiled world model with the indices of robot joints, actuators, sensors, objects."""
     def __init__(self, scene: Scene | None, rig: StereoRig | None = None,
                  options: RobotModelOptions | None = None,
-                 fixtures: tuple[Fixture, ...] = (), ptu: PanTiltUnit | None = None):
+                 fixtures: tuple[Fixture, ...] = (), ptu: PanTiltUnit | None = None) -> None:
         self.scene = scene
         self.rig = rig or StereoRig()
         self.ptu = ptu or PanTiltUnit()
@@ -183,7 +187,7 @@ class WorldModel:
         self.head_mocap = int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
                                                                "stereo_head")])
 
-    def set_head(self, data: mujoco.MjData, angles) -> None:
+    def set_head(self, data: mujoco.MjData, angles: Sequence[float] | np.ndarray) -> None:
         """Turn the pan-tilt unit's head to ``angles`` (pan, tilt) rad in ``data``."""
         origin, rot = self.ptu.head_frame(self.rig, angles)
         quat = np.empty(4)

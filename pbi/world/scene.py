@@ -12,8 +12,10 @@ from __future__ import annotations
 import math
 import os
 import tomllib
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -125,7 +127,7 @@ _PILE_FIELDS = {"objects", "at"}
 _NOISE_FIELDS = {"xy_m", "yaw_rad", "seed"}
 
 
-def _check_fields(where: str, obj, allowed: set[str], required: set[str]) -> None:
+def _check_fields(where: str, obj: object, allowed: set[str], required: set[str]) -> None:
     if not isinstance(obj, dict):
         raise InputError(where, f"expected a mapping with fields {sorted(allowed)}, "
                                 f"got {type(obj).__name__}")
@@ -138,7 +140,7 @@ def _check_fields(where: str, obj, allowed: set[str], required: set[str]) -> Non
             raise InputError(f"{where}.{r}" if where else r, "required field is missing")
 
 
-def _number(where: str, v, positive: bool = False, minimum: float | None = None) -> float:
+def _number(where: str, v: object, positive: bool = False, minimum: float | None = None) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise InputError(where, f"expected a number, got {v!r}")
     if positive and v <= 0:
@@ -148,13 +150,13 @@ def _number(where: str, v, positive: bool = False, minimum: float | None = None)
     return float(v)
 
 
-def _integer(where: str, v) -> int:
+def _integer(where: str, v: object) -> int:
     if isinstance(v, bool) or not isinstance(v, int):
         raise InputError(where, f"expected an integer, got {v!r}")
     return v
 
 
-def scene_from_dict(data, source: str = "<scene>") -> Scene:
+def scene_from_dict(data: Any, source: str = "<scene>") -> Scene:
     """Validate a parsed scene document; errors name ``source`` and the field."""
     _check_fields(source, data, _TOP_FIELDS, {"objects", "piles"})
     w = source + ":"
@@ -310,7 +312,7 @@ def _random_objects(n_objects: int, rng: np.random.Generator) -> list[ObjectSpec
     return objects
 
 
-def colour_pile_heights(objects) -> dict[str, float]:
+def colour_pile_heights(objects: Iterable[ObjectSpec]) -> dict[str, float]:
     """Colour -> the height (m) of all the objects of that colour stacked: the pile the
     clearance goal asks for."""
     out: dict[str, float] = {}

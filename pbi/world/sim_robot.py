@@ -38,10 +38,13 @@ from __future__ import annotations
 import collections
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Never
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.robot.description import ARM_DOF, DOF, HOME_Q, SEGMENTS, TACTILE_EXPONENT, cell_area_m2
 from pbi.robot.interface import (
@@ -49,6 +52,7 @@ from pbi.robot.interface import (
     CommandError,
     JointState,
     PanTiltState,
+    StereoCalibration,
     StereoFrame,
     TactileReading,
 )
@@ -78,7 +82,7 @@ class SimConfig:
     initial_q: tuple[float, ...] = tuple(HOME_Q)
     initial_ptu: tuple[float, float] = (0.0, 0.0)  # (pan, tilt) rad, the rig's neutral view
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not 2.0 <= self.camera_rate_hz <= 4.0:
             raise ValueError("camera_rate_hz: expected 2..4 Hz (the paper's camera)")
 
@@ -107,7 +111,7 @@ class SimRobot:
     """The simulated robot, world and camera. Implements :class:`pbi.robot.interface.Robot`."""
 
     def __init__(self, scene: Scene | None, config: SimConfig | None = None, seed: int = 0,
-                 fixtures: tuple[Fixture, ...] = ()):
+                 fixtures: tuple[Fixture, ...] = ()) -> None:
         self.config = config or SimConfig()
         self.world = WorldModel(scene, fixtures=fixtures)
         self.model = self.world.model
@@ -147,7 +151,8 @@ class SimRobot:
             maxlen=int(round(self.ptu.reading_latency_s / CONTROL_PERIOD_S)) + 1)
         self.world.set_head(self.data, self._ptu_angles)
         mujoco.mj_forward(self.model, self.data)
-        self.step_callbacks: list = []  # called after every control period with this robot
+        # called after every control period with this robot
+        self.step_callbacks: list[Callable[[SimRobot], None]] = []
         n_settle = int(round(self.config.settle_s / CONTROL_PERIOD_S))
         for _ in range(n_settle):
             self._physics_period()
@@ -235,7 +240,7 @@ class SimRobot:
                               cells))
 
     # ------------------------------------------------------------------ commands
-    def _check(self, name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    def _check(self, name: str, value: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
         arr = np.asarray(value, dtype=float)
         if arr.shape != shape:
             self._refuse(f"{name}: expected shape {shape}, got {arr.shape}")
@@ -243,13 +248,13 @@ class SimRobot:
             self._refuse(f"{name}: contains NaN or infinite values")
         return arr
 
-    def _refuse(self, message: str):
+    def _refuse(self, message: str) -> Never:
         self.stats.refused += 1
         self.stats.refusals.append(message)
         log.warning("command refused, holding the last safe command: %s", message)
         raise CommandError(f"{message}; the robot holds its last safe command")
 
-    def send_arm_positions(self, q_ref) -> None:
+    def send_arm_positions(self, q_ref: ArrayLike) -> None:
         """Arm position reference (7,) rad; clipped to the joint limits."""
         q = self._check("send_arm_positions(q_ref)", q_ref, (7,))
         lo, hi = self.limits[:7, 0], self.limits[:7, 1]
@@ -259,7 +264,7 @@ class SimRobot:
             self.stats.arm_clipped += 1
         self._arm_ref = clipped
 
-    def send_hand_velocities(self, qdot_ref) -> None:
+    def send_hand_velocities(self, qdot_ref: ArrayLike) -> None:
         """Hand velocity reference (7,) rad/s; clipped to the maximum joint speed."""
         v = self._check("send_hand_velocities(qdot_ref)", qdot_ref, (7,))
         vmax = self.config.hand_max_velocity_rad_s
@@ -269,7 +274,7 @@ class SimRobot:
             self.stats.hand_clipped += 1
         self._hand_vref = clipped
 
-    def send_ptu_positions(self, angles) -> None:
+    def send_ptu_positions(self, angles: ArrayLike) -> None:
         """Pan-tilt reference (2,) rad; clipped to the unit's limits, in effect after its
         command latency."""
         a = self._check("send_ptu_positions(angles)", angles, (2,))
@@ -328,12 +333,12 @@ class SimRobot:
         return TactileReading(t, cells, scalars)
 
     @property
-    def calibration(self):
+    def calibration(self) -> StereoCalibration:
         """The stereo calibration at the head's true pose now (for rendering checks; a frame
         carries the calibration of the pan-tilt unit's reading)."""
         return self.ptu.calibration(self.world.rig, self._ptu_angles)
 
-    def _render_pair(self):
+    def _render_pair(self) -> tuple[np.ndarray, np.ndarray]:
         if self._renderer is None:
             rig = self.world.rig
             self._renderer = StereoRenderer(self.model, rig.width, rig.height)

@@ -17,6 +17,7 @@ from xml.etree import ElementTree as ET
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.robot.interface import CameraCalibration
 from pbi.robot.mjcf import add_table_material
@@ -26,7 +27,7 @@ from pbi.world.camera import camera_calibration
 from pbi.world.model import add_object_assets, add_sun, add_visual_settings
 
 
-def _fmt(v) -> str:
+def _fmt(v: ArrayLike) -> str:
     return " ".join(f"{x:.9g}" for x in np.atleast_1d(v))
 
 

@@ -14,7 +14,10 @@ du/dt = omega x u, omega = J_w qdot the body's angular velocity ((3, 14) rotatio
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 from pbi.control.tasks.base import TaskVariable
@@ -38,9 +41,10 @@ class AxisAlignment(TaskVariable):
 
     dim = 1
 
-    def __init__(self, frame: str = "hand_centre", axis: str = "z", world=(0.0, 0.0, 1.0),
-                 rho: float = 0.0, target=None, nu: float = 0.0, velocity_target=None,
-                 name: str | None = None):
+    def __init__(self, frame: str = "hand_centre", axis: str = "z",
+                 world: ArrayLike = (0.0, 0.0, 1.0), rho: float = 0.0,
+                 target: ArrayLike | None = None, nu: float = 0.0,
+                 velocity_target: ArrayLike | None = None, name: str | None = None) -> None:
         super().__init__(rho, target, nu, velocity_target)
         self.frame = frame
         self.axis = _AXES[axis]
@@ -84,8 +88,9 @@ class FingerAlignment(TaskVariable):
     a cylinder) when the normals sum to zero. J = -sum_i [n_i]_x J_w(i).
     """
 
-    def __init__(self, pairs=(("f1_dist", "f2_dist", "f3_dist"),), rho: float = 0.0,
-                 nu: float = 0.0):
+    def __init__(self, pairs: Iterable[Iterable[str]] = (("f1_dist", "f2_dist", "f3_dist"),),
+                 rho: float = 0.0,
+                 nu: float = 0.0) -> None:
         self.pairs = tuple(tuple(p) for p in pairs)
         self.dim = 3 * len(self.pairs)
         super().__init__(rho, None, nu, None)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import abc
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 
@@ -36,7 +37,8 @@ class TaskVariable(abc.ABC):
     name: str = "task"
     dim: int = 1
 
-    def __init__(self, rho: float = 0.0, target=None, nu: float = 0.0, velocity_target=None):
+    def __init__(self, rho: float = 0.0, target: ArrayLike | None = None, nu: float = 0.0,
+                 velocity_target: ArrayLike | None = None) -> None:
         self.rho = float(rho)
         self.nu = float(nu)
         self.target = np.zeros(self.dim) if target is None else _vector(target, self.dim)
@@ -47,12 +49,12 @@ class TaskVariable(abc.ABC):
     def active(self) -> bool:
         return self.rho > 0.0 or self.nu > 0.0
 
-    def set_target(self, target, rho: float | None = None) -> None:
+    def set_target(self, target: ArrayLike, rho: float | None = None) -> None:
         self.target = _vector(target, self.dim)
         if rho is not None:
             self.rho = float(rho)
 
-    def set_velocity_target(self, velocity_target, nu: float | None = None) -> None:
+    def set_velocity_target(self, velocity_target: ArrayLike, nu: float | None = None) -> None:
         self.velocity_target = _vector(velocity_target, self.dim)
         if nu is not None:
             self.nu = float(nu)
@@ -86,7 +88,7 @@ class JointSpaceTask(TaskVariable):
         return np.array([v[0] for v in values]), np.array([v[1] for v in values])
 
 
-def _vector(value, dim: int) -> np.ndarray:
+def _vector(value: ArrayLike, dim: int) -> np.ndarray:
     v = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
     if v.shape == (1,) and dim > 1:
         v = np.full(dim, v[0])

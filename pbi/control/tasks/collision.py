@@ -41,7 +41,7 @@ class CollisionCost(TaskVariable):
     dim = 1
 
     def __init__(self, pairs: CollisionPairs, margin_m: float = COLLISION_MARGIN_M,
-                 rho: float = 0.0, form: str = "norm", pair_mask: np.ndarray | None = None):
+                 rho: float = 0.0, form: str = "norm", pair_mask: np.ndarray | None = None) -> None:
         if form not in ("norm", "sum"):
             raise ValueError(f"form: expected 'norm' or 'sum', got {form!r}")
         if not isinstance(pairs, CollisionPairs):

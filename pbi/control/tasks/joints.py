@@ -8,7 +8,10 @@ evaluates them at all of a trajectory's slices at once (``compute_many``).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.control.tasks.base import JointSpaceTask
 from pbi.robot.description import ARM_DOF, DOF, FINGERS, JOINTS
@@ -20,8 +23,9 @@ ARM_JOINT_INDICES = tuple(range(ARM_DOF))
 class JointVector(JointSpaceTask):
     """phi = q[indices] (all 14 joints by default)."""
 
-    def __init__(self, indices=None, rho: float = 0.0, target=None, nu: float = 0.0,
-                 velocity_target=None, name: str = "VEL"):
+    def __init__(self, indices: ArrayLike | None = None, rho: float = 0.0,
+                 target: ArrayLike | None = None, nu: float = 0.0,
+                 velocity_target: ArrayLike | None = None, name: str = "VEL") -> None:
         self.indices = np.arange(DOF) if indices is None else np.asarray(indices, int)
         self.dim = len(self.indices)
         super().__init__(rho, target, nu, velocity_target)
@@ -42,7 +46,8 @@ class DistalPitch(JointSpaceTask):
     an object's side parallel to it instead of rolling onto their tips.
     """
 
-    def __init__(self, fingers=FINGERS, rho: float = 0.0, target=None):
+    def __init__(self, fingers: Iterable[str] = FINGERS, rho: float = 0.0,
+                 target: ArrayLike | None = None) -> None:
         self.fingers = tuple(fingers)
         self.dim = len(self.fingers)
         super().__init__(rho, target, 0.0, None)

@@ -11,6 +11,7 @@ A joint-space task: ``compute_many`` gives phi and J at many q at once.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.control.tasks.base import JointSpaceTask
 
@@ -21,7 +22,7 @@ class JointLimitCost(JointSpaceTask):
     dim = 1
 
     def __init__(self, limits: np.ndarray, margin_rad: float = LIMIT_MARGIN_RAD,
-                 rho: float = 0.0, indices=None, form: str = "norm"):
+                 rho: float = 0.0, indices: ArrayLike | None = None, form: str = "norm") -> None:
         if form not in ("norm", "sum"):
             raise ValueError(f"form: expected 'norm' or 'sum', got {form!r}")
         super().__init__(rho, 0.0, 0.0, 0.0)

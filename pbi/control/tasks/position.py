@@ -11,6 +11,7 @@ horizontal distance from an upright object's axis and its height above the objec
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 from pbi.control.tasks.base import TaskVariable
@@ -22,8 +23,8 @@ class PointPosition(TaskVariable):
 
     dim = 3
 
-    def __init__(self, site: str, rho: float = 0.0, target=None, nu: float = 0.0,
-                 velocity_target=None):
+    def __init__(self, site: str, rho: float = 0.0, target: ArrayLike | None = None,
+                 nu: float = 0.0, velocity_target: ArrayLike | None = None) -> None:
         super().__init__(rho, target, nu, velocity_target)
         self.site = site
         self.name = f"pos({site})"
@@ -36,7 +37,8 @@ class PointPosition(TaskVariable):
 class EndEffectorPosition(PointPosition):
     """EFF: the hand centre (between the fingertips, on the hand axis), world frame."""
 
-    def __init__(self, rho: float = 0.0, target=None, nu: float = 0.0, velocity_target=None):
+    def __init__(self, rho: float = 0.0, target: ArrayLike | None = None, nu: float = 0.0,
+                 velocity_target: ArrayLike | None = None) -> None:
         super().__init__("hand_centre", rho, target, nu, velocity_target)
         self.name = "EFF"
 
@@ -44,8 +46,8 @@ class EndEffectorPosition(PointPosition):
 class FingertipPosition(PointPosition):
     """The tip of finger ``f1``, ``f2`` (the thumb) or ``f3``, world frame."""
 
-    def __init__(self, finger: str, rho: float = 0.0, target=None, nu: float = 0.0,
-                 velocity_target=None):
+    def __init__(self, finger: str, rho: float = 0.0, target: ArrayLike | None = None,
+                 nu: float = 0.0, velocity_target: ArrayLike | None = None) -> None:
         if finger not in ("f1", "f2", "f3"):
             raise ValueError(f"finger: expected f1, f2 or f3, got {finger!r}")
         super().__init__(f"{finger}_tip", rho, target, nu, velocity_target)
@@ -55,8 +57,9 @@ class FingertipPosition(PointPosition):
 class ObjectRelativePosition(PointPosition):
     """A robot site's position relative to an object at rest (object frame by default)."""
 
-    def __init__(self, site: str, object_id: str, rho: float = 0.0, target=None,
-                 nu: float = 0.0, velocity_target=None, in_object_frame: bool = True):
+    def __init__(self, site: str, object_id: str, rho: float = 0.0, target: ArrayLike | None = None,
+                 nu: float = 0.0, velocity_target: ArrayLike | None = None,
+                 in_object_frame: bool = True) -> None:
         super().__init__(site, rho, target, nu, velocity_target)
         self.object_id = object_id
         self.in_object_frame = in_object_frame
@@ -79,8 +82,9 @@ class HeldObjectPosition(TaskVariable):
 
     dim = 3
 
-    def __init__(self, object_id: str, offset=(0.0, 0.0, 0.0), rho: float = 0.0, target=None,
-                 nu: float = 0.0, velocity_target=None):
+    def __init__(self, object_id: str, offset: ArrayLike = (0.0, 0.0, 0.0), rho: float = 0.0,
+                 target: ArrayLike | None = None, nu: float = 0.0,
+                 velocity_target: ArrayLike | None = None) -> None:
         super().__init__(rho, target, nu, velocity_target)
         self.object_id = object_id
         self.offset = np.asarray(offset, float)
@@ -100,7 +104,7 @@ class HeldObjectAbove(HeldObjectPosition):
 
     dim = 2
 
-    def __init__(self, object_id: str, rho: float = 0.0, target=None):
+    def __init__(self, object_id: str, rho: float = 0.0, target: ArrayLike | None = None) -> None:
         super().__init__(object_id, rho=rho, target=target)
         self.name = f"above({object_id})"
 
@@ -119,7 +123,8 @@ class AxisDistance(TaskVariable):
 
     dim = 2
 
-    def __init__(self, site: str, object_id: str, rho: float = 0.0, target=None):
+    def __init__(self, site: str, object_id: str, rho: float = 0.0,
+                 target: ArrayLike | None = None) -> None:
         super().__init__(rho, target, 0.0, None)
         self.site = site
         self.object_id = object_id

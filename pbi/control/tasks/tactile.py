@@ -10,7 +10,10 @@ tactile units per metre of pad motion).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 from pbi.control.tasks.base import TaskVariable
@@ -24,8 +27,9 @@ TACTILE_GAIN_PER_M = 20.0
 class Tactile(TaskVariable):
     """phi = tactile scalars of ``segments`` (indices into SEGMENTS; all six by default)."""
 
-    def __init__(self, segments=None, rho: float = 0.0, target=None,
-                 gain_per_m: float = TACTILE_GAIN_PER_M):
+    def __init__(self, segments: Iterable[int] | None = None, rho: float = 0.0,
+                 target: ArrayLike | None = None,
+                 gain_per_m: float = TACTILE_GAIN_PER_M) -> None:
         self.segments = tuple(range(len(SEGMENTS))) if segments is None else tuple(segments)
         self.dim = len(self.segments)
         super().__init__(rho, target, 0.0, None)
