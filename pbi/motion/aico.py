@@ -424,6 +424,7 @@ class AicoSolver:
                     stop, converged = "converged", True
                     break
             else:
+                assert saved is not None  # a sweep is accepted while nothing is saved
                 self.restore(saved)
                 if change < p.tolerance and used <= p.min_damping:
                     # even a lightly damped sweep neither moves nor improves the trajectory

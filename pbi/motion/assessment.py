@@ -76,6 +76,7 @@ def assess(problem: Problem, result: AicoResult, tolerance_m: float = GOAL_TOLER
     pairs = model.collision_pairs(held)
     lift, land = int(PLACE_LIFT_AT * T), int(PLACE_DESCENT_AT * T)
     if "support" in problem.info:
+        assert held is not None  # a place problem's belief holds the object (place_problem)
         gh = model.object_geom(held)
         gs = support_geom(model, problem.info["start_support"])
         ge = support_geom(model, problem.info["support"])

@@ -28,6 +28,8 @@ for all of them).
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from pbi.belief.configuration import Configuration
@@ -186,13 +188,14 @@ class TrajectoryLinearisation:
                     screened.setdefault(k, []).append((t, *c.geom_poses(), task.pair_mask))
                 else:
                     values[t, k] = task.compute(c)
+        # grouped by the task's class above; only a collision task differs between slices
         for k, slices in joint.items():
-            phi, J = tasks[k].task.compute_many(xhat[slices, :n])
+            phi, J = cast(JointSpaceTask, tasks[k].task).compute_many(xhat[slices, :n])
             for i, t in enumerate(slices):
                 values[t, k] = (phi[i], J[i])
         for k, entries in axes.items():
-            phi, J = tasks[k].task.compute_many(np.array([e[1] for e in entries]),
-                                                np.array([e[2] for e in entries]))
+            phi, J = cast(AxisAlignment, tasks[k].task).compute_many(
+                np.array([e[1] for e in entries]), np.array([e[2] for e in entries]))
             for i, (t, _, _) in enumerate(entries):
                 values[t, k] = (phi[i], J[i])
         for k, entries in screened.items():
@@ -204,7 +207,7 @@ class TrajectoryLinearisation:
         """A collision task at many slices [(t, geom_xpos, geom_xmat, pair mask)]: the
         slices with a counted pair bounded inside the margin computed exactly, phi = 0 and
         J = 0 (what the task gives) at the others."""
-        task = st.task
+        task = cast(CollisionCost, st.task)  # the caller's entries are a collision task's
         bounds = task.pairs.lower_bounds_many(np.array([e[1] for e in entries]),
                                               np.array([e[2] for e in entries]))
         near = bounds < task.margin_m
@@ -216,7 +219,8 @@ class TrajectoryLinearisation:
         far = (np.zeros(1), np.zeros((1, self.n)))  # shared, read-only
         c = self.configuration
         out = {}
-        for (t, *_), any_near in zip(entries, near.any(axis=1), strict=True):
+        rows_near = cast(np.ndarray, near.any(axis=1))  # (S,): numpy types it maybe a scalar
+        for (t, *_), any_near in zip(entries, rows_near, strict=True):
             if any_near:
                 c.update(xhat[t, :self.n])
                 out[t, k] = st.task_at(t).compute(c)
@@ -291,18 +295,29 @@ class TrajectoryLinearisation:
         and precisions stacked."""
         T, n, tasks = self.problem.T, self.n, self.problem.tasks
         Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
-        self.linearise_many(xhat, [t for t in range(T + 1) if self.lin[t] is None
-                                   or np.abs(self.lin[t].q - xhat[t, :n]).max()
-                                   > self.relinearise_rad])
+        self.linearise_many(xhat, [t for t in range(T + 1) if self._stale(xhat, t)])
+        lins = self._every_slice()
         groups: dict[tuple, list[int]] = {}
         planned: dict[int, list] = {}
         for t in range(T + 1):
-            planned[t] = [it for it in self.lin[t].items if not tasks[it[0]].live]
+            planned[t] = [it for it in lins[t].items if not tasks[it[0]].live]
             if planned[t]:
                 key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
                 groups.setdefault(key, []).append(t)
         for group in groups.values():
-            qs = np.array([self.lin[t].q for t in group])
-            lins = Linearisation.many(qs, [planned[t] for t in group], tasks, group)
-            Ra[group] = [lin.Ra for lin in lins]
+            qs = np.array([lins[t].q for t in group])
+            plan = Linearisation.many(qs, [planned[t] for t in group], tasks, group)
+            Ra[group] = [lin.Ra for lin in plan]
         return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
+
+    def _stale(self, xhat: np.ndarray, t: int) -> bool:
+        """Whether slice t has no linearisation or moved more than ``relinearise_rad`` since."""
+        lin = self.lin[t]
+        return lin is None or bool(np.abs(lin.q - xhat[t, :self.n]).max() > self.relinearise_rad)
+
+    def _every_slice(self) -> list[Linearisation]:
+        """``lin`` once every slice is linearised."""
+        out = [lin for lin in self.lin if lin is not None]
+        if len(out) != len(self.lin):
+            raise RuntimeError("a slice without a linearisation")  # linearise_many did them all
+        return out

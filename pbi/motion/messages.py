@@ -28,7 +28,8 @@ from numba import njit
 
 
 @njit(cache=True)
-def backward_step(Va, Ra, W_inv, tau, L, t, P, Y) -> bool:
+def backward_step(Va: np.ndarray, Ra: np.ndarray, W_inv: np.ndarray, tau: float,  # noqa: C901
+                  L: np.ndarray, t: int, P: np.ndarray, Y: np.ndarray) -> bool:
     """Va[t] from Va[t+1] and Ra[t+1]; L[t+1] = the lower Cholesky factor of W^-1 + P.
     ``P`` and ``Y`` (2n, 2n+1) are scratch. Returns False (Va[t] untouched) if K is not
     positive definite."""
@@ -83,7 +84,8 @@ def backward_step(Va, Ra, W_inv, tau, L, t, P, Y) -> bool:
 
 
 @njit(cache=True)
-def backward_pass(Va, Ra, W_inv, tau, L):
+def backward_pass(Va: np.ndarray, Ra: np.ndarray, W_inv: np.ndarray, tau: float,
+                  L: np.ndarray) -> int:
     """:func:`backward_step` for t = T-1..0. Returns -1, or the slice t+1 whose K is not
     positive definite."""
     n2 = Va.shape[1]
@@ -96,7 +98,7 @@ def backward_pass(Va, Ra, W_inv, tau, L):
 
 
 @njit(cache=True)
-def unroll(L, h, W_inv_A, b) -> None:
+def unroll(L: np.ndarray, h: np.ndarray, W_inv_A: np.ndarray, b: np.ndarray) -> None:
     """b[t] = K_t^-1 (h[t] + W^-1 A b[t-1]) for t = 1..T from b[0], K_t = L[t] L[t]^T."""
     n2 = b.shape[1]
     c = np.empty(n2)

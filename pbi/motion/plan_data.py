@@ -10,18 +10,23 @@ against wall time) are drawn from, small enough to go with a motor result into a
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from pbi.control.tasks import CollisionCost
+from pbi.motion.aico import AicoResult
+from pbi.motion.anytime import AnytimePlan
+from pbi.motion.planner import Plan
 from pbi.robot.description import DOF
 
 
-def sweep_costs(result) -> list[list]:
+def sweep_costs(result: AicoResult) -> list[list]:
     """``[wall_s, cost, accepted]`` of each sweep of an AicoResult."""
     return [[round(s.wall_s, 4), round(s.cost, 6), bool(s.accepted)] for s in result.sweeps]
 
 
-def plan_figure_data(plan) -> dict:
+def plan_figure_data(plan: Plan | AnytimePlan) -> dict[str, Any]:
     """The figure data of a :class:`pbi.motion.planner.Plan` (module docstring)."""
     res, prob = plan.result, plan.problem
     margins = [st.task.margin_m for st in prob.tasks if isinstance(st.task, CollisionCost)]

@@ -20,6 +20,7 @@ rest refined while the robot moves.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +83,8 @@ def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
 
 def plan_place(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
                onto_id: str, T: int = 400, params: AicoParameters | None = None,
-               table_xy=None, anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
+               table_xy: Sequence[float] | None = None,
+               anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
     """Place ``held_id`` onto ``onto_id`` (an object, or "t": the table at ``table_xy``); if
     the belief does not hold it yet, it is grasped where it is at q0. With ``anytime``, an
     anytime plan (:mod:`pbi.motion.anytime`)."""

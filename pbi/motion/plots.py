@@ -12,32 +12,40 @@ proximities (Fig. 3).
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
+from matplotlib.axes import Axes
+from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 from pbi.belief.distances import CollisionPairs
+from pbi.motion.aico import AicoResult
 
 
-def plot_costs(ax, runs) -> None:
+def plot_costs(ax: Axes, runs: Iterable[tuple[str, AicoResult]]) -> None:
     """``runs``: (label, AicoResult) pairs drawn into one matplotlib axes; a warm start's cost
     is the first point of the line (an open circle)."""
     costs: list[float] = []
     for label, res in runs:
         acc = [(s.wall_s, s.cost) for s in res.sweeps if s.accepted]
         rej = [(s.wall_s, s.cost) for s in res.sweeps if not s.accepted]
+        start = None
         if res.start_cost is not None:
-            acc.insert(0, (res.start_wall_s, res.start_cost))
+            assert res.start_wall_s is not None  # set with start_cost
+            start = (res.start_wall_s, res.start_cost)
+            acc.insert(0, start)
         color = None
         if acc:
             (line,) = ax.plot(*zip(*acc, strict=True), "o-", ms=3, label=f"{label} (accepted)")
             color = line.get_color()
-        if res.start_cost is not None:
-            ax.plot([res.start_wall_s], [res.start_cost], "o", ms=7, mfc="none", color=color,
+        if start is not None:
+            ax.plot([start[0]], [start[1]], "o", ms=7, mfc="none", color=color,
                     label="warm start")
         if rej:
             ax.plot(*zip(*rej, strict=True), "x", color=color, label="rejected")
@@ -50,7 +58,8 @@ def plot_costs(ax, runs) -> None:
 
 
 def render_posture(configuration: Configuration, pairs: CollisionPairs, margin_m: float,
-                   show_m: float = 0.05, size=(480, 360), lookat=None,
+                   show_m: float = 0.05, size: tuple[int, int] = (480, 360),
+                   lookat: ArrayLike | None = None,
                    renderer: mujoco.Renderer | None = None) -> np.ndarray:
     """(H, W, 3) image of the internal model at the configuration with the proximities of
     ``pairs`` closer than ``show_m`` marked; ``renderer``: one to reuse (of the kinematic
@@ -85,7 +94,8 @@ def render_posture(configuration: Configuration, pairs: CollisionPairs, margin_m
             renderer.close()
 
 
-def _add(scn, kind, size, pos, rgba) -> None:
+def _add(scn: mujoco.MjvScene, kind: mujoco.mjtGeom, size: np.ndarray, pos: ArrayLike,
+         rgba: np.ndarray) -> None:
     if scn.ngeom >= scn.maxgeom:
         return
     g = scn.geoms[scn.ngeom]
@@ -94,7 +104,7 @@ def _add(scn, kind, size, pos, rgba) -> None:
     scn.ngeom += 1
 
 
-def plan_figure(path, rows) -> Path:
+def plan_figure(path: str | os.PathLike, rows: Sequence[Mapping[str, Any]]) -> Path:
     """Write the figure: one row per problem — cost against time, start and end postures.
 
     ``rows``: dicts with ``label``, ``result`` (AicoResult), ``start`` and ``end`` images.

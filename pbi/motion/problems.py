@@ -31,6 +31,8 @@ posture q0; the warm start is :mod:`pbi.motion.warm_start`, the plan's checks
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from pbi.belief.belief import Belief
@@ -175,7 +177,8 @@ def support_geom(model: KinematicModel, support: str) -> int:
 
 def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
                   onto_id: str, T: int = HORIZON, params: ControlParameters | None = None,
-                  margin_m: float = COLLISION_MARGIN_M, table_xy=None) -> Problem:
+                  margin_m: float = COLLISION_MARGIN_M,
+                  table_xy: Sequence[float] | None = None) -> Problem:
     """Place the held object ``held_id`` (the belief must hold it) onto ``onto_id``: an object,
     or ``"t"``, the table, at ``table_xy`` (x, y)."""
     _check_object(belief, held_id, "held object")
@@ -193,6 +196,7 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
     x0 = np.r_[q0, np.zeros(DOF)]
     start = Configuration(model, belief, q0)
     if onto_id == TABLE:
+        assert table_xy is not None  # checked above
         pile_pos, top = np.array([table_xy[0], table_xy[1], 0.0]), 0.0
     else:
         pile_pos, _ = start.object_pose(onto_id)

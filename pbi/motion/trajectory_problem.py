@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.belief import Belief
 from pbi.belief.kinematic_model import KinematicModel
@@ -83,7 +84,8 @@ class Problem:
     #: for reports: what the problem is about (object ids, targets)
     info: dict = field(default_factory=dict)
 
-    def schedule(self, task: TaskVariable, rho=0.0, nu=0.0, live: bool = False,
+    def schedule(self, task: TaskVariable, rho: ArrayLike = 0.0, nu: ArrayLike = 0.0,
+                 live: bool = False,
                  pair_masks: np.ndarray | None = None) -> ScheduledTask:
         """Add ``task`` with precisions per slice (scalars or arrays of T+1) and, for a
         collision task, the pairs it counts per slice (``pair_masks`` (T+1, K))."""
@@ -92,7 +94,7 @@ class Problem:
         return st
 
 
-def _profile(value, T: int) -> np.ndarray:
+def _profile(value: ArrayLike, T: int) -> np.ndarray:
     arr = np.asarray(value, float)
     if arr.ndim == 0:
         return np.full(T + 1, float(arr))

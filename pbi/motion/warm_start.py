@@ -18,6 +18,7 @@ dynamics. Both inverse kinematics run on a configuration of their own.
 from __future__ import annotations
 
 import copy
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -165,7 +166,7 @@ def initial_trajectory(problem: Problem, steps: int | None = None,
     return _through(waypoints, T, problem.phase.params.tau_s)
 
 
-def _through(waypoints, T: int, tau: float) -> np.ndarray:
+def _through(waypoints: Sequence[tuple[int, np.ndarray]], T: int, tau: float) -> np.ndarray:
     """(T+1, 2n): a C1 joint path through ``waypoints`` [(slice, q)], at rest at both ends.
 
     Cubic Hermite segments; an interior waypoint's velocity is the slope between its two
