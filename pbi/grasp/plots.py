@@ -8,13 +8,14 @@ from pathlib import Path
 import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.grasp.tactile import TactileTrace
 
 FINGER_LABELS = ("finger 1", "finger 2 (thumb)", "finger 3")
 
 
-def plot_closing(trace: TactileTrace, target, path: str | os.PathLike,
+def plot_closing(trace: TactileTrace, target: ArrayLike, path: str | os.PathLike,
                  release: TactileTrace | None = None, title: str | None = None,
                  xlabel: str = "time since closing started [s]") -> Path:
     """Fingertip signals y_i over time while closing (and, if given, while releasing)."""

@@ -31,10 +31,13 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
@@ -60,9 +63,9 @@ from pbi.grasp.tactile import (
     open_hand,
 )
 from pbi.motion.anytime import AnytimePlan, AnytimeSettings
-from pbi.motion.execution import execute
+from pbi.motion.execution import ExecutionResult, execute
 from pbi.motion.plan_data import plan_figure_data
-from pbi.motion.planner import plan_place, plan_reach
+from pbi.motion.planner import Plan, plan_place, plan_reach
 from pbi.motion.problems import PLACE_GAP_M, support_below
 from pbi.robot.description import (
     FINGERTIPS,
@@ -127,7 +130,7 @@ class _Clock:
         return self.robot.time_s() - self.sim0
 
 
-def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta,
+def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta: ArrayLike,
                       p: MotorParameters, hold_hand: np.ndarray | None,
                       support: str | None = None, speed_m_s: float | None = None,
                       exclude: tuple[str, ...] = ()) -> float:
@@ -178,8 +181,10 @@ def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id
                       exclude=(object_id,) if object_id else ())
 
 
-def _plan_and_execute(robot: Robot, clock: _Clock, details: dict, planner, *args,
-                      p: MotorParameters, hand_offset: np.ndarray | None = None):
+def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
+                      planner: Callable[..., Plan | AnytimePlan], *args: Any,
+                      p: MotorParameters,
+                      hand_offset: np.ndarray | None = None) -> ExecutionResult | None:
     """Plan with AICO (``planner(*args, anytime=...)``, timed as compute) and follow the plan
     with feedback; ``None`` when the plan is not usable. The plan's figures go into
     ``details``. An anytime plan's refinement runs while the arm moves: only the time before
@@ -226,7 +231,7 @@ def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
 
 
 def free_table_spot(belief: Belief, held_id: str,
-                    prefer=(0.55, 0.0)) -> tuple[float, float] | None:
+                    prefer: tuple[float, float] = (0.55, 0.0)) -> tuple[float, float] | None:
     """A free place on the table for ``held_id``: in the scene region where piles may stand,
     with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
     r = belief.shape(held_id).radius_m
@@ -284,7 +289,7 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
     clock = _Clock(robot)
     details: dict = {}
 
-    def fail(reason: str, trace=None) -> MotorResult:
+    def fail(reason: str, trace: TactileTrace | None = None) -> MotorResult:
         log.info("%s failed: %s", action, reason)
         _safe_posture(robot, model, belief, object_id, p)
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
@@ -328,7 +333,7 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
     clock = _Clock(robot)
     details: dict = {"held": held}
 
-    def fail(reason: str, trace=None) -> MotorResult:
+    def fail(reason: str, trace: TactileTrace | None = None) -> MotorResult:
         log.info("%s failed: %s", action, reason)
         if reason == "unreachable":  # still holding it: keep it and stay clear
             hold = robot.read_joints().q[list(HAND_JOINT_INDICES)]

@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
@@ -45,6 +47,7 @@ from pbi.control.tasks import (
     JointLimitCost,
     JointVector,
     Tactile,
+    TaskVariable,
 )
 from pbi.robot.description import ARM_DOF, DOF, FINGERTIPS, JOINTS, SEGMENTS
 from pbi.robot.interface import CONTROL_PERIOD_S, Robot
@@ -112,7 +115,8 @@ class OpenResult:
     trace: TactileTrace
 
 
-def _hold_tasks(model: KinematicModel, q: np.ndarray, p: TactileParameters) -> list:
+def _hold_tasks(model: KinematicModel, q: np.ndarray,
+                p: TactileParameters) -> list[TaskVariable]:
     """The arm and the knuckle held at q (14,), VEL damping, LIM on the fingers."""
     return [
         JointVector(ARM_JOINT_INDICES, p.rho_arm, q[list(ARM_JOINT_INDICES)], name="arm"),
@@ -129,11 +133,11 @@ class _SpeedLimited:
         self._robot = robot
         self._vmax = float(vmax)
 
-    def send_hand_velocities(self, qdot_ref) -> None:
+    def send_hand_velocities(self, qdot_ref: ArrayLike) -> None:
         self._robot.send_hand_velocities(np.clip(np.asarray(qdot_ref, float), -self._vmax,
                                                  self._vmax))
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         return getattr(self._robot, name)
 
 
@@ -235,7 +239,7 @@ def open_fingers(robot: Robot, model: KinematicModel, belief: Belief, posture: n
     away from the object and from each other). True when every joint is within 0.05 rad."""
     p = params or TactileParameters()
     q = robot.read_joints().q
-    tasks = [
+    tasks: list[TaskVariable] = [
         JointVector(ARM_JOINT_INDICES, p.rho_arm, q[list(ARM_JOINT_INDICES)], name="arm"),
         JointVector(HAND_JOINT_INDICES, 1e5, np.asarray(posture, float), name="hand"),
         JointVector(nu=p.nu_vel),

@@ -57,7 +57,7 @@ class FeatureDetector:
     def __init__(self, params: SiftParameters | None = None) -> None:
         self.params = params or SiftParameters()
         p = self.params
-        self._sift = cv2.SIFT_create(nfeatures=p.n_features, nOctaveLayers=p.n_octave_layers,
+        self._sift = cv2.SIFT.create(nfeatures=p.n_features, nOctaveLayers=p.n_octave_layers,
                                      contrastThreshold=p.contrast_threshold,
                                      edgeThreshold=p.edge_threshold, sigma=p.sigma)
 
@@ -82,15 +82,16 @@ class FeatureDetector:
                          np.concatenate([k.desc for k in parts]),
                          np.concatenate([k.scale for k in parts]))
 
-    def _detect_crop(self, grey: np.ndarray, mask, x0: int, y0: int) -> Keypoints:
+    def _detect_crop(self, grey: np.ndarray, mask: np.ndarray | None, x0: int,
+                     y0: int) -> Keypoints:
         kps, desc = self._sift.detectAndCompute(grey, mask)
         if desc is None or not kps:
             return Keypoints.empty()
         uv = np.array([k.pt for k in kps], float) + (x0, y0)
         scale = np.array([k.size for k in kps], float)
-        desc = desc.astype(np.float32)
-        desc /= np.maximum(np.linalg.norm(desc, axis=1, keepdims=True), 1e-9)
-        return Keypoints(uv, desc, scale)
+        unit: np.ndarray = desc.astype(np.float32)
+        unit /= np.maximum(np.linalg.norm(unit, axis=1, keepdims=True), 1e-9)
+        return Keypoints(uv, unit, scale)
 
 
 CROP_MARGIN_PX = 16
@@ -142,7 +143,8 @@ class ColourRoi:
         hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
         label = (((hue <= self.red_hue_max) | (hue >= 180 - self.red_hue_max))
                  | ((hue >= self.green_hue[0]) & (hue <= self.green_hue[1])))
-        m = (label & (sat >= self.min_saturation) & (val >= self.min_value)).astype(np.uint8)
+        m: np.ndarray = (label & (sat >= self.min_saturation)
+                         & (val >= self.min_value)).astype(np.uint8)
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         keep = stats[:, cv2.CC_STAT_AREA] >= self.min_area_px

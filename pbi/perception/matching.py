@@ -60,7 +60,7 @@ class DescriptorIndex:
         self.params = params or MatchParameters()
         p = self.params
         cv2.setRNGSeed(p.seed)  # FLANN draws its random trees from this generator
-        self._flann = (cv2.flann_Index(np.ascontiguousarray(db.desc, np.float32),
+        self._flann = (cv2.flann.Index(np.ascontiguousarray(db.desc, np.float32),
                                        {"algorithm": 1, "trees": p.trees})
                        if len(db.desc) else None)
 
@@ -77,6 +77,7 @@ class DescriptorIndex:
         if n == 0 or k < 2:
             z = np.zeros(0, int)
             return [ImageMatches(z, z, z, np.zeros(0)) for _ in images]
+        assert self._flann is not None  # an empty database has k = 0, returned above
         desc = np.ascontiguousarray(np.concatenate([kp.desc for kp in images]), np.float32)
         idx, sq = self._flann.knnSearch(desc, k, params={"checks": p.checks})
         idx = np.asarray(idx, int).reshape(n, k)

@@ -38,9 +38,11 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from pbi.perception.fusion import FusedEstimate
 from pbi.perception.visibility import rim_points, stereo_fraction
-from pbi.robot.interface import StereoCalibration
+from pbi.robot.interface import CameraCalibration, StereoCalibration
 from pbi.robot.objects import ObjectSpec
 
 LOCATED = ("seen", "remembered", "held", "placed")
@@ -83,6 +85,13 @@ class ObjectTrack:
     def located(self) -> bool:
         return self.status in LOCATED
 
+    @property
+    def pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, position_cov, axis) of a located track (a ValueError for another)."""
+        if self.position is None or self.position_cov is None or self.axis is None:
+            raise ValueError(f"object {self.id!r}: a {self.status} track has no pose")
+        return self.position, self.position_cov, self.axis
+
     def lost(self, now_s: float) -> ObjectTrack:
         """This track, lost: no pose, the last one remembered."""
         last = self.position if self.position is not None else self.last_position
@@ -99,7 +108,8 @@ def _prob(odds: float) -> float:
     return odds / (1 + odds)
 
 
-def _box(cal_eye, spec: ObjectSpec, pos) -> tuple[np.ndarray, float] | None:
+def _box(cal_eye: CameraCalibration, spec: ObjectSpec,
+         pos: ArrayLike) -> tuple[np.ndarray, float] | None:
     pts = rim_points(spec.radius_m, spec.height_m, pos)
     pc = pts @ cal_eye.R.T + cal_eye.t
     if np.any(pc[:, 2] <= 1e-6):
@@ -108,7 +118,7 @@ def _box(cal_eye, spec: ObjectSpec, pos) -> tuple[np.ndarray, float] | None:
     return np.r_[uv.min(0), uv.max(0)], float(np.linalg.norm(np.asarray(pos) - cal_eye.position))
 
 
-def hidden_by_others(cal: StereoCalibration, spec: ObjectSpec, pos,
+def hidden_by_others(cal: StereoCalibration, spec: ObjectSpec, pos: ArrayLike,
                      others: Iterable[tuple[ObjectSpec, np.ndarray]], overlap: float) -> bool:
     """Whether another object nearer to an eye covers more than ``overlap`` of this one's
     silhouette box in that eye."""
@@ -153,11 +163,11 @@ class ObjectMemory:
         q2 = self.params.drift_m_per_sqrt_s ** 2
         for oid, t in self._tracks.items():
             if t.located and t.status != "held" and now_s > t.updated_s:
-                self._tracks[oid] = replace(t, position_cov=t.position_cov
+                self._tracks[oid] = replace(t, position_cov=t.pose[1]
                                             + q2 * (now_s - t.updated_s) * np.eye(3),
                                             updated_s=now_s)
 
-    def update(self, fused: Sequence, cal: StereoCalibration, now_s: float,
+    def update(self, fused: Sequence[FusedEstimate], cal: StereoCalibration, now_s: float,
                exclude: Iterable[str] = ()) -> None:
         """Take the fused estimates of one view with calibration ``cal`` at ``now_s``;
         objects in ``exclude`` (the one in hand) are left alone."""
@@ -175,7 +185,7 @@ class ObjectMemory:
             f = detected.get(oid)
             if f is not None:
                 self._tracks[oid] = self._detected(t, f, now_s)
-            elif t.located and t.status != "held" and self._shows(cal, oid, t.position):
+            elif t.located and t.status != "held" and self._shows(cal, oid, t.pose[0]):
                 odds = _odds(t.presence) * p.miss_likelihood_ratio
                 pres = _prob(odds)
                 if pres < p.lost_presence:
@@ -196,9 +206,10 @@ class ObjectMemory:
         for oid, t in list(self._tracks.items()):
             if oid in keep or oid == moved or not t.located or t.status == "held":
                 continue
-            near = float(np.linalg.norm(t.position[:2] - old[:2])) < self.specs[oid].radius_m + rb
-            if near and t.position[2] > old[2]:
-                self._previous[oid] = t.position
+            position = t.pose[0]
+            near = float(np.linalg.norm(position[:2] - old[:2])) < self.specs[oid].radius_m + rb
+            if near and position[2] > old[2]:
+                self._previous[oid] = position
                 self._tracks[oid] = t.lost(now_s)
                 self._lose_above(oid, now_s, keep)
 
@@ -213,48 +224,50 @@ class ObjectMemory:
         else:
             self._tracks[object_id] = replace(t, presence=pres)
 
-    def _detected(self, t: ObjectTrack, f, now_s: float) -> ObjectTrack:
+    def _detected(self, t: ObjectTrack, f: FusedEstimate, now_s: float) -> ObjectTrack:
         z, S = np.asarray(f.position, float), np.asarray(f.position_cov, float)
         if t.located and t.status != "held":
-            C = t.position_cov + S
-            d = z - t.position
+            position, cov, track_axis = t.pose
+            C = cov + S
+            d = z - position
             if float(d @ np.linalg.solve(C, d)) < self.params.gate_chi2:
-                K = t.position_cov @ np.linalg.inv(C)
-                x = t.position + K @ d
-                P = (np.eye(3) - K) @ t.position_cov
+                K = cov @ np.linalg.inv(C)
+                x = position + K @ d
+                P = (np.eye(3) - K) @ cov
                 w = 1.0 / t.tilt_std_rad ** 2 if t.tilt_std_rad > 0 else 0.0
                 wf = 1.0 / max(f.tilt_std_rad, 1e-6) ** 2
-                a0 = t.axis if t.axis @ f.axis >= 0 else -t.axis
+                a0 = track_axis if track_axis @ f.axis >= 0 else -track_axis
                 axis = w * a0 + wf * np.asarray(f.axis, float)
                 axis /= np.linalg.norm(axis)
                 presence = _prob(_odds(t.presence) * _odds(f.presence))
                 return ObjectTrack(t.id, "seen", x, (P + P.T) / 2, axis,
                                    1.0 / math.sqrt(w + wf), presence, now_s, now_s)
             self.moved.add(t.id)
-            self._previous[t.id] = t.position
+            self._previous[t.id] = position
         return ObjectTrack(t.id, "seen", z.copy(), S.copy(), np.asarray(f.axis, float).copy(),
                            float(f.tilt_std_rad), float(f.presence), now_s, now_s)
 
-    def _shows(self, cal: StereoCalibration, oid: str, pos) -> bool:
+    def _shows(self, cal: StereoCalibration, oid: str, pos: ArrayLike) -> bool:
         spec = self.specs[oid]
         if stereo_fraction(cal, spec.radius_m, spec.height_m, pos) < self.params.min_view_fraction:
             return False
-        others = [(self.specs[o], t.position) for o, t in self._tracks.items()
+        others = [(self.specs[o], t.pose[0]) for o, t in self._tracks.items()
                   if o != oid and t.located]
         return not hidden_by_others(cal, spec, pos, others, self.params.hidden_overlap)
 
     # ------------------------------------------------------------------ the hand
-    def held(self, object_id: str, position, axis, now_s: float) -> None:
+    def held(self, object_id: str, position: ArrayLike, axis: ArrayLike, now_s: float) -> None:
         """The hand holds the object: its track is the hand's pose of it."""
         self._by_hand(object_id, "held", position, axis, self.params.held_std_m, 0.02, 1.0,
                       now_s)
 
-    def placed(self, object_id: str, position, axis, now_s: float) -> None:
+    def placed(self, object_id: str, position: ArrayLike, axis: ArrayLike, now_s: float) -> None:
         """The hand set the object down at ``position``."""
         self._by_hand(object_id, "placed", position, axis, self.params.placed_std_m, 0.03,
                       0.95, now_s)
 
-    def _by_hand(self, object_id: str, status: str, position, axis, std_m: float,
+    def _by_hand(self, object_id: str, status: str, position: ArrayLike, axis: ArrayLike,
+                 std_m: float,
                  tilt_std_rad: float, presence: float, now_s: float) -> None:
         t = self._tracks[object_id]
         self._tracks[object_id] = ObjectTrack(object_id, status, np.asarray(position, float),

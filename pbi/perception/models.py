@@ -20,6 +20,7 @@ import json
 import os
 import tempfile
 import zipfile
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,7 +61,7 @@ class ModelDatabase:
         n = np.bincount(self.owner, minlength=len(self.objects))
         return {o.id: int(c) for o, c in zip(self.objects, n, strict=True)}
 
-    def check_covers(self, objects, where: str) -> None:
+    def check_covers(self, objects: Iterable[ObjectSpec], where: str) -> None:
         """Raise :class:`InputError` unless every spec in ``objects`` is enrolled identically."""
         mine = {o.id: o for o in self.objects}
         for o in objects:

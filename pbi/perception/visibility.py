@@ -16,13 +16,15 @@ from collections.abc import Mapping
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.robot.interface import CameraCalibration, StereoCalibration
 
 _ANGLES = np.linspace(0, 2 * math.pi, 48, endpoint=False)
 
 
-def rim_points(radius_m: float, height_m: float, pos, rot=None) -> np.ndarray:
+def rim_points(radius_m: float, height_m: float, pos: ArrayLike,
+               rot: ArrayLike | None = None) -> np.ndarray:
     """(96, 3) world points on the two rims of a cylinder at ``pos`` (3,) turned by ``rot``
     (3, 3; default upright)."""
     ring = np.c_[radius_m * np.cos(_ANGLES), radius_m * np.sin(_ANGLES), np.zeros(len(_ANGLES))]
@@ -31,8 +33,8 @@ def rim_points(radius_m: float, height_m: float, pos, rot=None) -> np.ndarray:
     return pts @ R.T + np.asarray(pos, float)
 
 
-def silhouette_fraction(cal: CameraCalibration, radius_m: float, height_m: float, pos,
-                        rot=None) -> float:
+def silhouette_fraction(cal: CameraCalibration, radius_m: float, height_m: float, pos: ArrayLike,
+                        rot: ArrayLike | None = None) -> float:
     """The fraction of the cylinder's silhouette inside the image of one eye (module
     docstring)."""
     pts = rim_points(radius_m, height_m, pos, rot)
@@ -48,15 +50,16 @@ def silhouette_fraction(cal: CameraCalibration, radius_m: float, height_m: float
     return float(inside) / total if total > 0 else 0.0
 
 
-def stereo_fraction(cal: StereoCalibration, radius_m: float, height_m: float, pos,
-                    rot=None) -> float:
+def stereo_fraction(cal: StereoCalibration, radius_m: float, height_m: float, pos: ArrayLike,
+                    rot: ArrayLike | None = None) -> float:
     """The smaller of the two eyes' :func:`silhouette_fraction`."""
     return min(silhouette_fraction(cal.left, radius_m, height_m, pos, rot),
                silhouette_fraction(cal.right, radius_m, height_m, pos, rot))
 
 
 def views_showing(views: Mapping[str, StereoCalibration], radius_m: float, height_m: float,
-                  pos, rot=None, min_fraction: float = 0.98) -> tuple[str, ...]:
+                  pos: ArrayLike, rot: ArrayLike | None = None,
+                  min_fraction: float = 0.98) -> tuple[str, ...]:
     """The names of the views (name -> calibration) that show the cylinder in both eyes, best
     first (by the smaller eye's fraction; ties in the order given)."""
     frac = {name: stereo_fraction(cal, radius_m, height_m, pos, rot)
