@@ -26,7 +26,7 @@ written; readers compute them.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -191,8 +191,41 @@ def fingertip_positions(configuration: SitePositions) -> np.ndarray:
     return np.stack([configuration.site_position(s) for s in FINGERTIP_SITES])
 
 
-def beliefs(specs, estimates, internal_model: ObjectPoses | None = None
-            ) -> list[ObjectBelief]:
+class DescribedObject(Protocol):
+    """A known object's description (such as :class:`pbi.robot.objects.ObjectSpec`)."""
+
+    @property
+    def id(self) -> str: ...
+
+    @property
+    def radius_m(self) -> float: ...
+
+    @property
+    def height_m(self) -> float: ...
+
+    @property
+    def size_id(self) -> int: ...
+
+    @property
+    def colour_id(self) -> int: ...
+
+
+class PoseEstimate(Protocol):
+    """A perceived object's pose (such as perception's object estimates): its id, centre (3,)
+    and axis (3,), world frame."""
+
+    @property
+    def id(self) -> str: ...
+
+    @property
+    def position(self) -> np.ndarray: ...
+
+    @property
+    def axis(self) -> np.ndarray: ...
+
+
+def beliefs(specs: Iterable[DescribedObject], estimates: Iterable[PoseEstimate],
+            internal_model: ObjectPoses | None = None) -> list[ObjectBelief]:
     """Object beliefs for ``specs`` (ObjectSpec-like: id, radius_m, height_m, size_id,
     colour_id) from perception ``estimates`` (with id, position, axis); an object without an
     estimate takes its pose from ``internal_model`` when that model holds one (e.g. an object

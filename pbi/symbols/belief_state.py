@@ -47,6 +47,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.stats import ncx2, norm
 
 from pbi.robot.description import TABLE
@@ -125,13 +126,13 @@ def _rice_cdf(radius: float, offset: float, sigma: float) -> float:
     return float(ncx2.cdf((radius / sigma) ** 2, 2, (offset / sigma) ** 2))
 
 
-def _half_extent(height: float, radius: float, axis) -> float:
+def _half_extent(height: float, radius: float, axis: ArrayLike) -> float:
     a = np.asarray(axis, float)
     tilt = math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a))))
     return height / 2 * math.cos(tilt) + radius * math.sin(tilt)
 
 
-def _tilt(axis) -> float:
+def _tilt(axis: ArrayLike) -> float:
     a = np.asarray(axis, float)
     return math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a))))
 
@@ -256,8 +257,8 @@ def _fresh_id(spec: Mapping, k: int) -> str:
     return f"h{n}"
 
 
-def _assemble(specs, marg: dict, values: dict, hypotheses: list, located, held, gone,
-              p: BeliefParameters) -> RelationalBelief:
+def _assemble(specs: Sequence, marg: dict, values: dict, hypotheses: list, located: Mapping,
+              held: str | None, gone: set[str], p: BeliefParameters) -> RelationalBelief:
     presence = {k.split(":", 1)[1]: v for k, v in marg.items() if k.startswith("presence:")}
     hyp_ids = sorted(presence, key=lambda h: int(h[1:]))
     facts, beliefs = [], {}
