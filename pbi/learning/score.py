@@ -120,7 +120,6 @@ class ActionScorer:
         got = self._bindings.get(sk)
         if got is not None:
             return got
-        out: dict[int, tuple[dict[str, str], ...]] = {}
         new_vars: tuple[str, ...] = ()
         usable = parent is not None and parent.action == sk.action and \
             set(parent.context) <= set(sk.context)
@@ -128,40 +127,54 @@ class ActionScorer:
             new_vars = tuple(v for v in sk.variables() if v not in set(parent.variables()))
             usable = len(new_vars) <= 1
         if parent is not None and usable:
-            pctx = set(parent.context)
-            extra = [compile_check(lit) for lit in sk.context if lit not in pctx]
-            for i, bs in self.bindings(parent).items():
-                state = self.examples[i].exp.state
-                keep: list[dict[str, str]] = []
-                for b in bs:
-                    if new_vars:
-                        used = set(b.values())
-                        for obj in state.objects:
-                            if obj in used:
-                                continue
-                            nb = dict(b)
-                            nb[new_vars[0]] = obj
-                            if all(c(state, nb) for c in extra):
-                                keep.append(nb)
-                    elif all(c(state, b) for c in extra):
-                        keep.append(b)
-                if keep:
-                    out[i] = tuple(keep)
+            out = self._bindings_from(sk, parent, new_vars)
         else:
-            rule = sk.rule()
-            candidates: frozenset[int] | None = None
-            for lit in sk.context:
-                sup = self.support(sk.action, lit)
-                if sup is not None:
-                    candidates = sup if candidates is None else candidates & sup
-            for i in range(len(self.examples)) if candidates is None else sorted(candidates):
-                base = self._base(sk.action, i)
-                if base is None:
-                    continue
-                bs = extend_bindings(rule, self.examples[i].exp.state, base)
-                if bs:
-                    out[i] = tuple(bs)
+            out = self._bindings_afresh(sk)
         self._bindings[sk] = out
+        return out
+
+    def _bindings_from(self, sk: Skeleton, parent: Skeleton, new_vars: tuple[str, ...]
+                       ) -> dict[int, tuple[dict[str, str], ...]]:
+        """:meth:`bindings` of ``sk`` from those of ``parent``: the ones that satisfy the extra
+        literals, extended over ``new_vars`` (at most one)."""
+        out: dict[int, tuple[dict[str, str], ...]] = {}
+        pctx = set(parent.context)
+        extra = [compile_check(lit) for lit in sk.context if lit not in pctx]
+        for i, bs in self.bindings(parent).items():
+            state = self.examples[i].exp.state
+            keep: list[dict[str, str]] = []
+            for b in bs:
+                if new_vars:
+                    used = set(b.values())
+                    for obj in state.objects:
+                        if obj in used:
+                            continue
+                        nb = dict(b)
+                        nb[new_vars[0]] = obj
+                        if all(c(state, nb) for c in extra):
+                            keep.append(nb)
+                elif all(c(state, b) for c in extra):
+                    keep.append(b)
+            if keep:
+                out[i] = tuple(keep)
+        return out
+
+    def _bindings_afresh(self, sk: Skeleton) -> dict[int, tuple[dict[str, str], ...]]:
+        """:meth:`bindings` of ``sk`` matched in every example its context can hold in."""
+        out: dict[int, tuple[dict[str, str], ...]] = {}
+        rule = sk.rule()
+        candidates: frozenset[int] | None = None
+        for lit in sk.context:
+            sup = self.support(sk.action, lit)
+            if sup is not None:
+                candidates = sup if candidates is None else candidates & sup
+        for i in range(len(self.examples)) if candidates is None else sorted(candidates):
+            base = self._base(sk.action, i)
+            if base is None:
+                continue
+            found = extend_bindings(rule, self.examples[i].exp.state, base)
+            if found:
+                out[i] = tuple(found)
         return out
 
     def _base(self, action: Atom, i: int) -> dict[str, str] | None:

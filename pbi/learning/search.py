@@ -136,7 +136,8 @@ class _ActionSearch:
     """The greedy search for the rules of one action; it keeps its state between q passes."""
 
     def __init__(self, key: tuple[str, int], examples: Sequence[Example], vocab: Vocabulary,
-                 cfg: LearnerConfig, q: float, t0: float, progress: ProgressCallback | None) -> None:
+                 cfg: LearnerConfig, q: float, t0: float,
+                 progress: ProgressCallback | None) -> None:
         self.name = f"{key[0]}/{key[1]}"
         self.examples = examples
         self.vocab = vocab

@@ -199,7 +199,7 @@ class GroundGoal:
     tables: tuple[int, ...] = ()
     inhand: tuple[int, ...] = ()
     held: tuple[int, ...] = ()
-    regression: object | None = None
+    regression: Regression | None = None
     vidx: tuple[int, ...] = ()
     chain: tuple[int, ...] = ()
     parts: tuple[GroundGoal, ...] = ()

@@ -147,6 +147,13 @@ class GroundModel:
     default_p_noise: float = 0.0
     exclusive: bool = False
     on: OnRelation = field(default_factory=OnRelation)
+    # derived in __post_init__ (not arguments, not compared, not shown)
+    _index: dict[str, int] = field(init=False, repr=False, compare=False)
+    _by_action: tuple[tuple[int, ...], ...] = field(init=False, repr=False, compare=False)
+    _masks: tuple[_RuleMasks, ...] = field(init=False, repr=False, compare=False)
+    _none_masks: tuple[int, ...] = field(init=False, repr=False, compare=False)
+    _action_index: dict[str, int] = field(init=False, repr=False, compare=False)
+    _outcome_memo: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         index = {name: i for i, name in enumerate(self.atoms)}

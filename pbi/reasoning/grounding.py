@@ -303,7 +303,7 @@ class GroundingCache:
             if any(x in state.presence for x in a.args):
                 maybe |= 1 << index[str(a)]
         keep = tuple(reach_from_masks(pruning.masks, L, bits, maybe))
-        mkey = (tuple(sorted(index, key=index.get)), keep)
+        mkey = (tuple(sorted(index, key=index.__getitem__)), keep)
         model = entry.models.get(mkey)
         if model is None:
             model = _build_model(rules, state.objects, reg, index, pruning.candidates, keep)
@@ -347,7 +347,7 @@ def _build_model(rules: RuleSet, objects: tuple[str, ...], reg: _Registry,
                  keep: tuple[bool, ...]) -> GroundModel:
     L = len(index)
     kept = [c for c, k in zip(fixed, keep, strict=True) if k]
-    atoms = tuple(sorted(index, key=index.get))
+    atoms = tuple(sorted(index, key=index.__getitem__))
     actions = sorted({c.action for c in kept})
     aidx = {a: i for i, a in enumerate(actions)}
     kept.sort(key=lambda c: aidx[c.action])

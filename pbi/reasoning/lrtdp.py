@@ -162,7 +162,7 @@ class Search:
         return ()
 
     def trial(self, s: int, rng: np.random.Generator) -> None:
-        visited = []
+        visited: list[int] = []
         while s not in self.solved and len(visited) < MAX_TRIAL_DEPTH:
             visited.append(s)
             self.update(s)

@@ -71,7 +71,7 @@ class AchieverGraph:
             steps = 0
             while frontier and (depth is None or steps < depth + 1):
                 steps += 1
-                new = set()
+                new: set[int] = set()
                 for t in frontier - wanted:
                     wanted.add(t)
                     new.update(none_of.get(t, ()))

@@ -181,6 +181,8 @@ def run_ppddl_episode(planner: Planner, problem: GroundProblem, goal: GroundGoal
             break
         actions.append(decision.action)
         a = model.action_index(decision.action)
+        if a is None:
+            raise ValueError(f"the planner chose {decision.action!r}, not an action of the model")
         nxt = model.sample(bits, a, rng)
         reward += model.reward(bits, a, nxt)
         bits = nxt

@@ -146,9 +146,9 @@ class _Grounder:
         self.atoms: dict[GAtom, int] = {}
         self.ctx = Context(self.objects_of, self.is_static, self.problem.init.__contains__,
                            self.atom, domain.path)
-        for a in sorted(problem.init):
-            if a[0] in self.dynamic:
-                self.atom(a)
+        for fact in sorted(problem.init):
+            if fact[0] in self.dynamic:
+                self.atom(fact)
         self.goal = ground(problem.goal, {}, self.ctx)
 
     def atom(self, a: GAtom) -> int:
@@ -362,7 +362,7 @@ def ground_problem(domain: Domain, problem: Problem) -> GroundProblem:
     goal = _goal_cubes(g.goal, f"{problem.path}:{problem.line}")
     if not goal:
         log.warning("the goal of %s can never hold", problem.name)
-    names = [atom_name(a) for a in sorted(g.atoms, key=g.atoms.get)]
+    names = [atom_name(a) for a in sorted(g.atoms, key=g.atoms.__getitem__)]
     initial = 0
     for a in problem.init:
         if a in g.atoms:

@@ -50,7 +50,7 @@ class Context:
 
 
 def _and(items: list[GroundFormula]) -> GroundFormula:
-    out = []
+    out: list[GroundFormula] = []
     for x in items:
         if x == FALSE:
             return FALSE
@@ -61,7 +61,7 @@ def _and(items: list[GroundFormula]) -> GroundFormula:
 
 
 def _or(items: list[GroundFormula]) -> GroundFormula:
-    out = []
+    out: list[GroundFormula] = []
     for x in items:
         if x == TRUE:
             return TRUE

@@ -102,8 +102,8 @@ def _domain(w: Where, tree: SList) -> Domain:
             for t, parents in typed_list(w, list(sec[1:]), sec.line):
                 dom.types[t] = parents
         elif key == ":constants":
-            for c, t in typed_list(w, list(sec[1:]), sec.line):
-                dom.constants[c] = t
+            for c, ctypes in typed_list(w, list(sec[1:]), sec.line):
+                dom.constants[c] = ctypes
         elif key == ":predicates":
             for p in sec[1:]:
                 p = expect_list(w, p, "a predicate '(name ?x ...)'", sec.line)
@@ -218,10 +218,10 @@ def read_problem(tree: SList, name: str, domain: Domain) -> Problem:
     if not have_goal:
         raise w.error(tree, "the problem has no (:goal ...)")
     known = set(prob.objects) | set(domain.constants)
-    for atom in prob.init:
-        for t in atom[1:]:
+    for fact in prob.init:
+        for t in fact[1:]:
             if t not in known:
-                raise InputError(name, f"object {t} in {atom_name(atom)} is not declared")
+                raise InputError(name, f"object {t} in {atom_name(fact)} is not declared")
     for t in _terms(prob.goal):
         if not t.startswith("?") and t not in known:
             raise w.error(prob.goal, f"object {t} in the goal is not declared")
