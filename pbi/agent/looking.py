@@ -29,14 +29,18 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from pbi.perception.memory import hidden_by_others
+from pbi.belief.belief import Belief
+from pbi.perception.memory import ObjectMemory, hidden_by_others
 from pbi.perception.visibility import stereo_fraction, views_showing
 from pbi.robot.description import TABLE
+from pbi.robot.interface import StereoCalibration
 from pbi.robot.workcell import PILE_REGION, in_pile_region
 from pbi.symbols.belief_state import RelationalBelief
+from pbi.symbols.state import State
 
 _LIT = re.compile(r"^(on|upright|inhand)\((.*)\)$")
 
@@ -70,7 +74,36 @@ def uncertain_literals(rel: RelationalBelief, settings: LookSettings) -> list[st
             if _LIT.match(k) and u < p < 1 - u]
 
 
-def next_look(executor, goal_holds: bool, settings: LookSettings | None = None) -> Look | None:
+class LookingExecutor(Protocol):
+    """What looking reads of an executor that can look (such as
+    :class:`~pbi.agent.robot_executor.RobotExecutor`)."""
+
+    @property
+    def relational(self) -> RelationalBelief | None: ...
+
+    @property
+    def views(self) -> Mapping[str, tuple[float, float]]: ...
+
+    @property
+    def view_calibrations(self) -> Mapping[str, StereoCalibration]: ...
+
+    @property
+    def looked(self) -> set[str]: ...
+
+    @property
+    def memory(self) -> ObjectMemory: ...
+
+    @property
+    def belief(self) -> Belief: ...
+
+    @property
+    def report(self) -> dict: ...
+
+    def look(self, view: str) -> State: ...
+
+
+def next_look(executor: LookingExecutor, goal_holds: bool,
+              settings: LookSettings | None = None) -> Look | None:
     """The view to take next (module docstring), or None. ``executor``: a robot executor
     (views, their calibrations, the views ``looked`` since the last action, the
     ``relational`` belief and the object ``memory``)."""
@@ -96,7 +129,8 @@ def next_look(executor, goal_holds: bool, settings: LookSettings | None = None) 
     if unsure:
         places = []
         for lit in unsure:
-            for arg in _LIT.match(lit).group(2).split(","):
+            # uncertain_literals keeps the literals _LIT matches
+            for arg in _LIT.match(lit).group(2).split(","):  # type: ignore[union-attr]
                 t = executor.memory.track(arg) if arg in executor.memory.specs else None
                 if t is not None and t.position is not None:
                     places.append(t.position)
@@ -140,7 +174,7 @@ def _tops(state_facts: set[str], located: Mapping[str, np.ndarray]) -> dict[str,
     return out
 
 
-def reveal_action(executor, state, settings: LookSettings | None = None,
+def reveal_action(executor: LookingExecutor, state: State, settings: LookSettings | None = None,
                   done: frozenset[str] = frozenset()) -> tuple[str, str] | None:
     """A grab that uncovers a place where an object no view shows may stand, with the
     reason; None when the hand is full, nothing is unsupported, or no pile hides a place.
@@ -158,7 +192,28 @@ def reveal_action(executor, state, settings: LookSettings | None = None,
                if t.located and t.status != "held"}
     if not located:
         return None
-    cals = executor.view_calibrations
+    votes = _hider_votes(memory, executor.view_calibrations, missing, located, s)
+    if not votes:
+        return None
+    facts = {str(a) for a in state.facts}
+    tops = _tops(facts, located)
+    votes = {o: v for o, v in votes.items() if tops.get(o, o) not in done and v > 1e-3}
+    if not votes:
+        return None
+    best = max(sorted(votes), key=lambda o: votes[o])
+    top = tops.get(best, best)
+    if top == TABLE:
+        return None
+    return (f"grab({top})", f"reveal: the pile of {best} may hide "
+                            f"{', '.join(missing)} in every view")
+
+
+def _hider_votes(memory: ObjectMemory, cals: Mapping[str, StereoCalibration],
+                 missing: list[str], located: Mapping[str, np.ndarray],
+                 s: LookSettings) -> dict[str, float]:
+    """Located object -> the summed weight of the free places in the pile region where it may
+    hide a ``missing`` object (hidden in every view that frames the place; a place near where
+    a lost object was last believed to be weighs most)."""
     others = [(memory.specs[o], p) for o, p in located.items()]
     (x0, x1), (y0, y1) = PILE_REGION
     votes: dict[str, float] = {}
@@ -186,22 +241,11 @@ def reveal_action(executor, state, settings: LookSettings | None = None,
                     w = 1.0 if last is None else float(np.exp(
                         -np.sum((pos[:2] - last[:2]) ** 2) / (2 * s.lost_spread_m ** 2)))
                     votes[hider] = votes.get(hider, 0.0) + w
-    if not votes:
-        return None
-    facts = {str(a) for a in state.facts}
-    tops = _tops(facts, located)
-    votes = {o: v for o, v in votes.items() if tops.get(o, o) not in done and v > 1e-3}
-    if not votes:
-        return None
-    best = max(sorted(votes), key=lambda o: votes[o])
-    top = tops.get(best, best)
-    if top == TABLE:
-        return None
-    return (f"grab({top})", f"reveal: the pile of {best} may hide "
-                            f"{', '.join(missing)} in every view")
+    return votes
 
 
-def _nearest_hider(cal, pos: np.ndarray, located: Mapping[str, np.ndarray]) -> str | None:
+def _nearest_hider(cal: StereoCalibration, pos: np.ndarray,
+                   located: Mapping[str, np.ndarray]) -> str | None:
     """The located object nearest to the line of sight from the left eye to ``pos`` and in
     front of it."""
     eye = cal.left.position

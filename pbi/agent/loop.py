@@ -47,11 +47,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO, cast
 
 import numpy as np
 
 from pbi.agent.executor import Executor
-from pbi.agent.looking import diagnosis, next_look, reveal_action
+from pbi.agent.looking import LookingExecutor, diagnosis, next_look, reveal_action
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
 from pbi.reasoning.planner import (
@@ -151,7 +152,7 @@ class InProcessPlanner:
     """pbi.reasoning's planner (the registry's default planner unless told) called in this
     process."""
 
-    def __init__(self, rules: RuleSet, goal, settings: AgentSettings, seed: int) -> None:
+    def __init__(self, rules: RuleSet, goal: Goal, settings: AgentSettings, seed: int) -> None:
         self.rules = rules
         self.goal = goal
         self.planner = make_planner(settings.planner,
@@ -195,17 +196,19 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     revealed: set[str] = set()
     outcome, reason, why, diag = "step_budget", None, "", None
     can_look = callable(getattr(executor, "look", None))
+    # read only when can_look: an executor that looks has what looking reads
+    looker = cast(LookingExecutor, executor)
 
-    def write(f, obj: dict, sync: bool = False) -> None:
+    def write(f: TextIO, obj: dict, sync: bool = False) -> None:
         f.write(json.dumps(obj) + "\n")
         f.flush()
         if sync:
             os.fsync(f.fileno())
 
-    def look(f, view: str, why_: str) -> State:
+    def look(f: TextIO, view: str, why_: str) -> State:
         nonlocal looks
         t0 = time.perf_counter()
-        nxt = executor.look(view)
+        nxt = looker.look(view)
         totals["look"] += time.perf_counter() - t0
         totals["look_sim"] += float(executor.report.get("sim_s", 0.0))
         looks += 1
@@ -219,7 +222,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
         k = 0
         while True:
             while can_look:
-                wanted = next_look(executor, goal.satisfied(state))
+                wanted = next_look(looker, goal.satisfied(state))
                 if wanted is None:
                     break
                 state = look(f, wanted.view, wanted.why)
@@ -240,11 +243,11 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 write(f, {"step": k, "state": state.to_json(), "action": None,
                           "decision": decision, "timings": {"plan_s": round(plan_s, 6)}})
                 remaining = [v for v in getattr(executor, "views", ()) if
-                             v not in executor.looked] if can_look else []
+                             v not in looker.looked] if can_look else []
                 if remaining:  # looking again may change the belief: then replan
                     state = look(f, remaining[0], "no plan: " + decision.get("reason", ""))
                     continue
-                reveal = (reveal_action(executor, state, done=frozenset(revealed))
+                reveal = (reveal_action(looker, state, done=frozenset(revealed))
                           if can_look else None)
                 if reveal is None:
                     outcome, reason = "no_plan", decision.get("reason", "no plan")

@@ -42,7 +42,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from typing import Protocol
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -68,7 +68,7 @@ from pbi.symbols.state import State
 log = logging.getLogger(__name__)
 
 
-def _quat_z_to(axis: np.ndarray) -> tuple[float, float, float, float]:
+def _quat_z_to(axis: np.ndarray) -> tuple[float, ...]:
     """A unit quaternion (w, x, y, z) turning the z axis onto ``axis`` (a cylinder's axis has
     no sign: the upward one is taken)."""
     a = np.asarray(axis, float)
@@ -77,7 +77,7 @@ def _quat_z_to(axis: np.ndarray) -> tuple[float, float, float, float]:
     return tuple(float(v) for v in q)
 
 
-def _jsonable(obj):
+def _jsonable(obj: Any) -> Any:
     """``obj`` with NumPy scalars and arrays turned into JSON types."""
     if isinstance(obj, dict):
         return {str(k): _jsonable(v) for k, v in obj.items()}
@@ -366,8 +366,8 @@ class RobotExecutor:
             if t.id == held:
                 continue
             if t.located:
-                self.belief.set_object_pose(t.id, np.asarray(t.position, float),
-                                            _quat_z_to(t.axis))
+                position, _, axis = t.pose
+                self.belief.set_object_pose(t.id, np.asarray(position, float), _quat_z_to(axis))
             elif t.id in placed:
                 self.belief.set_object_pose(t.id, placed[t.id])
             else:
