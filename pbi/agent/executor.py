@@ -35,7 +35,10 @@ W = TypeVar("W", contravariant=True)
 class Executor(Protocol[W]):
     """Carries out abstract actions in some world (see the module docstring)."""
 
-    report: dict
+    @property
+    def report(self) -> dict:
+        """What the last reset, act (or look) did."""
+        ...
 
     def reset(self, world: W) -> State:
         """Set up ``world`` and return the observed relational state."""

@@ -47,7 +47,7 @@ MAX_PILE_HEIGHT_M = 0.35
 MIN_PILE_GAP_M = 0.10
 
 
-def in_pile_region(xy: Sequence[float]) -> bool:
+def in_pile_region(xy: Sequence[float] | np.ndarray) -> bool:
     """Whether a pile may stand at ``xy``: inside :data:`PILE_REGION` and within
     :data:`PILE_REACH_M` of the robot's base axis."""
     (x0, x1), (y0, y1) = PILE_REGION

@@ -40,6 +40,7 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from multiprocessing.context import SpawnContext
 from typing import Any
 
 from pbi.errors import SettingError
@@ -133,7 +134,7 @@ def _pool_worker(fn: Callable[[int], Any], conn: multiprocessing.connection.Conn
 
 
 class _Worker:
-    def __init__(self, ctx, fn: Callable[[int], Any]) -> None:
+    def __init__(self, ctx: SpawnContext, fn: Callable[[int], Any]) -> None:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_pool_worker, args=(fn, child), daemon=True)
         self.proc.start()

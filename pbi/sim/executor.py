@@ -18,20 +18,24 @@ world: ``reset(scene)`` sets the world up and returns the observed state.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from pbi.agent.executor import SymbolicExecutor
-from pbi.agent.robot_executor import RobotExecutor, StereoObjects
+from pbi.agent.robot_executor import ObjectSource, RobotExecutor, StereoObjects
 from pbi.belief.belief import Belief
 from pbi.perception.enrollment import enroll
 from pbi.perception.fusion import FusedEstimate
+from pbi.perception.memory import ObjectMemory
 from pbi.perception.perceiver import StereoPerception
 from pbi.report.record import RunRecorder
 from pbi.robot.description import TABLE, VIEW_POSTURE_Q
 from pbi.robot.interface import Robot, StereoCalibration
 from pbi.robot.objects import ObjectSpec
+from pbi.symbols.belief_state import RelationalBelief
 from pbi.symbols.literal import Atom
 from pbi.symbols.state import State
 from pbi.world.scene import Scene
@@ -119,7 +123,7 @@ class SimExecutor:
 
     # what the agent's looking policy reads of the robot executor (pbi.agent.looking)
     @property
-    def relational(self):
+    def relational(self) -> RelationalBelief | None:
         return self.executor.relational if self.executor is not None else None
 
     @property
@@ -135,7 +139,7 @@ class SimExecutor:
         return self.executor.looked if self.executor is not None else set()
 
     @property
-    def memory(self):
+    def memory(self) -> ObjectMemory:
         if self.executor is None:
             raise RuntimeError("no memory before reset()")
         return self.executor.memory
@@ -145,6 +149,7 @@ class SimExecutor:
         base = self.config or SimConfig()
         cfg = SimConfig(**{**base.__dict__, "initial_q": tuple(VIEW_POSTURE_Q)})
         self.robot = self.make_robot(scene, cfg, seed=self.seed)
+        source: ObjectSource
         if self.ground_truth:
             source = TruthObjects(self.robot, scene.objects)
         else:
@@ -174,7 +179,7 @@ class SimExecutor:
             raise RuntimeError("look() before reset()")
         return self.executor.look(view)
 
-    def save_video(self, path):
+    def save_video(self, path: str | os.PathLike) -> Path | None:
         if self.recorder is None or not self.recorder.frames:
             return None
         return self.recorder.save(path)

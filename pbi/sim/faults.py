@@ -26,11 +26,16 @@ from __future__ import annotations
 import collections
 import logging
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
+from pbi.perception.fusion import FusedEstimate
+from pbi.robot.interface import Robot, StereoCalibration
 from pbi.robot.workcell import MIN_PILE_GAP_M, in_pile_region
 from pbi.sim.executor import SimExecutor
 from pbi.symbols.literal import Atom
@@ -78,7 +83,7 @@ class FaultySimRobot(SimRobot):
         self._late_rng = np.random.default_rng(seed + 1)
         self._late: collections.deque = collections.deque()  # (due time, q_ref)
 
-    def _render_pair(self):
+    def _render_pair(self) -> tuple[np.ndarray, np.ndarray]:
         if not self.hide_objects:
             left, right = super()._render_pair()
         else:
@@ -96,7 +101,7 @@ class FaultySimRobot(SimRobot):
                                    255).astype(np.uint8) for img in (left, right))
         return left, right
 
-    def send_arm_positions(self, q_ref) -> None:
+    def send_arm_positions(self, q_ref: ArrayLike) -> None:
         if self.late_probability > 0 and self._late_rng.random() < self.late_probability:
             delay = int(self._late_rng.integers(1, 4))
             self._late.append((self.time_s() + delay * 0.01 - 1e-9, np.array(q_ref, float)))
@@ -112,7 +117,7 @@ class FaultySimRobot(SimRobot):
     def piles(self) -> list[list[str]]:
         """The objects stacked at each place (true poses), bottom to top."""
         truth = self.debug_ground_truth_poses()
-        specs = {o.id: o for o in self.world.scene.objects}
+        specs = {o.id: o for o in self.world.require_scene().objects}
         left = sorted(specs, key=lambda o: truth[o][0][2])
         piles: list[list[str]] = []
         for o in left:
@@ -126,7 +131,7 @@ class FaultySimRobot(SimRobot):
                 piles.append([o])
         return piles
 
-    def move_object(self, object_id: str, pos, yaw: float | None = None) -> None:
+    def move_object(self, object_id: str, pos: ArrayLike, yaw: float | None = None) -> None:
         """Put an object at ``pos`` (its centre), at rest (upright when ``yaw`` is given)."""
         adr = self.world.object_qpos[object_id]
         self.data.qpos[adr:adr + 3] = pos
@@ -137,12 +142,12 @@ class FaultySimRobot(SimRobot):
         self.data.qvel[dof:dof + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
-    def free_spot(self, radius: float, near, rng: np.random.Generator,
-                  exclude: set[str] = frozenset()) -> np.ndarray | None:
+    def free_spot(self, radius: float, near: ArrayLike, rng: np.random.Generator,
+                  exclude: Collection[str] = frozenset()) -> np.ndarray | None:
         """A table place for an object of ``radius`` within 0.25 m of ``near``, clear of every
         other object by the scene format's gap."""
         truth = self.debug_ground_truth_poses()
-        specs = {o.id: o for o in self.world.scene.objects}
+        specs = {o.id: o for o in self.world.require_scene().objects}
         for _ in range(300):
             xy = np.asarray(near, float)[:2] + rng.uniform(-0.25, 0.25, 2)
             if not in_pile_region(xy):
@@ -157,7 +162,7 @@ class FaultyExecutor(SimExecutor):
     """:class:`~pbi.sim.executor.SimExecutor` on a :class:`FaultySimRobot` that injects one
     fault (module docstring); ``applied`` says whether and how it happened."""
 
-    def __init__(self, plan: FaultPlan, **kwargs) -> None:
+    def __init__(self, plan: FaultPlan, **kwargs: Any) -> None:
         super().__init__(make_robot=FaultySimRobot, **kwargs)
         self.plan = plan
         self.rng = np.random.default_rng(plan.seed)
@@ -214,21 +219,21 @@ class FaultyExecutor(SimExecutor):
     def _act_then_hide(self, action: Atom, k: int) -> State:
         """Act; hide one object in the frames of the observation that follows."""
         self._pending_hide = False
-        oid = str(self.rng.choice([o.id for o in self.sim.world.scene.objects]))
+        oid = str(self.rng.choice([o.id for o in self.sim.world.require_scene().objects]))
         executor = self.executor
         assert executor is not None
         source = executor.source
         inner = source.observe
 
-        def observe_hidden(robot):
+        def observe_hidden(robot: Robot) -> tuple[tuple[FusedEstimate, ...], StereoCalibration]:
             self.sim.hide_objects = {oid}
             try:
                 return inner(robot)
             finally:
                 self.sim.hide_objects = set()
-                source.observe = inner  # once
+                source.observe = inner  # type: ignore[method-assign]  # once
 
-        source.observe = observe_hidden
+        source.observe = observe_hidden  # type: ignore[method-assign]  # for one observation
         self.applied = {"hidden": oid, "at_action": k}
         return super().act(action)
 
@@ -264,7 +269,7 @@ class FaultyExecutor(SimExecutor):
             self.applied = {"none": "no pile of two or more objects"}
             return
         pile = piles[int(self.rng.integers(len(piles)))]
-        specs = {o.id: o for o in sim.world.scene.objects}
+        specs = {o.id: o for o in sim.world.require_scene().objects}
         truth = sim.debug_ground_truth_poses()
         moved = []
         for o in pile[1:]:
@@ -291,7 +296,7 @@ class _Slip:
         self.saved = owner.sim.model.geom_friction[fingers].copy()
         self.on = self.done = False
 
-    def __call__(self, robot) -> None:
+    def __call__(self, robot: SimRobot) -> None:
         t = robot.time_s()
         if not self.on and not self.done and t >= self.start:
             robot.model.geom_friction[self.fingers] = self.saved * self.owner.plan.slip_friction

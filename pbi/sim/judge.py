@@ -21,7 +21,7 @@ OFF_TABLE_M = 0.05
 
 def truth_state(robot: SimRobot, off_table_m: float = OFF_TABLE_M) -> State:
     """The relational state of the simulated world (module docstring)."""
-    scene = robot.world.scene
+    scene = robot.world.require_scene()
     truth = robot.debug_ground_truth_poses()
     on_table, fell = [], []
     for o in scene.objects:

@@ -22,22 +22,24 @@ import mujoco
 import numpy as np
 
 from pbi.perception.localisation import ObjectEstimate
+from pbi.perception.perceiver import StereoPerception
 from pbi.perception.visibility import silhouette_fraction
 from pbi.robot.description import VIEW_POSTURE_Q
 from pbi.robot.objects import ObjectSpec
 from pbi.symbols.abstraction import ObjectBelief, beliefs, relational_state
+from pbi.world.scene import Scene
 from pbi.world.sim_robot import SimConfig, SimRobot
 
 VISIBLE_FRACTION = 0.75
 
 
-def visible_fractions(robot) -> dict[str, tuple[float, float]]:
+def visible_fractions(robot: SimRobot) -> dict[str, tuple[float, float]]:
     """Object id -> (left, right) visible fraction for a :class:`~pbi.world.sim_robot.SimRobot`
     in its current state."""
     model, data = robot.model, robot.data
     cal = robot.calibration
     gt = robot.debug_ground_truth_poses()
-    specs = {o.id: o for o in robot.world.scene.objects}
+    specs = {o.id: o for o in robot.world.require_scene().objects}
     vis_geom = {oid: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"obj_{oid}_vis")
                 for oid in specs}
     hidden_group = 5
@@ -116,7 +118,8 @@ class SceneResult:
     cpu_seconds: list[float]
 
 
-def evaluate_scene(scene, perception, repeats: int = 1, robot=None) -> SceneResult:
+def evaluate_scene(scene: Scene, perception: StereoPerception, repeats: int = 1,
+                   robot: SimRobot | None = None) -> SceneResult:
     """Render ``scene`` in a fresh :class:`~pbi.world.sim_robot.SimRobot` with the arm in the
     view posture (or use ``robot``),
     perceive its stereo pair ``repeats`` times (for timing) and score the result."""

@@ -187,6 +187,12 @@ class WorldModel:
         self.head_mocap = int(m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
                                                                "stereo_head")])
 
+    def require_scene(self) -> Scene:
+        """The scene the world was built from (a ValueError for a world built without one)."""
+        if self.scene is None:
+            raise ValueError("the world was built without a scene")
+        return self.scene
+
     def set_head(self, data: mujoco.MjData, angles: Sequence[float] | np.ndarray) -> None:
         """Turn the pan-tilt unit's head to ``angles`` (pan, tilt) rad in ``data``."""
         origin, rot = self.ptu.head_frame(self.rig, angles)
