@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import matplotlib
 import matplotlib.pyplot as plt
@@ -25,10 +25,35 @@ from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 from pbi.belief.distances import CollisionPairs
-from pbi.motion.aico import AicoResult
 
 
-def plot_costs(ax: Axes, runs: Iterable[tuple[str, AicoResult]]) -> None:
+class SweepCost(Protocol):
+    """What :func:`plot_costs` reads of a sweep (:class:`~pbi.motion.aico.Sweep`)."""
+
+    @property
+    def wall_s(self) -> float: ...
+
+    @property
+    def cost(self) -> float: ...
+
+    @property
+    def accepted(self) -> bool: ...
+
+
+class SweepCosts(Protocol):
+    """What :func:`plot_costs` reads of a solve (:class:`~pbi.motion.aico.AicoResult`)."""
+
+    @property
+    def sweeps(self) -> Sequence[SweepCost]: ...
+
+    @property
+    def start_cost(self) -> float | None: ...
+
+    @property
+    def start_wall_s(self) -> float | None: ...
+
+
+def plot_costs(ax: Axes, runs: Iterable[tuple[str, SweepCosts]]) -> None:
     """``runs``: (label, AicoResult) pairs drawn into one matplotlib axes; a warm start's cost
     is the first point of the line (an open circle)."""
     costs: list[float] = []

@@ -28,6 +28,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
+from matplotlib.figure import Figure
 
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
@@ -62,7 +63,7 @@ class _Costs:
     start_wall_s: float | None
 
 
-def _save_figure(fig, path: Path) -> Path:
+def _save_figure(fig: Figure, path: Path) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, dpi=90, format="png")
     plt.close(fig)
@@ -158,6 +159,7 @@ def tactile(run_dir: Path, step: int, path: Path) -> Path | None:
         return None
     kind, t, y = read_tactile(src)
     trace = TactileTrace(t, y, None)  # type: ignore[arg-type]  # no run log was recorded
+    target: tuple[float, ...]
     if kind == "closing":
         target = TactileParameters().tip_target
         title, xlabel = "closing: fingertip tactile signals", "time since closing started [s]"

@@ -33,9 +33,11 @@ import logging
 import os
 import shutil
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +50,7 @@ from pbi.report.record import OBJECTS_FILE, REPLAY_DIR, RESET, read_step
 from pbi.report.replay import GEOMETRY_FILE, TRAJECTORY_FILE
 from pbi.symbols.likelihood import covering_rule, outcome_gives
 from pbi.symbols.literal import parse_atom
-from pbi.symbols.rules import load_rules
+from pbi.symbols.rules import RuleSet, load_rules
 from pbi.symbols.state import State
 
 log = logging.getLogger(__name__)
@@ -113,7 +115,9 @@ def read_run(run_dir: str | os.PathLike) -> RunLogs:
     path = folder / "steps.jsonl"
     if not path.exists():
         raise InputError(str(path), "missing: a run folder holds steps.jsonl (pbi agent)")
-    reset, steps, looks = None, [], []
+    reset: dict | None = None
+    steps: list[dict] = []
+    looks: list[dict] = []
     for n, line in enumerate(path.read_text().splitlines(), 1):
         if not line.strip():
             continue
@@ -139,11 +143,11 @@ def read_run(run_dir: str | os.PathLike) -> RunLogs:
 
 
 # ------------------------------------------------------------------ pieces of the page
-def _e(v) -> str:
+def _e(v: object) -> str:
     return html.escape(str(v), quote=True)
 
 
-def _num(v, digits: int = 2, unit: str = "") -> str:
+def _num(v: object, digits: int = 2, unit: str = "") -> str:
     if v is None:
         return "–"
     if isinstance(v, bool):
@@ -214,7 +218,7 @@ def piles_svg(state_json: dict, width: int | None = None) -> str:
     col, base = 52, 112
     parts, x = [], 30.0
     for stack in p["piles"]:
-        y = base
+        y: float = base
         for o in stack:
             svg, h = block(o, x, y)
             parts.append(svg)
@@ -246,7 +250,8 @@ def piles_svg(state_json: dict, width: int | None = None) -> str:
             f'role="img" aria-label="perceived state">{"".join(parts)}</svg>')
 
 
-def predicted_outcomes(rules, state_json: dict, action: str, next_json: dict | None) -> dict:
+def predicted_outcomes(rules: RuleSet, state_json: dict, action: str,
+                       next_json: dict | None) -> dict:
     """The outcomes the rules give ``action`` in ``state`` with their probabilities, and
     whether the next state shows each (the noise outcome covers any other successor)."""
     state = State.from_json(state_json, "state")
@@ -383,7 +388,7 @@ def replay_data(run_dir: Path) -> dict | None:
             "time_s": _b64(t), "pos": _b64(pos), "quat": _b64(quat)}
 
 
-def _json_script(obj, element_id: str) -> str:
+def _json_script(obj: Any, element_id: str) -> str:
     text = json.dumps(obj, separators=(",", ":")).replace("</", "<\\/")
     return f'<script type="application/json" id="{element_id}">{text}</script>'
 
@@ -418,7 +423,7 @@ def _verdict(logs: RunLogs) -> str:
     return f'<div class="verdict {cls}"><h2>{_e(head)}</h2>{_table(rows)}</div>'
 
 
-def _load_rules(logs: RunLogs):
+def _load_rules(logs: RunLogs) -> tuple[RuleSet | None, str | None]:
     path = (logs.summary or {}).get("rules")
     if not path:
         return None, "the summary names no rules file"
@@ -446,7 +451,7 @@ def build_report(run_dir: str | os.PathLike, modules: Path | None = None) -> Pat
 
     problems: list[str] = []
 
-    def draw(fn, *args) -> Path | None:
+    def draw(fn: Callable[..., Path | None], *args: Any) -> Path | None:
         try:
             return fn(*args)
         except Exception as exc:  # a figure that cannot be drawn leaves the page without it
@@ -454,7 +459,7 @@ def build_report(run_dir: str | os.PathLike, modules: Path | None = None) -> Pat
             problems.append(f"{args[-1].name}: {exc}")
             return None
 
-    def fig2(label) -> Path | None:
+    def fig2(label: int | str) -> Path | None:
         return draw(figures.stereo_matches, folder, label, specs,
                     figures.figure_path(fig_dir, f"fig2_{label}")) if specs else None
 

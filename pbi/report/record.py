@@ -32,16 +32,23 @@ import logging
 import os
 import shutil
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
+from pbi.agent.robot_executor import RobotExecutor
 from pbi.belief.configuration import Configuration
 from pbi.files import write_bytes_atomic, write_json_atomic
-from pbi.report.replay import TrajectoryRecorder
+from pbi.perception.perceiver import Percept, StereoPerception
+from pbi.report.replay import SimulatedRobot, TrajectoryRecorder
+from pbi.robot.interface import StereoFrame
+from pbi.robot.objects import ObjectSpec
+from pbi.symbols.literal import Atom
 
 log = logging.getLogger(__name__)
 
@@ -56,9 +63,10 @@ def step_dir(run_dir: str | os.PathLike, label: int | str) -> Path:
     return Path(run_dir) / STEPS_DIR / str(label)
 
 
-def _npz_bytes(**arrays) -> bytes:
+def _npz_bytes(**arrays: ArrayLike) -> bytes:
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    # numpy's stubs let **arrays fill the allow_pickle flag (numpy >= 2.1), a bool
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
     return buf.getvalue()
 
 
@@ -81,16 +89,16 @@ def belief_snapshot(configuration: Configuration) -> dict:
 class _RecordingPerception:
     """A stereo perception that keeps its last frame and percept for the recorder."""
 
-    def __init__(self, inner, recorder: RunRecorder) -> None:
+    def __init__(self, inner: StereoPerception, recorder: RunRecorder) -> None:
         self._inner = inner
         self._recorder = recorder
 
-    def perceive(self, frame):
+    def perceive(self, frame: StereoFrame) -> Percept:
         percept = self._inner.perceive(frame)
         self._recorder.pending_perception = (frame, percept)  # written once per observation
         return percept
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)
 
 
@@ -101,16 +109,17 @@ class RunRecorder:
         self.out = Path(out)
         self.fps = fps
         self.trajectory: TrajectoryRecorder | None = None
-        self.pending_perception = None
-        self._executor = None
-        self._robot = None
+        self.pending_perception: tuple[StereoFrame, Percept] | None = None
+        self._executor: RobotExecutor | None = None
+        self._robot: SimulatedRobot | None = None
         self._label: int | str = RESET
         self._step: dict = {}
         self._acts = 0
         #: wall seconds spent recording (the trajectory's step callback included)
         self.seconds = 0.0
 
-    def attach(self, objects: Sequence, robot, executor) -> None:
+    def attach(self, objects: Sequence[ObjectSpec], robot: SimulatedRobot,
+               executor: RobotExecutor) -> None:
         """Start recording a run of ``robot`` (a SimRobot) driven by ``executor`` (a
         RobotExecutor) on a scene with ``objects`` (ObjectSpec)."""
         self._robot, self._executor = robot, executor
@@ -123,8 +132,8 @@ class RunRecorder:
         if hasattr(source, "perception"):  # stereo perception (not the debugging truth)
             source.perception = _RecordingPerception(source.perception, self)
 
-    def _timed(self, fn):
-        def call(*args):
+    def _timed(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def call(*args: Any) -> Any:
             t0 = time.perf_counter()
             try:
                 return fn(*args)
@@ -132,32 +141,39 @@ class RunRecorder:
                 self.seconds += time.perf_counter() - t0
         return call
 
-    def begin_act(self, action) -> None:
+    def begin_act(self, action: Atom) -> None:
         """Before action number k (counted from 0) starts."""
         t0 = time.perf_counter()
+        robot, executor = self._attached("begin_act")
         self._flush_perception()
         self._label = self._acts
         self._acts += 1
         self._step = {"step": self._label, "action": str(action),
-                      "t_begin_s": self._robot.time_s(),
-                      "belief_before": belief_snapshot(self._executor.measured())}
+                      "t_begin_s": robot.time_s(),
+                      "belief_before": belief_snapshot(executor.measured())}
         self.seconds += time.perf_counter() - t0
 
     def end_act(self) -> None:
         """After the action and the observation that follows it."""
         t0 = time.perf_counter()
-        step = dict(self._step, t_end_s=self._robot.time_s())
+        robot, executor = self._attached("end_act")
+        step = dict(self._step, t_end_s=robot.time_s())
         folder = step_dir(self.out, self._label)
         write_json_atomic(folder / "step.json", step, indent=None)
-        motor = getattr(self._executor, "last_result", None)
+        motor = getattr(executor, "last_result", None)
         trace = getattr(motor, "tactile", None)
-        if trace is not None and len(trace.time_s):
+        if trace is not None and motor is not None and len(trace.time_s):  # a trace has a motor
             kind = "closing" if motor.action.startswith("grab") else "releasing"
             write_bytes_atomic(folder / "tactile.npz", _npz_bytes(
                 time_s=np.asarray(trace.time_s, float), scalars=np.asarray(trace.scalars, float),
                 kind=np.array(kind)))
         self._flush_perception()
         self.seconds += time.perf_counter() - t0
+
+    def _attached(self, method: str) -> tuple[SimulatedRobot, RobotExecutor]:
+        if self._robot is None or self._executor is None:
+            raise RuntimeError(f"{method}() before attach()")
+        return self._robot, self._executor
 
     def _flush_perception(self) -> None:
         if self.pending_perception is None:

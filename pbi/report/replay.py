@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import io
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -39,7 +41,7 @@ _TYPES = {int(mujoco.mjtGeom.mjGEOM_PLANE): "plane", int(mujoco.mjtGeom.mjGEOM_S
 VISIBLE_GROUPS = (0, 1)
 
 
-def _name(model: mujoco.MjModel, kind, i: int) -> str:
+def _name(model: mujoco.MjModel, kind: mujoco.mjtObj, i: int) -> str:
     return mujoco.mj_id2name(model, kind, i) or ""
 
 
@@ -91,11 +93,24 @@ def world_geometry(model: mujoco.MjModel, data: mujoco.MjData,
             "body_names": {str(b): _name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in bodies}}
 
 
+class SimulatedRobot(Protocol):
+    """What the run's recorders read of the simulated robot (a
+    :class:`~pbi.world.sim_robot.SimRobot`; pbi.report does not import the simulator): its
+    MuJoCo model and data, its clock and the callbacks it calls after every control period."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    step_callbacks: list[Callable[[Any], None]]
+
+    def time_s(self) -> float: ...
+
+
 class TrajectoryRecorder:
     """A step callback (``robot.step_callbacks.append(recorder)``) keeping the moving bodies'
     world poses ``fps`` times per simulated second."""
 
-    def __init__(self, robot, object_colours: dict[str, str], fps: float = 25.0) -> None:
+    def __init__(self, robot: SimulatedRobot, object_colours: dict[str, str],
+                 fps: float = 25.0) -> None:
         self.fps = float(fps)
         self.geometry = world_geometry(robot.model, robot.data, object_colours)
         self.bodies = np.array(self.geometry["moving_bodies"], int)
@@ -105,7 +120,7 @@ class TrajectoryRecorder:
         self._next_t = 0.0
         self(robot)
 
-    def __call__(self, robot) -> None:
+    def __call__(self, robot: SimulatedRobot) -> None:
         t = robot.time_s()
         if t + 1e-9 < self._next_t:
             return
