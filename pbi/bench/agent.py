@@ -38,12 +38,14 @@ again with the same ``--out`` and settings, finished scenes are read, not run ag
 
 from __future__ import annotations
 
+import argparse
 import json
 import logging
 import statistics
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -216,9 +218,12 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
             return TracedSimExecutor(trace, seed=executor_seed)
         return TracedFaultyExecutor(trace, fault, seed=executor_seed)
 
-    def finish(executor, summary: RunSummary) -> dict:
+    def finish(executor: object, summary: RunSummary) -> dict:
+        # the executor make() built, before it is closed
+        assert isinstance(executor, SimExecutor) and executor.robot is not None
         judged.update(verdicts(goal, summary.final_state, executor.robot))
         if fault is not None:
+            assert isinstance(executor, FaultyExecutor)
             judged["fault_applied"] = executor.applied
         return {"judged": {k: v for k, v in judged.items()}}
 
@@ -253,7 +258,7 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
     return result
 
 
-def _mean(xs) -> float | None:
+def _mean(xs: Iterable[float]) -> float | None:
     xs = list(xs)
     return round(statistics.fmean(xs), 4) if xs else None
 
@@ -303,7 +308,7 @@ def _objects(text: str) -> tuple[int, int]:
     return lo, hi
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenes", type=int, default=10,
                         help="random scenes (default 10)")
     parser.add_argument("--objects", default="4-8", metavar="LO-HI",
@@ -330,7 +335,7 @@ def add_arguments(parser) -> None:
                              "(default 500)")
 
 
-def run(args) -> dict:
+def run(args: argparse.Namespace) -> dict:
     if args.scenes < 0:
         raise SettingError("--scenes", f"expected a number >= 0, got {args.scenes}")
     # the CLI maps --workers/--ray to an engine; EngineSpec checks the worker count either way
@@ -378,7 +383,7 @@ def run(args) -> dict:
     return figures
 
 
-def _command(args) -> str:
+def _command(args: argparse.Namespace) -> str:
     parts = [f"pbi bench agent --json --scenes {args.scenes} --seed {args.seed} "
              f"--objects {args.objects}"]
     parts += [f"--scenario {f}" for f in args.scenario]

@@ -41,20 +41,24 @@ times (default 1: one solve takes seconds to many minutes); see
 
 from __future__ import annotations
 
+import argparse
 import logging
 import statistics
 import time
+from collections.abc import Sequence
+from typing import cast
 
+from pbi.belief.belief import Belief
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.bench import komo_peer
 from pbi.errors import InputError, SettingError
-from pbi.motion.anytime import AnytimeSettings
-from pbi.motion.planner import grasp_posture, plan_place, plan_reach
+from pbi.motion.anytime import AnytimePlan, AnytimeSettings
+from pbi.motion.planner import Plan, grasp_posture, plan_place, plan_reach
 from pbi.progress import tracked
 from pbi.robot.description import DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
-from pbi.world.scene import PAPER_SCENE, load_scene
+from pbi.world.scene import PAPER_SCENE, Scene, load_scene
 
 log = logging.getLogger(__name__)
 
@@ -72,7 +76,7 @@ KOMO_FORMULATIONS = {
 KOMO_DEFAULT = tuple(k for k in KOMO_FORMULATIONS if k != "reach_pairs_komo_init")
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="solves per problem (default 5)")
     parser.add_argument("--object", default="r2", help="object to reach (default r2)")
     parser.add_argument("--place-on", default="r1", help="pile top to place on (default r1)")
@@ -90,7 +94,7 @@ def add_arguments(parser) -> None:
                         help="KOMO solves per formulation (default 1)")
 
 
-def _figures(plan, plans) -> dict:
+def _figures(plan: Plan | AnytimePlan, plans: Sequence[Plan | AnytimePlan]) -> dict:
     r, rep = plan.result, plan.report
     times = [p.time_s for p in plans]
     return {
@@ -107,7 +111,7 @@ def _figures(plan, plans) -> dict:
     }
 
 
-def _anytime_figures(plans, one_shot: dict) -> dict:
+def _anytime_figures(plans: Sequence[AnytimePlan], one_shot: dict) -> dict:
     first = plans[0]
     timings = [p.timing for p in plans]
     med = lambda xs: round(statistics.median(xs), 4)  # noqa: E731
@@ -137,7 +141,7 @@ def _anytime_figures(plans, one_shot: dict) -> dict:
     }
 
 
-def _komo_names(args) -> list[str]:
+def _komo_names(args: argparse.Namespace) -> list[str]:
     names = [n.strip() for n in str(getattr(args, "komo", ",".join(KOMO_DEFAULT))).split(",")
              if n.strip()]
     unknown = [n for n in names if n not in KOMO_FORMULATIONS]
@@ -147,12 +151,13 @@ def _komo_names(args) -> list[str]:
     return names
 
 
-def run_komo(scene, args, reach, ours: dict) -> tuple[dict, dict]:
+def run_komo(scene: Scene, args: argparse.Namespace, reach: Plan | AnytimePlan,
+             ours: dict) -> tuple[dict, dict]:
     """The ``komo`` objects and their ``ratio`` (pbi's ``time_s`` of the problem / KOMO's)."""
     make_belief = lambda: belief_from_scene(scene)  # noqa: E731
     q_grasp = grasp_posture(reach.result.b[-1, :DOF])
 
-    def holding():
+    def holding() -> Belief:
         belief = make_belief()
         model = KinematicModel(belief.objects)
         belief.hold(Configuration(model, belief, q_grasp).grasp(args.object))
@@ -176,7 +181,7 @@ def run_komo(scene, args, reach, ours: dict) -> tuple[dict, dict]:
     return komo, ratio
 
 
-def run(args) -> dict:
+def run(args: argparse.Namespace) -> dict:
     scene = load_scene(PAPER_SCENE)
     try:
         settings = AnytimeSettings(window=getattr(args, "window", AnytimeSettings.window),
@@ -187,7 +192,8 @@ def run(args) -> dict:
         _komo_names(args)
         komo_peer.import_robotic()  # fail before the benchmark runs, not after
 
-    def reach_and_place(anytime: AnytimeSettings | None = None):
+    def reach_and_place(anytime: AnytimeSettings | None = None
+                        ) -> tuple[Plan | AnytimePlan, Plan | AnytimePlan]:
         belief = belief_from_scene(scene)
         model = KinematicModel(belief.objects)
         reach = plan_reach(model, belief, HOME_Q, args.object, anytime=anytime)
@@ -208,8 +214,11 @@ def run(args) -> dict:
     any_reaches, any_places = zip(*(reach_and_place(settings) for _ in tracked(
         range(max(args.repeats, 1)), "bench aico anytime", args.json, unit="repeat")),
                                   strict=True)
-    out["anytime"] = {"reach": _anytime_figures(any_reaches, out["reach"]),
-                      "place": _anytime_figures(any_places, out["place"])}
+    # planned with anytime settings: anytime plans
+    out["anytime"] = {"reach": _anytime_figures(cast(tuple[AnytimePlan, ...], any_reaches),
+                                                out["reach"]),
+                      "place": _anytime_figures(cast(tuple[AnytimePlan, ...], any_places),
+                                                out["place"])}
     if getattr(args, "peer", None) == "komo":
         out["komo"], out["ratio"] = run_komo(scene, args, reaches[0], out)
     return out

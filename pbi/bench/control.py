@@ -27,8 +27,11 @@ is equally far from home (0.400 m) and no object is within 6 cm of the hand ther
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import os
+from collections.abc import Iterator
+from typing import cast
 
 import numpy as np
 
@@ -36,6 +39,7 @@ from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.reach import reach, reach_tasks
 from pbi.control.runner import Controller, run_controller, trajectory_clearance
+from pbi.control.tasks import CollisionCost
 from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import PAPER_SCENE, load_scene
 from pbi.world.sim_robot import SimConfig, SimRobot
@@ -47,7 +51,7 @@ TOUR = ((0.5, 0.3, 0.28), (0.45, -0.1, 0.3), (0.35, -0.35, 0.32), (0.6, 0.05, 0.
         (0.3, 0.25, 0.35), (0.55, -0.2, 0.33))
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=30.0,
                         help="seconds of the real-time paced run (default 30)")
     parser.add_argument("--scheduler", choices=("fifo", "default"), default="fifo",
@@ -56,7 +60,7 @@ def add_arguments(parser) -> None:
 
 
 @contextlib.contextmanager
-def scheduling(policy: str):
+def scheduling(policy: str) -> Iterator[str]:
     """Real-time FIFO scheduling for the paced run if asked for and permitted; yields the
     policy in effect."""
     if policy != "fifo" or not hasattr(os, "sched_setscheduler"):
@@ -74,7 +78,7 @@ def scheduling(policy: str):
         os.sched_setscheduler(0, old[0], old[1])
 
 
-def run(args) -> dict:
+def run(args: argparse.Namespace) -> dict:
     scene = load_scene(PAPER_SCENE)
     robot = SimRobot(scene, SimConfig(), seed=args.seed)
     belief = belief_from_scene(scene)
@@ -110,5 +114,5 @@ def run(args) -> dict:
         "reach_time_s": round(float(res.log.time_s[-1]), 3),
         "reach_distance_m": round(distance, 4),
         "reach_min_clearance_m": round(clearance, 5),
-        "collision_pairs": len(tasks[3].pairs),
+        "collision_pairs": len(cast(CollisionCost, tasks[3]).pairs),  # reach_tasks' COL
     }

@@ -10,6 +10,7 @@ then put it on the top of another pile (one that stays within the scene's highes
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections import Counter
 from dataclasses import replace
@@ -26,7 +27,7 @@ from pbi.world.scene import PoseNoise, random_scene, scene_from_dict
 from pbi.world.sim_robot import SimRobot
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=10, help="number of trials (default 10)")
     parser.add_argument("--jitter-m", type=float, default=0.005,
                         help="object position jitter the robot does not know (default 0.005)")
@@ -72,7 +73,7 @@ def _trial(k: int, seed: int, jitter: float) -> dict:
             "execution_s": sum(r.execution_s for r in results)}
 
 
-def run(args) -> dict:
+def run(args: argparse.Namespace) -> dict:
     t0 = time.perf_counter()
     trials = [_trial(k, args.seed, args.jitter_m)
               for k in tracked(range(args.trials), "bench grasp", args.json, unit="trial")]

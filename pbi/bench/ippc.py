@@ -103,7 +103,7 @@ def _problems(root: Path, only: str | None) -> list[tuple[str, tuple[Path, ...]]
     if not root.is_dir():
         raise InputError(str(root), "expected a folder of domain folders")
     wanted = [w.strip() for w in only.split(",")] if only else None
-    out = []
+    out: list[tuple[str, tuple[Path, ...]]] = []
     for dom in sorted(p for p in root.iterdir() if p.is_dir()):
         domain_file = dom / "domain.pddl"
         for prob in sorted(dom.glob("p*.pddl")):

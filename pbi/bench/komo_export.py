@@ -37,11 +37,13 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 from xml.etree import ElementTree as ET
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pbi.belief.configuration import Configuration
 from pbi.errors import InputError
@@ -71,10 +73,10 @@ class GFrame:
 
     name: str
     parent: str | None = None
-    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    pos: tuple[float, ...] = (0.0, 0.0, 0.0)
+    quat: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0)
     joint: str | None = None
-    limits: tuple[float, float] | None = None
+    limits: tuple[float, ...] | None = None
     mimic: str | None = None
     shape: str | None = None
     size: tuple[float, ...] | None = None
@@ -82,14 +84,14 @@ class GFrame:
 
 
 # ---------------------------------------------------------------------- rotations
-def quat_mul(a, b) -> np.ndarray:
+def quat_mul(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     """Hamilton product a b of quaternions (w, x, y, z)."""
     out = np.empty(4)
     mujoco.mju_mulQuat(out, np.asarray(a, float), np.asarray(b, float))
     return out
 
 
-def quat_matrix(q) -> np.ndarray:
+def quat_matrix(q: ArrayLike) -> np.ndarray:
     """Rotation matrix (3, 3) of a quaternion (w, x, y, z), normalised first."""
     q = np.asarray(q, float)
     R = np.empty(9)
@@ -97,7 +99,7 @@ def quat_matrix(q) -> np.ndarray:
     return R.reshape(3, 3)
 
 
-def quat_z_to(v) -> np.ndarray:
+def quat_z_to(v: ArrayLike) -> np.ndarray:
     """The shortest rotation (w, x, y, z) taking the z axis onto the direction of v (half a
     turn about x for -z)."""
     out = np.empty(4)
@@ -105,13 +107,14 @@ def quat_z_to(v) -> np.ndarray:
     return out
 
 
-def _conj(q) -> np.ndarray:
+def _conj(q: ArrayLike) -> np.ndarray:
     out = np.empty(4)
     mujoco.mju_negQuat(out, np.asarray(q, float))
     return out
 
 
-def _floats(text: str | None, n: int | None = None, default=None) -> np.ndarray:
+def _floats(text: str | None, n: int | None = None,
+            default: ArrayLike | None = None) -> np.ndarray:
     if text is None:
         return np.asarray(default, float)
     out = np.array([float(t) for t in text.split()])
@@ -121,8 +124,22 @@ def _floats(text: str | None, n: int | None = None, default=None) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- MJCF -> frames
-def _geom_frames(geom: ET.Element, body: str) -> GFrame:
-    name = geom.get("name")
+def _name(element: ET.Element) -> str:
+    name = element.get("name")
+    if name is None:  # pbi's MJCF names every body, geom and site it exports
+        raise InputError("robot MJCF", f"a {element.tag} without a name")
+    return name
+
+
+def _find(element: ET.Element, path: str) -> ET.Element:
+    found = element.find(path)
+    if found is None:
+        raise InputError("robot MJCF", f"no {path}")
+    return found
+
+
+def _geom_frames(geom: ET.Element, body: str | None) -> GFrame:
+    name = _name(geom)
     kind = geom.get("type", "sphere")
     size = _floats(geom.get("size"))
     contact = geom.get("contype", "1") != "0" or geom.get("conaffinity", "1") != "0"
@@ -135,7 +152,7 @@ def _geom_frames(geom: ET.Element, body: str) -> GFrame:
         ft = _floats(fromto, 6)
         a, b = ft[:3], ft[3:]
         pos, quat = (a + b) / 2, quat_z_to(b - a)
-        dims = (float(np.linalg.norm(b - a)), float(size[0]))
+        dims: tuple[float, ...] = (float(np.linalg.norm(b - a)), float(size[0]))
     else:
         pos = _floats(geom.get("pos"), 3, (0.0, 0.0, 0.0))
         quat = _floats(geom.get("quat"), 4, (1.0, 0.0, 0.0, 0.0))
@@ -155,7 +172,7 @@ def _mujoco_to_robot_joint() -> dict[str, str]:
 
 
 def _body_frames(body: ET.Element, parent: str | None, out: list[GFrame]) -> None:
-    name = body.get("name")
+    name = _name(body)
     pos = _floats(body.get("pos"), 3, (0.0, 0.0, 0.0))
     quat = _floats(body.get("quat"), 4, (1.0, 0.0, 0.0, 0.0))
     joints = body.findall("joint")
@@ -168,7 +185,7 @@ def _body_frames(body: ET.Element, parent: str | None, out: list[GFrame]) -> Non
         if j.get("pos") is not None and np.any(_floats(j.get("pos"), 3) != 0):
             raise InputError(f"robot MJCF: joint {j.get('name')}", "a hinge off the body origin")
         ra = quat_z_to(_floats(j.get("axis"), 3, (0.0, 0.0, 1.0)))
-        mj = j.get("name")
+        mj = _name(j)
         robot_joint = _mujoco_to_robot_joint().get(mj, mj)
         first = JOINT_MAP.get(robot_joint, (mj,))[0]
         origin = f"{name}_origin"
@@ -189,7 +206,7 @@ def _body_frames(body: ET.Element, parent: str | None, out: list[GFrame]) -> Non
     for geom in body.findall("geom"):
         out.append(_geom_frames(geom, name))
     for site in body.findall("site"):
-        out.append(GFrame(site.get("name"), name,
+        out.append(GFrame(_name(site), name,
                           tuple(_floats(site.get("pos"), 3, (0.0, 0.0, 0.0))),
                           tuple(_floats(site.get("quat"), 4, (1.0, 0.0, 0.0, 0.0)))))
     for child in body.findall("body"):
@@ -202,12 +219,12 @@ def robot_frames(params: RobotParameters | None = None,
     options = RobotModelOptions(tactile_sites=False, actuators=False,
                                    params=params or RobotParameters())
     xml, _ = world_mjcf(None, options=options, overview_camera=False)
-    world = ET.fromstring(xml).find("worldbody")
+    world = _find(ET.fromstring(xml), "worldbody")
     out: list[GFrame] = []
     for geom in world.findall("geom"):
         if geom.get("name") in world_geoms:
             out.append(_geom_frames(geom, None))
-    base = world.find("body[@name='robot_base']")
+    base = _find(world, "body[@name='robot_base']")
     _body_frames(base, None, out)
     return out
 
@@ -247,7 +264,7 @@ def sphere_swept(frame: GFrame, radius_m: float) -> GFrame:
     m = float(radius_m)
     if frame.shape is None:
         return frame
-    s = frame.size
+    s = _size(frame)
     if frame.shape in ("cylinder", "ssCylinder"):
         rs = s[2] if frame.shape == "ssCylinder" else 0.0
         return replace(frame, shape="ssCylinder", size=(s[0] + 2 * m, s[1] + m, rs + m))
@@ -286,7 +303,13 @@ def _num(x: float) -> str:
     return f"{x + 0.0:.12g}"  # + 0.0: no "-0"
 
 
-def _list(values) -> str:
+def _size(frame: GFrame) -> tuple[float, ...]:
+    if frame.size is None:
+        raise InputError(f"frame {frame.name}", f"a {frame.shape} without a size")
+    return frame.size
+
+
+def _list(values: Iterable[float]) -> str:
     return "[" + ", ".join(_num(v) for v in values) + "]"
 
 
@@ -305,7 +328,7 @@ def to_text(frames: list[GFrame]) -> str:
         if f.mimic:
             attrs.append(f'mimic: "{f.mimic}"')
         if f.shape:
-            attrs.append(f"shape: {f.shape}, size: {_list(f.size)}")
+            attrs.append(f"shape: {f.shape}, size: {_list(_size(f))}")
         if f.contact:
             attrs.append(f"contact: {int(f.contact)}")
         head = f"{f.name}({f.parent})" if f.parent else f.name

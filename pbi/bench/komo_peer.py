@@ -57,7 +57,10 @@ import os
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -79,6 +82,7 @@ from pbi.motion.problems import (
     place_problem,
     reach_problem,
 )
+from pbi.motion.trajectory_problem import Problem
 from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF, DOF, FINGERS, JOINTS, LIMITED_JOINTS, RobotParameters
 
@@ -104,7 +108,7 @@ INSTALL_HINT = ("needs the optional package 'robotic' (rai's KOMO, with Debian's
                 "run `make setup-komo` (pip install -e '.[komo]')")
 
 
-def import_robotic():
+def import_robotic() -> ModuleType:
     """The ``robotic`` module, or an :class:`InputError` saying how to install it."""
     try:
         import robotic
@@ -136,7 +140,7 @@ COLLISIONS = ("pairs", "accumulated")
 COLLISION_SCALE = 1e1
 
 
-def _rai_world(ry, start: Configuration, collisions: str, margin_m: float):
+def _rai_world(ry: ModuleType, start: Configuration, collisions: str, margin_m: float) -> Any:
     """rai's configuration of the robot and the believed objects at ``start`` (the collision
     world of ``collisions``' form)."""
     frames = (komo_export.world_frames(start) if collisions == "pairs"
@@ -151,7 +155,7 @@ def _rai_world(ry, start: Configuration, collisions: str, margin_m: float):
     return C
 
 
-def _common_objectives(ry, komo, model: KinematicModel, held_object: str | None,
+def _common_objectives(ry: ModuleType, komo: Any, model: KinematicModel, held_object: str | None,
                        margin_m: float, collisions: str | None) -> None:
     """Control cost, collisions (``pairs``: pbi's pairs as ``negDistance`` terms;
     ``accumulated``: rai's accumulated penetration, zero; None: none) and LIM."""
@@ -168,8 +172,9 @@ def _common_objectives(ry, komo, model: KinematicModel, held_object: str | None,
     komo.addObjective([], ry.FS.qItself, names, ry.OT.ineq, [-1.0], lim[:, 0] + LIMIT_MARGIN_RAD)
 
 
-def build_komo(ry, model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
-               margin_m: float = COLLISION_MARGIN_M, collisions: str = "pairs"):
+def build_komo(ry: ModuleType, model: KinematicModel, belief: Belief, q0: np.ndarray,
+               object_id: str, margin_m: float = COLLISION_MARGIN_M,
+               collisions: str = "pairs") -> tuple[Any, np.ndarray]:
     """The KOMO problem of the reach (see the module docstring) and the grip point (3,)."""
     model.object_geom(object_id)  # an unknown id is an InputError naming it
     start = Configuration(model, belief, q0)
@@ -210,8 +215,9 @@ def _phase_time(t: int) -> float:
     return t / SLICES_PER_PHASE
 
 
-def build_place(ry, model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
-                onto_id: str, margin_m: float = COLLISION_MARGIN_M):
+def build_place(ry: ModuleType, model: KinematicModel, belief: Belief, q0: np.ndarray,
+                held_id: str, onto_id: str,
+                margin_m: float = COLLISION_MARGIN_M) -> tuple[Any, Problem]:
     """The KOMO problem of pbi's place (:func:`pbi.motion.problems.place_problem`, onto an
     object) in rai's own collision terms, and the object's target centre (3,).
 
@@ -277,7 +283,7 @@ def build_place(ry, model: KinematicModel, belief: Belief, q0: np.ndarray, held_
     return komo, problem
 
 
-def _solve(ry, komo, q0: np.ndarray, init: np.ndarray | None, t0: float,
+def _solve(ry: ModuleType, komo: Any, q0: np.ndarray, init: np.ndarray | None, t0: float,
            options: dict, what: str) -> KomoSolve:
     if init is not None:
         komo.initWithPath(np.ascontiguousarray(init[1:, :DOF]))
@@ -383,7 +389,7 @@ def _solver_figures(solves: list[KomoSolve]) -> dict:
     }
 
 
-def peer_figures(make_belief, q0: np.ndarray, object_id: str, repeats: int,
+def peer_figures(make_belief: Callable[[], Belief], q0: np.ndarray, object_id: str, repeats: int,
                  options: dict | None = None, ours: np.ndarray | None = None,
                  warm_start: bool = True, collisions: str = "pairs") -> dict:
     """A reach's figures in the ``komo`` object of ``pbi bench aico --peer komo``:
@@ -422,8 +428,8 @@ class _PathResult:
     stop_reason: str = ""
 
 
-def place_figures(make_belief, q0: np.ndarray, held_id: str, onto_id: str, repeats: int,
-                  options: dict | None = None, warm_start: bool = True) -> dict:
+def place_figures(make_belief: Callable[[], Belief], q0: np.ndarray, held_id: str, onto_id: str,
+                  repeats: int, options: dict | None = None, warm_start: bool = True) -> dict:
     """A place's figures in the ``komo`` object: ``repeats`` solves of :func:`build_place` on
     fresh beliefs from ``make_belief()`` (each holding ``held_id``); the first solve's path
     measured by pbi's own assessment of a place (:func:`pbi.motion.assessment.assess`: final

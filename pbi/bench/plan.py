@@ -41,7 +41,7 @@ from pbi.reasoning.simulator import (
     summarise,
 )
 from pbi.symbols.literal import Atom, Literal
-from pbi.symbols.rules import load_rules
+from pbi.symbols.rules import RuleSet, load_rules
 from pbi.symbols.state import State
 
 log = logging.getLogger(__name__)
@@ -130,13 +130,20 @@ def _compare(names: list[str], settings: PlannerSettings, seed: int, episodes: E
 def _blocks_states(n: int, count: int, rng: np.random.Generator,
                    goal_fn: Callable[[State, np.random.Generator], Goal]
                    ) -> list[tuple[State, Goal]]:
-    out = []
+    out: list[tuple[State, Goal]] = []
     while len(out) < count:
         s = random_blocks_state(n, rng)
         g = goal_fn(s, rng)
         if not g.satisfied(s):
             out.append((s, g))
     return out
+
+
+def _episodes(rules: RuleSet, cases: list[tuple[State, Goal]], steps: int) -> Episodes:
+    """The episodes from each of ``cases`` (start state, goal), ``steps`` actions at most."""
+    def run(pl: Planner, r: np.random.Generator, k: int) -> EpisodeResult:
+        return run_episode(pl, rules, cases[k][1], cases[k][0], r, steps)
+    return Episodes(len(cases), run)
 
 
 def _tower_goal(state: State, rng: np.random.Generator) -> Goal:
@@ -156,18 +163,14 @@ def run(args: argparse.Namespace) -> dict:
     clearance: dict = {}
     for n in _sizes(args.sizes, "--sizes"):
         cases = _blocks_states(n, args.episodes, rng, lambda s, r: Goal(builtin="clearance"))
-        steps = args.steps_per_object * n
-        fn = Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
-            pl, rules, cases[k][1], cases[k][0], r, steps))
+        fn = _episodes(rules, cases, args.steps_per_object * n)
         clearance[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time,
                                      args.lrtdp_time, args.json)
     figures["clearance"] = clearance
     tower: dict = {}
     for n in _sizes(args.tower_sizes, "--tower-sizes"):
         cases = _blocks_states(n, args.episodes, rng, _tower_goal)
-        steps = args.steps_per_object * n
-        fn = Episodes(len(cases), lambda pl, r, k, cases=cases, steps=steps: run_episode(
-            pl, rules, cases[k][1], cases[k][0], r, steps))
+        fn = _episodes(rules, cases, args.steps_per_object * n)
         tower[str(n)] = _compare(names, settings, args.seed, fn, args.baseline_time,
                                      args.lrtdp_time, args.json)
     figures["tower"] = tower

@@ -21,6 +21,7 @@ keypoints, matching, localisation). Scored against the simulator's ground truth:
 
 from __future__ import annotations
 
+import argparse
 import logging
 import os
 import time
@@ -32,13 +33,13 @@ from pbi.perception.enrollment import enroll
 from pbi.perception.perceiver import StereoPerception
 from pbi.progress import tracked
 from pbi.sim.perception_truth import VISIBLE_FRACTION, evaluate_scene
-from pbi.world.scene import PAPER_SCENE, load_scene, random_scene
+from pbi.world.scene import PAPER_SCENE, Scene, load_scene, random_scene
 from pbi.world.studio import PhotoStudio
 
 log = logging.getLogger(__name__)
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenes", type=int, default=20, help="random scenes (default 20)")
     parser.add_argument("--min-objects", type=int, default=3,
                         help="fewest objects of a random scene (default 3)")
@@ -48,7 +49,8 @@ def add_arguments(parser) -> None:
                         help="perceptions of each stereo pair, for timing (default 5)")
 
 
-def bench_scenes(n_random: int, seed: int, min_objects: int = 3, max_objects: int = 8):
+def bench_scenes(n_random: int, seed: int, min_objects: int = 3,
+                 max_objects: int = 8) -> list[Scene]:
     scenes = [load_scene(PAPER_SCENE)]
     rng = np.random.default_rng(seed)
     for k in range(n_random):
@@ -57,7 +59,7 @@ def bench_scenes(n_random: int, seed: int, min_objects: int = 3, max_objects: in
     return scenes
 
 
-def run(args) -> dict:
+def run(args: argparse.Namespace) -> dict:
     if args.scenes < 0 or args.repeats < 1:
         raise InputError("--scenes/--repeats", "expected --scenes >= 0 and --repeats >= 1")
     if not 1 <= args.min_objects <= args.max_objects <= 12:

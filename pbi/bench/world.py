@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -27,13 +28,13 @@ def smooth_path(q0: np.ndarray, q1: np.ndarray, duration_s: float) -> np.ndarray
     return q0 + (q1 - q0) * blend[:, None]
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0,
                         help="simulated seconds of arm motion to time (default 10)")
     parser.add_argument("--pairs", type=int, default=30, help="stereo pairs to render (default 30)")
 
 
-def run(args) -> dict:
+def run(args: argparse.Namespace) -> dict:
     scene = load_scene(PAPER_SCENE)
     robot = SimRobot(scene, seed=args.seed)
     # physics: the demo's arm path, repeated, with the hand opening and closing

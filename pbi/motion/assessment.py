@@ -11,13 +11,13 @@ on may still be usable when these are within their tolerances (:attr:`PlanReport
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from pbi.belief.configuration import Configuration
 from pbi.belief.distances import CollisionPairs
 from pbi.control.tasks import COLLISION_MARGIN_M, CollisionCost
-from pbi.motion.aico import AicoResult
 from pbi.motion.problems import PLACE_DESCENT_AT, PLACE_LIFT_AT, support_geom
 from pbi.motion.trajectory_problem import Problem
 from pbi.robot.description import DOF
@@ -60,7 +60,22 @@ class PlanReport:
                                   and self.descent_offset_m <= DESCENT_TOLERANCE_M)
 
 
-def assess(problem: Problem, result: AicoResult, tolerance_m: float = GOAL_TOLERANCE_M,
+class SolvedPath(Protocol):
+    """What :func:`assess` reads of a solve (an :class:`~pbi.motion.aico.AicoResult`, or
+    another solver's path): the beliefs ``b`` (T+1, 2n), whether it converged and why it
+    stopped."""
+
+    @property
+    def b(self) -> np.ndarray: ...
+
+    @property
+    def converged(self) -> bool: ...
+
+    @property
+    def stop_reason(self) -> str: ...
+
+
+def assess(problem: Problem, result: SolvedPath, tolerance_m: float = GOAL_TOLERANCE_M,
            margin_slack_m: float = MARGIN_SLACK_M) -> PlanReport:
     """Check a solved plan: converged, goal reached within ``tolerance_m``, no pair closer
     than the margin minus ``margin_slack_m``, and for a place, the object within
