@@ -24,6 +24,7 @@ import shlex
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 from pbi.cli.flags import add_engine_flags, engine_from_flags, naming_flags
 from pbi.files import write_json_atomic
@@ -126,7 +127,7 @@ def record(name: str, figures: dict, argv: list[str]) -> dict:
     }
 
 
-def _run(name: str, mod, args) -> int:
+def _run(name: str, mod: ModuleType, args: argparse.Namespace) -> int:
     if getattr(mod, "USES_ENGINE", False):
         with naming_flags({"workers": "--workers"}):
             args.engine = engine_from_flags(args)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,7 @@ def parse_target(text: str) -> tuple[float, float, float]:
     return values
 
 
-def cmd_reach(args) -> int:
+def cmd_reach(args: argparse.Namespace) -> int:
     target = parse_target(args.target)
     if args.timeout <= 0:
         raise InputError("--timeout", f"expected a positive number of seconds, got {args.timeout}")
@@ -59,7 +60,7 @@ def cmd_reach(args) -> int:
         res = reach(robot, model, belief, target, timeout_s=args.timeout)
         log = res.log
         limits = robot.joint_limits
-        out = {
+        out: dict[str, Any] = {
             "target": list(target),
             "reached": res.reached,
             "final_error_m": round(res.final_error_m, 5),

@@ -8,7 +8,7 @@ import json
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.errors import InputError
 from pbi.grasp.plots import plot_closing
-from pbi.grasp.routines import MotorParameters, grab, puton
+from pbi.grasp.routines import MotorParameters, MotorResult, grab, puton
 from pbi.robot.description import TABLE
 from pbi.sim.scene_belief import belief_from_scene
 from pbi.world.scene import load_scene
@@ -31,13 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_grasp)
 
 
-def result_summary(result) -> dict:
+def result_summary(result: MotorResult) -> dict:
     return {"action": result.action, "success": result.success, "reason": result.reason,
             "compute_s": round(result.compute_s, 3), "execution_s": round(result.execution_s, 3),
             **result.details}
 
 
-def cmd_grasp(args) -> int:
+def cmd_grasp(args: argparse.Namespace) -> int:
     scene = load_scene(args.scenario)
     if args.object not in scene.ids:
         raise InputError("--object", f"unknown object id {args.object!r} (objects: "

@@ -9,8 +9,9 @@ from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.control.tasks import CollisionCost
 from pbi.errors import InputError
+from pbi.motion.anytime import AnytimePlan
 from pbi.motion.plan_data import sweep_costs
-from pbi.motion.planner import grasp_posture, plan_place, plan_reach
+from pbi.motion.planner import Plan, grasp_posture, plan_place, plan_reach
 from pbi.motion.plots import plan_figure, render_posture
 from pbi.robot.description import DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     pl.set_defaults(func=cmd_plan)
 
 
-def _summary(plan) -> dict:
+def _summary(plan: Plan | AnytimePlan) -> dict:
     r, rep = plan.result, plan.report
     return {
         "problem": plan.problem.name,
@@ -49,7 +50,7 @@ def _summary(plan) -> dict:
     }
 
 
-def cmd_plan(args) -> int:
+def cmd_plan(args: argparse.Namespace) -> int:
     if args.horizon < 10:
         raise InputError("--horizon", f"expected at least 10 slices, got {args.horizon}")
     scene = load_scene(args.scenario)

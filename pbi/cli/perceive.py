@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from typing import Any
 
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
@@ -37,12 +38,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_perceive)
 
 
-def write_json(obj, path: str | os.PathLike) -> None:
+def write_json(obj: Any, path: str | os.PathLike) -> None:
     """Write one JSON object (and a newline) atomically."""
     write_json_atomic(path, obj, indent=None)
 
 
-def cmd_perceive(args) -> int:
+def cmd_perceive(args: argparse.Namespace) -> int:
     if args.frames < 1:
         raise InputError("--frames", f"expected at least 1, got {args.frames}")
     scene = load_scene(args.scenario)

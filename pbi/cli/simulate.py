@@ -20,11 +20,12 @@ import json
 import sys
 
 import numpy as np
+from tqdm import tqdm
 
 from pbi.cli.plan import add_planner_arguments, planner_from_args, ppddl_files
 from pbi.errors import InputError
 from pbi.progress import progress_bar
-from pbi.reasoning.goals import load_goal
+from pbi.reasoning.goals import Goal, GroundGoal, load_goal
 from pbi.reasoning.ppddl import load_ppddl, ppddl_goal
 from pbi.reasoning.simulator import EpisodeResult, run_episode, run_ppddl_episode, summarise
 from pbi.reasoning.value_iteration import optimal_goal_probability
@@ -61,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     results = []
     extra: dict = {}
     bar = progress_bar(args.episodes, "simulate", quiet=args.json, unit="episode")
+    goal: GroundGoal | Goal  # a PPDDL problem's ground goal, else a rule set's goal
     if args.ppddl:
         max_steps = args.max_steps or 40
         problem = load_ppddl(*ppddl_files(args.ppddl))
@@ -100,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress(args: argparse.Namespace, bar, k: int, r: EpisodeResult) -> None:
+def _progress(args: argparse.Namespace, bar: tqdm, k: int, r: EpisodeResult) -> None:
     bar.update(1)
     if not args.json:  # above the bar (stderr), on stdout
         bar.write(f"episode {k + 1}: {'success' if r.success else 'failure'} after {r.steps} "

@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.set_defaults(func=cmd_enroll)
 
 
-def cmd_enroll(args) -> int:
+def cmd_enroll(args: argparse.Namespace) -> int:
     if args.yaw_steps < 1:
         raise InputError("--yaw-steps", f"expected at least 1, got {args.yaw_steps}")
     scene = load_scene(args.scenario)

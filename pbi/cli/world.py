@@ -80,7 +80,7 @@ def world_info() -> dict:
     }
 
 
-def cmd_info(args) -> int:
+def cmd_info(args: argparse.Namespace) -> int:
     info = world_info()
     if args.json:
         print(json.dumps(info))
@@ -99,7 +99,7 @@ def cmd_info(args) -> int:
     return 0
 
 
-def cmd_render(args) -> int:
+def cmd_render(args: argparse.Namespace) -> int:
     scene = load_scene(args.scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -115,7 +115,7 @@ def cmd_render(args) -> int:
     return 0
 
 
-def cmd_random(args) -> int:
+def cmd_random(args: argparse.Namespace) -> int:
     if args.max_height < 1:
         raise InputError("--max-height", f"expected at least 1, got {args.max_height}")
     with naming_flags({"n_objects": "--objects"}):
@@ -125,7 +125,7 @@ def cmd_random(args) -> int:
     return 0
 
 
-def cmd_mjcf(args) -> int:
+def cmd_mjcf(args: argparse.Namespace) -> int:
     scene = load_scene(args.scenario) if args.scenario else None
     xml, _ = world_mjcf(scene)
     print(xml)
