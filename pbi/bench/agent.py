@@ -49,6 +49,7 @@ from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -136,7 +137,7 @@ class TruthTrace:
 class TracedSimExecutor(TruthTrace, SimExecutor):
     """:class:`SimExecutor` with the campaign's :class:`TruthTrace`."""
 
-    def __init__(self, trace_path: Path, **kwargs) -> None:
+    def __init__(self, trace_path: Path, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.trace_path = trace_path
 
@@ -144,7 +145,7 @@ class TracedSimExecutor(TruthTrace, SimExecutor):
 class TracedFaultyExecutor(TruthTrace, FaultyExecutor):
     """:class:`FaultyExecutor` with the campaign's :class:`TruthTrace`."""
 
-    def __init__(self, trace_path: Path, fault: FaultPlan, **kwargs) -> None:
+    def __init__(self, trace_path: Path, fault: FaultPlan, **kwargs: Any) -> None:
         super().__init__(fault, **kwargs)
         self.trace_path = trace_path
 
