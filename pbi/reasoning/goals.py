@@ -340,47 +340,7 @@ def clearance_distance(goal: GroundGoal, model: GroundModel, bits: int) -> float
 def compile_goal(goal: Goal, model: GroundModel, state: State) -> GroundGoal:
     """Compile ``goal`` for ``model`` (grounded with :func:`goal_literals` registered)."""
     if goal.builtin == "clearance":
-        colour = _colours(state)
-        obj = {o: i for i, o in enumerate(model.objects)}
-        tables = sorted(obj[a.args[0]] for a in state.facts
-                        if a.name == "table" and len(a.args) == 1 and a.args[0] in obj)
-        n = len(model.objects)
-        false = model.n_literals + 1  # the FALSE column of the extended marginals
-        on_idx = np.full((n, n), false, dtype=np.int64)
-        same = np.zeros((n, n))
-        cross = np.zeros((n, n))
-        table_of = np.zeros((n, n))
-        for x in model.objects:
-            for y in model.objects:
-                i = model.atom_index(str(Atom("on", (x, y))))
-                if i is None:
-                    continue
-                on_idx[obj[x], obj[y]] = i
-                if x in colour:
-                    if y in colour and colour[y] == colour[x]:
-                        same[obj[x], obj[y]] = 1.0
-                    elif obj[y] in tables:
-                        table_of[obj[x], obj[y]] = 1.0
-                    else:
-                        cross[obj[x], obj[y]] = 1.0
-                elif y in colour and obj[x] not in tables:
-                    cross[obj[x], obj[y]] = 1.0
-        inhand = []
-        held = []
-        for x in model.objects:
-            i = model.atom_index(str(Atom("inhand", (x,))))
-            if i is not None:
-                inhand.append(i)
-                if x in colour:
-                    held.append(i)
-        groups: dict[int, list[int]] = {}
-        for x, c in sorted(colour.items()):
-            groups.setdefault(c, []).append(obj[x])
-        max_score = sum(len(g) * (len(g) + 1) / 2 for g in groups.values()) or 1.0
-        return GroundGoal("clearance", on_idx=on_idx, same=same, cross=cross, table_of=table_of,
-                          max_score=max_score,
-                          groups=tuple(tuple(g) for g in groups.values()),
-                          tables=tuple(tables), inhand=tuple(inhand), held=tuple(held))
+        return _clearance_goal(model, state)
     pos: list[int] = []
     neg: list[int] = []
     impossible = False
@@ -394,6 +354,53 @@ def compile_goal(goal: Goal, model: GroundModel, state: State) -> GroundGoal:
             continue
         (pos if positive else neg).append(i)
     return literal_goal(model, pos, neg, impossible)
+
+
+def _clearance_goal(model: GroundModel, state: State) -> GroundGoal:
+    """The clearance goal's tables for ``model``, the colours read from ``state``: the on
+    literals within a colour, across colours and onto a table, the inhand literals (of a
+    coloured object: ``held``), the colour groups and the best score."""
+    colour = _colours(state)
+    obj = {o: i for i, o in enumerate(model.objects)}
+    tables = sorted(obj[a.args[0]] for a in state.facts
+                    if a.name == "table" and len(a.args) == 1 and a.args[0] in obj)
+    n = len(model.objects)
+    false = model.n_literals + 1  # the FALSE column of the extended marginals
+    on_idx = np.full((n, n), false, dtype=np.int64)
+    same = np.zeros((n, n))
+    cross = np.zeros((n, n))
+    table_of = np.zeros((n, n))
+    for x in model.objects:
+        for y in model.objects:
+            i = model.atom_index(str(Atom("on", (x, y))))
+            if i is None:
+                continue
+            on_idx[obj[x], obj[y]] = i
+            if x in colour:
+                if y in colour and colour[y] == colour[x]:
+                    same[obj[x], obj[y]] = 1.0
+                elif obj[y] in tables:
+                    table_of[obj[x], obj[y]] = 1.0
+                else:
+                    cross[obj[x], obj[y]] = 1.0
+            elif y in colour and obj[x] not in tables:
+                cross[obj[x], obj[y]] = 1.0
+    inhand = []
+    held = []
+    for x in model.objects:
+        i = model.atom_index(str(Atom("inhand", (x,))))
+        if i is not None:
+            inhand.append(i)
+            if x in colour:
+                held.append(i)
+    groups: dict[int, list[int]] = {}
+    for x, c in sorted(colour.items()):
+        groups.setdefault(c, []).append(obj[x])
+    max_score = sum(len(g) * (len(g) + 1) / 2 for g in groups.values()) or 1.0
+    return GroundGoal("clearance", on_idx=on_idx, same=same, cross=cross, table_of=table_of,
+                      max_score=max_score,
+                      groups=tuple(tuple(g) for g in groups.values()),
+                      tables=tuple(tables), inhand=tuple(inhand), held=tuple(held))
 
 
 def literal_goal(model: GroundModel, pos: Sequence[int], neg: Sequence[int],

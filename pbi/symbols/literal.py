@@ -148,7 +148,7 @@ def _parse(text: object, where: str) -> tuple[bool, Atom, str | None, int | None
     )
 
 
-def parse_literal(text: str, where: str = "") -> Literal | Comparison:
+def parse_literal(text: object, where: str = "") -> Literal | Comparison:
     """Parse ``on(a,b)``, ``-on(X,Y)`` or ``size(X)<2``; errors name ``where``."""
     positive, atom, op, value = _parse(text, where)
     if op is None:
@@ -161,7 +161,7 @@ def parse_literal(text: str, where: str = "") -> Literal | Comparison:
     return Comparison(atom, op, value)
 
 
-def parse_atom(text: str, where: str = "") -> Atom:
+def parse_atom(text: object, where: str = "") -> Atom:
     """Parse a positive atom without comparison, such as an action ``grab(a)``."""
     positive, atom, op, _ = _parse(text, where)
     if not positive or op is not None:

@@ -98,66 +98,19 @@ class Rule:
         for key in ("action", "context", "outcomes", "p_noise"):
             if key not in obj:
                 raise InputError(where, f"missing field {key!r}")
-        action = parse_atom(obj["action"], f"{where}.action")
-        if action.name in DERIVED_PREDICATES or action.name in DERIVED_FUNCTIONS:
-            raise InputError(f"{where}.action", f"{action.name} is a derived symbol, not an action")
-        args_seen: set[str] = set()
-        for a in action.args:
-            if is_variable(a) and a in args_seen:
-                raise InputError(f"{where}.action", f"variable {a} appears twice in {action}; all "
-                                                    "variables bind to distinct objects")
-            args_seen.add(a)
+        action = _rule_action(obj["action"], f"{where}.action")
         if not isinstance(obj["context"], list):
             raise InputError(f"{where}.context", "expected a list of literals")
-        context: list[Literal | Comparison] = []
-        for i, text in enumerate(obj["context"]):
-            w = f"{where}.context[{i}]"
-            lit = parse_literal(text, w)
-            atom = lit.term if isinstance(lit, Comparison) else lit.atom
-            check_derived_arity(atom, w)
-            if isinstance(lit, Literal) and atom.name in DERIVED_FUNCTIONS:
-                raise InputError(w, f"{atom.name} is a function; compare it with an integer, such "
-                                    f"as {atom}>0")
-            if isinstance(lit, Comparison) and atom.name in DERIVED_PREDICATES:
-                raise InputError(w, f"{atom.name} is a predicate and cannot be compared with a "
-                                    "number")
-            context.append(lit)
+        context = [_context_literal(text, f"{where}.context[{i}]")
+                   for i, text in enumerate(obj["context"])]
         known = set(action.variables())
         for lit in context:
             known.update(lit.variables())
         p_noise = _probability(obj["p_noise"], f"{where}.p_noise")
         if not isinstance(obj["outcomes"], list):
             raise InputError(f"{where}.outcomes", "expected a list of outcomes")
-        outcomes: list[Outcome] = []
-        for i, o in enumerate(obj["outcomes"]):
-            w = f"{where}.outcomes[{i}]"
-            if not isinstance(o, dict):
-                raise InputError(w, "expected an outcome object with p and changes")
-            _no_unknown(o, {"p", "changes"}, w)
-            for key in ("p", "changes"):
-                if key not in o:
-                    raise InputError(w, f"missing field {key!r}")
-            p = _probability(o["p"], f"{w}.p")
-            if not isinstance(o["changes"], list):
-                raise InputError(f"{w}.changes", "expected a list of literals")
-            changes: list[Literal] = []
-            for j, text in enumerate(o["changes"]):
-                wc = f"{w}.changes[{j}]"
-                lit = parse_literal(text, wc)
-                if isinstance(lit, Comparison):
-                    raise InputError(wc, f"outcomes change predicates only, not function values: "
-                                         f"{text!r}")
-                if lit.atom.name in DERIVED_PREDICATES or lit.atom.name in DERIVED_FUNCTIONS:
-                    raise InputError(wc, f"{lit.atom.name} is a derived symbol; outcomes change "
-                                         "primitive predicates only")
-                unbound = [v for v in lit.variables() if v not in known]
-                if unbound:
-                    raise InputError(wc, f"variable {unbound[0]} of {text!r} is neither an action "
-                                         "argument nor in the context")
-                if lit.negated() in changes:
-                    raise InputError(wc, f"{text!r} contradicts another change of this outcome")
-                changes.append(lit)
-            outcomes.append(Outcome(p, tuple(changes)))
+        outcomes = [_outcome(o, f"{where}.outcomes[{i}]", known)
+                    for i, o in enumerate(obj["outcomes"])]
         total = sum(o.p for o in outcomes) + p_noise
         if abs(total - 1.0) > SUM_TOLERANCE:
             raise InputError(f"{where}.outcomes", f"the outcome probabilities and p_noise sum to "
@@ -171,6 +124,65 @@ class Rule:
             lines.append(f"  {o.p:.3f}  {changes}")
         lines.append(f"  {self.p_noise:.3f}  noise")
         return "\n".join(lines)
+
+
+def _rule_action(text: object, where: str) -> Atom:
+    """A rule's action: an atom of a primitive symbol whose variables are distinct."""
+    action = parse_atom(text, where)
+    if action.name in DERIVED_PREDICATES or action.name in DERIVED_FUNCTIONS:
+        raise InputError(where, f"{action.name} is a derived symbol, not an action")
+    args_seen: set[str] = set()
+    for a in action.args:
+        if is_variable(a) and a in args_seen:
+            raise InputError(where, f"variable {a} appears twice in {action}; all "
+                                    "variables bind to distinct objects")
+        args_seen.add(a)
+    return action
+
+
+def _context_literal(text: object, w: str) -> Literal | Comparison:
+    """A literal of a rule's context: a predicate literal or a function's comparison."""
+    lit = parse_literal(text, w)
+    atom = lit.term if isinstance(lit, Comparison) else lit.atom
+    check_derived_arity(atom, w)
+    if isinstance(lit, Literal) and atom.name in DERIVED_FUNCTIONS:
+        raise InputError(w, f"{atom.name} is a function; compare it with an integer, such "
+                            f"as {atom}>0")
+    if isinstance(lit, Comparison) and atom.name in DERIVED_PREDICATES:
+        raise InputError(w, f"{atom.name} is a predicate and cannot be compared with a "
+                            "number")
+    return lit
+
+
+def _outcome(o: object, w: str, known: set[str]) -> Outcome:
+    """An outcome of a rule whose action and context bind the variables ``known``."""
+    if not isinstance(o, dict):
+        raise InputError(w, "expected an outcome object with p and changes")
+    _no_unknown(o, {"p", "changes"}, w)
+    for key in ("p", "changes"):
+        if key not in o:
+            raise InputError(w, f"missing field {key!r}")
+    p = _probability(o["p"], f"{w}.p")
+    if not isinstance(o["changes"], list):
+        raise InputError(f"{w}.changes", "expected a list of literals")
+    changes: list[Literal] = []
+    for j, text in enumerate(o["changes"]):
+        wc = f"{w}.changes[{j}]"
+        lit = parse_literal(text, wc)
+        if isinstance(lit, Comparison):
+            raise InputError(wc, f"outcomes change predicates only, not function values: "
+                                 f"{text!r}")
+        if lit.atom.name in DERIVED_PREDICATES or lit.atom.name in DERIVED_FUNCTIONS:
+            raise InputError(wc, f"{lit.atom.name} is a derived symbol; outcomes change "
+                                 "primitive predicates only")
+        unbound = [v for v in lit.variables() if v not in known]
+        if unbound:
+            raise InputError(wc, f"variable {unbound[0]} of {text!r} is neither an action "
+                                 "argument nor in the context")
+        if lit.negated() in changes:
+            raise InputError(wc, f"{text!r} contradicts another change of this outcome")
+        changes.append(lit)
+    return Outcome(p, tuple(changes))
 
 
 @dataclass(frozen=True)

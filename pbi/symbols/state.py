@@ -230,46 +230,9 @@ class State:
             if key not in obj:
                 raise InputError(where, f"missing field {key!r}")
         objs = obj["objects"]
-        if not isinstance(objs, list):
-            raise InputError(f"{pre}objects", "expected a list of object names")
-        seen: set[str] = set()
-        for i, o in enumerate(objs):
-            if not isinstance(o, str) or not o or is_variable(o) or not _is_constant(o):
-                raise InputError(f"{pre}objects[{i}]",
-                                 f"expected an object name starting with a lower-case letter or "
-                                 f"digit, got {o!r}")
-            if o in seen:
-                raise InputError(f"{pre}objects[{i}]", f"object {o!r} is listed twice")
-            seen.add(o)
-        facts_raw = obj["facts"]
-        if not isinstance(facts_raw, list):
-            raise InputError(f"{pre}facts", "expected a list of ground literals")
-        facts: set[Atom] = set()
-        for i, text in enumerate(facts_raw):
-            w = f"{pre}facts[{i}]"
-            lit = parse_literal(text, w)
-            if isinstance(lit, Comparison) or not lit.positive:
-                raise InputError(w, f"expected a positive ground fact such as on(a,b), got {text!r}"
-                                    " (function values belong in 'values')")
-            _check_ground(lit.atom, seen, w)
-            if lit.atom.name in DERIVED_PREDICATES or lit.atom.name in DERIVED_FUNCTIONS:
-                raise InputError(w, f"{lit.atom.name} is a derived symbol and must not be listed; "
-                                    "it is computed from the primitive facts")
-            facts.add(lit.atom)
-        values_raw = obj.get("values", {})
-        if not isinstance(values_raw, dict):
-            raise InputError(f"{pre}values", "expected an object mapping terms like size(a) to "
-                                             "integers")
-        values: dict[Atom, int] = {}
-        for key, v in values_raw.items():
-            w = f"{pre}values[{key!r}]"
-            atom = parse_atom(key, w)
-            _check_ground(atom, seen, w)
-            if atom.name in DERIVED_FUNCTIONS or atom.name in DERIVED_PREDICATES:
-                raise InputError(w, f"{atom.name} is a derived symbol and must not be listed")
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise InputError(w, f"expected an integer value, got {v!r}")
-            values[atom] = v
+        seen = _read_objects(objs, pre)
+        facts = _read_facts(obj["facts"], seen, pre)
+        values = _read_values(obj.get("values", {}), seen, pre)
         beliefs = _read_beliefs(obj.get("beliefs", {}), seen, facts, f"{pre}beliefs")
         presence = _read_presence(obj.get("presence", {}), seen, f"{pre}presence")
         return cls(tuple(objs), frozenset(facts), FrozenValues(values), FrozenValues(beliefs),
@@ -281,6 +244,59 @@ def _probability(v: object, where: str, what: str, upper_open: bool) -> float:
             not (v == 1 and not upper_open):
         raise InputError(where, f"expected {what}, got {v!r}")
     return float(v)
+
+
+def _read_objects(objs: object, pre: str) -> set[str]:
+    """The names of a state's ``objects`` (a list of distinct constants)."""
+    if not isinstance(objs, list):
+        raise InputError(f"{pre}objects", "expected a list of object names")
+    seen: set[str] = set()
+    for i, o in enumerate(objs):
+        if not isinstance(o, str) or not o or is_variable(o) or not _is_constant(o):
+            raise InputError(f"{pre}objects[{i}]",
+                             f"expected an object name starting with a lower-case letter or "
+                             f"digit, got {o!r}")
+        if o in seen:
+            raise InputError(f"{pre}objects[{i}]", f"object {o!r} is listed twice")
+        seen.add(o)
+    return seen
+
+
+def _read_facts(facts_raw: object, seen: set[str], pre: str) -> set[Atom]:
+    """A state's ``facts``: positive ground atoms of primitive predicates over ``seen``."""
+    if not isinstance(facts_raw, list):
+        raise InputError(f"{pre}facts", "expected a list of ground literals")
+    facts: set[Atom] = set()
+    for i, text in enumerate(facts_raw):
+        w = f"{pre}facts[{i}]"
+        lit = parse_literal(text, w)
+        if isinstance(lit, Comparison) or not lit.positive:
+            raise InputError(w, f"expected a positive ground fact such as on(a,b), got {text!r}"
+                                " (function values belong in 'values')")
+        _check_ground(lit.atom, seen, w)
+        if lit.atom.name in DERIVED_PREDICATES or lit.atom.name in DERIVED_FUNCTIONS:
+            raise InputError(w, f"{lit.atom.name} is a derived symbol and must not be listed; "
+                                "it is computed from the primitive facts")
+        facts.add(lit.atom)
+    return facts
+
+
+def _read_values(values_raw: object, seen: set[str], pre: str) -> dict[Atom, int]:
+    """A state's ``values``: ground terms of primitive functions over ``seen`` -> integers."""
+    if not isinstance(values_raw, dict):
+        raise InputError(f"{pre}values", "expected an object mapping terms like size(a) to "
+                                         "integers")
+    values: dict[Atom, int] = {}
+    for key, v in values_raw.items():
+        w = f"{pre}values[{key!r}]"
+        atom = parse_atom(key, w)
+        _check_ground(atom, seen, w)
+        if atom.name in DERIVED_FUNCTIONS or atom.name in DERIVED_PREDICATES:
+            raise InputError(w, f"{atom.name} is a derived symbol and must not be listed")
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise InputError(w, f"expected an integer value, got {v!r}")
+        values[atom] = v
+    return values
 
 
 def _read_beliefs(raw: object, objects: set[str], facts: set[Atom],

@@ -172,82 +172,96 @@ def scene_from_dict(data: Any, source: str = "<scene>") -> Scene:
     objects: list[ObjectSpec] = []
     seen: set[str] = set()
     for k, o in enumerate(raw_objects):
-        where = f"{w} objects[{k}]"
-        _check_fields(where, o, _OBJECT_FIELDS, {"id", "size", "colour"})
-        oid = o["id"]
-        if not isinstance(oid, str) or not oid or not (oid[0].islower() or oid[0].isdigit()) \
-                or not oid.replace("_", "").isalnum():
-            raise InputError(f"{where}.id", "expected a name of lower-case letters, digits and _"
-                                            f" starting with a lower-case letter or digit, got "
-                                            f"{oid!r}")
-        if oid in seen:
-            raise InputError(f"{where}.id", f"duplicate object id '{oid}'")
-        if oid == "t":
-            raise InputError(f"{where}.id", "'t' is reserved for the table")
-        seen.add(oid)
-        size = o["size"]
-        if size not in SIZES:
-            raise InputError(f"{where}.size", f"expected one of {sorted(SIZES)}, got {size!r}")
-        colour = o["colour"]
-        if colour not in COLOURS:
-            raise InputError(f"{where}.colour",
-                             f"expected one of {sorted(COLOURS)}, got {colour!r}")
-        seed = _integer(f"{where}.texture_seed", o.get("texture_seed", k + 1))
-        _, r0, h0 = SIZES[size]
-        r = _number(f"{where}.radius_m", o.get("radius_m", r0), positive=True)
-        h = _number(f"{where}.height_m", o.get("height_m", h0), positive=True)
-        if not 0.01 <= r <= 0.045:
-            raise InputError(f"{where}.radius_m", f"expected 0.01..0.045 m (the hand's span), "
-                                                  f"got {r}")
-        if not 0.02 <= h <= 0.2:
-            raise InputError(f"{where}.height_m", f"expected 0.02..0.2 m, got {h}")
-        objects.append(ObjectSpec(oid, size, colour, seed, r, h))
+        objects.append(_object_spec(f"{w} objects[{k}]", o, k, seen))
     by_id = {o.id: o for o in objects}
 
     raw_piles = data["piles"]
     if not isinstance(raw_piles, list) or not raw_piles:
         raise InputError(f"{w} piles", "expected a non-empty list of piles")
-    piles: list[Pile] = []
     placed: dict[str, int] = {}
-    for k, p in enumerate(raw_piles):
-        where = f"{w} piles[{k}]"
-        _check_fields(where, p, _PILE_FIELDS, {"objects"})
-        ids = p["objects"]
-        if not isinstance(ids, list) or not ids:
-            raise InputError(f"{where}.objects", "expected a non-empty list of object ids, "
-                                                 "bottom to top")
-        for j, oid in enumerate(ids):
-            if oid not in by_id:
-                raise InputError(f"{where}.objects[{j}]", f"unknown object id {oid!r}")
-            if oid in placed:
-                raise InputError(f"{where}.objects[{j}]",
-                                 f"object '{oid}' is already in piles[{placed[oid]}]; an object "
-                                 "stands in one pile only")
-            placed[oid] = k
-        if "at" in p:
-            at = p["at"]
-            if not isinstance(at, list) or len(at) != 2:
-                raise InputError(f"{where}.at", f"expected [x, y] in metres, got {at!r}")
-            xy = (_number(f"{where}.at[0]", at[0]), _number(f"{where}.at[1]", at[1]))
-            if not in_pile_region(xy):
-                (x0, x1), (y0, y1) = PILE_REGION
-                raise InputError(f"{where}.at", f"{list(xy)} is outside the reachable region "
-                                                f"x in [{x0}, {x1}], y in [{y0}, {y1}], at most "
-                                                f"{PILE_REACH_M} m from the robot's base")
-        else:
-            if k >= len(DEFAULT_SLOTS):
-                raise InputError(f"{where}.at", "required when there are more than "
-                                                f"{len(DEFAULT_SLOTS)} piles")
-            xy = DEFAULT_SLOTS[k]
-        height = sum(by_id[i].height_m for i in ids)
-        if height > MAX_PILE_HEIGHT_M:
-            raise InputError(f"{where}.objects",
-                             f"pile is {height:.2f} m high; at most {MAX_PILE_HEIGHT_M} m")
-        piles.append(Pile(tuple(ids), xy))
+    piles = [_pile(f"{w} piles[{k}]", p, k, by_id, placed) for k, p in enumerate(raw_piles)]
     missing = [o.id for o in objects if o.id not in placed]
     if missing:
         raise InputError(f"{w} piles", f"object '{missing[0]}' is in no pile; every object "
                                        "must stand in exactly one pile")
+    _check_gaps(w, piles, by_id)
+    noise = _pose_noise(w, data["pose_noise"]) if "pose_noise" in data else PoseNoise()
+    return Scene(name, tuple(objects), tuple(piles), noise, desc)
+
+
+def _object_spec(where: str, o: Any, k: int, seen: set[str]) -> ObjectSpec:
+    """Object ``k`` of a scene document (its id added to ``seen``)."""
+    _check_fields(where, o, _OBJECT_FIELDS, {"id", "size", "colour"})
+    oid = o["id"]
+    if not isinstance(oid, str) or not oid or not (oid[0].islower() or oid[0].isdigit()) \
+            or not oid.replace("_", "").isalnum():
+        raise InputError(f"{where}.id", "expected a name of lower-case letters, digits and _"
+                                        f" starting with a lower-case letter or digit, got "
+                                        f"{oid!r}")
+    if oid in seen:
+        raise InputError(f"{where}.id", f"duplicate object id '{oid}'")
+    if oid == "t":
+        raise InputError(f"{where}.id", "'t' is reserved for the table")
+    seen.add(oid)
+    size = o["size"]
+    if size not in SIZES:
+        raise InputError(f"{where}.size", f"expected one of {sorted(SIZES)}, got {size!r}")
+    colour = o["colour"]
+    if colour not in COLOURS:
+        raise InputError(f"{where}.colour",
+                         f"expected one of {sorted(COLOURS)}, got {colour!r}")
+    seed = _integer(f"{where}.texture_seed", o.get("texture_seed", k + 1))
+    _, r0, h0 = SIZES[size]
+    r = _number(f"{where}.radius_m", o.get("radius_m", r0), positive=True)
+    h = _number(f"{where}.height_m", o.get("height_m", h0), positive=True)
+    if not 0.01 <= r <= 0.045:
+        raise InputError(f"{where}.radius_m", f"expected 0.01..0.045 m (the hand's span), "
+                                              f"got {r}")
+    if not 0.02 <= h <= 0.2:
+        raise InputError(f"{where}.height_m", f"expected 0.02..0.2 m, got {h}")
+    return ObjectSpec(oid, size, colour, seed, r, h)
+
+
+def _pile(where: str, p: Any, k: int, by_id: dict[str, ObjectSpec],
+          placed: dict[str, int]) -> Pile:
+    """Pile ``k`` of a scene document (its objects entered in ``placed``: id -> pile)."""
+    _check_fields(where, p, _PILE_FIELDS, {"objects"})
+    ids = p["objects"]
+    if not isinstance(ids, list) or not ids:
+        raise InputError(f"{where}.objects", "expected a non-empty list of object ids, "
+                                             "bottom to top")
+    for j, oid in enumerate(ids):
+        if oid not in by_id:
+            raise InputError(f"{where}.objects[{j}]", f"unknown object id {oid!r}")
+        if oid in placed:
+            raise InputError(f"{where}.objects[{j}]",
+                             f"object '{oid}' is already in piles[{placed[oid]}]; an object "
+                             "stands in one pile only")
+        placed[oid] = k
+    if "at" in p:
+        at = p["at"]
+        if not isinstance(at, list) or len(at) != 2:
+            raise InputError(f"{where}.at", f"expected [x, y] in metres, got {at!r}")
+        xy = (_number(f"{where}.at[0]", at[0]), _number(f"{where}.at[1]", at[1]))
+        if not in_pile_region(xy):
+            (x0, x1), (y0, y1) = PILE_REGION
+            raise InputError(f"{where}.at", f"{list(xy)} is outside the reachable region "
+                                            f"x in [{x0}, {x1}], y in [{y0}, {y1}], at most "
+                                            f"{PILE_REACH_M} m from the robot's base")
+    else:
+        if k >= len(DEFAULT_SLOTS):
+            raise InputError(f"{where}.at", "required when there are more than "
+                                            f"{len(DEFAULT_SLOTS)} piles")
+        xy = DEFAULT_SLOTS[k]
+    height = sum(by_id[i].height_m for i in ids)
+    if height > MAX_PILE_HEIGHT_M:
+        raise InputError(f"{where}.objects",
+                         f"pile is {height:.2f} m high; at most {MAX_PILE_HEIGHT_M} m")
+    return Pile(tuple(ids), xy)
+
+
+def _check_gaps(w: str, piles: list[Pile], by_id: dict[str, ObjectSpec]) -> None:
+    """Every two piles at least their radii and the fingers' gap apart."""
     for a in range(len(piles)):
         for b in range(a):
             ra = max(by_id[i].radius_m for i in piles[a].objects)
@@ -257,16 +271,17 @@ def scene_from_dict(data: Any, source: str = "<scene>") -> Scene:
                 raise InputError(f"{w} piles[{a}].at", f"too close to piles[{b}] ({d:.3f} m "
                                  f"between centres; at least {ra + rb + MIN_PILE_GAP_M:.3f} m "
                                  "leaves room for the fingers)")
-    noise = PoseNoise()
-    if "pose_noise" in data:
-        n = data["pose_noise"]
-        _check_fields(f"{w} pose_noise", n, _NOISE_FIELDS, set())
-        noise = PoseNoise(_number(f"{w} pose_noise.xy_m", n.get("xy_m", 0.0), minimum=0.0),
-                          _number(f"{w} pose_noise.yaw_rad", n.get("yaw_rad", 0.0), minimum=0.0),
-                          _integer(f"{w} pose_noise.seed", n.get("seed", 0)))
-        if noise.xy_m > 0.03:
-            raise InputError(f"{w} pose_noise.xy_m", f"expected at most 0.03 m, got {noise.xy_m}")
-    return Scene(name, tuple(objects), tuple(piles), noise, desc)
+
+
+def _pose_noise(w: str, n: Any) -> PoseNoise:
+    """The ``pose_noise`` section of a scene document."""
+    _check_fields(f"{w} pose_noise", n, _NOISE_FIELDS, set())
+    noise = PoseNoise(_number(f"{w} pose_noise.xy_m", n.get("xy_m", 0.0), minimum=0.0),
+                      _number(f"{w} pose_noise.yaw_rad", n.get("yaw_rad", 0.0), minimum=0.0),
+                      _integer(f"{w} pose_noise.seed", n.get("seed", 0)))
+    if noise.xy_m > 0.03:
+        raise InputError(f"{w} pose_noise.xy_m", f"expected at most 0.03 m, got {noise.xy_m}")
+    return noise
 
 
 def load_scene(path: str | os.PathLike) -> Scene:

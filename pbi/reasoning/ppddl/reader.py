@@ -118,12 +118,17 @@ def _domain(w: Where, tree: SList) -> Domain:
         else:
             raise w.error(sec, f"unknown domain section {key}; expected :requirements, "
                           ":types, :constants, :predicates, :functions or :action")
+    _check_types(w, tree, dom)
+    return dom
+
+
+def _check_types(w: Where, tree: SList, dom: Domain) -> None:
+    """Every constant and action parameter is of a declared type."""
     for name, types in list(dom.constants.items()) + [(v, t) for a in dom.actions
                                                         for v, t in a.parameters]:
         for t in types:
             if t != "object" and t not in dom.types:
                 raise w.error(tree, f"unknown type {t} of {name}")
-    return dom
 
 
 def _action(w: Where, sec: SList, dom: Domain) -> Action:
@@ -178,27 +183,11 @@ def read_problem(tree: SList, name: str, domain: Domain) -> Problem:
             raise w.error(sec, "expected a section keyword such as :init")
         key = sec[0]
         if key == ":domain":
-            if len(sec) != 2:
-                raise w.error(sec, "expected '(:domain NAME)'")
-            prob.domain = str(sec[1])
-            if prob.domain != domain.name:
-                raise w.error(sec, f"problem is for domain {prob.domain}, but the domain file "
-                              f"defines {domain.name}")
+            _domain_name(w, sec, domain, prob)
         elif key == ":objects":
-            for o, types in typed_list(w, list(sec[1:]), sec.line):
-                for t in types:
-                    if t != "object" and t not in domain.types:
-                        raise w.error(sec, f"unknown type {t} of object {o}")
-                prob.objects[o] = types
+            _objects(w, sec, domain, prob)
         elif key == ":init":
-            for a in sec[1:]:
-                a = expect_list(w, a, "a ground atom", sec.line)
-                if a and a[0] == "=":
-                    continue  # a function's initial value: rewards start at 0 anyway
-                atom = formulas.atom(a, set())
-                if isinstance(atom, Equal):
-                    raise w.error(a, "'=' cannot be listed in :init")
-                prob.init.add((atom.pred,) + atom.args)
+            _init(w, sec, formulas, prob)
         elif key == ":goal":
             if len(sec) != 2:
                 raise w.error(sec, "expected '(:goal FORMULA)'")
@@ -217,6 +206,43 @@ def read_problem(tree: SList, name: str, domain: Domain) -> Problem:
                           ":init, :goal, :goal-reward or :metric")
     if not have_goal:
         raise w.error(tree, "the problem has no (:goal ...)")
+    _check_declared(w, name, domain, prob)
+    return prob
+
+
+def _domain_name(w: Where, sec: SList, domain: Domain, prob: Problem) -> None:
+    """A problem's ``(:domain NAME)``: the domain read, by name."""
+    if len(sec) != 2:
+        raise w.error(sec, "expected '(:domain NAME)'")
+    prob.domain = str(sec[1])
+    if prob.domain != domain.name:
+        raise w.error(sec, f"problem is for domain {prob.domain}, but the domain file "
+                      f"defines {domain.name}")
+
+
+def _objects(w: Where, sec: SList, domain: Domain, prob: Problem) -> None:
+    """A problem's ``(:objects ...)``, each of a declared type."""
+    for o, types in typed_list(w, list(sec[1:]), sec.line):
+        for t in types:
+            if t != "object" and t not in domain.types:
+                raise w.error(sec, f"unknown type {t} of object {o}")
+        prob.objects[o] = types
+
+
+def _init(w: Where, sec: SList, formulas: Expressions, prob: Problem) -> None:
+    """A problem's ``(:init ...)``: its ground atoms (a function's initial value is skipped)."""
+    for a in sec[1:]:
+        a = expect_list(w, a, "a ground atom", sec.line)
+        if a and a[0] == "=":
+            continue  # a function's initial value: rewards start at 0 anyway
+        atom = formulas.atom(a, set())
+        if isinstance(atom, Equal):
+            raise w.error(a, "'=' cannot be listed in :init")
+        prob.init.add((atom.pred,) + atom.args)
+
+
+def _check_declared(w: Where, name: str, domain: Domain, prob: Problem) -> None:
+    """Every object of the initial state and the goal is declared (or a domain constant)."""
     known = set(prob.objects) | set(domain.constants)
     for fact in prob.init:
         for t in fact[1:]:
@@ -225,7 +251,6 @@ def read_problem(tree: SList, name: str, domain: Domain) -> Problem:
     for t in _terms(prob.goal):
         if not t.startswith("?") and t not in known:
             raise w.error(prob.goal, f"object {t} in the goal is not declared")
-    return prob
 
 
 def _flatten(items: list) -> list[str]:
