@@ -64,11 +64,13 @@ demo: setup
 
 test: setup-komo browser
 	$(PY) -m ruff check pbi tests
+	$(PY) -m mypy
 	$(PY) -m pytest -q
 
-# lint and every test not marked physics or render (pytest markers, pyproject.toml)
+# lint, type check and every test not marked physics or render (pytest markers, pyproject.toml)
 test-fast: setup-komo
 	$(PY) -m ruff check pbi tests
+	$(PY) -m mypy
 	$(PY) -m pytest -q -m "not physics and not render"
 
 bench: setup

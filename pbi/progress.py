@@ -26,6 +26,6 @@ def tracked(items: Iterable, desc: str, quiet: bool = False, total: int | None =
             unit: str = "it") -> Iterable:
     """``items`` with a bar advancing once per item."""
     if total is None and hasattr(items, "__len__"):
-        total = len(items)  # type: ignore[arg-type]
+        total = len(items)  # type: ignore[arg-type]  # it has __len__
     return tqdm(items, total=total, desc=desc, unit=unit, file=sys.stderr,
                 disable=True if quiet else None, dynamic_ncols=True, leave=True)

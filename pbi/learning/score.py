@@ -182,7 +182,7 @@ class ActionScorer:
         if base is False:
             base = unify_action(action, self.examples[i].exp.action)
             self._bases[(action, i)] = base
-        return base  # type: ignore[return-value]
+        return base  # type: ignore[return-value]  # False marks a missing entry only
 
     def support(self, action: Atom, lit: Literal | Comparison) -> frozenset[int] | None:
         """The examples on which ``lit`` can hold in some binding of a rule with this action: a

@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 
 
+# C901 kept, docs/architecture.md (Code checks): a compiled loop nest on AICO's hot path
 @njit(cache=True)
 def backward_step(Va: np.ndarray, Ra: np.ndarray, W_inv: np.ndarray, tau: float,  # noqa: C901
                   L: np.ndarray, t: int, P: np.ndarray, Y: np.ndarray) -> bool:

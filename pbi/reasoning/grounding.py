@@ -132,7 +132,8 @@ class _Registry:
         return self.atom(atom), lit.positive
 
 
-def _ground_one(reg: _Registry, g: int, rule: Rule, objects: tuple[str, ...]) -> list[Candidate]:
+# C901 kept, docs/architecture.md (Code checks): a backtracking search, closures sharing the binding
+def _ground_one(reg: _Registry, g: int, rule: Rule, objects: tuple[str, ...]) -> list[Candidate]:  # noqa: C901
     """All ground instances of one rule (pairwise distinct objects), static literals decided."""
     variables = rule.variables()
     level = {v: k for k, v in enumerate(variables)}

@@ -88,8 +88,9 @@ def hadd_states(states: np.ndarray, ctx_ptr: np.ndarray, ctx_idx: np.ndarray,
     return out
 
 
+# C901 kept, docs/architecture.md (Code checks): a compiled fixpoint loop nest
 @njit(cache=True)
-def irrelevant_atoms(state: np.ndarray, ctx_ptr: np.ndarray, ctx_idx: np.ndarray,
+def irrelevant_atoms(state: np.ndarray, ctx_ptr: np.ndarray, ctx_idx: np.ndarray,  # noqa: C901
                      ach_ptr: np.ndarray, ach_idx: np.ndarray,
                      goal_atom: np.ndarray) -> np.ndarray:
     """The atoms (0/1 per atom) that no longer matter in ``state`` (module docstring)."""

@@ -65,6 +65,7 @@ def default_settings(name: str, **changes: object) -> PlannerSettings:
     defaults of :class:`PlannerSettings` and ``changes``, with a time limit of
     :data:`SEARCH_TIME_LIMIT_S` per decision for the planners that search until one (unless
     ``changes`` sets ``time_limit_s``)."""
+    # changes: PlannerSettings' own fields, which it checks
     return with_time_limit(name, PlannerSettings(**changes))  # type: ignore[arg-type]
 
 

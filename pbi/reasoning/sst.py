@@ -39,7 +39,8 @@ class Sst(BasePlanner):
 
     name = "sst"
 
-    def decide(self, model: GroundModel, goal: GroundGoal, bits: int) -> Decision:
+    # C901 kept, docs/architecture.md (Code checks): its recursion is a closure over the memo tables
+    def decide(self, model: GroundModel, goal: GroundGoal, bits: int) -> Decision:  # noqa: C901
         """The next action from the exact state ``bits`` (see the module docstring)."""
         start = time.perf_counter()
         if (reached := already_reached(model, goal, bits, start)) is not None:

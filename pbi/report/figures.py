@@ -78,6 +78,7 @@ def stereo_matches(run_dir: Path, label: int | str, specs: dict[str, ObjectSpec]
     if not src.exists():
         return None
     p = read_perception(src)
+    # the recorded perception has what overlay_image reads of a Percept
     save_png(overlay_image(p.left, p.right, p, specs), path)  # type: ignore[arg-type]
     return path
 

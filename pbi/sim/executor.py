@@ -67,7 +67,7 @@ class SceneSymbolicExecutor(SymbolicExecutor):
     """A :class:`~pbi.agent.executor.SymbolicExecutor` whose world is a scene's nominal
     relational state."""
 
-    def reset(self, scene: Scene) -> State:  # type: ignore[override]
+    def reset(self, scene: Scene) -> State:  # type: ignore[override]  # its world: a scene
         return super().reset(scene_state(scene))
 
 

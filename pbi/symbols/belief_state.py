@@ -137,7 +137,8 @@ def _tilt(axis: ArrayLike) -> float:
     return math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a))))
 
 
-def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,
+# C901 kept, docs/architecture.md (Code checks): one pass over the objects with shared tallies
+def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # noqa: C901
                  tactile_scalars: np.ndarray | None = None, gone: Iterable[str] = (),
                  params: BeliefParameters | None = None) -> RelationalBelief:
     """The relational belief (module docstring). ``specs``: the known objects (id, radius_m,

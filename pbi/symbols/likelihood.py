@@ -131,7 +131,8 @@ def covering_bindings(
     return extend_bindings(rule, state, base, limit)
 
 
-def extend_bindings(
+# C901 kept, docs/architecture.md (Code checks): a backtracking search, closures sharing the binding
+def extend_bindings(  # noqa: C901
     rule: Rule, state: State, base: Mapping[str, str], limit: int | None = None
 ) -> list[dict[str, str]]:
     """The covering bindings of ``rule`` that extend ``base``, a binding of its action variables
