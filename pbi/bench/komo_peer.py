@@ -216,8 +216,8 @@ def _phase_time(t: int) -> float:
 
 
 def build_place(ry: ModuleType, model: KinematicModel, belief: Belief, q0: np.ndarray,
-                held_id: str, onto_id: str,
-                margin_m: float = COLLISION_MARGIN_M) -> tuple[Any, Problem]:
+                held_id: str, onto_id: str, margin_m: float = COLLISION_MARGIN_M
+                ) -> tuple[Any, Problem]:
     """The KOMO problem of pbi's place (:func:`pbi.motion.problems.place_problem`, onto an
     object) in rai's own collision terms, and the object's target centre (3,).
 

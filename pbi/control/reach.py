@@ -87,9 +87,8 @@ def min_jerk(s: float) -> float:
 
 def reach(robot: Robot, model: KinematicModel, belief: Belief, target: ArrayLike,
           timeout_s: float = 3.0, tolerance_m: float = 0.005,
-          params: ControlParameters | None = None,
-          precisions: ReachPrecisions | None = None, realtime: bool = False,
-          speed_m_s: float = 0.25) -> ReachResult:
+          params: ControlParameters | None = None, precisions: ReachPrecisions | None = None,
+          realtime: bool = False, speed_m_s: float = 0.25) -> ReachResult:
     """Drive the hand centre to ``target`` (world, m) with Eq. 8 on ``robot``.
 
     EFF's target moves from the start to ``target`` along a straight line with a minimum-jerk

@@ -183,8 +183,8 @@ def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id
 
 def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
                       planner: Callable[..., Plan | AnytimePlan], *args: Any,
-                      p: MotorParameters,
-                      hand_offset: np.ndarray | None = None) -> ExecutionResult | None:
+                      p: MotorParameters, hand_offset: np.ndarray | None = None
+                      ) -> ExecutionResult | None:
     """Plan with AICO (``planner(*args, anytime=...)``, timed as compute) and follow the plan
     with feedback; ``None`` when the plan is not usable. The plan's figures go into
     ``details``. An anytime plan's refinement runs while the arm moves: only the time before

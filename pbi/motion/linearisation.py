@@ -219,7 +219,7 @@ class TrajectoryLinearisation:
         far = (np.zeros(1), np.zeros((1, self.n)))  # shared, read-only
         c = self.configuration
         out = {}
-        rows_near = cast(np.ndarray, near.any(axis=1))  # (S,): numpy types it maybe a scalar
+        rows_near = cast(np.ndarray, near.any(axis=1))  # (S,); numpy's stubs allow a scalar
         for (t, *_), any_near in zip(entries, rows_near, strict=True):
             if any_near:
                 c.update(xhat[t, :self.n])

@@ -85,8 +85,7 @@ class Problem:
     info: dict = field(default_factory=dict)
 
     def schedule(self, task: TaskVariable, rho: ArrayLike = 0.0, nu: ArrayLike = 0.0,
-                 live: bool = False,
-                 pair_masks: np.ndarray | None = None) -> ScheduledTask:
+                 live: bool = False, pair_masks: np.ndarray | None = None) -> ScheduledTask:
         """Add ``task`` with precisions per slice (scalars or arrays of T+1) and, for a
         collision task, the pairs it counts per slice (``pair_masks`` (T+1, K))."""
         st = ScheduledTask(task, _profile(rho, self.T), _profile(nu, self.T), live, pair_masks)

@@ -267,8 +267,7 @@ class ObjectMemory:
                       0.95, now_s)
 
     def _by_hand(self, object_id: str, status: str, position: ArrayLike, axis: ArrayLike,
-                 std_m: float,
-                 tilt_std_rad: float, presence: float, now_s: float) -> None:
+                 std_m: float, tilt_std_rad: float, presence: float, now_s: float) -> None:
         t = self._tracks[object_id]
         self._tracks[object_id] = ObjectTrack(object_id, status, np.asarray(position, float),
                                               std_m * std_m * np.eye(3),

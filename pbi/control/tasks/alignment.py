@@ -89,8 +89,7 @@ class FingerAlignment(TaskVariable):
     """
 
     def __init__(self, pairs: Iterable[Iterable[str]] = (("f1_dist", "f2_dist", "f3_dist"),),
-                 rho: float = 0.0,
-                 nu: float = 0.0) -> None:
+                 rho: float = 0.0, nu: float = 0.0) -> None:
         self.pairs = tuple(tuple(p) for p in pairs)
         self.dim = 3 * len(self.pairs)
         super().__init__(rho, None, nu, None)

@@ -28,8 +28,7 @@ class Tactile(TaskVariable):
     """phi = tactile scalars of ``segments`` (indices into SEGMENTS; all six by default)."""
 
     def __init__(self, segments: Iterable[int] | None = None, rho: float = 0.0,
-                 target: ArrayLike | None = None,
-                 gain_per_m: float = TACTILE_GAIN_PER_M) -> None:
+                 target: ArrayLike | None = None, gain_per_m: float = TACTILE_GAIN_PER_M) -> None:
         self.segments = tuple(range(len(SEGMENTS))) if segments is None else tuple(segments)
         self.dim = len(self.segments)
         super().__init__(rho, target, 0.0, None)
