@@ -35,7 +35,10 @@ W = TypeVar("W", contravariant=True)
 class Executor(Protocol[W]):
     """Carries out abstract actions in some world (see the module docstring)."""
 
-    report: dict
+    @property
+    def report(self) -> dict:
+        """What the last reset, act (or look) did."""
+        ...
 
     def reset(self, world: W) -> State:
         """Set up ``world`` and return the observed relational state."""
@@ -47,7 +50,7 @@ class Executor(Protocol[W]):
 class SymbolicExecutor:
     """A relational world: successors sampled from ``rules`` with a seeded generator."""
 
-    def __init__(self, rules: RuleSet, seed: int = 0):
+    def __init__(self, rules: RuleSet, seed: int = 0) -> None:
         self.rules = rules
         self.rng = np.random.default_rng(seed)
         self.state: State | None = None

@@ -28,6 +28,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
+from matplotlib.figure import Figure
 
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
@@ -62,7 +63,7 @@ class _Costs:
     start_wall_s: float | None
 
 
-def _save_figure(fig, path: Path) -> Path:
+def _save_figure(fig: Figure, path: Path) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, dpi=90, format="png")
     plt.close(fig)
@@ -77,6 +78,7 @@ def stereo_matches(run_dir: Path, label: int | str, specs: dict[str, ObjectSpec]
     if not src.exists():
         return None
     p = read_perception(src)
+    # the recorded perception has what overlay_image reads of a Percept
     save_png(overlay_image(p.left, p.right, p, specs), path)  # type: ignore[arg-type]
     return path
 
@@ -98,7 +100,7 @@ class PostureFigures:
     """Fig. 3 of every action of a run, on one internal model of the run's objects and one
     renderer (making a renderer costs more than drawing with it)."""
 
-    def __init__(self, specs: dict[str, ObjectSpec]):
+    def __init__(self, specs: dict[str, ObjectSpec]) -> None:
         self.model = KinematicModel([ObjectShape(o.id, o.radius_m, o.height_m)
                                      for o in specs.values()])
         m = self.model.mj_model  # for the figure only: label colours, a brighter headlight
@@ -158,6 +160,7 @@ def tactile(run_dir: Path, step: int, path: Path) -> Path | None:
         return None
     kind, t, y = read_tactile(src)
     trace = TactileTrace(t, y, None)  # type: ignore[arg-type]  # no run log was recorded
+    target: tuple[float, ...]
     if kind == "closing":
         target = TactileParameters().tip_target
         title, xlabel = "closing: fingertip tactile signals", "time since closing started [s]"

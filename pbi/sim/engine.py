@@ -40,6 +40,7 @@ import traceback
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from multiprocessing.context import SpawnContext
 from typing import Any
 
 from pbi.errors import SettingError
@@ -54,7 +55,7 @@ RENDER_ENV = ("MUJOCO_GL", "PYOPENGL_PLATFORM")
 class JobError(RuntimeError):
     """``fn(index)`` raised an exception (in a worker, whose traceback the message carries)."""
 
-    def __init__(self, index: int, details: str):
+    def __init__(self, index: int, details: str) -> None:
         super().__init__(f"job {index} failed:\n{details}")
         self.index = index
 
@@ -133,7 +134,7 @@ def _pool_worker(fn: Callable[[int], Any], conn: multiprocessing.connection.Conn
 
 
 class _Worker:
-    def __init__(self, ctx, fn: Callable[[int], Any]):
+    def __init__(self, ctx: SpawnContext, fn: Callable[[int], Any]) -> None:
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_pool_worker, args=(fn, child), daemon=True)
         self.proc.start()

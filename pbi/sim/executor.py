@@ -18,20 +18,24 @@ world: ``reset(scene)`` sets the world up and returns the observed state.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from pbi.agent.executor import SymbolicExecutor
-from pbi.agent.robot_executor import RobotExecutor, StereoObjects
+from pbi.agent.robot_executor import ObjectSource, RobotExecutor, StereoObjects
 from pbi.belief.belief import Belief
 from pbi.perception.enrollment import enroll
 from pbi.perception.fusion import FusedEstimate
+from pbi.perception.memory import ObjectMemory
 from pbi.perception.perceiver import StereoPerception
 from pbi.report.record import RunRecorder
 from pbi.robot.description import TABLE, VIEW_POSTURE_Q
 from pbi.robot.interface import Robot, StereoCalibration
 from pbi.robot.objects import ObjectSpec
+from pbi.symbols.belief_state import RelationalBelief
 from pbi.symbols.literal import Atom
 from pbi.symbols.state import State
 from pbi.world.scene import Scene
@@ -63,7 +67,7 @@ class SceneSymbolicExecutor(SymbolicExecutor):
     """A :class:`~pbi.agent.executor.SymbolicExecutor` whose world is a scene's nominal
     relational state."""
 
-    def reset(self, scene: Scene) -> State:  # type: ignore[override]
+    def reset(self, scene: Scene) -> State:  # type: ignore[override]  # its world: a scene
         return super().reset(scene_state(scene))
 
 
@@ -71,7 +75,7 @@ class TruthObjects:
     """Object estimates from the simulator's true poses, certain and all shown in every
     view: **for debugging only**."""
 
-    def __init__(self, robot: SimRobot, specs: tuple[ObjectSpec, ...]):
+    def __init__(self, robot: SimRobot, specs: tuple[ObjectSpec, ...]) -> None:
         self.sim = robot
         self.specs = specs
 
@@ -89,7 +93,7 @@ class SimExecutor:
     def __init__(self, seed: int = 0, ground_truth: bool = False, video: bool = False,
                  frames: int = 2, move_s: float = 2.0, config: SimConfig | None = None,
                  run_recorder: RunRecorder | None = None,
-                 make_robot: Callable[..., SimRobot] = SimRobot):
+                 make_robot: Callable[..., SimRobot] = SimRobot) -> None:
         self.make_robot = make_robot  # (scene, config, seed) -> the simulated robot
         self.seed = seed
         self.ground_truth = ground_truth
@@ -119,7 +123,7 @@ class SimExecutor:
 
     # what the agent's looking policy reads of the robot executor (pbi.agent.looking)
     @property
-    def relational(self):
+    def relational(self) -> RelationalBelief | None:
         return self.executor.relational if self.executor is not None else None
 
     @property
@@ -135,7 +139,7 @@ class SimExecutor:
         return self.executor.looked if self.executor is not None else set()
 
     @property
-    def memory(self):
+    def memory(self) -> ObjectMemory:
         if self.executor is None:
             raise RuntimeError("no memory before reset()")
         return self.executor.memory
@@ -145,6 +149,7 @@ class SimExecutor:
         base = self.config or SimConfig()
         cfg = SimConfig(**{**base.__dict__, "initial_q": tuple(VIEW_POSTURE_Q)})
         self.robot = self.make_robot(scene, cfg, seed=self.seed)
+        source: ObjectSource
         if self.ground_truth:
             source = TruthObjects(self.robot, scene.objects)
         else:
@@ -174,7 +179,7 @@ class SimExecutor:
             raise RuntimeError("look() before reset()")
         return self.executor.look(view)
 
-    def save_video(self, path):
+    def save_video(self, path: str | os.PathLike) -> Path | None:
         if self.recorder is None or not self.recorder.frames:
             return None
         return self.recorder.save(path)
