@@ -170,19 +170,7 @@ class Search:
                     if y not in seen:
                         seen.add(y)
                         order.append(y)
-        pred: dict[int, set[int]] = {}
-        for x in order:
-            if x in self._succ:
-                for _, dist in self._succ[x]:
-                    for _, y in dist:
-                        pred.setdefault(y, set()).add(x)
-        reaches = {x for x in order if self.is_goal(x)}
-        stack = list(reaches)
-        while stack:
-            for x in pred.get(stack.pop(), ()):
-                if x not in reaches:
-                    reaches.add(x)
-                    stack.append(x)
+        reaches = self._reaching_a_goal(order)
         for x in order:
             if x not in reaches:
                 self.value[x], self.success[x] = DEAD_END, 0.0
@@ -191,8 +179,25 @@ class Search:
         self._analysed.update(order)
         return True
 
-    def solve_exactly(self, root: int) -> None:
-        """Policy iteration over the analysed reachable set of ``root`` (after
+    def _reaching_a_goal(self, states: list[int]) -> set[int]:
+        """The states of an expanded closed set from which some outcome path leads to a goal
+        (a backward search over the successor lists)."""
+        pred: dict[int, set[int]] = {}
+        for x in states:
+            for _, dist in self._succ.get(x, ()):
+                for _, y in dist:
+                    pred.setdefault(y, set()).add(x)
+        reaches = {x for x in states if self.is_goal(x)}
+        stack = list(reaches)
+        while stack:
+            for x in pred.get(stack.pop(), ()):
+                if x not in reaches:
+                    reaches.add(x)
+                    stack.append(x)
+        return reaches
+
+    def solve_exactly(self) -> None:
+        """Policy iteration over the analysed reachable sets (after
         :meth:`find_dead_ends`): every policy evaluated by one sparse linear solve, improved
         where an action is better by more than 1e-9, starting from giving up everywhere (V = D,
         a proper policy, so every later one is proper too, each action costing 1). The values,
@@ -207,7 +212,13 @@ class Search:
             return
         index = {x: i for i, x in enumerate(live)}
         n = len(live)
-        rows, cols, probs, const, goal_p, owner, act = [], [], [], [], [], [], []
+        rows: list[int] = []
+        cols: list[int] = []
+        owner: list[int] = []
+        act: list[int] = []
+        probs: list[float] = []
+        const: list[float] = []
+        goal_p: list[float] = []
         for i, x in enumerate(live):
             for a, dist in self.successors(x):
                 if sum(p for p, y in dist if y == x) >= 1.0 - 1e-12:
@@ -389,7 +400,7 @@ class Lrtdp(BasePlanner):
         if search.find_dead_ends(bits, math.inf if s.time_limit_s is None else
                                  start + CLOSURE_TIME_SHARE * s.time_limit_s) and \
                 bits not in search.solved and len(search._analysed) <= MAX_EXACT_STATES:
-            search.solve_exactly(bits)
+            search.solve_exactly()
         trials = 0
         while bits not in search.solved and trials < s.samples and \
                 time.perf_counter() < deadline:
