@@ -52,9 +52,9 @@ PLANNERS: dict[str, PlannerFactory] = {
 # and as good as PRADA on `pbi bench plan` (docs/benchmarks.md, "Planning").
 DEFAULT_PLANNER = "lrtdp"
 # The agent's planner: PRADA. A run must repeat exactly for its seed, and PRADA's decisions do
-# not depend on the machine's speed; and on the robot's learned rules LRTDP at 0.2 s per
-# decision can alternate between plans (tests/test_agent_sim.py's cut-off pile: it puts the
-# held object on the table and grabs the other one, again and again), where PRADA clears it.
+# not depend on the machine's speed, where LRTDP's depend on how far it searched in its time.
+# (LRTDP no longer alternates between plans on the robot's learned rules, the cut-off pile of
+# tests/test_agent_sim.py: it finds the states with an object off the table as traps.)
 AGENT_PLANNER = "prada"
 SEARCHING = ("uct", "sst", "lrtdp")  # planners that search until a time limit
 SEARCH_TIME_LIMIT_S = 0.2  # their seconds per decision unless told otherwise
