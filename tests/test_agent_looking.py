@@ -6,6 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from pbi.agent.looking import diagnosis, next_look, reveal_action
+from pbi.agent.robot_executor import posture_plan_followable
+from pbi.motion.assessment import PlanReport
 from pbi.perception.fusion import FusedEstimate
 from pbi.perception.memory import ObjectMemory
 from pbi.robot.objects import ObjectSpec
@@ -89,3 +91,15 @@ def test_diagnosis_merges_the_planners_and_the_beliefs():
                    "diagnosis": {"unreached": ["on(d,c)"], "unsupported": ["b"]}}, rel)
     assert d == {"unreached": ["on(d,c)"], "unsupported": ["b", "d"]}
     assert diagnosis({"action": None}, None) == {"unreached": [], "unsupported": []}
+
+
+def test_a_posture_plan_below_the_margin_is_followed_while_it_keeps_clear():
+    # after a puton the hand starts near the object it set down: a plan that keeps 2 cm is
+    # followed (the joint-space move looks at nothing); one that comes within 5 mm is not
+    def report(clearance, error=0.001, converged=False):
+        return PlanReport(converged, "margin violated", error, clearance, 0.0)
+
+    assert posture_plan_followable(report(0.021))
+    assert posture_plan_followable(report(0.005, converged=True))  # converged: AICO's own say
+    assert not posture_plan_followable(report(0.005))
+    assert not posture_plan_followable(report(0.021, error=0.05))  # does not reach the posture

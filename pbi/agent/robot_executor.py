@@ -51,6 +51,7 @@ from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.grasp.routines import MotorParameters, MotorResult, carrying_squeeze, grab, puton
+from pbi.motion.assessment import GOAL_TOLERANCE_M, PlanReport
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
 from pbi.perception.fusion import FusedEstimate, fuse
@@ -66,6 +67,10 @@ from pbi.symbols.literal import Atom
 from pbi.symbols.state import State
 
 log = logging.getLogger(__name__)
+
+#: the least clearance (on the internal model, every collision pair) of a posture plan that is
+#: followed although it misses the margin; below it the arm moves in joint space
+POSTURE_CLEARANCE_FLOOR_M = 0.01
 
 
 def _quat_z_to(axis: np.ndarray) -> tuple[float, ...]:
@@ -88,6 +93,15 @@ def _jsonable(obj: Any) -> Any:
     if isinstance(obj, np.generic):
         return obj.item()
     return obj
+
+
+def posture_plan_followable(report: PlanReport) -> bool:
+    """Whether a plan to a posture is followed: usable, or it reaches the posture and keeps
+    :data:`POSTURE_CLEARANCE_FLOOR_M` on every collision pair. A plan that keeps clear by less
+    than the margin (the hand starts near the object it has just set down) still beats the
+    joint-space move, which looks at nothing."""
+    return report.usable or (report.final_error_m <= GOAL_TOLERANCE_M
+                             and report.min_clearance_m >= POSTURE_CLEARANCE_FLOOR_M)
 
 
 class ObjectSource(Protocol):
@@ -295,7 +309,8 @@ class RobotExecutor:
     def _move_to(self, q_target: np.ndarray) -> None:
         """Move the arm to ``q_target[:7]``, the hand held still: an AICO plan on the internal
         model (COL and LIM, a held object included) followed with feedback; when no plan keeps
-        the margin (the arm starts inside it), a min-jerk joint-space move."""
+        the margin (the arm starts inside it) it is still followed while it keeps
+        :data:`POSTURE_CLEARANCE_FLOOR_M`; only below that, a min-jerk joint-space move."""
         robot = self.robot
         q = robot.read_joints().q
         q1 = np.asarray(q_target, float)[:7]
@@ -303,7 +318,11 @@ class RobotExecutor:
             return
         plan = plan_posture(self.model, self.belief, q, q1,
                             max(int(round(self.move_s / 0.01)), 1))
-        if plan.report.usable:
+        report = plan.report
+        if posture_plan_followable(report):
+            if not report.usable:
+                log.info("posture plan kept %.3f m of clearance, below the margin: followed",
+                         report.min_clearance_m)
             # an object in the hand is carried in the squeezing grip, as grab and puton carry it
             squeeze = (carrying_squeeze(MotorParameters())
                        if self.belief.held_object is not None else None)
