@@ -102,18 +102,23 @@ class CampaignSpec:
         return self.scenes + len(self.scenarios)
 
 
+def world_facts(state: dict) -> list[str]:
+    """The facts of a relational state's JSON that the world can change (not ``block`` and
+    ``table``), as the campaign records the truth."""
+    return [f for f in state["facts"] if not f.startswith(("block(", "table("))]
+
+
 class TruthTrace:
     """Mixed into a simulated executor by the campaign (never by the agent): after the reset
     and after every action and look, the simulator's true relational state is appended to
-    ``path`` (``truth.jsonl`` in the scene's folder), so that a failure judged on the truth
+    ``trace_path`` (``truth.jsonl`` in the scene's folder), so that a failure judged on the truth
     can be traced to the step where the world and the belief parted."""
 
     trace_path: Path
 
     def _trace(self, after: str) -> None:
         truth = truth_state(self.robot).to_json()  # type: ignore[attr-defined]
-        line = {"after": after, "facts": [f for f in truth["facts"]
-                                          if not f.startswith(("block(", "table("))]}
+        line = {"after": after, "facts": world_facts(truth)}
         with self.trace_path.open("a") as f:
             f.write(json.dumps(line) + "\n")
 
@@ -248,8 +253,7 @@ def run_scene(spec: CampaignSpec, index: int) -> dict:
         "outcome": summary.outcome, "stopped_because": summary.stopped_because,
         "diagnosis": summary.diagnosis, "success_true": true, "success_perceived": perceived,
         "failure": _failure(summary.outcome, perceived, true, judged["truth_state"]),
-        "truth_facts": [f for f in judged["truth_state"]["facts"]
-                        if not f.startswith(("block(", "table("))],
+        "truth_facts": world_facts(judged["truth_state"]),
         "fault_applied": judged.get("fault_applied"),
         "actions": summary.steps, "looks": summary.looks, "reveals": summary.reveals,
         "look_s": summary.look_s_total, "act_s": summary.act_s_total,

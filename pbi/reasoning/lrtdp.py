@@ -179,6 +179,13 @@ class Search:
         self._analysed.update(order)
         return True
 
+    def analyse(self, root: int, deadline: float) -> None:
+        """The traps below ``root`` (:meth:`find_dead_ends`), and an exact solution when its
+        analysed reachable set is small (:meth:`solve_exactly`)."""
+        if self.find_dead_ends(root, deadline) and root not in self.solved and \
+                len(self._analysed) <= MAX_EXACT_STATES:
+            self.solve_exactly()
+
     def _reaching_a_goal(self, states: list[int]) -> set[int]:
         """The states of an expanded closed set from which some outcome path leads to a goal
         (a backward search over the successor lists)."""
@@ -397,10 +404,8 @@ class Lrtdp(BasePlanner):
         bits = search.key(bits)
         search._see([bits])
         deadline = math.inf if s.time_limit_s is None else start + s.time_limit_s
-        if search.find_dead_ends(bits, math.inf if s.time_limit_s is None else
-                                 start + CLOSURE_TIME_SHARE * s.time_limit_s) and \
-                bits not in search.solved and len(search._analysed) <= MAX_EXACT_STATES:
-            search.solve_exactly()
+        search.analyse(bits, math.inf if s.time_limit_s is None else
+                       start + CLOSURE_TIME_SHARE * s.time_limit_s)
         trials = 0
         while bits not in search.solved and trials < s.samples and \
                 time.perf_counter() < deadline:
