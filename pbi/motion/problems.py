@@ -77,8 +77,11 @@ PLACE_LIFT_AT = 0.25
 #: the grip point (EFF's target and the fingertips' height) above the object's centre: the
 #: fingertips end well above its bottom, so that a place keeps them clear of the support
 GRIP_ABOVE_CENTRE_M = 0.03
-#: the open hand of the approach (knuckle, then proximal/distal of each finger), rad
-PRESHAPE = np.array([np.pi / 3, -1.2, 1.2, -1.0, 1.0, -1.2, 1.2])
+#: the open hand of the approach (knuckle, then proximal/distal of each finger), rad. The three
+#: fingers open alike: in the centric grip their pads then stand at one gap from the object and
+#: touch it together. (With the thumb 0.2 rad less open, it stood 4 mm nearer, touched 0.17 s
+#: before the others and pushed the object 5-7 mm across the grip, dragging the pile below.)
+PRESHAPE = np.array([np.pi / 3, -1.2, 1.2, -1.2, 1.2, -1.2, 1.2])
 #: the knuckle of the pre-grasp: the centric grip, the three fingers 120 degrees apart around
 #: the cylinder (with the parallel grip, 0, two fingers press the cylinder off its axis and
 #: wedge it against the knuckle's stop)
