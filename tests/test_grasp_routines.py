@@ -10,8 +10,9 @@ from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.errors import InputError
 from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, puton
 from pbi.robot.description import ARM_DOF, FINGERTIPS, HOME_Q
+from pbi.robot.objects import SIZES, ObjectSpec
 from pbi.sim.scene_belief import belief_from_scene
-from pbi.world.scene import PAPER_SCENE, load_scene
+from pbi.world.scene import PAPER_SCENE, Pile, Scene, load_scene
 from pbi.world.sim_robot import SimRobot
 
 PAPER = PAPER_SCENE
@@ -63,6 +64,36 @@ def test_grab_of_an_absent_object_ends_as_no_contact_with_the_hand_open():
     assert np.all(hand[0::2] < 0.1)  # proximal joints open
     robot.close()
 
+
+
+@pytest.mark.physics
+def test_closing_on_the_top_of_a_pile_leaves_the_pile_in_place(monkeypatch):
+    """The three pads touch together, so closing barely moves the object or what it stands on
+    (a thumb that touched first pushed the object 5-7 mm and dragged the object below)."""
+    scene = Scene("pile", (ObjectSpec("low", "small", "red", 3, *SIZES["small"][1:]),
+                           ObjectSpec("top", "small", "green", 4, *SIZES["small"][1:])),
+                  (Pile(("low", "top"), (0.45, 0.15)),))
+    robot = SimRobot(scene)
+    belief = belief_from_scene(scene)
+    poses = []
+    close = routines.close_hand
+
+    def recorded(*args, **kwargs):
+        poses.append(robot.debug_ground_truth_poses())
+        out = close(*args, **kwargs)
+        poses.append(robot.debug_ground_truth_poses())
+        return out
+
+    monkeypatch.setattr(routines, "close_hand", recorded)
+    g = grab(robot, KinematicModel(belief.objects), belief, "top")
+    assert g.success, g.details
+    (before, after), moved = poses, {}
+    for oid in ("low", "top"):
+        moved[oid] = float(np.linalg.norm(after[oid][0] - before[oid][0]))
+    # measured 3.0 and 1.0 mm; with the thumb touching first 11.5 and 4.2 mm
+    assert moved["top"] < 0.005 and moved["low"] < 0.002, moved
+    assert _tilt(after["low"][1]) < 0.05
+    robot.close()
 
 def test_bad_requests_are_clear_errors():
     belief = Belief([ObjectShape("a", 0.034, 0.1)])
