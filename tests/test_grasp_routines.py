@@ -95,6 +95,29 @@ def test_closing_on_the_top_of_a_pile_leaves_the_pile_in_place(monkeypatch):
     assert _tilt(after["low"][1]) < 0.05
     robot.close()
 
+@pytest.mark.physics
+def test_puton_onto_a_far_three_high_pile_sets_the_object_on_top():
+    """Far out and high up the place plan ends with the hand tilted by a few degrees; the
+    set-down keeps that tilt (turned vertical, it swung the object 3 cm off the pile, and it
+    fell)."""
+    small = SIZES["small"][1:]
+    scene = Scene("tower", tuple(ObjectSpec(f"r{k}", "small", "red", 20 + k, *small)
+                                 for k in range(1, 5)),
+                  (Pile(("r1", "r2", "r4"), (0.5975, -0.2184)), Pile(("r3",), (0.3832, 0.3284))))
+    robot = SimRobot(scene)
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    assert grab(robot, model, belief, "r3").success
+    u = puton(robot, model, belief, "r4")
+    assert u.success, (u.reason, u.details)
+    poses = robot.debug_ground_truth_poses()
+    (p3, R3), (p4, _) = poses["r3"], poses["r4"]
+    assert np.hypot(*(p3[:2] - p4[:2])) < 0.01
+    assert abs(p3[2] - p4[2] - small[1]) < 0.005
+    assert _tilt(R3) < 0.05
+    robot.close()
+
+
 def test_bad_requests_are_clear_errors():
     belief = Belief([ObjectShape("a", 0.034, 0.1)])
     model = KinematicModel(belief.objects)

@@ -47,10 +47,12 @@ from pbi.control.runner import Controller, run_controller
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
     HAND_JOINT_INDICES,
+    LIMIT_MARGIN_RAD,
     CollisionCost,
     EndEffectorPosition,
     JointLimitCost,
     JointVector,
+    TaskVariable,
     up1,
     up2,
 )
@@ -81,6 +83,8 @@ from pbi.robot.workcell import MIN_PILE_GAP_M, PILE_REGION, in_pile_region
 log = logging.getLogger(__name__)
 
 FAILURE_REASONS = ("unreachable", "no_contact", "slip", "collision", "timeout")
+#: a straight move's LIM margin stands this much inside the nearest limit distance it starts at
+MOVE_LIMIT_SLACK_RAD = 0.01
 
 
 @dataclass(frozen=True)
@@ -101,7 +105,12 @@ class MotorParameters:
     #: at once, the rest refined while the arm moves); False: the one-shot plan
     anytime: bool = True
     anytime_settings: AnytimeSettings = field(default_factory=AnytimeSettings)
-    rho_upright: float = 1e6  # the hand axis kept vertical while lifting, lowering, retracting
+    rho_upright: float = 1e6  # the hand axis kept as it starts while lifting, lowering, retracting
+    #: COL's margin in the short straight moves with an object in the grasp (the lift and the
+    #: set-down). Holding a small object, the distal segments stand 29 mm apart and, set down
+    #: on a pile, 30 mm from the support's rim: inside the 3 cm margin, where COL (at 1e8)
+    #: would work against the grip and the hand centre's 3e5.
+    holding_margin_m: float = 0.01
     tactile: TactileParameters = field(default_factory=TactileParameters)
 
 
@@ -133,10 +142,11 @@ class _Clock:
 def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta: ArrayLike,
                       p: MotorParameters, hold_hand: np.ndarray | None,
                       support: str | None = None, speed_m_s: float | None = None,
-                      exclude: tuple[str, ...] = ()) -> float:
-    """Move the hand centre by ``delta`` (3,) with Eq. 8 (straight line, minimum jerk), hand
-    vertical, COL and LIM on; the hand's joints held at ``hold_hand`` if given. Returns the
-    smallest clearance seen."""
+                      exclude: tuple[str, ...] = (),
+                      margin_m: float = COLLISION_MARGIN_M) -> float:
+    """Move the hand centre by ``delta`` (3,) with Eq. 8 (straight line, minimum jerk), the
+    hand axis held as it starts, COL (with ``margin_m``) and LIM on; the hand's joints held at
+    ``hold_hand`` if given. Returns the smallest clearance seen."""
     measured = Configuration(model, belief, robot.read_joints().q)
     start = measured.site_position("hand_centre")
     goal = start + np.asarray(delta, float)
@@ -144,14 +154,20 @@ def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta
     hand_target = measured.q[list(HAND_JOINT_INDICES)] if hold_hand is None else hold_hand
     eff = EndEffectorPosition(3e5, start)
     pairs = model.collision_pairs(belief.held_object, exclude, held_support=support)
+    # LIM keeps the joints from coming nearer their limits than they start: a plan may end
+    # inside LIM's margin (AICO's LIM is a soft cost; a place on a 3-high pile at x = 0.6 m
+    # ends with joint 6 at 0.066 rad from its limit), and pushing a joint out of the margin at
+    # 1e6 against EFF's 3e5 would move the hand at the start of a short move
+    limits = JointLimitCost(model.limits, indices=LIMITED_JOINTS)
+    start_gap = float(limits.distances(measured.q)[list(LIMITED_JOINTS)].min())
+    limit_margin = float(np.clip(start_gap - MOVE_LIMIT_SLACK_RAD, 0.0, LIMIT_MARGIN_RAD))
     tasks = [
         eff,
         JointVector(nu=100.0),
         JointVector(HAND_JOINT_INDICES, 1e5, hand_target, name="hand"),
-        CollisionCost(pairs, COLLISION_MARGIN_M, rho=1e8),
-        JointLimitCost(model.limits, rho=1e6, indices=LIMITED_JOINTS),
-        up1(rho=p.rho_upright),
-        up2(rho=p.rho_upright),
+        CollisionCost(pairs, margin_m, rho=1e8),
+        JointLimitCost(model.limits, limit_margin, rho=1e6, indices=LIMITED_JOINTS),
+        *_hand_axis_held(measured, p.rho_upright),
     ]
 
     def move(c: Controller, k: int) -> None:
@@ -160,6 +176,18 @@ def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta
     run = run_controller(robot, Controller(model, belief, tasks),
                          int(duration / CONTROL_PERIOD_S) + 30, before_step=move)
     return float(run.clearance_m.min()) if len(run.clearance_m) else np.inf
+
+
+def _hand_axis_held(measured: Configuration, rho: float) -> list[TaskVariable]:
+    """UP1 and UP2 with the values they have at ``measured`` as targets: a straight move keeps
+    the hand axis as it starts. A place plan ends with the hand tilted by a few degrees when
+    the object it holds upright is tilted in the grasp; turning the hand vertical at 1e6 in the
+    set-down swung the object 3-4 cm sideways off its support before it was let go."""
+    tasks: list[TaskVariable] = []
+    for task in (up1(rho=rho), up2(rho=rho)):
+        task.target = np.atleast_1d(task.compute(measured)[0]).astype(float)
+        tasks.append(task)
+    return tasks
 
 
 def _release(robot: Robot, model: KinematicModel, belief: Belief) -> None:
@@ -313,7 +341,8 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
     # the grasp holds the object where the fingers found it
     belief.hold(Configuration(model, belief, measured.q).grasp(object_id))
     hold = _hold_posture(measured.q[list(HAND_JOINT_INDICES)], p)
-    _move_hand_centre(robot, model, belief, (0.0, 0.0, p.lift_m), p, hold, support=support)
+    _move_hand_centre(robot, model, belief, (0.0, 0.0, p.lift_m), p, hold, support=support,
+                      margin_m=p.holding_margin_m)
     contacts = _fingertips_in_contact(robot, p)
     details["contacts_after_lift"] = contacts
     if contacts < p.min_contacts:
@@ -365,7 +394,7 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
     hold = _hold_posture(robot.read_joints().q[list(HAND_JOINT_INDICES)], p)
     _move_hand_centre(robot, model, belief, (0.0, 0.0, -(PLACE_GAP_M + p.set_down_extra_m)), p,
                       hold, support=target_id if target_id != TABLE else "table",
-                      speed_m_s=0.03)
+                      speed_m_s=0.03, margin_m=p.holding_margin_m)
     _release(robot, model, belief)
     opened = open_hand(robot, model, belief, held, p.tactile)
     details["released"], details["clear"] = opened.released, opened.clear
