@@ -65,7 +65,6 @@ def test_grab_of_an_absent_object_ends_as_no_contact_with_the_hand_open():
     robot.close()
 
 
-
 @pytest.mark.physics
 def test_closing_on_the_top_of_a_pile_leaves_the_pile_in_place(monkeypatch):
     """The three pads touch together, so closing barely moves the object or what it stands on
@@ -94,6 +93,7 @@ def test_closing_on_the_top_of_a_pile_leaves_the_pile_in_place(monkeypatch):
     assert moved["top"] < 0.005 and moved["low"] < 0.002, moved
     assert _tilt(after["low"][1]) < 0.05
     robot.close()
+
 
 @pytest.mark.physics
 def test_puton_onto_a_far_three_high_pile_sets_the_object_on_top():

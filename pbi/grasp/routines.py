@@ -158,15 +158,15 @@ def _move_hand_centre(robot: Robot, model: KinematicModel, belief: Belief, delta
     # inside LIM's margin (AICO's LIM is a soft cost; a place on a 3-high pile at x = 0.6 m
     # ends with joint 6 at 0.066 rad from its limit), and pushing a joint out of the margin at
     # 1e6 against EFF's 3e5 would move the hand at the start of a short move
-    limits = JointLimitCost(model.limits, indices=LIMITED_JOINTS)
+    limits = JointLimitCost(model.limits, rho=1e6, indices=LIMITED_JOINTS)
     start_gap = float(limits.distances(measured.q)[list(LIMITED_JOINTS)].min())
-    limit_margin = float(np.clip(start_gap - MOVE_LIMIT_SLACK_RAD, 0.0, LIMIT_MARGIN_RAD))
+    limits.margin_rad = float(np.clip(start_gap - MOVE_LIMIT_SLACK_RAD, 0.0, LIMIT_MARGIN_RAD))
     tasks = [
         eff,
         JointVector(nu=100.0),
         JointVector(HAND_JOINT_INDICES, 1e5, hand_target, name="hand"),
         CollisionCost(pairs, margin_m, rho=1e8),
-        JointLimitCost(model.limits, limit_margin, rho=1e6, indices=LIMITED_JOINTS),
+        limits,
         *_hand_axis_held(measured, p.rho_upright),
     ]
 
