@@ -168,10 +168,10 @@ class TrajectoryLinearisation:
                                                         group), strict=True):
                 self.lin[t] = lin
 
-    def _values(self, xhat: np.ndarray, ts: list[int]) -> dict[tuple[int, int], tuple]:
+    def _values(self, xhat: np.ndarray, ts: list[int]) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
         """(phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
         c, tasks, n = self.configuration, self.problem.tasks, self.n
-        values: dict[tuple[int, int], tuple] = {}
+        values: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
         joint: dict[int, list[int]] = {}
         axes: dict[int, list[tuple]] = {}
         screened: dict[int, list[tuple]] = {}
@@ -203,7 +203,7 @@ class TrajectoryLinearisation:
         return values
 
     def _screened(self, xhat: np.ndarray, st: ScheduledTask, k: int, entries: list[tuple]
-                  ) -> dict[tuple[int, int], tuple]:
+                  ) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
         """A collision task at many slices [(t, geom_xpos, geom_xmat, pair mask)]: the
         slices with a counted pair bounded inside the margin computed exactly, phi = 0 and
         J = 0 (what the task gives) at the others."""

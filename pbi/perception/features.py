@@ -118,7 +118,7 @@ def roi_boxes(roi: np.ndarray, margin: int) -> list[tuple[int, int, int, int]]:
                     break
             if merged:
                 break
-    return [tuple(b) for b in sorted(boxes)]
+    return [(b[0], b[1], b[2], b[3]) for b in sorted(boxes)]
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,7 @@ class ColourRoi:
         n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
         keep = stats[:, cv2.CC_STAT_AREA] >= self.min_area_px
         keep[0] = False  # the background
-        m = keep[lab].astype(np.uint8)
+        m = keep[np.asarray(lab)].astype(np.uint8)
         k = 2 * self.grow_px + 1
         m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
         return m.astype(bool)
