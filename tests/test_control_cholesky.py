@@ -9,6 +9,7 @@ from pbi.control.cholesky import (
     cholesky_half_solve,
     cholesky_inverse,
     cholesky_solve,
+    compiled_solve,
 )
 
 
@@ -26,6 +27,15 @@ def test_solve_equals_the_dense_solution(scratch):
     np.testing.assert_allclose(x, np.linalg.solve(kept, b), rtol=1e-10, atol=1e-12)
     if not scratch:
         np.testing.assert_array_equal(M, kept)  # not modified
+
+
+def test_compiled_solve_equals_the_dense_solution_and_leaves_the_matrix():
+    rng = np.random.default_rng(4)
+    M, b = _spd(rng), rng.normal(size=28)
+    kept = M.copy()
+    np.testing.assert_allclose(compiled_solve(M, b), np.linalg.solve(kept, b), rtol=1e-10,
+                               atol=1e-12)
+    np.testing.assert_array_equal(M, kept)
 
 
 def test_half_solve_gives_the_quadratic_form():
@@ -49,3 +59,5 @@ def test_a_matrix_that_is_not_positive_definite_is_an_error():
     M[5, 5] = -1e3
     with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
         cholesky_solve(M, np.ones(28))
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        compiled_solve(M, np.ones(28))

@@ -232,9 +232,9 @@ class Configuration:
             near &= active
         out: list[Proximity] = []
         fromto = np.zeros(6)
-        for k in np.flatnonzero(near):
-            g1, g2 = int(idx[k, 0]), int(idx[k, 1])
-            dist = mujoco.mj_geomDistance(m, d, g1, g2, margin_m, fromto)
+        distance = mujoco.mj_geomDistance
+        for g1, g2 in idx[near].tolist():
+            dist = distance(m, d, g1, g2, margin_m, fromto)
             if dist >= margin_m:
                 continue
             p1, p2 = fromto[:3].copy(), fromto[3:].copy()

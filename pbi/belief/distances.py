@@ -11,7 +11,9 @@ the first geom's bounding sphere to the box: with e = max(|R_b^T (c_a - c_b)| - 
 value does not bound a penetration depth. They are vectorised over the pairs
 (:meth:`CollisionPairs.lower_bounds`) and over many stored configurations at once
 (:meth:`CollisionPairs.lower_bounds_many`): a query computes exact distances only for the pairs
-whose bound is inside its margin.
+whose bound is inside its margin. In one configuration the bounds are a compiled loop
+(:func:`_lower_bounds`): the controller screens every pair at every step, and the loop costs a
+tenth of the numpy expressions' dispatch.
 
 A :class:`Proximity` is a pair closer than a query's margin: its distance d (negative when
 penetrating), witness points p1, p2 and the gradient of d with respect to the 14 joints,
@@ -20,11 +22,13 @@ dd/dq = n^T (J(p2) - J(p1)), n the unit vector from p1 to p2 (flipped when d < 0
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from numba import njit
 
 _BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
 
@@ -85,22 +89,10 @@ class CollisionPairs:
     def lower_bounds(self, geom_xpos: np.ndarray, geom_xmat: np.ndarray) -> np.ndarray:
         """(K,) lower bounds of the pairs' distances in one configuration: ``geom_xpos``
         (ngeom, 3) and ``geom_xmat`` (ngeom, 9), MuJoCo's data arrays."""
-        # take and in-place operations: this runs for every collision evaluation
-        diff = geom_xpos.take(self.first, 0)
-        diff -= geom_xpos.take(self.second, 0)
-        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        gap -= self.radius_sum
-        box = self.box
-        if len(box):
-            R = geom_xmat.take(self.box_geom, 0).reshape(-1, 3, 3)
-            excess = np.einsum("kji,kj->ki", R, diff.take(box, 0))
-            np.abs(excess, out=excess)
-            excess -= self.box_size
-            np.maximum(excess, 0.0, out=excess)
-            to_box = np.sqrt(np.einsum("ij,ij->i", excess, excess))
-            to_box -= self.box_first_radius
-            gap[box] = np.maximum(gap[box], to_box)
-        return gap
+        out = np.empty(len(self.index))
+        _lower_bounds(geom_xpos, geom_xmat, self.first, self.second, self.radius_sum,
+                      self.box, self.box_geom, self.box_size, self.box_first_radius, out)
+        return out
 
     def lower_bounds_many(self, geom_xpos: np.ndarray, geom_xmat: np.ndarray) -> np.ndarray:
         """(S, K) :meth:`lower_bounds` in S stored configurations at once: ``geom_xpos``
@@ -120,3 +112,31 @@ class CollisionPairs:
                 total = total + e * e
             gap[:, box] = np.maximum(gap[:, box], np.sqrt(total) - self.box_first_radius)
         return gap
+
+
+@njit(cache=True)
+def _lower_bounds(xpos: np.ndarray, xmat: np.ndarray, first: np.ndarray, second: np.ndarray,
+                  radius_sum: np.ndarray, box: np.ndarray, box_geom: np.ndarray,
+                  box_size: np.ndarray, box_first_radius: np.ndarray, out: np.ndarray) -> None:
+    """:meth:`CollisionPairs.lower_bounds` into ``out`` (K,): the bounding spheres' gap, and
+    for the pairs ``box`` the larger of it and the first sphere's distance to the box."""
+    for k in range(first.shape[0]):
+        a, b = first[k], second[k]
+        d0 = xpos[a, 0] - xpos[b, 0]
+        d1 = xpos[a, 1] - xpos[b, 1]
+        d2 = xpos[a, 2] - xpos[b, 2]
+        out[k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - radius_sum[k]
+    for j in range(box.shape[0]):
+        k, g = box[j], box_geom[j]
+        a = first[k]
+        d0 = xpos[a, 0] - xpos[g, 0]
+        d1 = xpos[a, 1] - xpos[g, 1]
+        d2 = xpos[a, 2] - xpos[g, 2]
+        total = 0.0
+        for i in range(3):  # the i-th coordinate in the box's frame: (R^T d)_i, R row-major
+            e = abs(xmat[g, i] * d0 + xmat[g, 3 + i] * d1 + xmat[g, 6 + i] * d2) - box_size[j, i]
+            if e > 0.0:
+                total += e * e
+        to_box = math.sqrt(total) - box_first_radius[j]
+        if to_box > out[k]:
+            out[k] = to_box

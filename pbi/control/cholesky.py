@@ -4,12 +4,17 @@ Eq. 8 (:mod:`pbi.control.eq8`) and AICO's message updates (:mod:`pbi.motion.aico
 M x = b with M = L L^T, M symmetric positive definite (2n x 2n, n = 14): ``potrf`` factors M,
 ``potrs`` solves L L^T x = b, ``trsm`` solves L Y = B (half a solve: Y^T Y = B^T M^-1 B). No
 inverse is formed in a loop. A matrix that is not positive definite raises
-``numpy.linalg.LinAlgError``.
+``numpy.linalg.LinAlgError``. :func:`compiled_solve` is the same solve as one compiled loop, for
+the controller's single 2n x 2n system per step, where the LAPACK wrappers' argument handling
+costs more than the factorisation.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from scipy.linalg import blas, lapack
 
 
@@ -34,6 +39,46 @@ def cholesky_solve(M: np.ndarray, b: np.ndarray, scratch: bool = False) -> np.nd
     c, lower = cholesky_factor(M, scratch)
     x, _ = lapack.dpotrs(c, b, lower=lower)
     return x
+
+
+def compiled_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x = M^-1 b by a compiled Cholesky factorisation and two triangular solves (M is left
+    unmodified)."""
+    x = np.empty(len(b))
+    if not _cholesky_solve_loop(np.asarray(M, float), np.asarray(b, float), x):
+        raise np.linalg.LinAlgError("matrix is not positive definite (compiled Cholesky)")
+    return x
+
+
+@njit(cache=True)
+def _cholesky_solve_loop(M: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
+    """x = M^-1 b from M's lower triangle; False if M is not positive definite."""
+    n = M.shape[0]
+    L = np.empty((n, n))
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    for i in range(n):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):  # L^T x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return True
 
 
 def cholesky_half_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:

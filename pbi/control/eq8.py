@@ -32,7 +32,7 @@ q_t = s_q + J^+ (y* - phi - J (s_q - q_{t-1})), since S's position block is a mu
 
 Backward messages are carried in information form (V^{-1}, V^{-1} v), so no inverse is formed.
 S^{-1} and S^{-1} A are computed once (Cholesky of S); each step factors the 2n x 2n system
-matrix with LAPACK ``potrf`` and solves with ``potrs`` (:mod:`pbi.control.cholesky`).
+matrix and solves by a compiled Cholesky loop (:func:`pbi.control.cholesky.compiled_solve`).
 
 The tasks are evaluated on a :class:`~pbi.belief.configuration.Configuration` that the step
 moves to the linearisation point: the controller's own scratch, which the tasks only read.
@@ -40,12 +40,15 @@ moves to the linearisation point: the controller's own scratch, which the tasks 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
+from numba import njit
 
 from pbi.belief.configuration import Configuration
-from pbi.control.cholesky import cholesky_inverse, cholesky_solve
+from pbi.control.cholesky import cholesky_inverse, compiled_solve
 from pbi.control.tasks.base import TaskVariable
 from pbi.robot.description import DOF
 
@@ -124,38 +127,69 @@ def task_message(tasks: list[TaskVariable], configuration: Configuration,
                  n: int = N_DOF) -> TaskMessage:
     """(r, R) of every active task linearised at the configuration's q0.
 
-    The rows of all tasks are stacked, weighted by the square roots of their precisions, so R
-    and r come from one matrix product each. ``cost`` is sum_i rho_i |y*_i - phi_i(q0)|^2 (the
-    state part; velocity terms depend on qdot and are not included).
+    The rows of all tasks are stacked, weighted by the square roots of their precisions, and
+    R and r come from one compiled pass over them (:func:`_weighted_normal_equations`).
+    ``cost`` is sum_i rho_i |y*_i - phi_i(q0)|^2 (the state part; velocity terms depend on
+    qdot and are not included).
     """
     q0 = configuration.q
-    pos_rows, pos_rhs, vel_rows, vel_rhs = [], [], [], []
-    cost = 0.0
+    pos_J, pos_e, pos_w, vel_J, vel_y, vel_w = [], [], [], [], [], []
     for t in tasks:
         if not t.active:
             continue
         phi, J = t.compute(configuration)
         if t.rho > 0.0:
-            w = np.sqrt(t.rho)
-            e = t.target - phi
-            cost += t.rho * float(e @ e)
-            pos_rows.append(w * J)
-            pos_rhs.append(w * (e + J @ q0))
+            pos_J.append(J)
+            pos_e.append(t.target - phi)
+            pos_w.append((math.sqrt(t.rho),) * len(phi))
         if t.nu > 0.0:
-            w = np.sqrt(t.nu)
-            vel_rows.append(w * J)
-            vel_rhs.append(w * t.velocity_target)
+            vel_J.append(J)
+            vel_y.append(t.velocity_target)
+            vel_w.append((math.sqrt(t.nu),) * len(phi))
     r = np.zeros(2 * n)
     R = np.zeros((2 * n, 2 * n))
-    if pos_rows:
-        Jq = np.concatenate(pos_rows)
-        R[:n, :n] = Jq.T @ Jq
-        r[:n] = Jq.T @ np.concatenate(pos_rhs)
-    if vel_rows:
-        Jv = np.concatenate(vel_rows)
-        R[n:, n:] = Jv.T @ Jv
-        r[n:] = Jv.T @ np.concatenate(vel_rhs)
+    cost = 0.0
+    if pos_J:  # the rows of all tasks stacked, weighted by the square roots of their rho
+        cost = _weighted_normal_equations(
+            np.concatenate(pos_J), np.concatenate(pos_e),
+            np.fromiter(chain.from_iterable(pos_w), float), q0, R, r, 0)
+    if vel_J:
+        _weighted_normal_equations(
+            np.concatenate(vel_J), np.concatenate(vel_y),
+            np.fromiter(chain.from_iterable(vel_w), float), np.zeros(n), R, r, n)
     return TaskMessage(r, R, cost)
+
+
+@njit(cache=True)
+def _weighted_normal_equations(J: np.ndarray, e: np.ndarray, w: np.ndarray, q0: np.ndarray,
+                               R: np.ndarray, r: np.ndarray, at: int) -> float:
+    """With the rows J (m, n) weighted by w (m,): R[at:at+n, at:at+n] = (WJ)^T WJ and
+    r[at:at+n] = (WJ)^T W (e + J q0); returns |W e|^2. A compiled loop: the controller
+    assembles a dozen rows every step, where numpy's dispatch costs more than the arithmetic."""
+    m, n = J.shape
+    Jw = np.empty((m, n))
+    y = np.empty(m)
+    cost = 0.0
+    for i in range(m):
+        s = 0.0
+        for j in range(n):
+            Jw[i, j] = w[i] * J[i, j]
+            s += Jw[i, j] * q0[j]
+        we = w[i] * e[i]
+        cost += we * we
+        y[i] = we + s
+    for a in range(n):
+        s = 0.0
+        for i in range(m):
+            s += Jw[i, a] * y[i]
+        r[at + a] = s
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(m):
+                s += Jw[i, a] * Jw[i, b]
+            R[at + a, at + b] = s
+            R[at + b, at + a] = s
+    return cost
 
 
 def eq8_solve(phase: PhaseSpace, x_prev: np.ndarray, msg: TaskMessage,
@@ -166,7 +200,7 @@ def eq8_solve(phase: PhaseSpace, x_prev: np.ndarray, msg: TaskMessage,
     if backward is not None:
         M = M + backward.V_inv
         b = b + backward.V_inv_v
-    return cholesky_solve(M, b)
+    return compiled_solve(M, b)
 
 
 def eq8_step(phase: PhaseSpace, tasks: list[TaskVariable], configuration: Configuration,

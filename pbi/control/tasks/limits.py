@@ -11,6 +11,7 @@ A joint-space task: ``compute_many`` gives phi and J at many q at once.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from pbi.control.tasks.base import JointSpaceTask
@@ -52,15 +53,29 @@ class JointLimitCost(JointSpaceTask):
         return phi[:, None], J[:, None, :]
 
     def compute_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = q - self.limits[:, 0], self.limits[:, 1] - q
-        d = np.minimum(lo, hi)
-        viol = np.where(self.mask, np.maximum(self.margin_rad - d, 0.0), 0.0)
-        sign = np.where(lo <= hi, 1.0, -1.0)
-        phi = float(viol @ viol)
-        J = (-2.0 * viol * sign)[None, :]
-        if self.form == "sum":
-            return np.array([phi]), J
-        if phi == 0.0:
-            return np.zeros(1), np.zeros_like(J)
-        root = np.sqrt(phi)
-        return np.array([root]), J / (2.0 * root)
+        J = np.empty((1, len(self.limits)))
+        phi = _limit_cost(np.asarray(q, float), self.limits, self.mask, self.margin_rad,
+                          self.form == "norm", J[0])
+        return np.array([phi]), J
+
+
+@njit(cache=True)
+def _limit_cost(q: np.ndarray, limits: np.ndarray, mask: np.ndarray, margin: float,
+                norm: bool, J: np.ndarray) -> float:
+    """phi at q (14,), its gradient into J (14,): :meth:`JointLimitCost.compute_at` as one
+    compiled loop (the controller evaluates LIM every step)."""
+    phi = 0.0
+    for j in range(q.shape[0]):
+        lo, hi = q[j] - limits[j, 0], limits[j, 1] - q[j]
+        viol = max(margin - min(lo, hi), 0.0) if mask[j] else 0.0
+        J[j] = -2.0 * viol * (1.0 if lo <= hi else -1.0)
+        phi += viol * viol
+    if not norm:
+        return phi
+    if phi == 0.0:
+        J[:] = 0.0
+        return 0.0
+    root = np.sqrt(phi)
+    for j in range(q.shape[0]):
+        J[j] /= 2.0 * root
+    return root
