@@ -40,6 +40,8 @@ from pbi.motion.trajectory_problem import Problem, ScheduledTask
 
 #: (task index, phi (d,), J (d, n)) of one task at one slice
 Item = tuple[int, np.ndarray, np.ndarray]
+#: (phi, J) of tasks at slices, keyed (slice, task index)
+Values = dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]
 
 
 class Linearisation:
@@ -120,6 +122,19 @@ class Linearisation:
                      + self.cv - 2.0 * self.gv @ qd + qd @ self.Hv @ qd)
 
 
+_JOINT, _AXIS, _SCREENED, _SINGLE = range(4)
+
+
+def _kind_of(task: object) -> int:
+    if isinstance(task, JointSpaceTask):
+        return _JOINT
+    if isinstance(task, AxisAlignment):
+        return _AXIS
+    if isinstance(task, CollisionCost):
+        return _SCREENED
+    return _SINGLE
+
+
 class TrajectoryLinearisation:
     """Every slice's :class:`Linearisation` of a problem's tasks (``lin``, T+1, None until
     computed), on a configuration of its own, and the arrays they stack into."""
@@ -134,6 +149,10 @@ class TrajectoryLinearisation:
         self._stack: dict | None = None
         #: per slice, the indices of the scheduled tasks active there
         self.active = [[k for k, st in enumerate(tasks) if st.active(t)] for t in range(T + 1)]
+        #: per task, how linearise_many evaluates it: stacked over the slices as a joint-space
+        #: task or an axis alignment, screened as a collision task, or slice by slice (a
+        #: scheduled task's class is the same at every slice)
+        self._kind = [_kind_of(st.task) for st in tasks]
         #: per slice, its tasks with their precisions (slices that agree are linearised
         #: together by linearise_many)
         self._layout = [tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k in self.active[t])
@@ -168,26 +187,33 @@ class TrajectoryLinearisation:
                                                         group), strict=True):
                 self.lin[t] = lin
 
-    def _values(self, xhat: np.ndarray, ts: list[int]) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
+    def _values(self, xhat: np.ndarray, ts: list[int]) -> Values:
         """(phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
         c, tasks, n = self.configuration, self.problem.tasks, self.n
-        values: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+        values: Values = {}
         joint: dict[int, list[int]] = {}
         axes: dict[int, list[tuple]] = {}
         screened: dict[int, list[tuple]] = {}
+        kind = self._kind
         for t in ts:
             c.update(xhat[t, :n])
+            frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # UP1 and UP2 share theirs
             for k in self.active[t]:
-                task = tasks[k].task_at(t)
-                if isinstance(task, JointSpaceTask):
+                how = kind[k]
+                if how == _JOINT:
                     joint.setdefault(k, []).append(t)
-                elif isinstance(task, AxisAlignment):
-                    axes.setdefault(k, []).append(
-                        (t, task.axis_of(c), c.frame_rotation_jacobian(task.frame)))
-                elif isinstance(task, CollisionCost):
-                    screened.setdefault(k, []).append((t, *c.geom_poses(), task.pair_mask))
+                elif how == _AXIS:
+                    task = cast(AxisAlignment, tasks[k].task)
+                    frame = frames.get(task.frame)
+                    if frame is None:
+                        frame = frames[task.frame] = (c.frame_rotation(task.frame),
+                                                      c.frame_rotation_jacobian(task.frame))
+                    axes.setdefault(k, []).append((t, frame[0][:, task.axis], frame[1]))
+                elif how == _SCREENED:
+                    screened.setdefault(k, []).append(
+                        (t, *c.geom_poses(), cast(CollisionCost, tasks[k].task_at(t)).pair_mask))
                 else:
-                    values[t, k] = task.compute(c)
+                    values[t, k] = tasks[k].task_at(t).compute(c)
         # grouped by the task's class above; only a collision task differs between slices
         for k, slices in joint.items():
             phi, J = cast(JointSpaceTask, tasks[k].task).compute_many(xhat[slices, :n])
@@ -203,7 +229,7 @@ class TrajectoryLinearisation:
         return values
 
     def _screened(self, xhat: np.ndarray, st: ScheduledTask, k: int, entries: list[tuple]
-                  ) -> dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]:
+                  ) -> Values:
         """A collision task at many slices [(t, geom_xpos, geom_xmat, pair mask)]: the
         slices with a counted pair bounded inside the margin computed exactly, phi = 0 and
         J = 0 (what the task gives) at the others."""
