@@ -30,6 +30,7 @@ import math
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from pbi.belief.belief import Belief, Grasp, ObjectShape
 from pbi.belief.distances import CollisionPairs, Proximity
@@ -107,12 +108,9 @@ class Configuration:
         mocap pose, which no query reads, are left); called only while an object is held."""
         assert self._carried is not None
         b, g, rel_p, rel_m = self._carried
-        d, palm = self.data, self.model.palm_body
-        pp = d.xpos[palm]
-        pm = d.xmat[palm].reshape(3, 3)
-        pos, mat = pp + pm @ rel_p, (pm @ rel_m).ravel()
-        d.xpos[b] = d.geom_xpos[g] = pos
-        d.xmat[b] = d.geom_xmat[g] = mat
+        d = self.data
+        _carry_frames(d.xpos, d.xmat, d.geom_xpos, d.geom_xmat, self.model.palm_body, b, g,
+                      rel_p, rel_m)
 
     # ------------------------------------------------------------------ frames
     def site_position(self, name: str) -> np.ndarray:
@@ -261,3 +259,24 @@ class Configuration:
         """Smallest distance over ``pairs`` (capped at ``horizon_m``)."""
         prox = self.proximities(pairs, horizon_m, with_jacobians=False)
         return min((p.d for p in prox), default=horizon_m)
+
+
+@njit(cache=True)
+def _carry_frames(xpos: np.ndarray, xmat: np.ndarray, geom_xpos: np.ndarray,
+                  geom_xmat: np.ndarray, palm: int, body: int, geom: int, rel_p: np.ndarray,
+                  rel_m: np.ndarray) -> None:
+    """The held object's body and geom frames from the palm's: p = p_palm + R_palm p_rel,
+    R = R_palm R_rel (rotations row-major, as MuJoCo stores them); compiled, as every
+    forward kinematics of a configuration holding an object runs it."""
+    for i in range(3):
+        s = xpos[palm, i]
+        for k in range(3):
+            s += xmat[palm, 3 * i + k] * rel_p[k]
+        xpos[body, i] = s
+        geom_xpos[geom, i] = s
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += xmat[palm, 3 * i + k] * rel_m[k, j]
+            xmat[body, 3 * i + j] = s
+            geom_xmat[geom, 3 * i + j] = s
