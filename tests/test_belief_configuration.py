@@ -216,3 +216,17 @@ def test_bounds_of_many_stored_configurations_equal_those_of_each(model):
     for p in c.proximities(pairs, 1.0, with_jacobians=False):
         if p.d > 0.0:  # bounds are for separated shapes
             assert many[-1, index[p.geoms]] <= p.d + 1e-9
+
+
+def test_min_distance_is_the_minimum_over_every_pair(model):
+    """The branch and bound over the pairs' lower bounds gives the exhaustive minimum of the
+    exact distances (capped at the horizon), also where shapes penetrate."""
+    rng = np.random.default_rng(11)
+    belief = _belief()
+    pairs = model.collision_pairs(None)
+    c = Configuration(model, belief)
+    m, fromto = model.mj_model, np.zeros(6)
+    for q in np.array(HOME_Q) + rng.normal(0, 0.6, (12, 14)):
+        c.update(q)
+        exact = [mujoco.mj_geomDistance(m, c.data, a, b, 0.2, fromto) for a, b in pairs]
+        assert c.min_distance(pairs, 0.2) == pytest.approx(min(min(exact), 0.2), abs=1e-12)

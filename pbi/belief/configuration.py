@@ -256,9 +256,28 @@ class Configuration:
         return out
 
     def min_distance(self, pairs: CollisionPairs, horizon_m: float = 1.0) -> float:
-        """Smallest distance over ``pairs`` (capped at ``horizon_m``)."""
-        prox = self.proximities(pairs, horizon_m, with_jacobians=False)
-        return min((p.d for p in prox), default=horizon_m)
+        """Smallest distance over ``pairs`` (capped at ``horizon_m``).
+
+        Branch and bound on the pairs' lower bounds: exact distances in the order of the
+        bounds, until the next bound is no smaller than the best distance so far. A bound is
+        below the distance of separated shapes, and penetrating shapes have a negative bound,
+        so every pair with a negative bound is computed: the result is the exhaustive
+        minimum, from a few exact queries instead of every pair within the horizon."""
+        if len(pairs) == 0:
+            return horizon_m
+        bounds = self.lower_bounds(pairs)
+        order = np.argsort(bounds)
+        m, d, idx = self.model.mj_model, self.data, pairs.index
+        fromto = np.zeros(6)
+        best = horizon_m
+        for k in order.tolist():
+            if bounds[k] >= max(best, 0.0):
+                break
+            dist = mujoco.mj_geomDistance(m, d, int(idx[k, 0]), int(idx[k, 1]), horizon_m,
+                                          fromto)
+            if dist < best:
+                best = dist
+        return float(best)
 
 
 @njit(cache=True)
