@@ -125,6 +125,10 @@ class Configuration:
     def body_rotation(self, body: int) -> np.ndarray:
         return self.data.xmat[body].reshape(3, 3).copy()
 
+    def object_position(self, object_id: str) -> np.ndarray:
+        """(3,) world position of a believed object's centre (a view: copy it to keep it)."""
+        return self.data.xpos[self.model.object_body(object_id)]
+
     def object_pose(self, object_id: str) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), rotation (3, 3)) of a believed object, world frame."""
         b = self.model.object_body(object_id)

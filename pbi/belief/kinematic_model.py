@@ -113,7 +113,8 @@ class KinematicModel:
         return self._id("body", name)
 
     def site_id(self, name: str) -> int:
-        return self._id("site", name)
+        i = self._ids["site"].get(name)  # the tasks look sites up at every evaluation
+        return self._id("site", name) if i is None else i
 
     def geom_name(self, g: int) -> str:
         return self._geom_names[g]

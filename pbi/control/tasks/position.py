@@ -10,6 +10,8 @@ horizontal distance from an upright object's axis and its height above the objec
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -132,10 +134,13 @@ class AxisDistance(TaskVariable):
 
     def compute(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
         p, J = configuration.site_position(self.site), configuration.site_jacobian(self.site)
-        c, _ = configuration.object_pose(self.object_id)
-        v = p[:2] - c[:2]
-        d = float(np.hypot(v[0], v[1]))
+        c = configuration.object_position(self.object_id)
+        vx, vy = float(p[0] - c[0]), float(p[1] - c[1])
+        d = math.hypot(vx, vy)
         out = np.empty((2, DOF))
-        out[0] = (v / d) @ J[:2] if d > 1e-9 else 0.0
+        if d > 1e-9:
+            np.add(J[0] * (vx / d), J[1] * (vy / d), out=out[0])
+        else:
+            out[0] = 0.0
         out[1] = J[2]
         return np.array([d, p[2] - c[2]]), out
