@@ -195,9 +195,11 @@ def test_unknown_object_is_an_error(model):
         Configuration(model, _belief()).object_pose("zz")
 
 
-def test_bounds_of_many_stored_configurations_equal_those_of_each(model):
-    """lower_bounds_many over stored geom poses equals lower_bounds at each configuration,
-    and every bound is below the exact distance of its (separated) pair."""
+def test_bounds_of_one_configuration_tighten_those_of_many_and_stay_below_the_distance(model):
+    """lower_bounds at a configuration is at least lower_bounds_many's bound there (the
+    enclosing capsules tighten it), by a millimetre or more for most of the proximal finger
+    segments' pairs, and every bound is below
+    the exact distance of its (separated) pair, negative where the shapes penetrate."""
     rng = np.random.default_rng(5)
     belief = _belief()
     pairs = model.collision_pairs(None)
@@ -211,11 +213,18 @@ def test_bounds_of_many_stored_configurations_equal_those_of_each(model):
         xmat.append(mat)
         single.append(c.lower_bounds(pairs))
     many = pairs.lower_bounds_many(np.array(xpos), np.array(xmat))
-    np.testing.assert_allclose(many, np.array(single), rtol=1e-12, atol=1e-12)
-    index = {pair: k for k, pair in enumerate(pairs)}
-    for p in c.proximities(pairs, 1.0, with_jacobians=False):
-        if p.d > 0.0:  # bounds are for separated shapes
-            assert many[-1, index[p.geoms]] <= p.d + 1e-9
+    single = np.array(single)
+    assert np.all(single >= many - 1e-12)
+    fingers = [k for k, (a, b) in enumerate(pairs)
+               if "prox" in model.geom_name(a) and "prox" in model.geom_name(b)]
+    assert fingers and (single[:, fingers] > many[:, fingers] + 1e-3).mean() > 0.5
+    m, fromto = model.mj_model, np.zeros(6)
+    for q, bounds in zip(qs, single, strict=True):
+        c.update(q)
+        exact = np.array([mujoco.mj_geomDistance(m, c.data, a, b, 10.0, fromto)
+                          for a, b in pairs])
+        assert np.all(bounds <= np.maximum(exact, 0.0) + 1e-9)
+        assert np.all(bounds[exact < 0.0] < 0.0)
 
 
 def test_min_distance_is_the_minimum_over_every_pair(model):

@@ -204,9 +204,11 @@ class Configuration:
         """Copies of the geoms' world positions (ngeom, 3) and rotations (ngeom, 9)."""
         return self.data.geom_xpos.copy(), self.data.geom_xmat.copy()
 
-    def lower_bounds(self, pairs: CollisionPairs) -> np.ndarray:
-        """(K,) lower bounds of the pairs' distances (:mod:`pbi.belief.distances`)."""
-        return pairs.lower_bounds(self.data.geom_xpos, self.data.geom_xmat)
+    def lower_bounds(self, pairs: CollisionPairs, tighten_below: float = math.inf
+                     ) -> np.ndarray:
+        """(K,) lower bounds of the pairs' distances (:mod:`pbi.belief.distances`), tightened
+        by the shapes' enclosing capsules below ``tighten_below``."""
+        return pairs.lower_bounds(self.data.geom_xpos, self.data.geom_xmat, tighten_below)
 
     def proximities(self, pairs: CollisionPairs, margin_m: float, with_jacobians: bool = True,
                     active: np.ndarray | None = None) -> list[Proximity]:
@@ -229,7 +231,7 @@ class Configuration:
         idx = pairs.index
         if len(idx) == 0:
             return []
-        near = self.lower_bounds(pairs) < margin_m
+        near = self.lower_bounds(pairs, margin_m) < margin_m
         if active is not None:
             near &= active
         out: list[Proximity] = []
@@ -269,7 +271,7 @@ class Configuration:
         minimum, from a few exact queries instead of every pair within the horizon."""
         if len(pairs) == 0:
             return horizon_m
-        bounds = self.lower_bounds(pairs)
+        bounds = self.lower_bounds(pairs, horizon_m)
         order = np.argsort(bounds)
         m, d, idx = self.model.mj_model, self.data, pairs.index
         fromto = np.zeros(6)
