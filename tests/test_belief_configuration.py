@@ -195,11 +195,12 @@ def test_unknown_object_is_an_error(model):
         Configuration(model, _belief()).object_pose("zz")
 
 
-def test_bounds_of_one_configuration_tighten_those_of_many_and_stay_below_the_distance(model):
-    """lower_bounds at a configuration is at least lower_bounds_many's bound there (the
-    enclosing capsules tighten it), by a millimetre or more for most of the proximal finger
-    segments' pairs, and every bound is below
-    the exact distance of its (separated) pair, negative where the shapes penetrate."""
+def test_bounds_are_below_the_distances_and_the_capsules_tighten_them(model):
+    """lower_bounds_many over stored geom poses equals lower_bounds at each configuration;
+    the enclosing capsules raise the spheres' and boxes' bounds (tighten_below=-inf leaves
+    them out) by a millimetre or more for most of the proximal finger segments' pairs; every
+    bound is below the exact distance of its (separated) pair, and negative where the shapes
+    penetrate."""
     rng = np.random.default_rng(5)
     belief = _belief()
     pairs = model.collision_pairs(None)
@@ -212,14 +213,16 @@ def test_bounds_of_one_configuration_tighten_those_of_many_and_stay_below_the_di
         xpos.append(pos)
         xmat.append(mat)
         single.append(c.lower_bounds(pairs))
-    many = pairs.lower_bounds_many(np.array(xpos), np.array(xmat))
     single = np.array(single)
-    assert np.all(single >= many - 1e-12)
+    many = pairs.lower_bounds_many(np.array(xpos), np.array(xmat))
+    np.testing.assert_array_equal(many, single)
+    loose = pairs.lower_bounds_many(np.array(xpos), np.array(xmat), -np.inf)
+    assert np.all(many >= loose)
     fingers = [k for k, (a, b) in enumerate(pairs)
                if "prox" in model.geom_name(a) and "prox" in model.geom_name(b)]
-    assert fingers and (single[:, fingers] > many[:, fingers] + 1e-3).mean() > 0.5
+    assert fingers and (many[:, fingers] > loose[:, fingers] + 1e-3).mean() > 0.5
     m, fromto = model.mj_model, np.zeros(6)
-    for q, bounds in zip(qs, single, strict=True):
+    for q, bounds in zip(qs, many, strict=True):
         c.update(q)
         exact = np.array([mujoco.mj_geomDistance(m, c.data, a, b, 10.0, fromto)
                           for a, b in pairs])

@@ -14,10 +14,10 @@ half sizes of the segment along its longest one, so d_j >= dist(segment_a, segme
 r_b; for the elongated finger segments and links this is far tighter than their spheres.
 
 Bounds are for separated shapes: a negative value does not bound a penetration depth, but
-penetrating shapes always have a negative bound. They are vectorised over the pairs
-(:meth:`CollisionPairs.lower_bounds`, a compiled loop: the controller screens every pair at
-every step) and over many stored configurations at once
-(:meth:`CollisionPairs.lower_bounds_many`, spheres and boxes only): a query computes exact
+penetrating shapes always have a negative bound. They are compiled loops, in one configuration
+(:meth:`CollisionPairs.lower_bounds`: the controller screens every pair at every step) and in
+many stored ones at once (:meth:`CollisionPairs.lower_bounds_many`: AICO screens its slices),
+where the numpy expressions' dispatch cost more than the arithmetic: a query computes exact
 distances only for the pairs whose bound is inside its margin.
 
 A :class:`Proximity` is a pair closer than a query's margin: its distance d (negative when
@@ -113,24 +113,18 @@ class CollisionPairs:
                       tighten_below, out)
         return out
 
-    def lower_bounds_many(self, geom_xpos: np.ndarray, geom_xmat: np.ndarray) -> np.ndarray:
+    def lower_bounds_many(self, geom_xpos: np.ndarray, geom_xmat: np.ndarray,
+                          tighten_below: float = math.inf) -> np.ndarray:
         """(S, K) :meth:`lower_bounds` in S stored configurations at once: ``geom_xpos``
         (S, ngeom, 3) and ``geom_xmat`` (S, ngeom, 9)."""
-        a, b, box = self.first, self.second, self.box
-        # coordinate by coordinate on (S, K) arrays: einsum over the short axes is slower
-        d = [geom_xpos[:, a, j] - geom_xpos[:, b, j] for j in range(3)]
-        gap = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - self.radius_sum
-        if len(box):
-            R = geom_xmat[:, self.box_geom]  # (S, B, 9), row-major 3 x 3
-            db = [dj[:, box] for dj in d]
-            size = self.box_size
-            total = 0.0
-            for i in range(3):  # the i-th coordinate in the box's frame: (R^T d)_i
-                e = R[:, :, i] * db[0] + R[:, :, 3 + i] * db[1] + R[:, :, 6 + i] * db[2]
-                e = np.maximum(np.abs(e) - size[:, i], 0.0)
-                total = total + e * e
-            gap[:, box] = np.maximum(gap[:, box], np.sqrt(total) - self.box_first_radius)
-        return gap
+        xpos = np.ascontiguousarray(geom_xpos, float)
+        xmat = np.ascontiguousarray(geom_xmat, float)
+        out = np.empty((len(xpos), len(self.index)))
+        _lower_bounds_many(xpos, xmat, self.first, self.second, self.radius_sum, self.box,
+                           self.box_geom, self.box_size, self.box_first_radius,
+                           self.capsule_axis, self.capsule_half, self.capsule_radius,
+                           tighten_below, out)
+        return out
 
 
 def _enclosing_capsules(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -232,3 +226,19 @@ def _lower_bounds(xpos: np.ndarray, xmat: np.ndarray, first: np.ndarray, second:
                         - capsule_radius[k, 0] - capsule_radius[k, 1])
             if capsules > out[k]:
                 out[k] = capsules
+
+
+
+@njit(cache=True)
+def _lower_bounds_many(xpos: np.ndarray, xmat: np.ndarray, first: np.ndarray,
+                       second: np.ndarray, radius_sum: np.ndarray, box: np.ndarray,
+                       box_geom: np.ndarray, box_size: np.ndarray, box_first_radius: np.ndarray,
+                       capsule_axis: np.ndarray, capsule_half: np.ndarray,
+                       capsule_radius: np.ndarray, tighten_below: float, out: np.ndarray
+                       ) -> None:
+    """:func:`_lower_bounds` in each of S configurations (``xpos`` (S, ngeom, 3), ``xmat``
+    (S, ngeom, 9)) into ``out`` (S, K)."""
+    for i in range(xpos.shape[0]):
+        _lower_bounds(xpos[i], xmat[i], first, second, radius_sum, box, box_geom, box_size,
+                      box_first_radius, capsule_axis, capsule_half, capsule_radius,
+                      tighten_below, out[i])

@@ -191,7 +191,8 @@ def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
         if not isinstance(st.task, CollisionCost):
             continue
         best = min(best, st.task.margin_m)
-        near = st.task.pairs.lower_bounds_many(xpos, xmat) < st.task.margin_m
+        margin = st.task.margin_m
+        near = st.task.pairs.lower_bounds_many(xpos, xmat, margin) < margin
         if st.pair_masks is not None:
             near &= st.pair_masks[:last + 1]
         for k in np.flatnonzero(near.any(axis=1) & (st.rho[:last + 1] > 0)):

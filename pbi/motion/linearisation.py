@@ -235,7 +235,7 @@ class TrajectoryLinearisation:
         J = 0 (what the task gives) at the others."""
         task = cast(CollisionCost, st.task)  # the caller's entries are a collision task's
         bounds = task.pairs.lower_bounds_many(np.array([e[1] for e in entries]),
-                                              np.array([e[2] for e in entries]))
+                                              np.array([e[2] for e in entries]), task.margin_m)
         near = bounds < task.margin_m
         masks = [e[3] for e in entries]
         if all(m is not None for m in masks):
