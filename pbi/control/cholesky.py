@@ -51,23 +51,34 @@ def compiled_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _cholesky_solve_loop(M: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
-    """x = M^-1 b from M's lower triangle; False if M is not positive definite."""
-    n = M.shape[0]
-    L = np.empty((n, n))
+def cholesky_in_place(K: np.ndarray) -> bool:
+    """The lower Cholesky factor of symmetric K (n, n) into K's lower triangle, from it (the
+    upper one is left as it was); compiled, for the loops that call it (the controller's solve,
+    AICO's backward step). False, K partly overwritten, if K is not positive definite."""
+    n = K.shape[0]
     for j in range(n):
-        s = M[j, j]
+        s = K[j, j]
         for k in range(j):
-            s -= L[j, k] * L[j, k]
+            s -= K[j, k] * K[j, k]
         if not s > 0.0:
             return False
         d = math.sqrt(s)
-        L[j, j] = d
+        K[j, j] = d
         for i in range(j + 1, n):
-            s = M[i, j]
+            s = K[i, j]
             for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+                s -= K[i, k] * K[j, k]
+            K[i, j] = s / d
+    return True
+
+
+@njit(cache=True)
+def _cholesky_solve_loop(M: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
+    """x = M^-1 b from M's lower triangle; False if M is not positive definite."""
+    n = M.shape[0]
+    L = M.copy()
+    if not cholesky_in_place(L):
+        return False
     for i in range(n):  # L y = b
         s = b[i]
         for k in range(i):

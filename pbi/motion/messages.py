@@ -21,10 +21,10 @@ this file.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from pbi.control.cholesky import cholesky_in_place
 
 
 # C901 kept, docs/architecture.md (Code checks): a compiled loop nest on AICO's hot path
@@ -43,20 +43,8 @@ def backward_step(Va: np.ndarray, Ra: np.ndarray, W_inv: np.ndarray, tau: float,
     for i in range(n2):
         for j in range(i + 1):
             K[i, j] = W_inv[i, j] + P[i, j]
-    # Cholesky, lower triangle in place (the upper one is left as it was)
-    for j in range(n2):
-        s = K[j, j]
-        for k in range(j):
-            s -= K[j, k] * K[j, k]
-        if not s > 0.0:
-            return False
-        d = math.sqrt(s)
-        K[j, j] = d
-        for i in range(j + 1, n2):
-            s = K[i, j]
-            for k in range(j):
-                s -= K[i, k] * K[j, k]
-            K[i, j] = s / d
+    if not cholesky_in_place(K):  # the lower triangle (the upper one is left as it was)
+        return False
     # [Y y] = L^-1 [P p], row by row (forward substitution on all 2n+1 columns at once)
     for i in range(n2):
         for c in range(n2 + 1):
