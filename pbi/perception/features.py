@@ -101,9 +101,16 @@ def roi_boxes(roi: np.ndarray, margin: int) -> list[tuple[int, int, int, int]]:
     """Bounding boxes (x0, y0, x1, y1) of the connected regions of ``roi``, grown by
     ``margin`` and clipped to the image; overlapping boxes are merged."""
     h, w = roi.shape
-    n, _, stats, _ = cv2.connectedComponentsWithStats(roi.astype(np.uint8), connectivity=8)
-    boxes = [[max(int(x) - margin, 0), max(int(y) - margin, 0), min(int(x + bw) + margin, w),
-              min(int(y + bh) + margin, h)] for x, y, bw, bh, _ in stats[1:n]]
+    u8 = roi.astype(np.uint8)
+    # the regions lie inside the box of the nonzero pixels: label only that crop
+    cx, cy, cw, ch = cv2.boundingRect(u8)
+    if cw == 0 or ch == 0:
+        return []
+    n, _, stats, _ = cv2.connectedComponentsWithStats(u8[cy:cy + ch, cx:cx + cw],
+                                                      connectivity=8)
+    boxes = [[max(int(x) + cx - margin, 0), max(int(y) + cy - margin, 0),
+              min(int(x + bw) + cx + margin, w), min(int(y + bh) + cy + margin, h)]
+             for x, y, bw, bh, _ in stats[1:n]]
     merged = True
     while merged:
         merged = False
@@ -140,16 +147,30 @@ class ColourRoi:
     def mask(self, image: np.ndarray) -> np.ndarray:
         """(H, W) bool region of interest of an RGB image."""
         hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
-        hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-        label = (((hue <= self.red_hue_max) | (hue >= 180 - self.red_hue_max))
-                 | ((hue >= self.green_hue[0]) & (hue <= self.green_hue[1])))
-        m: np.ndarray = (label & (sat >= self.min_saturation)
-                         & (val >= self.min_value)).astype(np.uint8)
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
-        n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        s, v = self.min_saturation, self.min_value
+        # inclusive bounds: red hue <= red_hue_max or >= 180 - red_hue_max, or a green hue
+        m = cv2.inRange(hsv, (0, s, v), (self.red_hue_max, 255, 255))
+        m |= cv2.inRange(hsv, (180 - self.red_hue_max, s, v), (255, 255, 255))
+        m |= cv2.inRange(hsv, (self.green_hue[0], s, v), (self.green_hue[1], 255, 255))
+        out = np.zeros(m.shape, bool)
+        # every step below only reaches grow_px + 1 pixels beyond the label pixels: it is done
+        # on the crop of their bounding box grown by that much (outside it all stays zero)
+        x, y, bw, bh = cv2.boundingRect(m)
+        if bw == 0 or bh == 0:
+            return out
+        g = self.grow_px + 1
+        x0, y0 = max(x - g, 0), max(y - g, 0)
+        x1, y1 = min(x + bw + g, m.shape[1]), min(y + bh + g, m.shape[0])
+        crop = cv2.morphologyEx(np.ascontiguousarray(m[y0:y1, x0:x1]), cv2.MORPH_OPEN,
+                                np.ones((3, 3), np.uint8))
+        n, lab, stats, _ = cv2.connectedComponentsWithStats(crop, connectivity=8)
         keep = stats[:, cv2.CC_STAT_AREA] >= self.min_area_px
         keep[0] = False  # the background
-        m = keep[lab].astype(np.uint8)
+        if keep[1:n].all():
+            crop = (crop != 0).astype(np.uint8)
+        else:
+            crop = keep.astype(np.uint8)[lab]
         k = 2 * self.grow_px + 1
-        m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
-        return m.astype(bool)
+        crop = cv2.dilate(crop, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+        out[y0:y1, x0:x1] = crop != 0
+        return out
