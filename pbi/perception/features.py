@@ -103,7 +103,7 @@ def roi_boxes(roi: np.ndarray, margin: int) -> list[tuple[int, int, int, int]]:
     h, w = roi.shape
     u8 = roi.astype(np.uint8)
     # the regions lie inside the box of the nonzero pixels: label only that crop
-    cx, cy, cw, ch = cv2.boundingRect(u8)
+    cx, cy, cw, ch = (int(t) for t in cv2.boundingRect(u8))
     if cw == 0 or ch == 0:
         return []
     n, _, stats, _ = cv2.connectedComponentsWithStats(u8[cy:cy + ch, cx:cx + cw],
@@ -125,7 +125,7 @@ def roi_boxes(roi: np.ndarray, margin: int) -> list[tuple[int, int, int, int]]:
                     break
             if merged:
                 break
-    return [tuple(b) for b in sorted(boxes)]
+    return [(b[0], b[1], b[2], b[3]) for b in sorted(boxes)]
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,7 @@ class ColourRoi:
         hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
         s, v = self.min_saturation, self.min_value
         # inclusive bounds: red hue <= red_hue_max or >= 180 - red_hue_max, or a green hue
-        m = cv2.inRange(hsv, (0, s, v), (self.red_hue_max, 255, 255))
+        m: np.ndarray = cv2.inRange(hsv, (0, s, v), (self.red_hue_max, 255, 255))
         m |= cv2.inRange(hsv, (180 - self.red_hue_max, s, v), (255, 255, 255))
         m |= cv2.inRange(hsv, (self.green_hue[0], s, v), (self.green_hue[1], 255, 255))
         out = np.zeros(m.shape, bool)
@@ -169,7 +169,7 @@ class ColourRoi:
         if keep[1:n].all():
             crop = (crop != 0).astype(np.uint8)
         else:
-            crop = keep.astype(np.uint8)[lab]
+            crop = keep.astype(np.uint8)[np.asarray(lab)]
         k = 2 * self.grow_px + 1
         crop = cv2.dilate(crop, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
         out[y0:y1, x0:x1] = crop != 0

@@ -241,13 +241,10 @@ class StereoLocaliser:
         H, W = grey_a.shape
         dmin = int(math.floor(self.f * self.baseline / p.max_depth_m))
         dmax = int(math.ceil(self.f * self.baseline / p.min_depth_m))
-        for i, (u, v) in enumerate(uv):
+        for i in self._textured(grey_a, uv, h):
+            u, v = uv[i]
             ui, vi = int(round(u)), int(round(v))
-            if not (h <= ui < W - h and h + 1 <= vi < H - h - 1):
-                continue
             tpl = grey_a[vi - h:vi + h + 1, ui - h:ui + h + 1]
-            if float(tpl.std()) < 3.0:
-                continue
             if a_is_left:
                 x0, x1 = ui - dmax - h, ui - dmin + h + 1
             else:
@@ -277,6 +274,34 @@ class StereoLocaliser:
             out[i] = (x0 + px + h + dx + (u - ui), vi - 1 + py + dy + (v - vi))
         return out
 
+    @staticmethod
+    def _textured(grey: np.ndarray, uv: np.ndarray, h: int) -> np.ndarray:
+        """Indices, in order, of the points ``uv`` (n, 2) whose (2h+1)^2 patch (centred on the
+        rounded point) lies inside ``grey`` with a row to spare above and below and has a grey
+        standard deviation of at least 3 (the patches :meth:`ncc_partners` correlates).
+
+        The test is exact, in integers: with N pixels, sum S1 and sum of squares S2, the
+        standard deviation is below 3 when N S2 - S1^2 < 9 N^2; only at equality (std exactly
+        3, where rounding decides) is the floating-point ``std`` of the patch asked."""
+        H, W = grey.shape
+        if len(uv) == 0:
+            return np.zeros(0, int)
+        ui, vi = np.rint(uv[:, 0]).astype(int), np.rint(uv[:, 1]).astype(int)
+        inside = np.nonzero((h <= ui) & (ui < W - h) & (h + 1 <= vi) & (vi < H - h - 1))[0]
+        if len(inside) == 0:
+            return inside
+        off = np.arange(-h, h + 1)
+        patch = grey[(vi[inside, None] + off)[:, :, None],
+                     (ui[inside, None] + off)[:, None, :]].reshape(len(inside), -1)
+        patch = patch.astype(np.int64)
+        n = patch.shape[1]
+        q = n * np.einsum("ij,ij->i", patch, patch) - patch.sum(1) ** 2
+        keep = q > 9 * n * n
+        for k in np.nonzero(q == 9 * n * n)[0]:
+            i = inside[k]
+            keep[k] = float(grey[vi[i] - h:vi[i] + h + 1, ui[i] - h:ui[i] + h + 1].std()) >= 3.0
+        return inside[keep]
+
     def partners(self, kp_a: Keypoints, kp_b: Keypoints, grey_a: np.ndarray,
                  grey_b: np.ndarray, sel: np.ndarray, a_is_left: bool) -> np.ndarray:
         """(len(kp_a), 2) the stereo partner in image b of each keypoint ``sel`` of image a:
@@ -286,7 +311,7 @@ class StereoLocaliser:
         idx = self.epipolar_partners(kp_a, kp_b, sel, a_is_left)
         has = idx >= 0
         out[has] = kp_b.uv[idx[has]]
-        rest = np.asarray([k for k in sel if not has[k]], int)
+        rest = np.asarray(sel, int)[~has[sel]]
         if len(rest) and self.params.ncc_half_px > 0:
             out[rest] = self.ncc_partners(grey_a, grey_b, kp_a.uv[rest], a_is_left)
         return out
@@ -377,35 +402,54 @@ class StereoLocaliser:
         """(4n, 6) derivative of the raveled :meth:`_residuals` with respect to (w, c) at w = 0,
         for the pose exp([w]x) R, c + dc: with X = R p + c and h = M X + m (M = K R_eye) the
         pixel is h_xy / h_z, d pixel / dX = (M_xy - pixel M_z) / h_z, and dX / dw = -[R p]x."""
+        return self._project(R, c, P, None)[1]
+
+    def _residuals_jacobian(self, R: np.ndarray, c: np.ndarray, P: np.ndarray,
+                            uv_l: np.ndarray, uv_r: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_residuals` (n, 4) and :meth:`jacobian` (4n, 6) from one projection."""
+        r, J = self._project(R, c, P, (uv_l, uv_r))
+        assert r is not None
+        return r, J
+
+    def _project(self, R: np.ndarray, c: np.ndarray, P: np.ndarray,
+                 uv: tuple[np.ndarray, np.ndarray] | None
+                 ) -> tuple[np.ndarray | None, np.ndarray]:
         Rp = P @ R.T
         X = Rp + c
         skew = np.zeros((len(P), 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -Rp[:, 2], Rp[:, 1], -Rp[:, 0]
         skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = Rp[:, 2], -Rp[:, 1], Rp[:, 0]
         J = np.empty((len(P), 2, 2, 6))
+        r = None if uv is None else np.empty((len(P), 4))
         for e, (M, m) in enumerate(self._pixel_maps):
             h = X @ M.T + m
             pix = h[:, :2] / h[:, 2:3]
+            if r is not None and uv is not None:
+                r[:, 2 * e:2 * e + 2] = pix - uv[e]
             d = (M[None, :2, :] - pix[:, :, None] * M[None, 2:3, :]) / h[:, 2, None, None]
             J[:, e, :, :3] = -d @ skew
             J[:, e, :, 3:] = d
-        return J.reshape(4 * len(P), 6)
+        return r, J.reshape(4 * len(P), 6)
 
     def uncertainty(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                     uv_r: np.ndarray) -> tuple[np.ndarray, float, float]:
         """(the centre's covariance (3, 3), the tilt's standard deviation, presence) of a pose
         fitted to n pairs (module docstring, step 6)."""
         p = self.params
-        r = self._residuals(R, c, P, uv_l, uv_r).ravel()
-        J = self.jacobian(R, c, P)
+        r3, J = self._residuals_jacobian(R, c, P, uv_l, uv_r)
+        r = r3.ravel()
         n = len(P)
         s2 = max(float(r @ r) / max(4 * n - 6, 1), p.residual_floor_px ** 2)
         cov = s2 * np.linalg.pinv(J.T @ J)
         pos_cov = cov[3:, 3:] + p.model_point_m ** 2 * np.eye(3)
         a = R[:, 2]
-        e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        # a x e_x or a x e_y, then a x e1 (the cross products written out)
+        e1 = (np.array([0.0, a[2], -a[1]]) if abs(a[0]) < 0.9
+              else np.array([-a[2], 0.0, a[0]]))
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(a, e1)
+        e2 = np.array([a[1] * e1[2] - a[2] * e1[1], a[2] * e1[0] - a[0] * e1[2],
+                       a[0] * e1[1] - a[1] * e1[0]])
         E = np.stack([e1, e2])  # rotations about axes across the cylinder's tilt it
         tilt_var = float(np.trace(E @ cov[:3, :3] @ E.T)) / 2
         presence = 1.0 / (1.0 + p.false_identity_odds
@@ -419,10 +463,12 @@ class StereoLocaliser:
         stays vertical)."""
         R, c = R0.copy(), c0.copy()
         dofs = [2, 3, 4, 5] if upright else list(range(6))
+        damping = 1e-6 * np.eye(len(dofs))
         for _ in range(self.params.gauss_newton_iterations):
-            r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
-            J = self.jacobian(R, c, P)[:, dofs]
-            H = J.T @ J + 1e-6 * np.eye(len(dofs))
+            r, J = self._residuals_jacobian(R, c, P, uv_l, uv_r)
+            r0 = r.ravel()
+            J = J[:, dofs]
+            H = J.T @ J + damping
             step = np.zeros(6)
             step[dofs] = -np.linalg.solve(H, J.T @ r0)
             R = _rot(step[:3]) @ R
