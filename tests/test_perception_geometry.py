@@ -203,3 +203,30 @@ def test_a_keypoints_partner_does_not_depend_on_which_others_are_searched():
     np.testing.assert_array_equal(part[some], everyone[some])
     assert np.isnan(np.delete(part, some, axis=0)).all()
     assert np.isfinite(everyone[some]).all()  # found: by descriptor (even) or correlation (odd)
+
+
+def test_textured_patches_are_those_inside_with_a_grey_std_of_at_least_3():
+    """The correlation search's screen of its patches, against its definition point by point:
+    inside the image with a row to spare, and ``float(patch.std()) >= 3``."""
+    from pbi.perception.localisation import StereoLocaliser
+
+    rng = np.random.default_rng(12)
+    grey = np.full((60, 80), 100, np.uint8)
+    for y in range(0, 60, 10):  # patches of low contrast: standard deviations around 3
+        for x in range(0, 80, 10):
+            grey[y:y + 10, x:x + 10] = 100 + rng.integers(0, int(rng.integers(1, 13)), (10, 10))
+    uv = np.c_[rng.uniform(-3, 83, 400), rng.uniform(-3, 63, 400)]
+    uv[:8] = [[4.5, 6.5], [5.5, 6.0], [74.49, 53.5], [74.5, 53.5], [5.0, 5.5], [5.0, 6.5],
+              [30.2, 53.5], [30.2, 54.5]]  # at the borders, rounding half to even
+    for h in (1, 2, 5):
+        expected = []
+        for i, (u, v) in enumerate(uv):
+            ui, vi = int(round(u)), int(round(v))
+            if not (h <= ui < 80 - h and h + 1 <= vi < 60 - h - 1):
+                continue
+            if float(grey[vi - h:vi + h + 1, ui - h:ui + h + 1].std()) >= 3.0:
+                expected.append(i)
+        got = StereoLocaliser._textured(grey, uv, h)
+        assert got.tolist() == expected
+        assert 0 < len(expected) < 400
+    assert len(StereoLocaliser._textured(grey, np.zeros((0, 2)), 5)) == 0

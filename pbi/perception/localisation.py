@@ -281,8 +281,10 @@ class StereoLocaliser:
         standard deviation of at least 3 (the patches :meth:`ncc_partners` correlates).
 
         The test is exact, in integers: with N pixels, sum S1 and sum of squares S2, the
-        standard deviation is below 3 when N S2 - S1^2 < 9 N^2; only at equality (std exactly
-        3, where rounding decides) is the floating-point ``std`` of the patch asked."""
+        standard deviation is below 3 when N S2 - S1^2 < 9 N^2. Equality never occurs (N is
+        odd and S2 = S1 mod 2, so the left side is even and the right one odd), hence the two
+        sides differ by at least 1 part in 9 N^2, far beyond the rounding of a floating-point
+        ``std``, and both decide alike."""
         H, W = grey.shape
         if len(uv) == 0:
             return np.zeros(0, int)
@@ -297,9 +299,6 @@ class StereoLocaliser:
         n = patch.shape[1]
         q = n * np.einsum("ij,ij->i", patch, patch) - patch.sum(1) ** 2
         keep = q > 9 * n * n
-        for k in np.nonzero(q == 9 * n * n)[0]:
-            i = inside[k]
-            keep[k] = float(grey[vi[i] - h:vi[i] + h + 1, ui[i] - h:ui[i] + h + 1].std()) >= 3.0
         return inside[keep]
 
     def partners(self, kp_a: Keypoints, kp_b: Keypoints, grey_a: np.ndarray,
