@@ -87,7 +87,7 @@ class FeatureDetector:
         kps, desc = self._sift.detectAndCompute(grey, mask)
         if desc is None or not kps:
             return Keypoints.empty()
-        uv = np.array([k.pt for k in kps], float) + (x0, y0)
+        uv = np.asarray(cv2.KeyPoint.convert(kps), float).reshape(-1, 2) + (x0, y0)
         scale = np.array([k.size for k in kps], float)
         unit: np.ndarray = desc.astype(np.float32)
         unit /= np.maximum(np.linalg.norm(unit, axis=1, keepdims=True), 1e-9)

@@ -484,13 +484,21 @@ class StereoLocaliser:
         tilt is accepted when (E_u - E_t) / sigma^2 exceeds ``tilt_chi2`` (chi-square with 2
         degrees of freedom; sigma = ``pixel_noise_px``); otherwise the object is upright.
         """
+        R, c, _ = self._fit_pose(R0, c0, P, uv_l, uv_r)
+        return R, c
+
+    def _fit_pose(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                  uv_r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`fit_pose` and the (n, 4) :meth:`_residuals` of the pose it chose."""
         Ru, cu = self.refine(R0, c0, P, uv_l, uv_r, upright=True)
         Rt, ct = self.refine(Ru, cu, P, uv_l, uv_r)
-        e_u = float(np.sum(self._residuals(Ru, cu, P, uv_l, uv_r) ** 2))
-        e_t = float(np.sum(self._residuals(Rt, ct, P, uv_l, uv_r) ** 2))
+        r_u = self._residuals(Ru, cu, P, uv_l, uv_r)
+        r_t = self._residuals(Rt, ct, P, uv_l, uv_r)
+        e_u = float(np.sum(r_u ** 2))
+        e_t = float(np.sum(r_t ** 2))
         if (e_u - e_t) / self.params.pixel_noise_px ** 2 > self.params.tilt_chi2:
-            return Rt, ct
-        return Ru, cu
+            return Rt, ct, r_t
+        return Ru, cu, r_u
 
     def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
                  m_r: ImageMatches, owner: int, partner_r: np.ndarray,
@@ -514,15 +522,17 @@ class StereoLocaliser:
         uv_l, uv_r, P, X = uv_l[good], uv_r[good], P[good], X[good]
         psi, c = self.fit_upright(X, P)
         R = _rz(psi)
+        res: np.ndarray | None = None  # the residuals of (R, c) on the pairs kept
         for _ in range(2):
-            R, c = self.fit_pose(R, c, P, uv_l, uv_r)
-            res = np.linalg.norm(self._residuals(R, c, P, uv_l, uv_r).reshape(-1, 2, 2),
-                                 axis=2).max(1)
-            good = res <= p.outlier_px
+            R, c, res = self._fit_pose(R, c, P, uv_l, uv_r)
+            worst = np.linalg.norm(res.reshape(-1, 2, 2), axis=2).max(1)
+            good = worst <= p.outlier_px
             if good.all() or good.sum() < p.min_inliers:
                 break
             uv_l, uv_r, P = uv_l[good], uv_r[good], P[good]
-        res = self._residuals(R, c, P, uv_l, uv_r)
+            res = None
+        if res is None:
+            res = self._residuals(R, c, P, uv_l, uv_r)
         rms = float(np.sqrt(np.mean(res ** 2)))
         n = len(P)
         if n < p.min_inliers or rms > p.max_rms_px:
