@@ -230,3 +230,27 @@ def test_textured_patches_are_those_inside_with_a_grey_std_of_at_least_3():
         assert got.tolist() == expected
         assert 0 < len(expected) < 400
     assert len(StereoLocaliser._textured(grey, np.zeros((0, 2)), 5)) == 0
+
+
+def test_ransac_with_the_eyes_rows_shared_equals_the_per_eye_computation():
+    """A rig whose eyes differ only in the u offset (t_r = t_l - (b, 0, 0)) takes the shortcut
+    that computes v and depth once; its inliers equal those of the per-eye computation."""
+    base = rig()
+    l = base.left
+    right = CameraCalibration(512, 384, l.K, l.R, l.t - np.array([0.12, 0.0, 0.0]))
+    cal = StereoCalibration(l, right, 0.12)
+    loc = localiser(cal)
+    rng = np.random.default_rng(21)
+    for seed in range(5):
+        P = surface_points(25, seed=seed)
+        X = P @ _rz(0.3 * seed).T + np.array([0.6, 0.05, 0.05])
+        uvl, uvr = cal.left.project(X), cal.right.project(X)
+        uvl[rng.choice(25, 6, replace=False)] += rng.normal(0, 4.0, (6, 2))
+        Xt = loc.triangulate(uvl, uvr)
+        assert loc._shared_rows
+        fast = loc.ransac_upright(Xt, P, uvl, uvr)
+        loc._shared_rows = False
+        slow = loc.ransac_upright(Xt, P, uvl, uvr)
+        loc._shared_rows = True
+        np.testing.assert_array_equal(fast, slow)
+        assert 0 < fast.sum() < 25

@@ -163,6 +163,9 @@ class StereoLocaliser:
         self.baseline = float(np.linalg.norm(cal.left.position - cal.right.position))
         # world point X -> homogeneous pixel M X + m of each eye (M = K R, m = K t)
         self._pixel_maps = tuple((e.K @ e.R, e.K @ e.t) for e in (cal.left, cal.right))
+        (Ml, ml), (Mr, mr) = self._pixel_maps
+        # a rectified rig's eyes usually share M and the v and depth offsets: then only u differs
+        self._shared_rows = bool(np.array_equal(Ml, Mr) and np.array_equal(ml[1:], mr[1:]))
 
     @property
     def min_pairs(self) -> int:
@@ -380,8 +383,16 @@ class StereoLocaliser:
         # every pair under every hypothesis, coordinate by coordinate: (H, n) each
         W = (cs * P[:, 0] - sn * P[:, 1] + c[:, :1], sn * P[:, 0] + cs * P[:, 1] + c[:, 1:2],
              P[:, 2] + c[:, 2:3])
-        inl = np.ones((len(psi), n), bool)
         limit = self.params.outlier_px ** 2
+        if self._shared_rows:  # the same v and depth in both eyes: computed once
+            (M, ml), (_, mr) = self._pixel_maps
+            base = [M[k, 0] * W[0] + M[k, 1] * W[1] + M[k, 2] * W[2] for k in range(3)]
+            z = np.maximum(base[2] + ml[2], 1e-9)
+            v = (base[1] + ml[1]) / z
+            inl = ((base[0] + ml[0]) / z - uv_l[:, 0]) ** 2 + (v - uv_l[:, 1]) ** 2 <= limit
+            inl &= ((base[0] + mr[0]) / z - uv_r[:, 0]) ** 2 + (v - uv_r[:, 1]) ** 2 <= limit
+            return inl[int(np.argmax(inl.sum(1)))]
+        inl = np.ones((len(psi), n), bool)
         for (M, m), uv in ((self._pixel_maps[0], uv_l), (self._pixel_maps[1], uv_r)):
             h = [M[k, 0] * W[0] + M[k, 1] * W[1] + M[k, 2] * W[2] + m[k] for k in range(3)]
             z = np.maximum(h[2], 1e-9)
