@@ -165,6 +165,7 @@ class StereoLocaliser:
         self._pixel_maps = tuple((e.K @ e.R, e.K @ e.t) for e in (cal.left, cal.right))
         (Ml, ml), (Mr, mr) = self._pixel_maps
         # a rectified rig's eyes usually share M and the v and depth offsets: then only u differs
+        self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._shared_rows = bool(np.array_equal(Ml, Mr) and np.array_equal(ml[1:], mr[1:]))
 
     @property
@@ -178,7 +179,7 @@ class StereoLocaliser:
         """Rectified triangulation: (n, 2), (n, 2) pixels -> (n, 3) world points."""
         d = uv_l[:, 0] - uv_r[:, 0]
         Z = self.f * self.baseline / d
-        xc = (np.c_[uv_l, np.ones(len(uv_l))] @ self.Kinv.T) * Z[:, None]
+        xc = (np.column_stack((uv_l, np.ones(len(uv_l)))) @ self.Kinv.T) * Z[:, None]
         l = self.cal.left
         return (xc - l.t) @ l.R
 
@@ -356,6 +357,18 @@ class StereoLocaliser:
         psi = math.atan2(s, c)
         return psi, X.mean(0) - _rz(psi) @ P.mean(0)
 
+    def _pair_indices(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs (i < j) of n that :meth:`ransac_upright` tries: all of them, or 800 evenly
+        spread ones (computed once per n)."""
+        ij = self._pairs.get(n)
+        if ij is None:
+            i, j = np.triu_indices(n, 1)
+            if len(i) > 800:
+                pick = np.linspace(0, len(i) - 1, 800).astype(int)
+                i, j = i[pick], j[pick]
+            ij = self._pairs[n] = (i, j)
+        return ij
+
     def ransac_upright(self, X: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                        uv_r: np.ndarray) -> np.ndarray:
         """Inlier mask (n,) of the best upright pose hypothesis from two pairs.
@@ -366,10 +379,7 @@ class StereoLocaliser:
         a fixed, evenly spread subset of them.
         """
         n = len(X)
-        i, j = np.triu_indices(n, 1)
-        if len(i) > 800:
-            pick = np.linspace(0, len(i) - 1, 800).astype(int)
-            i, j = i[pick], j[pick]
+        i, j = self._pair_indices(n)
         dX, dP = X[j] - X[i], P[j] - P[i]
         ok = (np.hypot(dP[:, 0], dP[:, 1]) > 1e-3) & (np.hypot(dX[:, 0], dX[:, 1]) > 1e-3)
         i, j, dX, dP = i[ok], j[ok], dX[ok], dP[ok]
@@ -378,8 +388,8 @@ class StereoLocaliser:
         psi = np.arctan2(dX[:, 1], dX[:, 0]) - np.arctan2(dP[:, 1], dP[:, 0])
         cs, sn = np.cos(psi)[:, None], np.sin(psi)[:, None]
         mX, mP = (X[i] + X[j]) / 2, (P[i] + P[j]) / 2
-        c = mX - np.c_[cs[:, 0] * mP[:, 0] - sn[:, 0] * mP[:, 1],
-                       sn[:, 0] * mP[:, 0] + cs[:, 0] * mP[:, 1], mP[:, 2]]
+        c = mX - np.stack([cs[:, 0] * mP[:, 0] - sn[:, 0] * mP[:, 1],
+                           sn[:, 0] * mP[:, 0] + cs[:, 0] * mP[:, 1], mP[:, 2]], axis=1)
         # every pair under every hypothesis, coordinate by coordinate: (H, n) each
         W = (cs * P[:, 0] - sn * P[:, 1] + c[:, :1], sn * P[:, 0] + cs * P[:, 1] + c[:, 1:2],
              P[:, 2] + c[:, 2:3])
@@ -483,7 +493,7 @@ class StereoLocaliser:
             step[dofs] = -np.linalg.solve(H, J.T @ r0)
             R = _rot(step[:3]) @ R
             c = c + step[3:]
-            if np.linalg.norm(step) < 1e-6:
+            if math.sqrt(float(step @ step)) < 1e-6:
                 break
         return R, c
 
