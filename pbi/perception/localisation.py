@@ -258,13 +258,14 @@ class StereoLocaliser:
                 continue
             strip = grey_b[vi - h - 1:vi + h + 2, x0:x1]
             res = cv2.matchTemplate(strip, tpl, cv2.TM_CCOEFF_NORMED)
-            py, px = np.unravel_index(int(np.argmax(res)), res.shape)
+            py, px = divmod(int(np.argmax(res)), res.shape[1])
             best = float(res[py, px])
             if best < p.ncc_min:
                 continue
             row = res.max(0)
-            far = np.abs(np.arange(len(row)) - px) > 2
-            if far.any() and float(row[far].max()) > best - p.ncc_margin:
+            # the peaks more than 2 px away: columns up to px - 3 and from px + 3
+            far = [part.max() for part in (row[:max(px - 2, 0)], row[px + 3:]) if len(part)]
+            if far and float(max(far)) > best - p.ncc_margin:
                 continue
             dx = dy = 0.0
             if 0 < px < res.shape[1] - 1:
