@@ -203,3 +203,54 @@ def test_a_keypoints_partner_does_not_depend_on_which_others_are_searched():
     np.testing.assert_array_equal(part[some], everyone[some])
     assert np.isnan(np.delete(part, some, axis=0)).all()
     assert np.isfinite(everyone[some]).all()  # found: by descriptor (even) or correlation (odd)
+
+
+def test_textured_patches_are_those_inside_with_a_grey_std_of_at_least_3():
+    """The correlation search's screen of its patches, against its definition point by point:
+    inside the image with a row to spare, and ``float(patch.std()) >= 3``."""
+    from pbi.perception.localisation import StereoLocaliser
+
+    rng = np.random.default_rng(12)
+    grey = np.full((60, 80), 100, np.uint8)
+    for y in range(0, 60, 10):  # patches of low contrast: standard deviations around 3
+        for x in range(0, 80, 10):
+            grey[y:y + 10, x:x + 10] = 100 + rng.integers(0, int(rng.integers(1, 13)), (10, 10))
+    uv = np.c_[rng.uniform(-3, 83, 400), rng.uniform(-3, 63, 400)]
+    uv[:8] = [[4.5, 6.5], [5.5, 6.0], [74.49, 53.5], [74.5, 53.5], [5.0, 5.5], [5.0, 6.5],
+              [30.2, 53.5], [30.2, 54.5]]  # at the borders, rounding half to even
+    for h in (1, 2, 5):
+        expected = []
+        for i, (u, v) in enumerate(uv):
+            ui, vi = int(round(u)), int(round(v))
+            if not (h <= ui < 80 - h and h + 1 <= vi < 60 - h - 1):
+                continue
+            if float(grey[vi - h:vi + h + 1, ui - h:ui + h + 1].std()) >= 3.0:
+                expected.append(i)
+        got = StereoLocaliser._textured(grey, uv, h)
+        assert got.tolist() == expected
+        assert 0 < len(expected) < 400
+    assert len(StereoLocaliser._textured(grey, np.zeros((0, 2)), 5)) == 0
+
+
+def test_ransac_with_the_eyes_rows_shared_equals_the_per_eye_computation():
+    """A rig whose eyes differ only in the u offset (t_r = t_l - (b, 0, 0)) takes the shortcut
+    that computes v and depth once; its inliers equal those of the per-eye computation."""
+    base = rig()
+    l = base.left
+    right = CameraCalibration(512, 384, l.K, l.R, l.t - np.array([0.12, 0.0, 0.0]))
+    cal = StereoCalibration(l, right, 0.12)
+    loc = localiser(cal)
+    rng = np.random.default_rng(21)
+    for seed in range(5):
+        P = surface_points(25, seed=seed)
+        X = P @ _rz(0.3 * seed).T + np.array([0.6, 0.05, 0.05])
+        uvl, uvr = cal.left.project(X), cal.right.project(X)
+        uvl[rng.choice(25, 6, replace=False)] += rng.normal(0, 4.0, (6, 2))
+        Xt = loc.triangulate(uvl, uvr)
+        assert loc._shared_rows
+        fast = loc.ransac_upright(Xt, P, uvl, uvr)
+        loc._shared_rows = False
+        slow = loc.ransac_upright(Xt, P, uvl, uvr)
+        loc._shared_rows = True
+        np.testing.assert_array_equal(fast, slow)
+        assert 0 < fast.sum() < 25

@@ -163,6 +163,10 @@ class StereoLocaliser:
         self.baseline = float(np.linalg.norm(cal.left.position - cal.right.position))
         # world point X -> homogeneous pixel M X + m of each eye (M = K R, m = K t)
         self._pixel_maps = tuple((e.K @ e.R, e.K @ e.t) for e in (cal.left, cal.right))
+        (Ml, ml), (Mr, mr) = self._pixel_maps
+        # a rectified rig's eyes usually share M and the v and depth offsets: then only u differs
+        self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._shared_rows = bool(np.array_equal(Ml, Mr) and np.array_equal(ml[1:], mr[1:]))
 
     @property
     def min_pairs(self) -> int:
@@ -175,7 +179,7 @@ class StereoLocaliser:
         """Rectified triangulation: (n, 2), (n, 2) pixels -> (n, 3) world points."""
         d = uv_l[:, 0] - uv_r[:, 0]
         Z = self.f * self.baseline / d
-        xc = (np.c_[uv_l, np.ones(len(uv_l))] @ self.Kinv.T) * Z[:, None]
+        xc = (np.column_stack((uv_l, np.ones(len(uv_l)))) @ self.Kinv.T) * Z[:, None]
         l = self.cal.left
         return (xc - l.t) @ l.R
 
@@ -241,13 +245,10 @@ class StereoLocaliser:
         H, W = grey_a.shape
         dmin = int(math.floor(self.f * self.baseline / p.max_depth_m))
         dmax = int(math.ceil(self.f * self.baseline / p.min_depth_m))
-        for i, (u, v) in enumerate(uv):
+        for i in self._textured(grey_a, uv, h):
+            u, v = uv[i]
             ui, vi = int(round(u)), int(round(v))
-            if not (h <= ui < W - h and h + 1 <= vi < H - h - 1):
-                continue
             tpl = grey_a[vi - h:vi + h + 1, ui - h:ui + h + 1]
-            if float(tpl.std()) < 3.0:
-                continue
             if a_is_left:
                 x0, x1 = ui - dmax - h, ui - dmin + h + 1
             else:
@@ -257,13 +258,14 @@ class StereoLocaliser:
                 continue
             strip = grey_b[vi - h - 1:vi + h + 2, x0:x1]
             res = cv2.matchTemplate(strip, tpl, cv2.TM_CCOEFF_NORMED)
-            py, px = np.unravel_index(int(np.argmax(res)), res.shape)
+            py, px = divmod(int(np.argmax(res)), res.shape[1])
             best = float(res[py, px])
             if best < p.ncc_min:
                 continue
             row = res.max(0)
-            far = np.abs(np.arange(len(row)) - px) > 2
-            if far.any() and float(row[far].max()) > best - p.ncc_margin:
+            # the peaks more than 2 px away: columns up to px - 3 and from px + 3
+            far = [part.max() for part in (row[:max(px - 2, 0)], row[px + 3:]) if len(part)]
+            if far and float(max(far)) > best - p.ncc_margin:
                 continue
             dx = dy = 0.0
             if 0 < px < res.shape[1] - 1:
@@ -277,6 +279,33 @@ class StereoLocaliser:
             out[i] = (x0 + px + h + dx + (u - ui), vi - 1 + py + dy + (v - vi))
         return out
 
+    @staticmethod
+    def _textured(grey: np.ndarray, uv: np.ndarray, h: int) -> np.ndarray:
+        """Indices, in order, of the points ``uv`` (n, 2) whose (2h+1)^2 patch (centred on the
+        rounded point) lies inside ``grey`` with a row to spare above and below and has a grey
+        standard deviation of at least 3 (the patches :meth:`ncc_partners` correlates).
+
+        The test is exact, in integers: with N pixels, sum S1 and sum of squares S2, the
+        standard deviation is below 3 when N S2 - S1^2 < 9 N^2. Equality never occurs (N is
+        odd and S2 = S1 mod 2, so the left side is even and the right one odd), hence the two
+        sides differ by at least 1 part in 9 N^2, far beyond the rounding of a floating-point
+        ``std``, and both decide alike."""
+        H, W = grey.shape
+        if len(uv) == 0:
+            return np.zeros(0, int)
+        ui, vi = np.rint(uv[:, 0]).astype(int), np.rint(uv[:, 1]).astype(int)
+        inside = np.nonzero((h <= ui) & (ui < W - h) & (h + 1 <= vi) & (vi < H - h - 1))[0]
+        if len(inside) == 0:
+            return inside
+        off = np.arange(-h, h + 1)
+        patch = grey[(vi[inside, None] + off)[:, :, None],
+                     (ui[inside, None] + off)[:, None, :]].reshape(len(inside), -1)
+        patch = patch.astype(np.int64)
+        n = patch.shape[1]
+        q = n * np.einsum("ij,ij->i", patch, patch) - patch.sum(1) ** 2
+        keep = q > 9 * n * n
+        return inside[keep]
+
     def partners(self, kp_a: Keypoints, kp_b: Keypoints, grey_a: np.ndarray,
                  grey_b: np.ndarray, sel: np.ndarray, a_is_left: bool) -> np.ndarray:
         """(len(kp_a), 2) the stereo partner in image b of each keypoint ``sel`` of image a:
@@ -286,7 +315,7 @@ class StereoLocaliser:
         idx = self.epipolar_partners(kp_a, kp_b, sel, a_is_left)
         has = idx >= 0
         out[has] = kp_b.uv[idx[has]]
-        rest = np.asarray([k for k in sel if not has[k]], int)
+        rest = np.asarray(sel, int)[~has[sel]]
         if len(rest) and self.params.ncc_half_px > 0:
             out[rest] = self.ncc_partners(grey_a, grey_b, kp_a.uv[rest], a_is_left)
         return out
@@ -329,6 +358,18 @@ class StereoLocaliser:
         psi = math.atan2(s, c)
         return psi, X.mean(0) - _rz(psi) @ P.mean(0)
 
+    def _pair_indices(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs (i < j) of n that :meth:`ransac_upright` tries: all of them, or 800 evenly
+        spread ones (computed once per n)."""
+        ij = self._pairs.get(n)
+        if ij is None:
+            i, j = np.triu_indices(n, 1)
+            if len(i) > 800:
+                pick = np.linspace(0, len(i) - 1, 800).astype(int)
+                i, j = i[pick], j[pick]
+            ij = self._pairs[n] = (i, j)
+        return ij
+
     def ransac_upright(self, X: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                        uv_r: np.ndarray) -> np.ndarray:
         """Inlier mask (n,) of the best upright pose hypothesis from two pairs.
@@ -339,10 +380,7 @@ class StereoLocaliser:
         a fixed, evenly spread subset of them.
         """
         n = len(X)
-        i, j = np.triu_indices(n, 1)
-        if len(i) > 800:
-            pick = np.linspace(0, len(i) - 1, 800).astype(int)
-            i, j = i[pick], j[pick]
+        i, j = self._pair_indices(n)
         dX, dP = X[j] - X[i], P[j] - P[i]
         ok = (np.hypot(dP[:, 0], dP[:, 1]) > 1e-3) & (np.hypot(dX[:, 0], dX[:, 1]) > 1e-3)
         i, j, dX, dP = i[ok], j[ok], dX[ok], dP[ok]
@@ -351,13 +389,21 @@ class StereoLocaliser:
         psi = np.arctan2(dX[:, 1], dX[:, 0]) - np.arctan2(dP[:, 1], dP[:, 0])
         cs, sn = np.cos(psi)[:, None], np.sin(psi)[:, None]
         mX, mP = (X[i] + X[j]) / 2, (P[i] + P[j]) / 2
-        c = mX - np.c_[cs[:, 0] * mP[:, 0] - sn[:, 0] * mP[:, 1],
-                       sn[:, 0] * mP[:, 0] + cs[:, 0] * mP[:, 1], mP[:, 2]]
+        c = mX - np.stack([cs[:, 0] * mP[:, 0] - sn[:, 0] * mP[:, 1],
+                           sn[:, 0] * mP[:, 0] + cs[:, 0] * mP[:, 1], mP[:, 2]], axis=1)
         # every pair under every hypothesis, coordinate by coordinate: (H, n) each
         W = (cs * P[:, 0] - sn * P[:, 1] + c[:, :1], sn * P[:, 0] + cs * P[:, 1] + c[:, 1:2],
              P[:, 2] + c[:, 2:3])
-        inl = np.ones((len(psi), n), bool)
         limit = self.params.outlier_px ** 2
+        if self._shared_rows:  # the same v and depth in both eyes: computed once
+            (M, ml), (_, mr) = self._pixel_maps
+            base = [M[k, 0] * W[0] + M[k, 1] * W[1] + M[k, 2] * W[2] for k in range(3)]
+            z = np.maximum(base[2] + ml[2], 1e-9)
+            v = (base[1] + ml[1]) / z
+            inl = ((base[0] + ml[0]) / z - uv_l[:, 0]) ** 2 + (v - uv_l[:, 1]) ** 2 <= limit
+            inl &= ((base[0] + mr[0]) / z - uv_r[:, 0]) ** 2 + (v - uv_r[:, 1]) ** 2 <= limit
+            return inl[int(np.argmax(inl.sum(1)))]
+        inl = np.ones((len(psi), n), bool)
         for (M, m), uv in ((self._pixel_maps[0], uv_l), (self._pixel_maps[1], uv_r)):
             h = [M[k, 0] * W[0] + M[k, 1] * W[1] + M[k, 2] * W[2] + m[k] for k in range(3)]
             z = np.maximum(h[2], 1e-9)
@@ -377,35 +423,54 @@ class StereoLocaliser:
         """(4n, 6) derivative of the raveled :meth:`_residuals` with respect to (w, c) at w = 0,
         for the pose exp([w]x) R, c + dc: with X = R p + c and h = M X + m (M = K R_eye) the
         pixel is h_xy / h_z, d pixel / dX = (M_xy - pixel M_z) / h_z, and dX / dw = -[R p]x."""
+        return self._project(R, c, P, None)[1]
+
+    def _residuals_jacobian(self, R: np.ndarray, c: np.ndarray, P: np.ndarray,
+                            uv_l: np.ndarray, uv_r: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_residuals` (n, 4) and :meth:`jacobian` (4n, 6) from one projection."""
+        r, J = self._project(R, c, P, (uv_l, uv_r))
+        assert r is not None
+        return r, J
+
+    def _project(self, R: np.ndarray, c: np.ndarray, P: np.ndarray,
+                 uv: tuple[np.ndarray, np.ndarray] | None
+                 ) -> tuple[np.ndarray | None, np.ndarray]:
         Rp = P @ R.T
         X = Rp + c
         skew = np.zeros((len(P), 3, 3))
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -Rp[:, 2], Rp[:, 1], -Rp[:, 0]
         skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = Rp[:, 2], -Rp[:, 1], Rp[:, 0]
         J = np.empty((len(P), 2, 2, 6))
+        r = None if uv is None else np.empty((len(P), 4))
         for e, (M, m) in enumerate(self._pixel_maps):
             h = X @ M.T + m
             pix = h[:, :2] / h[:, 2:3]
+            if r is not None and uv is not None:
+                r[:, 2 * e:2 * e + 2] = pix - uv[e]
             d = (M[None, :2, :] - pix[:, :, None] * M[None, 2:3, :]) / h[:, 2, None, None]
             J[:, e, :, :3] = -d @ skew
             J[:, e, :, 3:] = d
-        return J.reshape(4 * len(P), 6)
+        return r, J.reshape(4 * len(P), 6)
 
     def uncertainty(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                     uv_r: np.ndarray) -> tuple[np.ndarray, float, float]:
         """(the centre's covariance (3, 3), the tilt's standard deviation, presence) of a pose
         fitted to n pairs (module docstring, step 6)."""
         p = self.params
-        r = self._residuals(R, c, P, uv_l, uv_r).ravel()
-        J = self.jacobian(R, c, P)
+        r3, J = self._residuals_jacobian(R, c, P, uv_l, uv_r)
+        r = r3.ravel()
         n = len(P)
         s2 = max(float(r @ r) / max(4 * n - 6, 1), p.residual_floor_px ** 2)
         cov = s2 * np.linalg.pinv(J.T @ J)
         pos_cov = cov[3:, 3:] + p.model_point_m ** 2 * np.eye(3)
         a = R[:, 2]
-        e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+        # a x e_x or a x e_y, then a x e1 (the cross products written out)
+        e1 = (np.array([0.0, a[2], -a[1]]) if abs(a[0]) < 0.9
+              else np.array([-a[2], 0.0, a[0]]))
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(a, e1)
+        e2 = np.array([a[1] * e1[2] - a[2] * e1[1], a[2] * e1[0] - a[0] * e1[2],
+                       a[0] * e1[1] - a[1] * e1[0]])
         E = np.stack([e1, e2])  # rotations about axes across the cylinder's tilt it
         tilt_var = float(np.trace(E @ cov[:3, :3] @ E.T)) / 2
         presence = 1.0 / (1.0 + p.false_identity_odds
@@ -419,15 +484,17 @@ class StereoLocaliser:
         stays vertical)."""
         R, c = R0.copy(), c0.copy()
         dofs = [2, 3, 4, 5] if upright else list(range(6))
+        damping = 1e-6 * np.eye(len(dofs))
         for _ in range(self.params.gauss_newton_iterations):
-            r0 = self._residuals(R, c, P, uv_l, uv_r).ravel()
-            J = self.jacobian(R, c, P)[:, dofs]
-            H = J.T @ J + 1e-6 * np.eye(len(dofs))
+            r, J = self._residuals_jacobian(R, c, P, uv_l, uv_r)
+            r0 = r.ravel()
+            J = J[:, dofs]
+            H = J.T @ J + damping
             step = np.zeros(6)
             step[dofs] = -np.linalg.solve(H, J.T @ r0)
             R = _rot(step[:3]) @ R
             c = c + step[3:]
-            if np.linalg.norm(step) < 1e-6:
+            if math.sqrt(float(step @ step)) < 1e-6:
                 break
         return R, c
 
@@ -439,13 +506,21 @@ class StereoLocaliser:
         tilt is accepted when (E_u - E_t) / sigma^2 exceeds ``tilt_chi2`` (chi-square with 2
         degrees of freedom; sigma = ``pixel_noise_px``); otherwise the object is upright.
         """
+        R, c, _ = self._fit_pose(R0, c0, P, uv_l, uv_r)
+        return R, c
+
+    def _fit_pose(self, R0: np.ndarray, c0: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
+                  uv_r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`fit_pose` and the (n, 4) :meth:`_residuals` of the pose it chose."""
         Ru, cu = self.refine(R0, c0, P, uv_l, uv_r, upright=True)
         Rt, ct = self.refine(Ru, cu, P, uv_l, uv_r)
-        e_u = float(np.sum(self._residuals(Ru, cu, P, uv_l, uv_r) ** 2))
-        e_t = float(np.sum(self._residuals(Rt, ct, P, uv_l, uv_r) ** 2))
+        r_u = self._residuals(Ru, cu, P, uv_l, uv_r)
+        r_t = self._residuals(Rt, ct, P, uv_l, uv_r)
+        e_u = float(np.sum(r_u ** 2))
+        e_t = float(np.sum(r_t ** 2))
         if (e_u - e_t) / self.params.pixel_noise_px ** 2 > self.params.tilt_chi2:
-            return Rt, ct
-        return Ru, cu
+            return Rt, ct, r_t
+        return Ru, cu, r_u
 
     def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
                  m_r: ImageMatches, owner: int, partner_r: np.ndarray,
@@ -469,15 +544,17 @@ class StereoLocaliser:
         uv_l, uv_r, P, X = uv_l[good], uv_r[good], P[good], X[good]
         psi, c = self.fit_upright(X, P)
         R = _rz(psi)
+        res: np.ndarray | None = None  # the residuals of (R, c) on the pairs kept
         for _ in range(2):
-            R, c = self.fit_pose(R, c, P, uv_l, uv_r)
-            res = np.linalg.norm(self._residuals(R, c, P, uv_l, uv_r).reshape(-1, 2, 2),
-                                 axis=2).max(1)
-            good = res <= p.outlier_px
+            R, c, res = self._fit_pose(R, c, P, uv_l, uv_r)
+            worst = np.linalg.norm(res.reshape(-1, 2, 2), axis=2).max(1)
+            good = worst <= p.outlier_px
             if good.all() or good.sum() < p.min_inliers:
                 break
             uv_l, uv_r, P = uv_l[good], uv_r[good], P[good]
-        res = self._residuals(R, c, P, uv_l, uv_r)
+            res = None
+        if res is None:
+            res = self._residuals(R, c, P, uv_l, uv_r)
         rms = float(np.sqrt(np.mean(res ** 2)))
         n = len(P)
         if n < p.min_inliers or rms > p.max_rms_px:
