@@ -203,3 +203,28 @@ def test_a_keypoints_partner_does_not_depend_on_which_others_are_searched():
     np.testing.assert_array_equal(part[some], everyone[some])
     assert np.isnan(np.delete(part, some, axis=0)).all()
     assert np.isfinite(everyone[some]).all()  # found: by descriptor (even) or correlation (odd)
+
+
+def test_pose_hypotheses_come_from_all_pairs_when_the_homographys_consensus_holds_no_pose():
+    """Pairs of another surface (a plane) outnumber the object's: the left-right homography's
+    consensus is theirs, holds no rigid pose, and the object's pairs are found among all."""
+    cal = rig()
+    loc = localiser(cal)
+    P = surface_points(5, seed=12)
+    c = np.array([0.6, 0.1, 0.05])
+    X = P @ _rz(0.5).T + c
+    rng = np.random.default_rng(13)
+    # nine wrong matches on a wall (x = 0.9) behind the object, with model points of it
+    Y = np.c_[np.full(9, 0.9), rng.uniform(-0.3, 0.0, 9), rng.uniform(0.1, 0.3, 9)]
+    uvl = np.r_[cal.left.project(X), cal.left.project(Y)]
+    uvr = np.r_[cal.right.project(X), cal.right.project(Y)]
+    Pt = np.r_[P, surface_points(9, seed=14)]
+    keep, good = loc.rigid_pairs(uvl, uvr, Pt)
+    assert good[:5].all() and not good[5:].any()
+    assert np.array_equal(keep, good)
+    psi, c0 = loc.fit_upright(loc.triangulate(uvl[good], uvr[good]), Pt[good])
+    _, c_hat = loc.fit_pose(_rz(psi), c0, Pt[good], uvl[good], uvr[good])
+    assert np.allclose(c_hat, c, atol=1e-6)
+    # without the other surface the pose's inliers are drawn from the homography's
+    keep, good = loc.rigid_pairs(uvl[:5], uvr[:5], P)
+    assert good.sum() >= loc.params.min_inliers and not (good & ~keep).any()

@@ -13,7 +13,9 @@ correction):
    point (within ``pair_point_m``).
 2. **Left-right homography.** RANSAC fits x_r ~ H x_l to the pairs (threshold
    ``homography_px``); only its inliers are kept. An object's visible surface is small next to
-   its distance, so one homography explains its pairs; mismatches do not fit it.
+   its distance, so one homography explains its pairs; mismatches do not fit it. (The converse
+   fails: a homography's consensus can join pairs of several surfaces. When it holds fewer than
+   ``min_inliers`` pairs of one upright pose, step 4's hypotheses are drawn from all pairs.)
 3. **Raw position.** For the rectified rig (both eyes share K and R, baseline b along x):
    depth Z = f b / mean(u_l - u_r) from the mean disparity, the keypoints' centre (u, v) in the
    left image, and the calibration give the point X = R_l^T (Z K^-1 (u, v, 1) - t_l). This is a
@@ -82,7 +84,7 @@ class LocalisationParameters:
     ncc_margin: float = 0.05
     model_point_m: float = 0.0015  # standard deviation of an enrolled model point's error
     residual_floor_px: float = 0.3  # the smallest residual standard deviation believed
-    #: odds of a wrong identity at min_inliers pairs (pbi bench vision: 0 wrong of 113)
+    #: odds of a wrong identity at min_inliers pairs (pbi bench vision: 0 wrong of 114)
     false_identity_odds: float = 0.02
     chance_pair_probability: float = 0.5
 
@@ -447,6 +449,33 @@ class StereoLocaliser:
             return Rt, ct
         return Ru, cu
 
+    def rigid_pairs(self, uv_l: np.ndarray, uv_r: np.ndarray,
+                    P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the homography's inliers, the upright pose's inliers), (n,) bool each, of n pairs
+        (steps 2 and 4): the pose hypotheses are drawn from the homography's inliers.
+
+        The largest consensus of one homography need not be one object's: any four pairs fit a
+        homography, so it can join pairs of several surfaces (matches on other objects) and
+        compromise between two partners of one keypoint, leaving out correct pairs. When its
+        inliers hold fewer than ``min_inliers`` pairs of one upright pose, the hypotheses are
+        drawn from all pairs, and the pose's inliers stand for the homography's too.
+        """
+        p = self.params
+        n = len(P)
+        keep = good = np.zeros(n, bool)
+        if n >= 4:
+            H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
+            if H is not None:
+                keep = mask.ravel().astype(bool)
+        if keep.sum() >= p.min_inliers:
+            good = np.zeros(n, bool)
+            good[keep] = self.ransac_upright(self.triangulate(uv_l[keep], uv_r[keep]), P[keep],
+                                             uv_l[keep], uv_r[keep])
+        if good.sum() < p.min_inliers and n >= p.min_inliers:
+            good = self.ransac_upright(self.triangulate(uv_l, uv_r), P, uv_l, uv_r)
+            keep = good
+        return keep, good
+
     def localise(self, kp_l: Keypoints, kp_r: Keypoints, m_l: ImageMatches,
                  m_r: ImageMatches, owner: int, partner_r: np.ndarray,
                  partner_l: np.ndarray) -> ObjectEstimate | None:
@@ -454,19 +483,12 @@ class StereoLocaliser:
         uv_l, uv_r, P = self.stereo_pairs(kp_l, kp_r, m_l, m_r, owner, partner_r, partner_l)
         if len(P) < self.min_pairs:
             return None
-        H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
-        if H is None:
-            return None
-        keep = mask.ravel().astype(bool)
-        if keep.sum() < p.min_inliers:
-            return None
-        uv_l, uv_r, P = uv_l[keep], uv_r[keep], P[keep]
-        raw = self.raw_point(uv_l, uv_r)
-        X = self.triangulate(uv_l, uv_r)
-        good = self.ransac_upright(X, P, uv_l, uv_r)
+        keep, good = self.rigid_pairs(uv_l, uv_r, P)
         if good.sum() < p.min_inliers:
             return None
-        uv_l, uv_r, P, X = uv_l[good], uv_r[good], P[good], X[good]
+        raw = self.raw_point(uv_l[keep], uv_r[keep])
+        uv_l, uv_r, P = uv_l[good], uv_r[good], P[good]
+        X = self.triangulate(uv_l, uv_r)
         psi, c = self.fit_upright(X, P)
         R = _rz(psi)
         for _ in range(2):
