@@ -40,8 +40,8 @@ from pbi.motion.trajectory_problem import Problem, ScheduledTask
 
 #: (task index, phi (d,), J (d, n)) of one task at one slice
 Item = tuple[int, np.ndarray, np.ndarray]
-#: (phi, J) of tasks at slices, keyed (slice, task index)
-Values = dict[tuple[int, int], tuple[np.ndarray, np.ndarray]]
+#: the items of tasks at slices, keyed (slice, task index)
+Values = dict[tuple[int, int], Item]
 
 
 class Linearisation:
@@ -182,13 +182,13 @@ class TrajectoryLinearisation:
         for t in ts:
             groups.setdefault(self._layout[t], []).append(t)
         for group in groups.values():
-            items = [[(k, *values[t, k]) for k in self.active[t]] for t in group]
+            items = [[values[t, k] for k in self.active[t]] for t in group]
             for t, lin in zip(group, Linearisation.many(xhat[group, :self.n], items, tasks,
                                                         group), strict=True):
                 self.lin[t] = lin
 
     def _values(self, xhat: np.ndarray, ts: list[int]) -> Values:
-        """(phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
+        """The item (k, phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
         c, tasks, n = self.configuration, self.problem.tasks, self.n
         values: Values = {}
         joint: dict[int, list[int]] = {}
@@ -213,17 +213,17 @@ class TrajectoryLinearisation:
                     screened.setdefault(k, []).append(
                         (t, *c.geom_poses(), cast(CollisionCost, tasks[k].task_at(t)).pair_mask))
                 else:
-                    values[t, k] = tasks[k].task_at(t).compute(c)
+                    values[t, k] = (k, *tasks[k].task_at(t).compute(c))
         # grouped by the task's class above; only a collision task differs between slices
         for k, slices in joint.items():
             phi, J = cast(JointSpaceTask, tasks[k].task).compute_many(xhat[slices, :n])
             for i, t in enumerate(slices):
-                values[t, k] = (phi[i], J[i])
+                values[t, k] = (k, phi[i], J[i])
         for k, entries in axes.items():
             phi, J = cast(AxisAlignment, tasks[k].task).compute_many(
                 np.array([e[1] for e in entries]), np.array([e[2] for e in entries]))
             for i, (t, _, _) in enumerate(entries):
-                values[t, k] = (phi[i], J[i])
+                values[t, k] = (k, phi[i], J[i])
         for k, entries in screened.items():
             values.update(self._screened(xhat, tasks[k], k, entries))
         return values
@@ -242,14 +242,14 @@ class TrajectoryLinearisation:
             near &= np.array(masks)
         elif any(m is not None for m in masks):
             near &= np.array([np.ones(len(task.pairs), bool) if m is None else m for m in masks])
-        far = (np.zeros(1), np.zeros((1, self.n)))  # shared, read-only
+        far = (k, np.zeros(1), np.zeros((1, self.n)))  # shared, read-only
         c = self.configuration
         out = {}
         rows_near = cast(np.ndarray, near.any(axis=1))  # (S,); numpy's stubs allow a scalar
         for (t, *_), any_near in zip(entries, rows_near, strict=True):
             if any_near:
                 c.update(xhat[t, :self.n])
-                out[t, k] = st.task_at(t).compute(c)
+                out[t, k] = (k, *st.task_at(t).compute(c))
             else:
                 out[t, k] = far
         return out
