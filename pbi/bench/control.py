@@ -10,6 +10,9 @@ Figures:
   (controller step, robot interface and physics), that ended after their deadline; the loop
   runs under SCHED_FIFO real-time priority when the process may (``--scheduler default`` to
   measure without; ``scheduler`` says which was in effect);
+- ``step_ms_unpaced_median``: the same step repeated without pause (500 times from the paced
+  run's last state): what the step costs when its memory stays in the caches; the paced
+  median above it is what a robot's 100 Hz loop pays, with the process asleep in between;
 - ``reach_error_m``, ``reach_time_s``, ``reach_min_clearance_m``: a reach from the home posture
   to a hand-centre target 40 cm away (final error, simulated time until at rest within 5 mm,
   smallest distance of any collidable pair along the measured trajectory).
@@ -30,6 +33,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import time
 from collections.abc import Iterator
 from typing import cast
 
@@ -78,6 +82,20 @@ def scheduling(policy: str) -> Iterator[str]:
         os.sched_setscheduler(0, old[0], old[1])
 
 
+def _unpaced_step_ms(ctl: Controller, repeats: int = 500) -> float:
+    """Median wall time (ms) of ``repeats`` steps from the controller's current state, one
+    after the other (each from that same state)."""
+    x = ctl.x.copy()
+    times = []
+    for _ in range(repeats):
+        ctl.x = x.copy()
+        t0 = time.perf_counter()
+        ctl.step()
+        times.append((time.perf_counter() - t0) * 1e3)
+    ctl.x = x
+    return float(np.median(times))
+
+
 def run(args: argparse.Namespace) -> dict:
     scene = load_scene(PAPER_SCENE)
     robot = SimRobot(scene, SimConfig(), seed=args.seed)
@@ -104,8 +122,10 @@ def run(args: argparse.Namespace) -> dict:
     with scheduling(getattr(args, "scheduler", "fifo")) as policy:
         log = run_controller(robot, ctl, steps, before_step=next_target, realtime=True)
     robot.close()
+    unpaced = _unpaced_step_ms(ctl)
     return {
         "step_ms_median": round(float(np.median(log.step_ms)), 4),
+        "step_ms_unpaced_median": round(unpaced, 4),
         "step_ms_p99": round(float(np.percentile(log.step_ms, 99)), 4),
         "missed_deadline_frac": round(float(log.missed.mean()), 5),
         "paced_steps": int(len(log.step_ms)),
