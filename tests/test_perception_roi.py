@@ -3,7 +3,7 @@
 import cv2
 import numpy as np
 
-from pbi.perception.features import ColourRoi, roi_boxes
+from pbi.perception.features import ColourRoi, merge_overlapping, roi_boxes
 
 
 def whole_image_mask(roi: ColourRoi, image):
@@ -28,21 +28,7 @@ def whole_image_boxes(roi, margin):
     n, _, stats, _ = cv2.connectedComponentsWithStats(roi.astype(np.uint8), connectivity=8)
     boxes = [[max(int(x) - margin, 0), max(int(y) - margin, 0), min(int(x + bw) + margin, w),
               min(int(y + bh) + margin, h)] for x, y, bw, bh, _ in stats[1:n]]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(boxes)):
-            for j in range(i + 1, len(boxes)):
-                a, b = boxes[i], boxes[j]
-                if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                    boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]),
-                                max(a[3], b[3])]
-                    del boxes[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    return [tuple(b) for b in sorted(boxes)]
+    return merge_overlapping(boxes)
 
 
 def scene_image(rng, h=96, w=128):

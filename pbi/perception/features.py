@@ -111,6 +111,13 @@ def roi_boxes(roi: np.ndarray, margin: int) -> list[tuple[int, int, int, int]]:
     boxes = [[max(int(x) + cx - margin, 0), max(int(y) + cy - margin, 0),
               min(int(x + bw) + cx + margin, w), min(int(y + bh) + cy + margin, h)]
              for x, y, bw, bh, _ in stats[1:n]]
+    return merge_overlapping(boxes)
+
+
+def merge_overlapping(boxes: list[list[int]]) -> list[tuple[int, int, int, int]]:
+    """Boxes [x0, y0, x1, y1] with every overlapping pair merged into their union, until none
+    overlap; sorted."""
+    boxes = [list(b) for b in boxes]
     merged = True
     while merged:
         merged = False
