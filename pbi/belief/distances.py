@@ -228,7 +228,6 @@ def _lower_bounds(xpos: np.ndarray, xmat: np.ndarray, first: np.ndarray, second:
                 out[k] = capsules
 
 
-
 @njit(cache=True)
 def _lower_bounds_many(xpos: np.ndarray, xmat: np.ndarray, first: np.ndarray,
                        second: np.ndarray, radius_sum: np.ndarray, box: np.ndarray,

@@ -190,8 +190,8 @@ def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
     for st in problem.tasks:
         if not isinstance(st.task, CollisionCost):
             continue
-        best = min(best, st.task.margin_m)
         margin = st.task.margin_m
+        best = min(best, margin)
         near = st.task.pairs.lower_bounds_many(xpos, xmat, margin) < margin
         if st.pair_masks is not None:
             near &= st.pair_masks[:last + 1]

@@ -537,13 +537,13 @@ class StereoLocaliser:
         """
         p = self.params
         n = len(P)
-        keep = good = np.zeros(n, bool)
+        keep = np.zeros(n, bool)
+        good = np.zeros(n, bool)
         if n >= 4:
             H, mask = cv2.findHomography(uv_l, uv_r, cv2.RANSAC, p.homography_px)
             if H is not None:
                 keep = mask.ravel().astype(bool)
         if keep.sum() >= p.min_inliers:
-            good = np.zeros(n, bool)
             good[keep] = self.ransac_upright(self.triangulate(uv_l[keep], uv_r[keep]), P[keep],
                                              uv_l[keep], uv_r[keep])
         if good.sum() < p.min_inliers and n >= p.min_inliers:
