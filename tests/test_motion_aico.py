@@ -339,6 +339,27 @@ def test_gauss_newton_ik_solves_the_regularised_least_squares_problem():
     np.testing.assert_array_equal(x[n:], 0.0)
 
 
+def test_levenberg_marquardt_ik_ends_at_the_tasks_minimum_nearest_its_start():
+    """On a linear map with fewer rows than joints, Levenberg-Marquardt's damped steps reach
+    y* exactly (the anchored Gauss-Newton stops short of it) and move q only in the rows'
+    span: the end is the solution nearest q_start, q_start + C^+ (y* - C q_start - d)."""
+
+    rng = np.random.default_rng(8)
+    C, d, y = rng.normal(size=(3, n)) * 0.1, rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.01
+    task = LinearMap(C, d, target=y)
+    c = Configuration(ROBOT, Belief([]))
+    q_start = rng.normal(size=n) * 0.1
+    x = warm_start._ik_levenberg_marquardt(c, PhaseSpace(), np.r_[q_start, np.ones(n)],
+                                           [(task, 1e5)], 200)
+    nearest = q_start + np.linalg.pinv(C) @ (y - C @ q_start - d)
+    # it stops once no joint moves 1e-5 rad in a step
+    np.testing.assert_allclose(x[:n], nearest, atol=2e-5)
+    np.testing.assert_array_equal(x[n:], 0.0)
+    anchored = warm_start._ik_gauss_newton(c, PhaseSpace(), np.r_[q_start, np.zeros(n)],
+                                           [(task, 1e5)], 200)
+    assert np.linalg.norm(C @ anchored[:n] + d - y) > 1e-4
+
+
 def test_the_warm_start_path_follows_the_model_dynamics():
     """_through: the velocities are the joint angles' backward differences, so that
     x_t - A x_{t-1} = B u for some u (its position part is tau times its velocity part); the
