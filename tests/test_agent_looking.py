@@ -6,10 +6,13 @@ from types import SimpleNamespace
 import numpy as np
 
 from pbi.agent.looking import diagnosis, next_look, reveal_action
-from pbi.agent.robot_executor import posture_plan_followable
+from pbi.agent.robot_executor import joint_path_clear, min_jerk_path, posture_plan_followable
+from pbi.belief import Belief, KinematicModel, ObjectShape
+from pbi.belief.configuration import Configuration
 from pbi.motion.assessment import PlanReport
 from pbi.perception.fusion import FusedEstimate
 from pbi.perception.memory import ObjectMemory
+from pbi.robot.description import HOME_Q, VIEW_POSTURE_Q
 from pbi.robot.objects import ObjectSpec
 from pbi.robot.workcell import VIEWS, PanTiltUnit, StereoRig
 from pbi.symbols.belief_state import belief_state, map_state
@@ -102,4 +105,29 @@ def test_a_posture_plan_below_the_margin_is_followed_while_it_keeps_clear():
     assert posture_plan_followable(report(0.021))
     assert posture_plan_followable(report(0.005, converged=True))  # converged: AICO's own say
     assert not posture_plan_followable(report(0.005))
-    assert not posture_plan_followable(report(0.021, error=0.05))  # does not reach the posture
+    # ends short of the posture (AICO used its sweeps) but keeps clear: still followed
+    assert posture_plan_followable(report(0.018, error=0.011))
+    assert not posture_plan_followable(report(0.005, error=0.011))
+
+
+def test_the_joint_space_move_is_refused_when_it_would_sweep_through_an_object():
+    """A straight joint-space move from home to the view posture, checked on the internal
+    model: clear on an empty table; an object (a tall cylinder) standing where the hand passes
+    halfway makes it collide, though both ends keep clear of it."""
+    shapes = [ObjectShape("tall", 0.03, 0.30)]
+    model = KinematicModel(shapes)
+    q0, q1 = np.array(HOME_Q, float), np.array(VIEW_POSTURE_Q, float)
+    path = np.vstack([q0, min_jerk_path(q0, q1, 200)])
+    empty = Belief(shapes)
+    empty.set_object_pose("tall", np.array([2.0, 2.0, 0.15]))  # far off the table
+    assert joint_path_clear(model, empty, path)
+    halfway = Configuration(model, empty, path[100]).site_position("hand_centre")
+    blocked = Belief(shapes)
+    blocked.set_object_pose("tall", np.array([halfway[0], halfway[1], 0.15]))
+    pairs = model.collision_pairs(None)
+    for q in (q0, q1):  # the two ends are clear of it: only the way between is not
+        assert Configuration(model, blocked, q).min_distance(pairs) > 0.01
+    assert not joint_path_clear(model, blocked, path)
+    # the path itself: minimum jerk, at rest at both ends
+    np.testing.assert_allclose(path[-1], q1)
+    np.testing.assert_allclose(path[1] - path[0], 0.0, atol=1e-4)

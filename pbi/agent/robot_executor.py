@@ -51,7 +51,7 @@ from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
 from pbi.grasp.routines import MotorParameters, MotorResult, carrying_squeeze, grab, puton
-from pbi.motion.assessment import GOAL_TOLERANCE_M, PlanReport
+from pbi.motion.assessment import PlanReport
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
 from pbi.perception.fusion import FusedEstimate, fuse
@@ -96,12 +96,34 @@ def _jsonable(obj: Any) -> Any:
 
 
 def posture_plan_followable(report: PlanReport) -> bool:
-    """Whether a plan to a posture is followed: usable, or it reaches the posture and keeps
-    :data:`POSTURE_CLEARANCE_FLOOR_M` on every collision pair. A plan that keeps clear by less
-    than the margin (the hand starts near the object it has just set down) still beats the
-    joint-space move, which looks at nothing."""
-    return report.usable or (report.final_error_m <= GOAL_TOLERANCE_M
-                             and report.min_clearance_m >= POSTURE_CLEARANCE_FLOOR_M)
+    """Whether a plan to a posture is followed: usable, or it keeps
+    :data:`POSTURE_CLEARANCE_FLOOR_M` on every collision pair, wherever it ends. A plan that
+    keeps clear by less than the margin (the hand starts near the object it has just set
+    down), or one that ends short of the posture (AICO used all its sweeps), still beats the
+    joint-space move, which looks at nothing: the postures only take the arm out of the
+    cameras' way and to a common start."""
+    return report.usable or report.min_clearance_m >= POSTURE_CLEARANCE_FLOOR_M
+
+
+def min_jerk_path(q0: np.ndarray, q1: np.ndarray, steps: int) -> np.ndarray:
+    """(steps, len(q0)): the joint-space minimum-jerk path from q0 to q1, its slices 1..steps."""
+    s = np.arange(1, steps + 1)[:, None] / steps
+    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+
+def joint_path_clear(model: KinematicModel, belief: Belief, q_rows: np.ndarray) -> bool:
+    """Whether the joint configurations ``q_rows`` (N, 14) of a move come no nearer anything
+    (every collision pair, a held object's included, on the internal model) than
+    :data:`POSTURE_CLEARANCE_FLOOR_M`, or than 2 mm less than the first row's clearance where
+    that is smaller (a move may start near what the hand has just let go)."""
+    pairs = model.collision_pairs(belief.held_object)
+    c = Configuration(model, belief, q_rows[0])
+    floor = min(POSTURE_CLEARANCE_FLOOR_M, c.min_distance(pairs, 0.2) - 0.002)
+    for q in q_rows[1:]:
+        c.update(q)
+        if c.min_distance(pairs, 0.2) < floor:
+            return False
+    return True
 
 
 class ObjectSource(Protocol):
@@ -309,8 +331,10 @@ class RobotExecutor:
     def _move_to(self, q_target: np.ndarray) -> None:
         """Move the arm to ``q_target[:7]``, the hand held still: an AICO plan on the internal
         model (COL and LIM, a held object included) followed with feedback; when no plan keeps
-        the margin (the arm starts inside it) it is still followed while it keeps
-        :data:`POSTURE_CLEARANCE_FLOOR_M`; only below that, a min-jerk joint-space move."""
+        the margin (the arm starts inside it) or reaches the posture it is still followed while
+        it keeps :data:`POSTURE_CLEARANCE_FLOOR_M`; only below that, a min-jerk joint-space
+        move, and only if that keeps clear (:func:`joint_path_clear`): otherwise the arm stays
+        where it is."""
         robot = self.robot
         q = robot.read_joints().q
         q1 = np.asarray(q_target, float)[:7]
@@ -328,18 +352,20 @@ class RobotExecutor:
                        if self.belief.held_object is not None else None)
             execute(robot, plan.problem, plan.result, settle_steps=30, hand_offset=squeeze)
             return
-        log.warning("no collision-free plan to the posture (%s): moving in joint space",
-                    plan.report.reason)
-        self._move_joint_space(q1)
-
-    def _move_joint_space(self, q1: np.ndarray) -> None:
-        robot = self.robot
-        q0 = robot.read_joints().q[:7].copy()
         steps = max(int(round(self.move_s / 0.01)), 1)
+        path = min_jerk_path(q[:7], q1, steps)
+        if not joint_path_clear(self.model, self.belief,
+                                np.vstack([q, np.c_[path, np.tile(q[7:], (steps, 1))]])):
+            # a straight move in joint space would sweep the arm (or what it holds) through
+            # an object: better not to move than to knock a pile over
+            log.warning("no collision-free plan to the posture (%s), and the joint-space move "
+                        "would collide: the arm stays", report.reason)
+            return
+        log.warning("no collision-free plan to the posture (%s): moving in joint space",
+                    report.reason)
         robot.send_hand_velocities(np.zeros(7))
-        for k in range(1, steps + 1):
-            s = k / steps
-            robot.send_arm_positions(q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5))
+        for row in path:
+            robot.send_arm_positions(row)
             robot.step()
         for _ in range(30):  # let the servos settle
             robot.step()
