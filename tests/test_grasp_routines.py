@@ -8,7 +8,7 @@ import pytest
 import pbi.grasp.routines as routines
 from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.errors import InputError
-from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, puton
+from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, let_go_if_lost, puton
 from pbi.robot.description import ARM_DOF, FINGERTIPS, HOME_Q
 from pbi.robot.objects import SIZES, ObjectSpec
 from pbi.sim.scene_belief import belief_from_scene
@@ -115,6 +115,27 @@ def test_puton_onto_a_far_three_high_pile_sets_the_object_on_top():
     assert np.hypot(*(p3[:2] - p4[:2])) < 0.01
     assert abs(p3[2] - p4[2] - small[1]) < 0.005
     assert _tilt(R3) < 0.05
+    robot.close()
+
+
+@pytest.mark.physics
+def test_an_object_the_fingertips_no_longer_feel_is_let_go():
+    """After a grab the hand holds r1 and the fingertips feel it: nothing changes. When the
+    belief holds an object the empty hand does not feel (it left the hand after the routine),
+    the belief lets it go."""
+    scene = load_scene(PAPER)
+    robot = SimRobot(scene)
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    assert let_go_if_lost(robot, model, belief) is None  # holds nothing
+    assert grab(robot, model, belief, "r1").success
+    assert let_go_if_lost(robot, model, belief) is None and belief.held_object == "r1"
+    robot.close()
+    robot = SimRobot(scene)  # an empty hand at home, while the belief holds g1
+    belief = belief_from_scene(scene)
+    belief.hold(Configuration(model, belief, robot.read_joints().q).grasp("g1"))
+    assert let_go_if_lost(robot, model, belief) == "g1"
+    assert belief.held_object is None
     robot.close()
 
 

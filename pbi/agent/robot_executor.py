@@ -50,7 +50,14 @@ import numpy as np
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
-from pbi.grasp.routines import MotorParameters, MotorResult, carrying_squeeze, grab, puton
+from pbi.grasp.routines import (
+    MotorParameters,
+    MotorResult,
+    carrying_squeeze,
+    grab,
+    let_go_if_lost,
+    puton,
+)
 from pbi.motion.assessment import PlanReport
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
@@ -268,6 +275,14 @@ class RobotExecutor:
             place = pos
         self.looked = set()
         self._move_to(self.view_q)
+        lost = let_go_if_lost(self.robot, self.model, self.belief)
+        if lost is not None:
+            # it left the hand after the routine: searched for, as after a slip
+            log.warning("%s: %s left the hand on the way to the view posture", action, lost)
+            motor["lost_after"] = lost
+            self.memory.lose(lost, self.robot.time_s())
+            self.searching[lost] = set()
+            self.gone.discard(lost)
         t_look0 = time.perf_counter()
         self._turn_to(self._best_view(place))
         t0 = time.perf_counter()

@@ -209,6 +209,22 @@ def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id
                       exclude=(object_id,) if object_id else ())
 
 
+def let_go_if_lost(robot: Robot, model: KinematicModel, belief: Belief,
+                   params: MotorParameters | None = None) -> str | None:
+    """If the belief holds an object that fewer than ``min_contacts`` fingertips feel, it has
+    left the hand (it slipped after the routine ended, on the way to another posture): the
+    belief lets it go where the hand is and the hand opens, the arm staying where it is. Returns
+    the object's id, or None when the hand still holds what the belief says (or nothing)."""
+    p = params or MotorParameters()
+    held = belief.held_object
+    if held is None or _fingertips_in_contact(robot, p) >= p.min_contacts:
+        return None
+    _release(robot, model, belief)
+    open_hand(robot, model, belief, held, p.tactile)
+    open_fingers(robot, model, belief, OPEN_HAND, p.tactile)
+    return held
+
+
 def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
                       planner: Callable[..., Plan | AnytimePlan], *args: Any,
                       p: MotorParameters, hand_offset: np.ndarray | None = None
