@@ -71,6 +71,32 @@ def test_an_unlocated_object_sends_the_agent_to_the_views_not_yet_taken():
     assert next_look(ex, goal_holds=False) is None
 
 
+def test_a_track_a_detection_restarted_is_checked_from_another_view():
+    """b seen 4 cm from where it stood a moment before, with nothing done in between: the
+    agent looks from another view that shows b's new place; a second detection where b stood
+    at first restarts the track there (and the agent does not look again for it)."""
+    ex, _ = executor(ALL, looked={"centre"})
+    mem = ex.memory
+    assert not mem.moved and next_look(ex, goal_holds=False) is None
+
+    def see(b, t):
+        mem.update([FusedEstimate(o, np.array(b if o == "b" else p, float), UP, 0.9, 1, 0.0,
+                                  np.eye(3) * 1e-6, 0.005, 0.999) for o, p in ALL.items()],
+                   CALS["centre"], t)
+        ex.relational = belief_state(SPECS, {t.id: t for t in mem.tracks}, None)
+
+    wrong = (ALL["b"][0] + 0.03, ALL["b"][1] - 0.028, ALL["b"][2] - 0.015)
+    see(wrong, 10.0)
+    assert mem.moved == {"b"}
+    look = next_look(ex, goal_holds=False)
+    assert look is not None and look.view != "centre" and "b" in look.why
+    ex.looked.add(look.view)
+    see(ALL["b"], 11.0)  # the other view sees b where it stood: the track restarts there
+    np.testing.assert_allclose(mem.track("b").position, ALL["b"])
+    see(ALL["b"], 12.0)  # and a third agrees with it
+    assert not mem.moved and next_look(ex, goal_holds=False) is None
+
+
 def test_reveal_grabs_the_top_of_the_pile_that_hides_a_place_in_every_view():
     """A three-object pile near the camera hides places behind it in every view; d is known
     and nowhere seen, so the pile's top is grabbed to uncover them (once)."""

@@ -6,9 +6,15 @@ so the agent takes it only when it can change the belief in a way that matters:
 1. **Inconsistent belief.** An object's support is unknown or hypothesised (a known object not
    seen, one lost by a slip, a support the camera did not see under an object that is seen;
    :attr:`~pbi.symbols.belief_state.RelationalBelief.unsupported` and ``hypotheses``).
-2. **Uncertain belief.** A marginal of ``on``, ``upright`` or ``inhand`` lies between
+2. **A track restarted.** The newest view put an object somewhere its track did not allow
+   (:attr:`~pbi.perception.memory.ObjectMemory.moved`: the detection failed the memory's gate,
+   and the track restarted from it). Either the object moved (knocked, pushed) or the detection
+   is wrong (a pose hypothesis on wrong matches): another view tells, before a motion is
+   planned to where it may not be. A second view that agrees with the restarted track gates
+   into it; one that agrees with the old place restarts the track there again.
+3. **Uncertain belief.** A marginal of ``on``, ``upright`` or ``inhand`` lies between
    ``uncertain`` and 1 - ``uncertain``.
-3. **Before declaring the goal reached.** The goal holds in the belief's most probable state.
+4. **Before declaring the goal reached.** The goal holds in the belief's most probable state.
 
 In each case the next view is one not observed from since the last action, the one that shows
 the places in question best (a hypothesis's place; for an object with no place, the views in
@@ -102,6 +108,17 @@ class LookingExecutor(Protocol):
     def look(self, view: str) -> State: ...
 
 
+def _first_showing(cals: Mapping[str, StereoCalibration], places: list[np.ndarray],
+                   settings: LookSettings) -> str | None:
+    """The first view of ``cals`` that shows a pile at one of ``places`` (in their order)."""
+    for pos in places:
+        shown = views_showing(cals, 0.034, 0.30, (pos[0], pos[1], 0.15),
+                              min_fraction=settings.min_fraction)
+        if shown:
+            return shown[0]
+    return None
+
+
 def next_look(executor: LookingExecutor, goal_holds: bool,
               settings: LookSettings | None = None) -> Look | None:
     """The view to take next (module docstring), or None. ``executor``: a robot executor
@@ -115,30 +132,29 @@ def next_look(executor: LookingExecutor, goal_holds: bool,
     if not remaining:
         return None
     cals = {v: executor.view_calibrations[v] for v in remaining}
-    if rel.hypotheses:
-        for h in sorted(rel.hypotheses, key=lambda h: -h.probability):
-            pos = h.positions[0]
-            shown = views_showing(cals, 0.034, 0.30, (pos[0], pos[1], 0.15),
-                                  min_fraction=s.min_fraction)
-            if shown:
-                return Look(shown[0], f"support of {h.above} not seen "
-                                      f"({'/'.join(h.objects)}, p={h.probability:.2f})")
+    for h in sorted(rel.hypotheses, key=lambda h: -h.probability):
+        view = _first_showing(cals, [h.positions[0]], s)
+        if view is not None:
+            return Look(view, f"support of {h.above} not seen "
+                              f"({'/'.join(h.objects)}, p={h.probability:.2f})")
     if rel.unsupported:
         return Look(remaining[0], "not located: " + ", ".join(rel.unsupported))
+    memory = executor.memory
+    moved = sorted(o for o in memory.moved if memory.track(o).located)
+    view = _first_showing(cals, [memory.track(o).pose[0] for o in moved], s)
+    if view is not None:
+        return Look(view, "seen away from where it was: " + ", ".join(moved))
     unsure = uncertain_literals(rel, s)
-    if unsure:
-        places = []
-        for lit in unsure:
-            # uncertain_literals keeps the literals _LIT matches
-            for arg in _LIT.match(lit).group(2).split(","):  # type: ignore[union-attr]
-                t = executor.memory.track(arg) if arg in executor.memory.specs else None
-                if t is not None and t.position is not None:
-                    places.append(t.position)
-        for pos in places:
-            shown = views_showing(cals, 0.034, 0.30, (pos[0], pos[1], 0.15),
-                                  min_fraction=s.min_fraction)
-            if shown:
-                return Look(shown[0], "uncertain: " + ", ".join(unsure))
+    places = []
+    for lit in unsure:
+        # uncertain_literals keeps the literals _LIT matches
+        for arg in _LIT.match(lit).group(2).split(","):  # type: ignore[union-attr]
+            t = memory.track(arg) if arg in memory.specs else None
+            if t is not None and t.position is not None:
+                places.append(t.position)
+    view = _first_showing(cals, places, s)
+    if view is not None:
+        return Look(view, "uncertain: " + ", ".join(unsure))
     if goal_holds:
         return Look(remaining[0], "the goal holds: checking from another view")
     return None
