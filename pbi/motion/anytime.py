@@ -20,7 +20,7 @@ AicoResult`). For a problem P over the slices t = 0..T with the warm start x^ws 
    converged and keeps the collision margin (less the assessment's slack) on the slices
    0..t_s it will execute (:func:`window_clearance`); otherwise the one-shot plan is solved
    (from the same warm start) and executed instead. The warm start's inverse kinematics is
-   the problem's own by default (``warm_start_ik``).
+   Gauss-Newton by default (``warm_start_ik``), the cheaper of the two.
 2. **Execution starts** with the window's slices; the feedback controller (Eq. 8 with the
    plan's backward messages, :mod:`pbi.motion.execution`) follows them.
 3. **Refinement.** While slices 1..t_s are executed (t_s = ``switch``), the sub-problem
@@ -79,7 +79,7 @@ class AnytimeSettings:
     end_nu: float = 1e3
     #: the warm start's inverse kinematics (``pbi.motion.warm_start.WARM_START_IK``), or None
     #: for the problem's own choice
-    warm_start_ik: str | None = None
+    warm_start_ik: str | None = "gauss-newton"
 
     def __post_init__(self) -> None:
         if not 0 < self.switch < self.window:

@@ -141,15 +141,15 @@ def initial_trajectory(problem: Problem, steps: int | None = None,
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
     Each waypoint's inverse kinematics starts where the previous one ended and runs ``steps``
     steps, the final one ``final_steps`` (defaults: :data:`WARM_START_IK`), by the method
-    ``info["warm_start_ik"]`` names: Eq. 8 iterated (:func:`_ik_eq8`, the default, the posture
-    move's), "gauss-newton" (:func:`_ik_gauss_newton`, the place's: far cheaper, for the same
-    number of sweeps) or "levenberg-marquardt" (:func:`_ik_levenberg_marquardt`, the reach's,
-    with 2 steps toward the approach posture: an interior waypoint is passed, not reached,
-    and one nearer the start makes the smoother path. On the paper scene's reaches of r2 and
-    r1 at T = 400 the warm start takes a tenth of Eq. 8's time and AICO's plans cost 506 and
-    513 against 512 and 531 from Eq. 8's waypoints, in 1 and 2 sweeps against 1 and 1; the
-    approach waypoint solved to convergence instead costs 538 and 567; anchored
-    Gauss-Newton's final waypoint leaves the fingers 7 cm from the object instead of 6.6 cm).
+    ``info["warm_start_ik"]`` names: Eq. 8 iterated (:func:`_ik_eq8`, the default: the reach's
+    and the posture move's), "gauss-newton" (:func:`_ik_gauss_newton`, the place's, and every
+    anytime plan's: far cheaper, for the same number of sweeps) or "levenberg-marquardt"
+    (:func:`_ik_levenberg_marquardt`, with 2 steps toward the approach posture: an interior
+    waypoint is passed, not reached). On the paper scene's reaches at T = 400 Levenberg-Marquardt
+    takes a tenth of Eq. 8's time and AICO's plans from it cost less (506 and 513 against 512
+    and 531), but as the anytime reach's warm start, the five scenes a 50-scene campaign
+    failed with it were all cleared with Gauss-Newton's (objects pushed or toppled at the
+    grasp): it is not the default of anything.
     """
     T = problem.T
     configuration = Configuration(problem.model, problem.belief)
