@@ -22,6 +22,7 @@ from pbi.sim.collect import (
 )
 from pbi.sim.executor import SimExecutor
 from pbi.symbols.experience import read_experiences
+from pbi.symbols.literal import parse_atom
 from pbi.symbols.rules import load_rules
 from pbi.world.scene import PAPER_SCENE, load_scene
 
@@ -43,6 +44,26 @@ def test_collection_in_simulation_two_transitions(tmp_path):
     assert exps[1].action.name == ("puton" if held else "grab")
     if held:  # the object is in hand and then no longer
         assert not [a for a in exps[1].next.facts if a.name == "inhand"]
+
+
+@pytest.mark.physics
+@pytest.mark.render
+def test_an_action_on_a_hypothesised_object_does_not_move_the_robot():
+    """A state may hold hypothesised objects (a support the camera did not see, "h1"): a
+    random policy or a planner can choose grab(h1) or puton(h1). The robot does not move and
+    says why, as for a grab with a full hand."""
+    executor = SimExecutor(seed=0)
+    try:
+        executor.reset(load_scene(PAPER_SCENE))
+        q0 = executor.robot.read_joints().q.copy()
+        for text in ("grab(h1)", "grab(t)"):
+            executor.act(parse_atom(text))
+            report = executor.report
+            assert report["success"] is False and report["execution_s"] == 0.0
+            assert text[5:-1] in report["not_attempted"], report
+        assert abs(executor.robot.read_joints().q - q0).max() < 1e-3
+    finally:
+        executor.close()
 
 
 @pytest.mark.physics

@@ -65,7 +65,7 @@ from pbi.perception.fusion import FusedEstimate, fuse
 from pbi.perception.memory import ObjectMemory
 from pbi.perception.perceiver import StereoPerception
 from pbi.perception.visibility import views_showing
-from pbi.robot.description import HOME_Q, VIEW_POSTURE_Q
+from pbi.robot.description import HOME_Q, TABLE, VIEW_POSTURE_Q
 from pbi.robot.interface import CONTROL_PERIOD_S, CommandError, Robot, StereoCalibration
 from pbi.robot.objects import ObjectSpec
 from pbi.robot.workcell import VIEWS, PanTiltUnit, StereoRig
@@ -236,9 +236,15 @@ class RobotExecutor:
         self.last_result = None
         held = self.belief.held_object
         place = self._place_of(action.args[0])  # where it stands before the action
+        target = action.args[0]
+        why = None
         if (action.name == "grab") == (held is not None):
             # grab while holding, or puton with an empty hand: the robot does not move
             why = f"the hand holds {held}" if held else "the hand holds nothing"
+        elif target not in self.memory.specs and not (action.name == "puton" and target == TABLE):
+            # a hypothesised object (a support the camera did not see): nothing to move to
+            why = f"{target} is not an object the robot knows"
+        if why is not None:
             t0 = time.perf_counter()
             state = self._observe()
             self.report = {"executor": self.name, "action": str(action), "success": False,
