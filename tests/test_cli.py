@@ -27,7 +27,7 @@ def test_unknown_command_fails():
 def test_packaged_files_by_name_or_path(tmp_path, capsys):
     from pbi.data import find_file, packaged_names
 
-    assert packaged_names("rules") == ("blocksworld", "blocksworld_hand")
+    assert packaged_names("rules") == ("blocksworld", "blocksworld_5000", "blocksworld_hand")
     assert packaged_names("scenarios") == ("paper_clearance",)
     by_name = find_file("rules", "blocksworld_hand", "--rules")
     assert by_name == find_file("rules", "blocksworld_hand.json", "--rules")
@@ -44,7 +44,7 @@ def test_unknown_packaged_name_lists_the_packaged_ones(capsys):
     assert main(["rules", "show", "blocks"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("pbi: error: RULES.json: 'blocks' is neither a file nor the name")
-    assert "packaged rule sets: blocksworld, blocksworld_hand" in err
+    assert "packaged rule sets: blocksworld, blocksworld_5000, blocksworld_hand" in err
     assert main(["world", "mjcf", "--scenario", "paper"]) == 2
     err = capsys.readouterr().err
     assert "--scenario: 'paper'" in err and "packaged scenarios: paper_clearance" in err
