@@ -214,3 +214,42 @@ def test_the_planner_gets_the_belief_with_its_marginals(tmp_path, from_beliefs):
         assert seen[0].uncertain and seen[0].beliefs == {parse_literal("on(a,b)").atom: 0.7}
     else:
         assert not seen[0].uncertain and parse_literal("on(a,b)").atom in seen[0].facts
+
+
+class _RefusingExecutor:
+    """A robot that attempts nothing: every action is answered "not attempted" (as a puton
+    with an empty hand is), the state unchanged."""
+
+    name = "refusing-stub"
+
+    def __init__(self):
+        self.report: dict = {}
+        self.acted = 0
+        self.state = State.from_json({"objects": ["t", "a", "b"], "values": {},
+                                      "facts": ["table(t)", "block(a)", "block(b)", "on(a,t)",
+                                                "on(b,t)"]})
+
+    def reset(self, world):
+        return self.state
+
+    def act(self, action):
+        self.acted += 1
+        self.report = {"action": str(action), "success": False, "reason": None,
+                       "not_attempted": "the hand holds nothing"}
+        return self.state
+
+
+def test_an_action_that_was_not_attempted_is_not_chosen_again_in_the_same_state(tmp_path):
+    """The planner answers puton(a) in a state where the hand is empty, every time: the robot
+    does not attempt it once, and the second answer in the same state counts as no plan (the
+    loop stops instead of spending its budget)."""
+    def decide(state: State) -> dict:
+        return {"action": "puton(a)", "plan": ["puton(a)"], "value": 0.0, "time_s": 0.0}
+
+    ex = _RefusingExecutor()
+    goal = goal_from_json({"literals": ["on(b,a)"]}, "goal")
+    summary = run_agent(ex, None, goal, decide, tmp_path, 10)
+    assert ex.acted == 1 and summary.steps == 1
+    assert summary.outcome == "no_plan"
+    assert "puton(a) was not attempted" in summary.reason
+

@@ -8,6 +8,8 @@ One run, for a scene, a goal and a rule set:
             s_k = executor.look(view)                (another view of the stereo rig)
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
         d_k = planner(rules, goal, b_k)              (PRADA by default: DESIGN.md §7)
+        if d_k's action was not attempted, or found no usable motion plan, in a state with
+           the same facts before: d_k has no action  (it would end the same way again)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
             take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
@@ -178,6 +180,29 @@ def planning_state(executor: Executor, state: State) -> State:
     return State.from_json(rel.json, "belief")
 
 
+Futile = dict[tuple[frozenset[str], str], str]
+
+
+def _unless_futile(decision: dict, facts: frozenset[str], futile: Futile) -> dict:
+    """The planner's answer, or a no-plan answer when its action ended, in a state with the
+    same facts, in a way it would end again (:func:`_note_futile`)."""
+    action = decision.get("action")
+    if action is None or (facts, action) not in futile:
+        return decision
+    return {**decision, "action": None,
+            "reason": f"{action} {futile[facts, action]} the last time in this state"}
+
+
+def _note_futile(futile: Futile, facts: frozenset[str], action: str, report: dict) -> None:
+    """Remember an action the robot did not attempt (a grab with a full hand, a puton with an
+    empty one) or found no usable motion plan for: chosen again in a state with the same facts
+    it would end the same way."""
+    if report.get("not_attempted"):
+        futile[facts, action] = f"was not attempted ({report['not_attempted']})"
+    elif report.get("reason") == "unreachable":
+        futile[facts, action] = "had no usable motion plan"
+
+
 def run_agent(executor: Executor, world: object, goal: Goal,
               decide: Callable[[State], dict], out_dir: Path, max_steps: int,
               on_step: Callable[[StepRecord], None] | None = None,
@@ -194,6 +219,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     totals = {"plan": 0.0, "act": 0.0, "act_sim": 0.0, "look": 0.0, "look_sim": 0.0}
     looks = reveals = 0
     revealed: set[str] = set()
+    futile: Futile = {}  # (a state's facts, an action) -> how the action ended there
     outcome, reason, why, diag = "step_budget", None, "", None
     can_look = callable(getattr(executor, "look", None))
     # read only when can_look: an executor that looks has what looking reads
@@ -236,6 +262,8 @@ def run_agent(executor: Executor, world: object, goal: Goal,
             decision = decide(planning_state(executor, state) if plan_from_beliefs else state)
             plan_s = time.perf_counter() - t0
             totals["plan"] += plan_s
+            facts = frozenset(str(a) for a in state.facts)
+            decision = _unless_futile(decision, facts, futile)
             action = decision.get("action")
             if action is None:
                 diag = diagnosis(decision, getattr(executor, "relational", None))
@@ -265,6 +293,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
             act_s = time.perf_counter() - t1
             totals["act"] += act_s
             totals["act_sim"] += float(executor.report.get("sim_s", 0.0))
+            _note_futile(futile, facts, action, executor.report)
             rec = StepRecord(k, state, decision, dict(executor.report), nxt, plan_s, act_s)
             write(f, rec.to_json(), sync=True)
             log.info("step %d: %s -> %s", k, action, executor.report.get("success", ""))
