@@ -252,4 +252,3 @@ def test_an_action_that_was_not_attempted_is_not_chosen_again_in_the_same_state(
     assert ex.acted == 1 and summary.steps == 1
     assert summary.outcome == "no_plan"
     assert "puton(a) was not attempted" in summary.reason
-

@@ -50,6 +50,8 @@ import numpy as np
 from pbi.belief.belief import Belief, ObjectShape
 from pbi.belief.configuration import Configuration
 from pbi.belief.kinematic_model import KinematicModel
+from pbi.control.reach import min_jerk
+from pbi.control.runner import trajectory_clearance
 from pbi.grasp.routines import (
     MotorParameters,
     MotorResult,
@@ -114,8 +116,8 @@ def posture_plan_followable(report: PlanReport) -> bool:
 
 def min_jerk_path(q0: np.ndarray, q1: np.ndarray, steps: int) -> np.ndarray:
     """(steps, len(q0)): the joint-space minimum-jerk path from q0 to q1, its slices 1..steps."""
-    s = np.arange(1, steps + 1)[:, None] / steps
-    return q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    s = np.array([min_jerk(k / steps) for k in range(1, steps + 1)])[:, None]
+    return q0 + (q1 - q0) * s
 
 
 def joint_path_clear(model: KinematicModel, belief: Belief, q_rows: np.ndarray) -> bool:
@@ -124,13 +126,9 @@ def joint_path_clear(model: KinematicModel, belief: Belief, q_rows: np.ndarray) 
     :data:`POSTURE_CLEARANCE_FLOOR_M`, or than 2 mm less than the first row's clearance where
     that is smaller (a move may start near what the hand has just let go)."""
     pairs = model.collision_pairs(belief.held_object)
-    c = Configuration(model, belief, q_rows[0])
-    floor = min(POSTURE_CLEARANCE_FLOOR_M, c.min_distance(pairs, 0.2) - 0.002)
-    for q in q_rows[1:]:
-        c.update(q)
-        if c.min_distance(pairs, 0.2) < floor:
-            return False
-    return True
+    start = trajectory_clearance(model, belief, q_rows[:1], pairs)
+    floor = min(POSTURE_CLEARANCE_FLOOR_M, start - 0.002)
+    return trajectory_clearance(model, belief, q_rows[1:], pairs) >= floor
 
 
 class ObjectSource(Protocol):

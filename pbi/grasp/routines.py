@@ -199,10 +199,7 @@ def _release(robot: Robot, model: KinematicModel, belief: Belief) -> None:
 def _safe_posture(robot: Robot, model: KinematicModel, belief: Belief, object_id: str | None,
                   p: MotorParameters) -> None:
     """Open the hand (release whatever it touches) and raise the arm."""
-    if belief.held_object is not None:
-        _release(robot, model, belief)
-    open_hand(robot, model, belief, object_id, p.tactile)
-    open_fingers(robot, model, belief, OPEN_HAND, p.tactile)
+    _let_go(robot, model, belief, object_id, p)
     # the routine's object is not where it was believed (or has just been let go): the arm
     # rises without regard to that belief
     _move_hand_centre(robot, model, belief, (0.0, 0.0, p.retract_m), p, OPEN_HAND,
@@ -219,10 +216,18 @@ def let_go_if_lost(robot: Robot, model: KinematicModel, belief: Belief,
     held = belief.held_object
     if held is None or _fingertips_in_contact(robot, p) >= p.min_contacts:
         return None
-    _release(robot, model, belief)
-    open_hand(robot, model, belief, held, p.tactile)
-    open_fingers(robot, model, belief, OPEN_HAND, p.tactile)
+    _let_go(robot, model, belief, held, p)
     return held
+
+
+def _let_go(robot: Robot, model: KinematicModel, belief: Belief, object_id: str | None,
+            p: MotorParameters) -> None:
+    """The belief lets go of what it holds, and the hand opens (releasing whatever it
+    touches)."""
+    if belief.held_object is not None:
+        _release(robot, model, belief)
+    open_hand(robot, model, belief, object_id, p.tactile)
+    open_fingers(robot, model, belief, OPEN_HAND, p.tactile)
 
 
 def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
