@@ -84,6 +84,36 @@ def test_a_pile_whose_lower_object_was_not_seen():
     assert set(rel.unsupported) >= {"b", "c"}  # neither was seen
 
 
+def test_a_pile_whose_middle_object_was_not_seen():
+    """c (0.1 m) seen on the table, a seen 0.085 m above c's top over it, b (0.085 m) known and
+    lost: b fits the gap on c, so on(a,b), on(b,c) and upright(b) take the mass (the weights
+    by hand: the hidden b on c against an unknown support on c; on the table nothing can stand
+    under a, c is in the way), and the hypothesis stands on c."""
+    top_c = 0.10
+    tracks = {"c": track("c", [0.5, 0.0, 0.05]), "a": track("a", [0.5, 0.0, top_c + 0.085 + 0.05]),
+              "b": ObjectTrack("b", "lost")}
+    rel = belief_state([A, B, C], tracks)
+    p = BeliefParameters()
+    s = math.sqrt(2 * 0.002 ** 2 + (p.abstraction.on_gap_m / 2) ** 2)
+    w_b = p.hidden_known_prior * norm.pdf(0.0, scale=s)
+    w_u = p.unknown_prior / (0.35 - top_c - p.min_hidden_support_m)
+    assert rel.marginal("on(a,b)") == pytest.approx(w_b / (w_b + w_u), abs=2e-3)
+    assert rel.marginal("on(b,c)") == pytest.approx(rel.marginal("on(a,b)"), abs=1e-3)
+    assert rel.marginal("on(b,t)") < 1e-3 and rel.marginal("on(a,c)") < 1e-3
+    assert rel.marginal("upright(b)") > 0.95
+    hyp = max(rel.hypotheses, key=lambda h: h.probability)
+    assert hyp.objects == ("b",) and hyp.known and hyp.base == "c"
+    assert hyp.positions[0] == pytest.approx([0.5, 0.0, top_c + 0.0425])
+    # nothing known to fill the gap: a hypothesised object on c
+    rel = belief_state([A, C], {k: tracks[k] for k in ("a", "c")})
+    assert rel.marginal("on(a,h1)") > 0.98 and rel.marginal("on(h1,c)") > 0.98
+    assert rel.marginal("on(h1,t)") < 1e-3
+    # c off to the side of a: a pile of its own below a, on the table
+    aside = dict(tracks, c=track("c", [0.7, 0.0, 0.05]))
+    rel = belief_state([A, B, C], aside)
+    assert rel.marginal("on(b,c)") < 1e-3 and rel.marginal("on(a,h1)") > 0.9
+
+
 def test_unknown_support_is_a_hypothesised_object_with_presence():
     rel = belief_state([A], {"a": track("a", [0.5, 0.0, 0.20 + 0.05])})
     assert "h1" in rel.json["objects"]

@@ -14,21 +14,26 @@ distributed: P(upright) = P(|tilt| < theta_u) = F_ncx2((theta_u / sigma)^2; 2, (
 their prior weights are the table (1), each other located object b (its presence p_b), and a
 support the camera did not see: a known object c that is not located (``unseen`` or ``lost``)
 standing on the table under a (``hidden_known_prior``), two such objects c on d
-(``hidden_known_prior``^2), or an object the robot does not know (``unknown_prior``). With the
-gap g between a's bottom and the option's top (bottom/top as in the abstraction) and
-s^2 = var(bottom_a) + var(top_b) + tau^2 (tau = ``on_gap_m`` / 2 the contact tolerance), the
-likelihoods are N(g; 0, s^2) times, for an object b, the probability that the centres' x/y
-offset d ~ N(mu, sigma_xy^2 I) lies within the ``on_xy_factor`` (r_a + r_b) disc (again a Rice
-CDF); a hidden known support of height h gives N(bottom_a; h, s^2), and an unknown support is
-uniform over the heights a pile can have. P(on(a, o)) is the normalised product of prior and
-likelihood, times a's own presence. A known object claimed as a hidden support has its prior
-lowered by the probability of the claim for the next floating object (one object cannot stand
-under two).
+(``hidden_known_prior``^2), or an object the robot does not know (``unknown_prior``); and the
+same hidden supports standing on a located object b below a (one known c, or an unknown one):
+the middle of a pile whose top and bottom were seen. With the gap g between a's bottom and the
+option's top (bottom/top as in the abstraction) and s^2 = var(bottom_a) + var(top_b) + tau^2
+(tau = ``on_gap_m`` / 2 the contact tolerance), the likelihoods are N(g; 0, s^2) times, for an
+object b, the probability p_xy(b) that the centres' x/y offset d ~ N(mu, sigma_xy^2 I) lies
+within the ``on_xy_factor`` (r_a + r_b) disc (again a Rice CDF); a hidden known support of
+height h gives N(bottom_a; h, s^2) on the table and N(bottom_a; top_b + h, s^2) on b, and an
+unknown support is uniform over the heights a pile can have (above b: the rest of them). A
+hidden support on b carries b's presence and p_xy(b); one on the table is possible only where
+no located object below a stands in the way, so its weight is scaled by 1 - max_b p_b p_xy(b).
+P(on(a, o)) is the normalised product of prior and likelihood, times a's own presence. A known
+object claimed as a hidden support has its prior lowered by the probability of the claim for
+the next floating object (one object cannot stand under two).
 
-A hidden support gets the literals its option implies: on(a, c), on(c, t) and upright(c) (or
-on(c, d), on(d, t), upright of both); an unknown one is a hypothesised object ``h1``, ``h2``, …
-with presence equal to its probability, block(h), on(a, h), on(h, t) and upright(h) at that
-probability, and no size or colour (formats.md: unknown function values may be omitted).
+A hidden support gets the literals its option implies: on(a, c), on(c, t) (on(c, b) on b) and
+upright(c) (or on(c, d), on(d, t), upright of both); an unknown one is a hypothesised object
+``h1``, ``h2``, … with presence equal to its probability, block(h), on(a, h), on(h, t) (on(h,
+b)) and upright(h) at that probability, and no size or colour (formats.md: unknown function
+values may be omitted).
 
 **inhand(x)** for the object the hand holds (the internal model's belief): 1 when at least
 ``inhand_min_segments`` tactile scalars exceed ``inhand_pressure``, half that when only some
@@ -71,14 +76,16 @@ class BeliefParameters:
 @dataclass(frozen=True)
 class Hypothesis:
     """A support the camera did not see under ``above``: ``objects`` bottom to top (known
-    ids, or one hypothesised id), their believed centres ``positions`` (k, 3), and
-    ``probability``."""
+    ids, or one hypothesised id), their believed centres ``positions`` (k, 3),
+    ``probability``, and what the lowest of them stands on (``base``: the table, or a located
+    object)."""
 
     above: str
     objects: tuple[str, ...]
     positions: np.ndarray
     probability: float
     known: bool
+    base: str = TABLE
 
 
 @dataclass(frozen=True)
@@ -188,6 +195,11 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
         options: list[tuple[str, float, tuple]] = []
         s2 = var_a + tau2
         options.append((TABLE, norm.pdf(bottom - ab.table_z_m, scale=math.sqrt(s2)), ()))
+        hidden = bottom > p.min_hidden_support_m
+        xy = np.asarray(ta.position[:2], float)
+        unknown_lik = 1.0 / (MAX_PILE_HEIGHT_M - p.min_hidden_support_m)
+        blocked = 0.0  # the most probable located object below a, under it
+        on_located: list[tuple[str, float, tuple]] = []
         for b, tb in located.items():
             if b == a:
                 continue
@@ -201,13 +213,27 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
                             float(np.linalg.norm(d)), sxy)
             options.append((b, tb.presence * pxy * norm.pdf(bottom - top,
                                                             scale=math.sqrt(s2b)), ()))
-        if bottom > p.min_hidden_support_m:
-            xy = np.asarray(ta.position[:2], float)
-            for c in hidden_pool:
+            gap = bottom - top
+            if not hidden or gap <= p.min_hidden_support_m or tb.presence * pxy <= 1e-6:
+                continue
+            blocked = max(blocked, tb.presence * pxy)
+            for c in hidden_pool:  # a pile's middle the camera did not see
                 hc = spec[c].height_m
                 prior = p.hidden_known_prior * (1.0 - claimed.get(c, 0.0))
+                on_located.append((c, tb.presence * pxy * prior
+                                   * norm.pdf(gap - hc, scale=math.sqrt(s2b)),
+                                   ((c,), np.array([[*xy, top + hc / 2]]), b)))
+            room = MAX_PILE_HEIGHT_M - top - p.min_hidden_support_m
+            if room > 0:
+                on_located.append(("?", tb.presence * pxy * p.unknown_prior / room,
+                                   (("?",), np.array([[*xy, (top + bottom) / 2]]), b)))
+        if hidden:
+            free = 1.0 - blocked  # a hidden support on the table stands where nothing is
+            for c in hidden_pool:
+                hc = spec[c].height_m
+                prior = free * p.hidden_known_prior * (1.0 - claimed.get(c, 0.0))
                 options.append((c, prior * norm.pdf(bottom - hc, scale=math.sqrt(s2)),
-                                ((c,), np.array([[*xy, hc / 2]]))))
+                                ((c,), np.array([[*xy, hc / 2]]), TABLE)))
                 for d_ in hidden_pool:
                     if d_ == c:
                         continue
@@ -215,10 +241,11 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
                     prior2 = prior * p.hidden_known_prior * (1.0 - claimed.get(d_, 0.0))
                     options.append((c, prior2 * norm.pdf(bottom - hc - hd,
                                                          scale=math.sqrt(s2)),
-                                    ((d_, c), np.array([[*xy, hd / 2], [*xy, hd + hc / 2]]))))
-            unknown_lik = 1.0 / (MAX_PILE_HEIGHT_M - p.min_hidden_support_m)
-            options.append(("?", p.unknown_prior * unknown_lik,
-                            (("?",), np.array([[*xy, bottom / 2]]))))
+                                    ((d_, c), np.array([[*xy, hd / 2], [*xy, hd + hc / 2]]),
+                                     TABLE)))
+            options.append(("?", free * p.unknown_prior * unknown_lik,
+                            (("?",), np.array([[*xy, bottom / 2]]), TABLE)))
+            options.extend(on_located)
         total = sum(w for _, w, _ in options)
         if total <= 0:
             continue
@@ -229,7 +256,7 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
             if not hyp:
                 add(f"on({a},{target})", prob)
                 continue
-            objs, pos = hyp
+            objs, pos, base = hyp
             if objs == ("?",):
                 if prob <= p.certain:
                     continue
@@ -239,7 +266,7 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
                 add(f"block({h})", prob)
                 marg[f"presence:{h}"] = prob
             add(f"on({a},{objs[-1]})", prob)
-            below = TABLE
+            below = base
             for o in objs:
                 add(f"on({o},{below})", prob)
                 add(f"upright({o})", prob)
@@ -247,7 +274,7 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
                 if o in spec:
                     claimed[o] = min(1.0, claimed.get(o, 0.0) + prob)
             if prob > p.certain:
-                hypotheses.append(Hypothesis(a, objs, pos, prob, objs[0] in spec))
+                hypotheses.append(Hypothesis(a, objs, pos, prob, objs[0] in spec, base))
     return _assemble(specs, marg, values, hypotheses, located, held, gone, p)
 
 
