@@ -127,3 +127,35 @@ def test_a_pile_cut_off_by_the_first_view_is_cleared_judged_on_the_truth(tmp_pat
         assert {"on(g1,g2)", "on(r1,t)"} <= {str(a) for a in truth.facts}
     finally:
         executor.close()
+
+
+@pytest.mark.physics
+@pytest.mark.render
+def test_a_pile_pushed_after_the_last_look_is_placed_on_where_it_stands_now():
+    """After grab(r2) the g1-r1 pile is pushed 4 cm (in the simulator, unseen): the look
+    before the place finds r1 where it stands now, and r2 comes to stand on it (judged on the
+    simulator's truth). Placed on the old place instead, r2 comes down on r1's rim and falls
+    onto the table."""
+    from pbi.sim.faults import FaultySimRobot
+    from pbi.sim.judge import truth_state
+
+    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    try:
+        executor.reset(load_scene(PAPER_SCENE))
+        executor.act(parse_atom("grab(r2)"))
+        assert executor.report["success"], executor.report
+        sim = executor.robot
+        assert isinstance(sim, FaultySimRobot)
+        truth = sim.debug_ground_truth_poses()
+        for o in ("g1", "r1"):
+            sim.move_object(o, truth[o][0] + (0.04, 0.0, 0.001))
+        for _ in range(30):
+            sim.step()
+        executor.act(parse_atom("puton(r1)"))
+        report = executor.report
+        assert report["check"]["moved_m"] == pytest.approx(0.04, abs=0.01), report["check"]
+        assert report["success"], report
+        facts = {str(a) for a in truth_state(sim).facts}
+        assert {"on(r2,r1)", "upright(r2)", "on(r1,g1)", "upright(r1)"} <= facts, facts
+    finally:
+        executor.close()

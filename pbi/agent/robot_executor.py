@@ -29,6 +29,13 @@ An action the hand cannot begin — grab while the internal model holds an objec
 an empty hand — is not attempted: the robot stays still, the report says ``not_attempted`` and
 the state is observed again (experience collection takes such actions on purpose).
 
+**A look before a place** (``look_before_place``, on by default): before puton(y) onto an
+object the rig turns to the view that shows y's place best and observes, so that the place is
+planned onto where y stands now, not where it stood at the last observation (a pile pushed or
+toppled since: the object came down on the old place's edge and fell). If y is no longer
+located, or something now stands on it, the puton is not attempted. The report's ``check``
+gives the view, how far y's believed position moved and the look's times.
+
 Moves between postures (home before a routine, the view posture after it) are planned with
 AICO on the internal model (:func:`pbi.motion.planner.plan_posture`: COL and LIM all along, a
 held object included, the arm's joints at the posture at the end) and followed with feedback;
@@ -168,8 +175,10 @@ class RobotExecutor:
     def __init__(self, robot: Robot, specs: Sequence[ObjectSpec], source: ObjectSource,
                  move_s: float = 2.0, name: str = "robot",
                  views: dict[str, tuple[float, float]] | None = None,
-                 rig: StereoRig | None = None, ptu: PanTiltUnit | None = None) -> None:
+                 rig: StereoRig | None = None, ptu: PanTiltUnit | None = None,
+                 look_before_place: bool = True) -> None:
         self.robot = robot
+        self.look_before_place = look_before_place
         self.specs = tuple(specs)
         self.source = source
         self.move_s = move_s
@@ -242,6 +251,10 @@ class RobotExecutor:
         elif target not in self.memory.specs and not (action.name == "puton" and target == TABLE):
             # a hypothesised object (a support the camera did not see): nothing to move to
             why = f"{target} is not an object the robot knows"
+        check: dict | None = None
+        if why is None and action.name == "puton" and target != TABLE and self.look_before_place:
+            check, why = self._check_target(target)
+            place = self._place_of(target)
         if why is not None:
             t0 = time.perf_counter()
             state = self._observe()
@@ -249,7 +262,7 @@ class RobotExecutor:
                            "reason": None, "not_attempted": why, "compute_s": 0.0,
                            "execution_s": 0.0, "perceive_s": time.perf_counter() - t0,
                            "sim_s": self.robot.time_s() - t_sim0, "view": self.view,
-                           **self._belief_report()}
+                           **({"check": check} if check else {}), **self._belief_report()}
             return state
         self._move_to(np.array(HOME_Q, float))
         routine = grab if action.name == "grab" else puton
@@ -291,6 +304,8 @@ class RobotExecutor:
         self._turn_to(self._best_view(place))
         t0 = time.perf_counter()
         state = self._observe()
+        if check is not None:
+            motor["check"] = check
         self.report = {"executor": self.name, **motor, "view": self.view,
                        "turn_s": t0 - t_look0, "perceive_s": time.perf_counter() - t0,
                        "sim_s": self.robot.time_s() - t_sim0, **self._belief_report()}
@@ -302,6 +317,27 @@ class RobotExecutor:
         return Configuration(self.model, self.belief, self.measured_q)
 
     # ------------------------------------------------------------------ helpers
+    def _check_target(self, target: str) -> tuple[dict, str | None]:
+        """Observe ``target``'s place before a puton onto it (module docstring): the check's
+        report and why the puton is not attempted (None: it is)."""
+        t0, sim0 = time.perf_counter(), self.robot.time_s()
+        before = self._place_of(target)
+        self._turn_to(self._best_view(before))
+        state = self._observe()
+        after = self._place_of(target)
+        check = {"view": self.view, "s": round(time.perf_counter() - t0, 4),
+                 "sim_s": round(self.robot.time_s() - sim0, 4)}
+        if before is not None and after is not None:
+            check["moved_m"] = round(float(np.linalg.norm(after - before)), 4)
+        held = self.belief.held_object
+        on_it = sorted(str(a.args[0]) for a in state.facts
+                       if a.name == "on" and a.args[1] == target and a.args[0] != held)
+        if after is None:
+            return check, f"{target} is not where it was seen, and not seen elsewhere"
+        if on_it:
+            return check, f"{', '.join(on_it)} now stands on {target}"
+        return check, None
+
     def _place_of(self, object_id: str) -> np.ndarray | None:
         """Where an action happens: the believed position of its object (None: unknown)."""
         if object_id not in self.memory.specs:

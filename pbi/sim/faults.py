@@ -13,8 +13,9 @@ world), never on the agent's software: the agent meets the fault only through it
 - ``slip``: during the first puton at or after action k, after a random 0.5–2.5 s of its
   motion, the fingers' friction drops to ``slip_friction`` for 0.4 s: the object slips out of
   the hand wherever it is.
-- ``missed_detection``: in the frames of the first observation after action k, one object
-  (chosen at random) is not in the images (not detected).
+- ``missed_detection``: in the frames taken during action k (the observation that ends it,
+  and a look before a place), one object (chosen at random) is not in the images (not
+  detected).
 - ``camera_noise``: from action k on, Gaussian noise of ``noise_grey`` grey levels in every
   image.
 - ``late_control``: during action k, every arm command arrives 1–3 control periods late with
@@ -34,8 +35,6 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pbi.perception.fusion import FusedEstimate
-from pbi.robot.interface import Robot, StereoCalibration
 from pbi.robot.workcell import MIN_PILE_GAP_M, in_pile_region
 from pbi.sim.executor import SimExecutor
 from pbi.symbols.literal import Atom
@@ -217,25 +216,15 @@ class FaultyExecutor(SimExecutor):
                 self.sim.late_probability = 0.0
 
     def _act_then_hide(self, action: Atom, k: int) -> State:
-        """Act; hide one object in the frames of the observation that follows."""
+        """Act, one object hidden in every frame taken during the action."""
         self._pending_hide = False
         oid = str(self.rng.choice([o.id for o in self.sim.world.require_scene().objects]))
-        executor = self.executor
-        assert executor is not None
-        source = executor.source
-        inner = source.observe
-
-        def observe_hidden(robot: Robot) -> tuple[tuple[FusedEstimate, ...], StereoCalibration]:
-            self.sim.hide_objects = {oid}
-            try:
-                return inner(robot)
-            finally:
-                self.sim.hide_objects = set()
-                source.observe = inner  # type: ignore[method-assign]  # once
-
-        source.observe = observe_hidden  # type: ignore[method-assign]  # for one observation
         self.applied = {"hidden": oid, "at_action": k}
-        return super().act(action)
+        self.sim.hide_objects = {oid}
+        try:
+            return super().act(action)
+        finally:
+            self.sim.hide_objects = set()
 
     def _settle(self, seconds: float = 0.3) -> None:
         for _ in range(int(round(seconds / 0.01))):
