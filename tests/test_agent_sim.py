@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pbi.agent.loop import AgentSettings, InProcessPlanner, run_agent
@@ -157,5 +158,67 @@ def test_a_pile_pushed_after_the_last_look_is_placed_on_where_it_stands_now():
         assert report["success"], report
         facts = {str(a) for a in truth_state(sim).facts}
         assert {"on(r2,r1)", "upright(r2)", "on(r1,g1)", "upright(r1)"} <= facts, facts
+    finally:
+        executor.close()
+
+
+@pytest.mark.physics
+@pytest.mark.render
+def test_a_cylinder_lying_on_the_table_is_seen_lying_grasped_across_and_stood_up():
+    """r2 of the paper scene laid on its side: stereo perception sees it lying (its axis
+    within 10 degrees of the true one), grab(r2) reaches it across and lifts it, and puton(t)
+    stands it up on the table (judged on the simulator's truth)."""
+    from pbi.sim.faults import FaultySimRobot
+    from pbi.sim.judge import truth_state
+
+    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    try:
+        executor.reset(load_scene(PAPER_SCENE))
+        sim = executor.robot
+        assert isinstance(sim, FaultySimRobot)
+        sim.lay_down("r2", (0.5, 0.02), 2.0)
+        for _ in range(50):
+            sim.step()
+        executor.look("centre")
+        track = executor.executor.memory.track("r2")
+        true_axis = sim.debug_ground_truth_poses()["r2"][1][:, 2]
+        assert abs(float(np.dot(track.axis, true_axis))) > np.cos(np.radians(10)), track.axis
+        assert abs(track.axis[2]) < 0.2 and abs(track.position[2] - 0.034) < 0.01
+        executor.act(parse_atom("grab(r2)"))
+        report = executor.report
+        assert report["success"] and report["details"]["lying"], report
+        executor.act(parse_atom("puton(t)"))
+        assert executor.report["success"], executor.report
+        facts = {str(a) for a in truth_state(sim).facts}
+        assert {"on(r2,t)", "upright(r2)"} <= facts, facts
+    finally:
+        executor.close()
+
+
+@pytest.mark.physics
+@pytest.mark.render
+def test_a_cylinder_near_the_base_is_grasped_with_the_hand_tilted():
+    """r2 standing at x = 0.25 m, nearer the base than any pile may stand: the vertical top
+    grasp ends 2 cm short of its target, the tilted one reaches it, and r2 is put on the table
+    upright (judged on the simulator's truth)."""
+    from pbi.sim.faults import FaultySimRobot
+    from pbi.sim.judge import truth_state
+
+    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    try:
+        executor.reset(load_scene(PAPER_SCENE))
+        sim = executor.robot
+        assert isinstance(sim, FaultySimRobot)
+        sim.move_object("r2", (0.25, 0.0, 0.0501), 0.0)
+        for _ in range(50):
+            sim.step()
+        executor.look("near")
+        executor.act(parse_atom("grab(r2)"))
+        report = executor.report
+        assert report["success"] and report["details"].get("tilted"), report
+        executor.act(parse_atom("puton(t)"))
+        assert executor.report["success"], executor.report
+        facts = {str(a) for a in truth_state(sim).facts}
+        assert {"on(r2,t)", "upright(r2)"} <= facts, facts
     finally:
         executor.close()

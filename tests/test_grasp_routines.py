@@ -158,7 +158,8 @@ def test_the_routines_plan_anytime_by_default_and_one_shot_when_asked(monkeypatc
         asked["anytime"] = anytime
         report = SimpleNamespace(converged=False, reason="stub", min_clearance_m=0.0,
                                  usable=False)
-        return SimpleNamespace(report=report, result=SimpleNamespace(sweeps=()), time_s=0.0)
+        return SimpleNamespace(report=report, result=SimpleNamespace(sweeps=()), time_s=0.0,
+                               problem=SimpleNamespace(info={}))
 
     class Robot:
         def time_s(self):

@@ -509,3 +509,63 @@ def test_linearising_many_slices_at_once_equals_one_by_one(scene, reach_plan, wh
         assert a.cv == pytest.approx(b.cv, rel=1e-10, abs=1e-12)
     if which == "place held still":
         assert touching > 0
+
+
+def test_a_lying_cylinder_is_reached_across_and_its_place_stands_it_up(scene):
+    """r2 lying on the table, its axis at yaw 2.0: the reach is the across grasp (the thumb
+    beyond the end nearer the base, the fingers 120 degrees from it on either side, all at the
+    axis's height), and it plans within the margin with every fingertip at its place; held
+    that way, the place's uprightness waits for the lift and the held end is turned up."""
+    import math
+
+    from pbi.motion.problems import (
+        LYING_GRIP_ALONG,
+        LYING_GRIP_DZ_M,
+        LYING_TIP_RADIUS_M,
+        PLACE_LIFT_AT,
+    )
+
+    model, belief = scene_model(scene)
+    yaw = 2.0
+    axis = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    # z -> axis: a quarter turn about the horizontal direction across the axis
+    across = np.cross([0.0, 0.0, 1.0], axis)
+    quat = np.r_[math.cos(math.pi / 4), math.sin(math.pi / 4) * across]
+    centre = np.array([0.5, 0.02, 0.034])
+    belief.set_object_pose("r2", centre, quat)
+    c = Configuration(model, belief, HOME_Q)
+    assert np.allclose(c.object_pose("r2")[1][:, 2], axis, atol=1e-9)
+    prob = reach_problem(model, belief, HOME_Q, "r2")
+    assert prob.info["lying"]
+    held = prob.info["end"] * axis
+    assert held[:2] @ centre[:2] < 0  # the end nearer the base
+    grip = centre + LYING_GRIP_ALONG * 0.10 * held + [0.0, 0.0, LYING_GRIP_DZ_M]
+    tips = {st.task.name: st.task.target for st in prob.tasks if st.task.name.startswith("tip(")}
+    assert np.allclose(tips["tip(f2)"], grip + LYING_TIP_RADIUS_M * held)
+    for f in ("tip(f1)", "tip(f3)"):
+        d = tips[f] - grip
+        assert d[2] == pytest.approx(0.0, abs=1e-12)
+        assert np.linalg.norm(d) == pytest.approx(LYING_TIP_RADIUS_M)
+        assert d @ held == pytest.approx(-0.5 * LYING_TIP_RADIUS_M)
+    assert (tips["tip(f1)"] - grip) @ across * ((tips["tip(f3)"] - grip) @ across) < 0
+    plan = plan_reach(model, belief, HOME_Q, "r2")
+    assert plan.report.usable, plan.report.reason
+    end = Configuration(model, belief, plan.result.b[-1, :n])
+    tip = {f: end.site_position(f"{f}_tip") - centre for f in ("f1", "f2", "f3")}
+    assert tip["f2"] @ held > 0.05 + 0.01  # the thumb beyond the held end's face
+    assert (tip["f1"] @ across) * (tip["f3"] @ across) < 0  # the fingers either side
+    for f in ("f1", "f3"):
+        assert abs(tip[f] @ across) > 0.034 + 0.009  # clear of the side
+        assert abs(tip[f][2]) < 0.015  # about the axis's height
+    # held across at the pre-grasp: the place stands it up, the held end up
+    q = grasp_posture(plan.result.b[-1, :n])
+    belief.hold(Configuration(model, belief, q).grasp("r2"))
+    place = place_problem(model, belief, q, "r2", "t", table_xy=(0.55, 0.0))
+    assert place.info["stand_up"]
+    T = place.T
+    by_name = {st.task.name: st for st in place.tasks}
+    up = by_name["held end up"]
+    assert up.task.target[0] == 1.0 or up.task.target[0] == -1.0
+    lift = int(PLACE_LIFT_AT * T)
+    for name in ("held end up", "UP1", "UP2"):
+        assert np.all(by_name[name].rho[:lift + 1] == 0.0) and by_name[name].rho[-1] > 0

@@ -279,3 +279,34 @@ def test_pose_hypotheses_come_from_all_pairs_when_the_homographys_consensus_hold
     # without the other surface the pose's inliers are drawn from the homography's
     keep, good = loc.rigid_pairs(uvl[:5], uvr[:5], P)
     assert good.sum() >= loc.params.min_inliers and not (good & ~keep).any()
+
+
+def test_a_lying_cylinder_is_found_by_the_rigid_hypotheses_and_refined_to_its_pose():
+    """SPEC lying on the table, its axis at yaw 1.1: pairs on its side fit no upright pose;
+    Kabsch's rotation from three pairs finds the lying pose with two wrong matches left out,
+    lying_start takes it, and the refinement reaches the true pose."""
+    cal = rig()
+    loc = localiser(cal)
+    rng = np.random.default_rng(3)
+    a = rng.uniform(-1.3, 1.3, 18) + math.pi / 2  # the side facing up and toward the rig
+    P = np.c_[SPEC.radius_m * np.cos(a), SPEC.radius_m * np.sin(a), rng.uniform(-0.045, 0.045, 18)]
+    side = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # object z -> world x
+    R, c = _rz(1.1) @ side, np.array([0.55, 0.05, SPEC.radius_m])
+    X = P @ R.T + c
+    uvl, uvr = cal.left.project(X), cal.right.project(X)
+    uvl[[4, 11]] += [[10.0, 3.0], [-8.0, 0.0]]  # two wrong matches
+    mask, R0, c0 = loc.ransac_rigid(loc.triangulate(uvl, uvr), P, uvl, uvr)
+    assert not mask[4] and not mask[11] and mask.sum() == 16
+    assert abs(float(R0[:, 2] @ R[:, 2])) > 0.999
+    upright = loc.ransac_upright(loc.triangulate(uvl, uvr), P, uvl, uvr)
+    start = loc.lying_start(uvl, uvr, P, upright, 0)
+    assert start is not None and start[0].tolist() == mask.tolist()
+    R_hat, c_hat = loc.fit_pose(start[1], start[2], P[mask], uvl[mask], uvr[mask])
+    assert np.allclose(c_hat, c, atol=1e-6) and np.allclose(R_hat, R, atol=1e-6)
+    # an upright object's pairs: the upright pose explains them, no rigid start is sought
+    Ru, cu = _rz(0.3), np.array([0.55, 0.05, 0.05])
+    Xu = surface_points(15, seed=2) @ Ru.T + cu
+    uvl, uvr = cal.left.project(Xu), cal.right.project(Xu)
+    Pu = surface_points(15, seed=2)
+    good = loc.ransac_upright(loc.triangulate(uvl, uvr), Pu, uvl, uvr)
+    assert good.all() and loc.lying_start(uvl, uvr, Pu, good, 0) is None

@@ -8,6 +8,8 @@ One run, for a scene, a goal and a rule set:
             s_k = executor.look(view)                (another view of the stereo rig)
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
         d_k = planner(rules, goal, b_k)              (PRADA by default: DESIGN.md §7)
+        (before planning, an object lying on the table is grabbed to stand it up:
+         pbi.agent.standing)
         if d_k's action was not attempted, or found no usable motion plan, in a state with
            the same facts before: d_k has no action  (it would end the same way again)
         if d_k has no action:                        (a diagnosis, not an end)
@@ -55,6 +57,7 @@ import numpy as np
 
 from pbi.agent.executor import Executor
 from pbi.agent.looking import LookingExecutor, diagnosis, next_look, reveal_action
+from pbi.agent.standing import stand_up_action
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
 from pbi.reasoning.planner import (
@@ -259,10 +262,17 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 why = f"the step budget of {max_steps} actions is spent"
                 break
             t0 = time.perf_counter()
-            decision = decide(planning_state(executor, state) if plan_from_beliefs else state)
+            facts = frozenset(str(a) for a in state.facts)
+            stand = stand_up_action(looker, state) if can_look else None
+            decision: dict
+            if stand is not None and (facts, stand[0]) not in futile:
+                decision = {"action": stand[0], "plan": [stand[0]], "value": 0.0,
+                            "time_s": 0.0, "stand_up": stand[1]}
+            else:
+                decision = decide(planning_state(executor, state) if plan_from_beliefs
+                                  else state)
             plan_s = time.perf_counter() - t0
             totals["plan"] += plan_s
-            facts = frozenset(str(a) for a in state.facts)
             decision = _unless_futile(decision, facts, futile)
             action = decision.get("action")
             if action is None:

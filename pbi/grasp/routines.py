@@ -68,7 +68,13 @@ from pbi.motion.anytime import AnytimePlan, AnytimeSettings
 from pbi.motion.execution import ExecutionResult, execute
 from pbi.motion.plan_data import plan_figure_data
 from pbi.motion.planner import Plan, plan_place, plan_reach
-from pbi.motion.problems import PLACE_GAP_M, support_below
+from pbi.motion.problems import (
+    LYING_TILT_RAD,
+    PLACE_GAP_M,
+    TILTED_UPRIGHT_RHO,
+    support_below,
+    tilt_of,
+)
 from pbi.robot.description import (
     FINGERTIPS,
     LIMITED_JOINTS,
@@ -232,20 +238,22 @@ def _let_go(robot: Robot, model: KinematicModel, belief: Belief, object_id: str 
 
 def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
                       planner: Callable[..., Plan | AnytimePlan], *args: Any,
-                      p: MotorParameters, hand_offset: np.ndarray | None = None
-                      ) -> ExecutionResult | None:
+                      p: MotorParameters, hand_offset: np.ndarray | None = None,
+                      **kwargs: Any) -> ExecutionResult | None:
     """Plan with AICO (``planner(*args, anytime=...)``, timed as compute) and follow the plan
     with feedback; ``None`` when the plan is not usable. The plan's figures go into
     ``details``. An anytime plan's refinement runs while the arm moves: only the time before
     the first command and any wait at the switch count as compute (the refinement is computed
     first in simulation, see :mod:`pbi.motion.anytime`)."""
     t0 = time.perf_counter()
-    plan = planner(*args, anytime=p.anytime_settings if p.anytime else None)
+    plan = planner(*args, anytime=p.anytime_settings if p.anytime else None, **kwargs)
     elapsed = time.perf_counter() - t0
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4),
                        **plan_figure_data(plan)}  # the run report's Fig. 3 and 4
+    if "end" in plan.problem.info:  # the end of an object lying on its side held across
+        details["plan"]["end"] = plan.problem.info["end"]
     if isinstance(plan, AnytimePlan):
         tm = plan.timing
         hidden = max(0.0, tm.refine_s - tm.wait_s)  # computed while the arm moves
@@ -279,10 +287,30 @@ def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
     return int(np.sum(tips > p.contact_threshold))
 
 
-def free_table_spot(belief: Belief, held_id: str,
-                    prefer: tuple[float, float] = (0.55, 0.0)) -> tuple[float, float] | None:
+#: where on the table a puton(t) looks for a free place first (the first), and where else it
+#: tries when it stands an object up
+STAND_UP_PLACES = ((0.55, 0.0), (0.45, -0.2), (0.45, 0.2), (0.62, -0.2), (0.62, 0.2))
+
+
+def _table_spots(model: KinematicModel, belief: Belief, q0: np.ndarray, held: str
+                 ) -> list[tuple[float, float] | None]:
+    """The free table places a puton(t) tries, in order: one, or, when it stands up an object
+    held across, one near each of :data:`STAND_UP_PLACES` (the horizontal hand and the arm
+    need room, and where they find it depends on the place)."""
+    standing = tilt_of(Configuration(model, belief, q0), held) > LYING_TILT_RAD
+    spots: list[tuple[float, float] | None] = []
+    for prefer in (STAND_UP_PLACES if standing else STAND_UP_PLACES[:1]):
+        spot = free_table_spot(belief, held, prefer)
+        if spot is not None and spot not in spots:
+            spots.append(spot)
+    return spots
+
+
+def free_table_spot(belief: Belief, held_id: str, prefer: tuple[float, float] = (0.55, 0.0),
+                    gap_m: float = MIN_PILE_GAP_M) -> tuple[float, float] | None:
     """A free place on the table for ``held_id``: in the scene region where piles may stand,
-    with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
+    ``gap_m`` from every other object (by default the gap a scene file requires), nearest to
+    ``prefer``."""
     r = belief.shape(held_id).radius_m
     others = [(belief.object_pose(o.id)[0][:2], o.radius_m) for o in belief.objects
               if o.id != held_id]
@@ -291,7 +319,7 @@ def free_table_spot(belief: Belief, held_id: str,
     for x in np.arange(x0, x1 + 1e-9, 0.02):
         for y in np.arange(y0, y1 + 1e-9, 0.02):
             if in_pile_region((x, y)) and all(
-                    np.hypot(x - c[0], y - c[1]) >= r + ro + MIN_PILE_GAP_M for c, ro in others):
+                    np.hypot(x - c[0], y - c[1]) >= r + ro + gap_m for c, ro in others):
                 d = np.hypot(x - prefer[0], y - prefer[1])
                 if d < best_d - 1e-12:
                     best, best_d = (float(x), float(y)), d
@@ -344,8 +372,25 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
 
     q0 = robot.read_joints().q
-    ex = _plan_and_execute(robot, clock, details, plan_reach, model, belief, q0, object_id,
-                           p.horizon, p=p)
+    lying = tilt_of(Configuration(model, belief, q0), object_id) > LYING_TILT_RAD
+    details["lying"] = lying
+    ex = None
+    for k in range(2):
+        # a cylinder lying on its side is grasped across, at the end nearer the base, else at
+        # the other; an upright one from above with the hand vertical, else, where that cannot
+        # reach (near the base), tilted
+        if k == 1 and not lying and "target not reached" not in details["plan"]["reason"]:
+            break
+        how: dict[str, Any] = {}
+        if lying:
+            how["end"] = -details["plan"].get("end", 1) if k else 0
+        elif k:
+            how["upright_rho"] = TILTED_UPRIGHT_RHO
+            details["tilted"] = True
+        ex = _plan_and_execute(robot, clock, details, plan_reach, model, belief, q0,
+                               object_id, p.horizon, None, p=p, **how)
+        if ex is not None:
+            break
     if ex is None:
         return fail("unreachable")
     if robot.read_tactile().scalars.max() > p.collision_threshold:
@@ -358,7 +403,8 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
         return fail("timeout", closed.trace)
     measured = Configuration(model, belief, robot.read_joints().q)
     support = support_below(measured, object_id)
-    details["in_hand_shift_m"] = round(_localise_in_hand(robot, measured, object_id, p), 4)
+    if not lying:  # the pads locate an upright axis (a lying one is held where it was seen)
+        details["in_hand_shift_m"] = round(_localise_in_hand(robot, measured, object_id, p), 4)
     # the grasp holds the object where the fingers found it
     belief.hold(Configuration(model, belief, measured.q).grasp(object_id))
     hold = _hold_posture(measured.q[list(HAND_JOINT_INDICES)], p)
@@ -395,16 +441,20 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
     if _fingertips_in_contact(robot, p) < p.min_contacts:
         return fail("slip")
     q0 = robot.read_joints().q
-    spot = None
-    if target_id == TABLE:
-        spot = free_table_spot(belief, held)
-        if spot is None:
-            return fail("unreachable")
-        details["table_xy"] = [round(v, 3) for v in spot]
-    # planned at the measured grip; executed with the carrying squeeze on the hand's reference
-    ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
-                           target_id, p.horizon, None, spot, p=p,
-                           hand_offset=carrying_squeeze(p))
+    spots = _table_spots(model, belief, q0, held) if target_id == TABLE else [None]
+    if not spots:
+        return fail("unreachable")
+    ex = None
+    for spot in spots:
+        if spot is not None:
+            details["table_xy"] = [round(v, 3) for v in spot]
+        # planned at the measured grip; executed with the carrying squeeze on the hand's
+        # reference
+        ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
+                               target_id, p.horizon, None, spot, p=p,
+                               hand_offset=carrying_squeeze(p))
+        if ex is not None:
+            break
     if ex is None:
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)

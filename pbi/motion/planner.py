@@ -31,7 +31,7 @@ from pbi.belief.kinematic_model import KinematicModel
 from pbi.motion.aico import AicoParameters, AicoResult, solve
 from pbi.motion.anytime import AnytimePlan, AnytimeSettings, plan_anytime
 from pbi.motion.assessment import PlanReport, assess
-from pbi.motion.problems import place_problem, posture_problem, reach_problem
+from pbi.motion.problems import UPRIGHT_RHO, place_problem, posture_problem, reach_problem
 from pbi.motion.trajectory_problem import Problem
 from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF
@@ -68,10 +68,14 @@ def _solve_one_shot(prob: Problem, params: AicoParameters | None) -> Plan:
 
 def plan_reach(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
                T: int = 400, params: AicoParameters | None = None,
-               anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
+               anytime: AnytimeSettings | None = None, end: int = 0,
+               upright_rho: float = UPRIGHT_RHO) -> Plan | AnytimePlan:
     """A reach and pre-grasp of ``object_id`` from q0; with ``anytime``, an anytime plan
-    (:mod:`pbi.motion.anytime`)."""
-    return _solve(reach_problem(model, belief, q0, object_id, T), params, anytime)
+    (:mod:`pbi.motion.anytime`). ``end``: the end an object lying on its side is held at
+    (:func:`~pbi.motion.problems.lying_reach_problem`); ``upright_rho``: the precision of the
+    vertical hand of a top grasp."""
+    return _solve(reach_problem(model, belief, q0, object_id, T, end=end,
+                                upright_rho=upright_rho), params, anytime)
 
 
 def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:

@@ -24,6 +24,17 @@ Place of the held object h onto pile top object p (heights h_h, h_p):
   above it (the descent: the object is lowered vertically onto p, never swept in sideways);
 - h upright with a lower precision all along.
 
+A cylinder lying on its side (its axis more than :data:`LYING_TILT_RAD` from the vertical) is
+reached across (:func:`lying_reach_problem`): the hand vertical above a grip point on its axis a
+fraction :data:`LYING_GRIP_ALONG` of its length from the centre toward one end, the thumb
+beyond that end, the two fingers at 120 degrees from it on either side of the axis, all
+fingertips at the axis's height plus :data:`LYING_GRIP_DZ_M`. Closing, the fingers squeeze the
+cylinder across and the thumb holds its end face. Its place then stands it up: the held
+object's uprightness only counts once the lift is over (ramped in over
+:data:`LYING_UPRIGHT_RAMP` of the horizon), and the end the hand holds is turned up (an
+alignment of that end with the world's z axis), so that the hand ends horizontal above the
+support rather than beside it.
+
 Each builder takes the internal model (the kinematic model and the belief) and the start
 posture q0; the warm start is :mod:`pbi.motion.warm_start`, the plan's checks
 :mod:`pbi.motion.assessment`.
@@ -42,10 +53,12 @@ from pbi.control.eq8 import ControlParameters, PhaseSpace
 from pbi.control.tasks import (
     COLLISION_MARGIN_M,
     HAND_JOINT_INDICES,
+    AxisAlignment,
     AxisDistance,
     CollisionCost,
     EndEffectorPosition,
     FingerAlignment,
+    FingertipPosition,
     HeldObjectAbove,
     HeldObjectPosition,
     JointLimitCost,
@@ -89,8 +102,32 @@ GRIP_KNUCKLE_RAD = np.pi / 3
 #: precision of the pre-grasp's vertical hand axis (UP1 = UP2 = 0): a hand tilted by 0.1 rad
 #: pushes the object over as the fingers close, and tilts it in the grasp
 UPRIGHT_RHO = 3e5
+#: the vertical hand's precision of a tilted top grasp, which a grab tries when the vertical
+#: one cannot reach its target: near the robot's base (a cylinder at x = 0.25 m, 0.33 m) the
+#: vertical hand ends 1-2.4 cm short; with this it reaches, tilted by about 25 degrees, and
+#: the grasp and the place that follows work (tests/test_agent_sim.py)
+TILTED_UPRIGHT_RHO = 1e4
 #: the pre-grasp's fingertips stand this much beyond the margin from the object's surface
 PREGRASP_SLACK_M = 0.003
+#: an object whose axis is farther than this from the vertical lies on its side, rad
+LYING_TILT_RAD = 1.0
+#: the across grasp's grip point on the axis, from the centre toward the held end, as a
+#: fraction of the length: far enough toward that end that, stood up, the hand is above the
+#: support (at a quarter of the length the fingers came within 2.0-2.4 cm of the table)
+LYING_GRIP_ALONG = 0.35
+#: the across grasp's fingertips above the lying axis's height, m
+LYING_GRIP_DZ_M = 0.005
+#: the open hand's fingertips from the hand centre, horizontally, m (the approach posture)
+LYING_TIP_RADIUS_M = 0.105
+#: the hand centre above its fingertips in the pre-grasp, m
+LYING_TIP_DROP_M = 0.0245
+#: a place of an object held across: its uprightness ramps in from the lift's end over this
+#: fraction of the horizon
+LYING_UPRIGHT_RAMP = 0.35
+#: and the end the hand holds turns up with this precision (ramped in alike): as strong as the
+#: uprightness, it decides which way the object turns (with 1e4 the warm start turned the held
+#: end down in two of four test poses, and the hand ended at the table)
+LYING_END_UP_RHO = 1e5
 
 
 def _check_object(belief: Belief, object_id: str, what: str) -> None:
@@ -99,11 +136,23 @@ def _check_object(belief: Belief, object_id: str, what: str) -> None:
         raise SettingError(what, f"unknown object id {object_id!r} (known: {known})")
 
 
+def tilt_of(configuration: Configuration, object_id: str) -> float:
+    """The angle of an object's axis from the vertical at a configuration, rad (0..pi/2)."""
+    axis = configuration.object_pose(object_id)[1][:, 2]
+    return float(np.arccos(min(1.0, abs(float(axis[2])))))
+
+
 def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
                   T: int = HORIZON, params: ControlParameters | None = None,
-                  margin_m: float = COLLISION_MARGIN_M) -> Problem:
-    """Reach and pre-grasp ``object_id`` from rest at q0 (14,)."""
+                  margin_m: float = COLLISION_MARGIN_M, end: int = 0,
+                  upright_rho: float = UPRIGHT_RHO) -> Problem:
+    """Reach and pre-grasp ``object_id`` from rest at q0 (14,): a top grasp, or, if it lies on
+    its side, the across grasp of :func:`lying_reach_problem` at ``end`` (0: the end nearer
+    the robot's base axis). ``upright_rho``: the precision of the vertical hand (lower: a
+    tilted top grasp, :data:`TILTED_UPRIGHT_RHO`)."""
     _check_object(belief, object_id, "object_id")
+    if tilt_of(Configuration(model, belief, q0), object_id) > LYING_TILT_RAD:
+        return lying_reach_problem(model, belief, q0, object_id, T, params, margin_m, end)
     phase = PhaseSpace(params)
     x0 = np.r_[np.asarray(q0, float), np.zeros(DOF)]
     centre, _ = Configuration(model, belief, q0).object_pose(object_id)
@@ -117,8 +166,8 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
     prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
-    prob.schedule(up1(), rho=final_only(UPRIGHT_RHO, T))
-    prob.schedule(up2(), rho=final_only(UPRIGHT_RHO, T))
+    prob.schedule(up1(), rho=final_only(upright_rho, T))
+    prob.schedule(up2(), rho=final_only(upright_rho, T))
     prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
                   rho=final_only(1e4, T))
     radius = belief.shape(object_id).radius_m
@@ -127,6 +176,54 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
         prob.schedule(AxisDistance(f"{f}_tip", object_id,
                                    target=(radius + margin_m + half + PREGRASP_SLACK_M,
                                            GRIP_ABOVE_CENTRE_M)),
+                      rho=final_only(1e5, T))
+    return prob
+
+
+def lying_reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
+                        T: int = HORIZON, params: ControlParameters | None = None,
+                        margin_m: float = COLLISION_MARGIN_M, end: int = 0) -> Problem:
+    """Reach and pre-grasp a cylinder lying on its side, across (module docstring): ``end``
+    +1 or -1 picks the end the hand holds along the object's axis a (0: the end nearer the
+    robot's base axis). COL, LIM, zero final velocity, the vertical hand and the knuckle as in
+    the top grasp; EFF at the grip point raised by :data:`LYING_TIP_DROP_M` plus
+    :data:`LYING_GRIP_DZ_M`; each fingertip at its place around the grip point (the thumb along
+    the held end's direction, the fingers at 120 degrees from it), :data:`LYING_TIP_RADIUS_M`
+    out."""
+    phase = PhaseSpace(params)
+    q0 = np.asarray(q0, float)
+    x0 = np.r_[q0, np.zeros(DOF)]
+    centre, rot = Configuration(model, belief, q0).object_pose(object_id)
+    a = rot[:, 2].copy()
+    a[2] = 0.0
+    a /= np.linalg.norm(a)
+    if end == 0:  # the end nearer the base: a points away from it when a . c > 0
+        end = -1 if float(a[:2] @ centre[:2]) > 0 else 1
+    if end not in (-1, 1):
+        raise SettingError("end", f"expected -1, 0 or 1, got {end!r}")
+    a *= end
+    side = np.cross([0.0, 0.0, 1.0], a)
+    grip = centre + LYING_GRIP_ALONG * belief.shape(object_id).height_m * a
+    prob = Problem(model, belief, x0, T, [], phase, name=f"reach {object_id} across",
+                   info={"object": object_id, "target": centre.tolist(), "lying": True,
+                         "end": end})
+    prob.schedule(CollisionCost(model.collision_pairs(belief.held_object), margin_m), rho=1e6,
+                  live=True)
+    prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
+    lift = np.array([0.0, 0.0, LYING_GRIP_DZ_M])
+    eff = prob.schedule(EndEffectorPosition(target=grip + lift + [0.0, 0.0, LYING_TIP_DROP_M]),
+                        rho=final_only(1e7, T)).task
+    prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
+    prob.schedule(JointVector(), nu=final_only(1e5, T))
+    prob.schedule(up1(), rho=final_only(UPRIGHT_RHO, T))
+    prob.schedule(up2(), rho=final_only(UPRIGHT_RHO, T))
+    prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
+                  rho=final_only(1e4, T))
+    r = LYING_TIP_RADIUS_M
+    s3 = np.sqrt(3.0) / 2
+    tips = {"f2": a, "f1": -0.5 * a + s3 * side, "f3": -0.5 * a - s3 * side}
+    for finger, direction in tips.items():  # f2 is the thumb
+        prob.schedule(FingertipPosition(finger, target=grip + lift + r * direction),
                       rho=final_only(1e5, T))
     return prob
 
@@ -243,6 +340,15 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
                      start_support=support_below(start, held_id))
     upright = np.full(T + 1, 1e5)
     upright[-1] = 1e6
+    if tilt_of(start, held_id) > LYING_TILT_RAD:  # held across: stood up once it is lifted
+        ramp = np.clip((np.arange(T + 1) / T - PLACE_LIFT_AT) / LYING_UPRIGHT_RAMP, 0.0, 1.0)
+        upright *= ramp
+        centre, rot = start.object_pose(held_id)
+        held_end = 1.0 if float((start.site_position("hand_centre") - centre) @ rot[:, 2]) >= 0 \
+            else -1.0
+        prob.schedule(AxisAlignment(f"object:{held_id}", "z", (0.0, 0.0, 1.0), 0.0, [held_end],
+                                    name="held end up"), rho=LYING_END_UP_RHO * ramp)
+        prob.info["stand_up"] = True
     prob.schedule(up1(f"object:{held_id}"), rho=upright)
     prob.schedule(up2(f"object:{held_id}"), rho=upright)
     prob.schedule(JointVector(), nu=final_only(1e5, T))

@@ -31,6 +31,15 @@ correction):
    reprojection error by more than ``tilt_chi2`` sigma^2 (a likelihood-ratio test, chi-square
    with 2 degrees of freedom; sigma = ``pixel_noise_px`` covers keypoint noise and model-point
    errors). The estimate is the cylinder's centre c and axis R e_z.
+   A cylinder lying on its side is far from every upright pose, and the 6-DoF refinement does
+   not get there from one. So when the upright consensus holds fewer than ``lying_check``
+   of the pairs, rigid poses are drawn from three pairs each (Kabsch's rotation between their
+   model points and their triangulated points, up to ``rigid_hypotheses`` triples): a pose
+   tilted by more than ``lying_min_tilt_rad`` starts the refinement instead when its consensus
+   holds at least ``lying_extra_inliers`` more pairs than the upright one, or as many while it
+   rests on the table (its lowest point within ``rest_tolerance_m`` of the table's height) and
+   the upright pose does not (a few pairs on one patch of a lying cylinder fit an upright pose
+   floating above the table as well).
 5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
    with an RMS reprojection error below ``max_rms_px``; its confidence is
    (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
@@ -52,6 +61,7 @@ correction):
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -87,6 +97,13 @@ class LocalisationParameters:
     #: odds of a wrong identity at min_inliers pairs (pbi bench vision: 0 wrong of 114)
     false_identity_odds: float = 0.02
     chance_pair_probability: float = 0.5
+    #: rigid 3-pair hypotheses are tried when the upright consensus holds fewer than this
+    #: fraction of the pairs
+    lying_check: float = 0.8
+    rigid_hypotheses: int = 400
+    lying_min_tilt_rad: float = 0.5
+    lying_extra_inliers: int = 3
+    rest_tolerance_m: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -168,6 +185,7 @@ class StereoLocaliser:
         (Ml, ml), (Mr, mr) = self._pixel_maps
         # a rectified rig's eyes usually share M and the v and depth offsets: then only u differs
         self._pairs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._triples: dict[int, np.ndarray] = {}
         self._shared_rows = bool(np.array_equal(Ml, Mr) and np.array_equal(ml[1:], mr[1:]))
 
     @property
@@ -412,6 +430,76 @@ class StereoLocaliser:
             inl &= (h[0] / z - uv[:, 0]) ** 2 + (h[1] / z - uv[:, 1]) ** 2 <= limit
         return inl[int(np.argmax(inl.sum(1)))]
 
+    def _triple_indices(self, n: int) -> np.ndarray:
+        """(k, 3) the triples of n pairs that :meth:`ransac_rigid` tries: all of them, or
+        ``rigid_hypotheses`` evenly spread ones (computed once per n)."""
+        key = -n  # beside the pair indices, under their own keys
+        ijk = self._triples.get(key)
+        if ijk is None:
+            ijk = np.array(list(itertools.combinations(range(n), 3)), dtype=int).reshape(-1, 3)
+            if len(ijk) > self.params.rigid_hypotheses:
+                ijk = ijk[np.linspace(0, len(ijk) - 1, self.params.rigid_hypotheses).astype(int)]
+            self._triples[key] = ijk
+        return ijk
+
+    def ransac_rigid(self, X: np.ndarray, P: np.ndarray, uv_l: np.ndarray, uv_r: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The best rigid pose X ~ R P + c from three pairs (Kabsch) by consensus: its inlier
+        mask (n,) (pairs reprojecting within ``outlier_px`` in both eyes), R and c."""
+        n = len(X)
+        ijk = self._triple_indices(n)
+        Ps, Xs = P[ijk], X[ijk]  # (H, 3, 3): three points each
+        mP, mX = Ps.mean(1), Xs.mean(1)
+        Pc, Xc = Ps - mP[:, None], Xs - mX[:, None]
+        spread = np.linalg.svd(Pc, compute_uv=False)[:, 1]  # not three points on a line
+        ok = spread > 5e-3
+        if not ok.any():
+            return np.zeros(n, bool), np.eye(3), X.mean(0)
+        Pc, Xc, mP, mX = Pc[ok], Xc[ok], mP[ok], mX[ok]
+        U, _, Vt = np.linalg.svd(np.einsum("hki,hkj->hij", Pc, Xc))
+        d = np.sign(np.linalg.det(np.einsum("hji,hkj->hik", Vt, U)))
+        D = np.ones((len(d), 3))
+        D[:, 2] = d
+        R = np.einsum("hji,hj,hkj->hik", Vt, D, U)  # V diag(1, 1, d) U^T
+        c = mX - np.einsum("hij,hj->hi", R, mP)
+        W = np.einsum("hij,nj->hni", R, P) + c[:, None, :]  # (H, n, 3)
+        inl = np.ones(W.shape[:2], bool)
+        limit = self.params.outlier_px ** 2
+        for (M, m), uv in zip(self._pixel_maps, (uv_l, uv_r), strict=True):
+            h = W @ M.T + m
+            z = np.maximum(h[..., 2], 1e-9)
+            inl &= (h[..., 0] / z - uv[:, 0]) ** 2 + (h[..., 1] / z - uv[:, 1]) ** 2 <= limit
+        best = int(np.argmax(inl.sum(1)))
+        return inl[best], R[best], c[best]
+
+    def lying_start(self, uv_l: np.ndarray, uv_r: np.ndarray, P: np.ndarray,
+                    good: np.ndarray, owner: int
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """A start for a cylinder lying on its side (module docstring, step 4): the rigid
+        consensus and its pose (mask, R, c), or None when the upright pose explains the
+        pairs as well."""
+        p = self.params
+        n = len(P)
+        if n < 3 or good.sum() >= p.lying_check * n:
+            return None
+        X = self.triangulate(uv_l, uv_r)
+        mask, R, c = self.ransac_rigid(X, P, uv_l, uv_r)
+        tilt = math.acos(min(1.0, abs(float(R[2, 2]))))
+        k, k_up = int(mask.sum()), int(good.sum())
+        if tilt < p.lying_min_tilt_rad or k < p.min_inliers or k < k_up:
+            return None
+        if k < k_up + p.lying_extra_inliers:  # as many pairs: the pose that rests wins
+            o = self.db.objects[owner]
+            r, half = o.radius_m, o.height_m / 2
+            lowest = float(c[2]) - half * abs(float(R[2, 2])) - r * math.sin(tilt)
+            if abs(lowest) > p.rest_tolerance_m:
+                return None
+            if k_up >= 2:
+                _, c_up = self.fit_upright(X[good], P[good])
+                if abs(float(c_up[2]) - half) <= p.rest_tolerance_m:
+                    return None
+        return mask, R, c
+
     def _residuals(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                    uv_r: np.ndarray) -> np.ndarray:
         X = P @ R.T + c
@@ -559,13 +647,18 @@ class StereoLocaliser:
         if len(P) < self.min_pairs:
             return None
         keep, good = self.rigid_pairs(uv_l, uv_r, P)
+        lying = self.lying_start(uv_l, uv_r, P, good, owner)
+        if lying is not None:
+            keep = good = lying[0]
         if good.sum() < p.min_inliers:
             return None
         raw = self.raw_point(uv_l[keep], uv_r[keep])
         uv_l, uv_r, P = uv_l[good], uv_r[good], P[good]
-        X = self.triangulate(uv_l, uv_r)
-        psi, c = self.fit_upright(X, P)
-        R = _rz(psi)
+        if lying is not None:
+            R, c = lying[1], lying[2]
+        else:
+            psi, c = self.fit_upright(self.triangulate(uv_l, uv_r), P)
+            R = _rz(psi)
         res: np.ndarray | None = None  # the residuals of (R, c) on the pairs kept
         for _ in range(2):
             R, c, res = self._fit_pose(R, c, P, uv_l, uv_r)

@@ -11,8 +11,9 @@ world), never on the agent's software: the agent meets the fault only through it
   pbi's top grasp at all, so a real topple of that kind ends a run; this fault tests the
   belief, not the hand).
 - ``slip``: during the first puton at or after action k, after a random 0.5–2.5 s of its
-  motion, the fingers' friction drops to ``slip_friction`` for 0.4 s: the object slips out of
-  the hand wherever it is.
+  motion (counted from the action's first arm command: a look before the place does not move
+  the arm), the fingers' friction drops to ``slip_friction`` for 0.4 s: the object slips out
+  of the hand wherever it is.
 - ``missed_detection``: in the frames taken during action k (the observation that ends it,
   and a look before a place), one object (chosen at random) is not in the images (not
   detected).
@@ -35,6 +36,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pbi.robot.interface import CONTROL_PERIOD_S
 from pbi.robot.workcell import MIN_PILE_GAP_M, in_pile_region
 from pbi.sim.executor import SimExecutor
 from pbi.symbols.literal import Atom
@@ -79,6 +81,7 @@ class FaultySimRobot(SimRobot):
         self.hide_objects: set[str] = set()  # not drawn in frames while set
         self.noise_grey = 0.0
         self.late_probability = 0.0
+        self.arm_commands = 0  # arm commands received (a slip's clock starts at one)
         self._late_rng = np.random.default_rng(seed + 1)
         self._late: collections.deque = collections.deque()  # (due time, q_ref)
 
@@ -101,6 +104,7 @@ class FaultySimRobot(SimRobot):
         return left, right
 
     def send_arm_positions(self, q_ref: ArrayLike) -> None:
+        self.arm_commands += 1
         if self.late_probability > 0 and self._late_rng.random() < self.late_probability:
             delay = int(self._late_rng.integers(1, 4))
             self._late.append((self.time_s() + delay * 0.01 - 1e-9, np.array(q_ref, float)))
@@ -140,6 +144,18 @@ class FaultySimRobot(SimRobot):
         dof = int(self.model.jnt_dofadr[jid])
         self.data.qvel[dof:dof + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
+
+    def lay_down(self, object_id: str, xy: ArrayLike, yaw: float) -> None:
+        """Put a cylinder at rest on its side on the table at ``xy``, its axis at ``yaw``."""
+        spec = {o.id: o for o in self.world.require_scene().objects}[object_id]
+        side = np.array([math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0])  # z -> x
+        turn = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, turn, side)
+        adr = self.world.object_qpos[object_id]
+        self.data.qpos[adr + 3:adr + 7] = quat
+        x, y = np.asarray(xy, float)[:2]
+        self.move_object(object_id, (float(x), float(y), spec.radius_m + 0.001))
 
     def free_spot(self, radius: float, near: ArrayLike, rng: np.random.Generator,
                   exclude: Collection[str] = frozenset()) -> np.ndarray | None:
@@ -274,19 +290,24 @@ class FaultyExecutor(SimExecutor):
     def _slip_callback(self, k: int) -> _Slip:
         sim = self.sim
         fingers = [g for g in range(sim.model.ngeom) if sim.model.geom_priority[g] == 1]
-        return _Slip(self, k, sim.time_s() + float(self.rng.uniform(0.5, 2.5)), fingers)
+        return _Slip(self, k, float(self.rng.uniform(0.5, 2.5)), fingers)
 
 
 class _Slip:
-    """A step callback: the fingers' friction drops for 0.4 s from ``start``."""
+    """A step callback: the fingers' friction drops for 0.4 s, ``delay`` s after the first
+    arm command it sees."""
 
-    def __init__(self, owner: FaultyExecutor, k: int, start: float, fingers: list[int]) -> None:
-        self.owner, self.k, self.start, self.fingers = owner, k, start, fingers
+    def __init__(self, owner: FaultyExecutor, k: int, delay: float, fingers: list[int]) -> None:
+        self.owner, self.k, self.delay, self.fingers = owner, k, delay, fingers
         self.saved = owner.sim.model.geom_friction[fingers].copy()
+        self.commands = owner.sim.arm_commands
+        self.start = math.inf
         self.on = self.done = False
 
     def __call__(self, robot: SimRobot) -> None:
         t = robot.time_s()
+        if self.start == math.inf and self.owner.sim.arm_commands > self.commands:
+            self.start = t - CONTROL_PERIOD_S + self.delay  # the command began the last step
         if not self.on and not self.done and t >= self.start:
             robot.model.geom_friction[self.fingers] = self.saved * self.owner.plan.slip_friction
             self.on = True
