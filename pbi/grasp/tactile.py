@@ -81,7 +81,11 @@ class TactileParameters:
     release_tac_target: float = -0.05  # just below 0: y cannot go negative, so the pads leave
     release_rho_col: float = 1e7
     release_margin_m: float = COLLISION_MARGIN_M
-    release_timeout_s: float = 3.0
+    #: the release's first phase (TAC -> 0) lasts at most this long, its second (COL) this:
+    #: a pad that still touches after the first pushes the object along as it leaves it (with
+    #: 1.5 s, f1 slid a big cylinder 3.5 cm across a small one, off its rim)
+    release_pressure_s: float = 0.5
+    release_clear_s: float = 1.5
     params: ControlParameters = field(default_factory=ControlParameters)
 
 
@@ -199,14 +203,14 @@ def open_hand(robot: Robot, model: KinematicModel, belief: Belief, object_id: st
     tac = Tactile(None, p.release_rho_tac, np.full(len(SEGMENTS), p.release_tac_target))
     ctl = Controller(model, belief, [tac, *_hold_tasks(model, q, p)], p.params)
     rec = _Recorder(robot)
-    half = int(round(p.release_timeout_s / 2 / CONTROL_PERIOD_S))
     quiet = [0]
 
     def no_pressure(c: Controller, k: int) -> bool:
         quiet[0] = quiet[0] + 1 if np.all(rec() <= 1e-6) else 0
         return quiet[0] >= 5
 
-    log1 = run_controller(robot, ctl, half, until=no_pressure, state="measured")
+    log1 = run_controller(robot, ctl, int(round(p.release_pressure_s / CONTROL_PERIOD_S)),
+                          until=no_pressure, state="measured")
     log.debug("release: pressure %s after %d periods",
               "gone" if log1.stop != "max_steps" else "remains", len(log1.time_s))
     # then open further: COL over the hand and the object, with the margin
@@ -223,7 +227,8 @@ def open_hand(robot: Robot, model: KinematicModel, belief: Belief, object_id: st
             rec()
             return c.configuration.min_distance(pairs) >= p.release_margin_m
 
-        logs.append(run_controller(robot, ctl2, half, until=cleared, state="measured"))
+        logs.append(run_controller(robot, ctl2, int(round(p.release_clear_s / CONTROL_PERIOD_S)),
+                                   until=cleared, state="measured"))
         measured.update(robot.read_joints().q)
         clearance = measured.min_distance(pairs)
         clear = clearance >= p.release_margin_m
