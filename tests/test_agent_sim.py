@@ -137,16 +137,12 @@ def test_a_pile_pushed_after_the_last_look_is_placed_on_where_it_stands_now():
     before the place finds r1 where it stands now, and r2 comes to stand on it (judged on the
     simulator's truth). Placed on the old place instead, r2 comes down on r1's rim and falls
     onto the table."""
-    from pbi.sim.faults import FaultySimRobot
     from pbi.sim.judge import truth_state
 
-    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    executor, sim = _paper_scene_to_move_objects_in()
     try:
-        executor.reset(load_scene(PAPER_SCENE))
         executor.act(parse_atom("grab(r2)"))
         assert executor.report["success"], executor.report
-        sim = executor.robot
-        assert isinstance(sim, FaultySimRobot)
         truth = sim.debug_ground_truth_poses()
         for o in ("g1", "r1"):
             sim.move_object(o, truth[o][0] + (0.04, 0.0, 0.001))
@@ -168,14 +164,8 @@ def test_a_cylinder_lying_on_the_table_is_seen_lying_grasped_across_and_stood_up
     """r2 of the paper scene laid on its side: stereo perception sees it lying (its axis
     within 10 degrees of the true one), grab(r2) reaches it across and lifts it, and puton(t)
     stands it up on the table (judged on the simulator's truth)."""
-    from pbi.sim.faults import FaultySimRobot
-    from pbi.sim.judge import truth_state
-
-    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    executor, sim = _paper_scene_to_move_objects_in()
     try:
-        executor.reset(load_scene(PAPER_SCENE))
-        sim = executor.robot
-        assert isinstance(sim, FaultySimRobot)
         sim.lay_down("r2", (0.5, 0.02), 2.0)
         for _ in range(50):
             sim.step()
@@ -187,10 +177,7 @@ def test_a_cylinder_lying_on_the_table_is_seen_lying_grasped_across_and_stood_up
         executor.act(parse_atom("grab(r2)"))
         report = executor.report
         assert report["success"] and report["details"]["lying"], report
-        executor.act(parse_atom("puton(t)"))
-        assert executor.report["success"], executor.report
-        facts = {str(a) for a in truth_state(sim).facts}
-        assert {"on(r2,t)", "upright(r2)"} <= facts, facts
+        _put_on_the_table_upright(executor, "r2")
     finally:
         executor.close()
 
@@ -201,14 +188,8 @@ def test_a_cylinder_near_the_base_is_grasped_with_the_hand_tilted():
     """r2 standing at x = 0.25 m, nearer the base than any pile may stand: the vertical top
     grasp ends 2 cm short of its target, the tilted one reaches it, and r2 is put on the table
     upright (judged on the simulator's truth)."""
-    from pbi.sim.faults import FaultySimRobot
-    from pbi.sim.judge import truth_state
-
-    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    executor, sim = _paper_scene_to_move_objects_in()
     try:
-        executor.reset(load_scene(PAPER_SCENE))
-        sim = executor.robot
-        assert isinstance(sim, FaultySimRobot)
         sim.move_object("r2", (0.25, 0.0, 0.0501), 0.0)
         for _ in range(50):
             sim.step()
@@ -216,9 +197,28 @@ def test_a_cylinder_near_the_base_is_grasped_with_the_hand_tilted():
         executor.act(parse_atom("grab(r2)"))
         report = executor.report
         assert report["success"] and report["details"].get("tilted"), report
-        executor.act(parse_atom("puton(t)"))
-        assert executor.report["success"], executor.report
-        facts = {str(a) for a in truth_state(sim).facts}
-        assert {"on(r2,t)", "upright(r2)"} <= facts, facts
+        _put_on_the_table_upright(executor, "r2")
     finally:
         executor.close()
+
+
+def _paper_scene_to_move_objects_in():
+    """A simulated robot on the paper scene whose objects a test may move (a test's shortcut
+    into the simulator, as the faults use)."""
+    from pbi.sim.faults import FaultySimRobot
+
+    executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
+    executor.reset(load_scene(PAPER_SCENE))
+    sim = executor.robot
+    assert isinstance(sim, FaultySimRobot)
+    return executor, sim
+
+
+def _put_on_the_table_upright(executor, object_id):
+    """puton(t) succeeds and the simulator's truth has the object upright on the table."""
+    from pbi.sim.judge import truth_state
+
+    executor.act(parse_atom("puton(t)"))
+    assert executor.report["success"], executor.report
+    facts = {str(a) for a in truth_state(executor.robot).facts}
+    assert {f"on({object_id},t)", f"upright({object_id})"} <= facts, facts
