@@ -270,6 +270,38 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
     return ex
 
 
+def _reach(robot: Robot, clock: _Clock, details: dict, model: KinematicModel, belief: Belief,
+           q0: np.ndarray, object_id: str, lying: bool, p: MotorParameters
+           ) -> ExecutionResult | None:
+    """grab's reach and pre-grasp, planned and followed (None: no usable plan). An upright
+    cylinder from above with the hand vertical, else, where that cannot reach its target
+    (near the base), tilted; a lying one across, at the end nearer the base, else at the
+    other, else tilted at the first."""
+
+    def attempt(**how: Any) -> ExecutionResult | None:
+        return _plan_and_execute(robot, clock, details, plan_reach, model, belief, q0,
+                                 object_id, p.horizon, None, p=p, **how)
+
+    def missed() -> bool:
+        return "target not reached" in details["plan"]["reason"]
+
+    if not lying:
+        ex = attempt()
+        if ex is None and missed():
+            details["tilted"] = True
+            ex = attempt(upright_rho=TILTED_UPRIGHT_RHO)
+        return ex
+    ex = attempt(end=0)
+    if ex is not None:
+        return ex
+    first = details["plan"].get("end", 1)
+    ex = attempt(end=-first)
+    if ex is None and missed():
+        details["tilted"] = True
+        ex = attempt(end=first, upright_rho=TILTED_UPRIGHT_RHO)
+    return ex
+
+
 def carrying_squeeze(p: MotorParameters) -> np.ndarray:
     """(7,) what the hand's reference adds while it carries an object: ``squeeze_rad`` on each
     finger joint (the knuckle unchanged), so that the fingers keep pressing on it."""
@@ -374,23 +406,7 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
     q0 = robot.read_joints().q
     lying = tilt_of(Configuration(model, belief, q0), object_id) > LYING_TILT_RAD
     details["lying"] = lying
-    ex = None
-    for k in range(2):
-        # a cylinder lying on its side is grasped across, at the end nearer the base, else at
-        # the other; an upright one from above with the hand vertical, else, where that cannot
-        # reach (near the base), tilted
-        if k == 1 and not lying and "target not reached" not in details["plan"]["reason"]:
-            break
-        how: dict[str, Any] = {}
-        if lying:
-            how["end"] = -details["plan"].get("end", 1) if k else 0
-        elif k:
-            how["upright_rho"] = TILTED_UPRIGHT_RHO
-            details["tilted"] = True
-        ex = _plan_and_execute(robot, clock, details, plan_reach, model, belief, q0,
-                               object_id, p.horizon, None, p=p, **how)
-        if ex is not None:
-            break
+    ex = _reach(robot, clock, details, model, belief, q0, object_id, lying, p)
     if ex is None:
         return fail("unreachable")
     if robot.read_tactile().scalars.max() > p.collision_threshold:

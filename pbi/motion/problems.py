@@ -152,7 +152,8 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
     tilted top grasp, :data:`TILTED_UPRIGHT_RHO`)."""
     _check_object(belief, object_id, "object_id")
     if tilt_of(Configuration(model, belief, q0), object_id) > LYING_TILT_RAD:
-        return lying_reach_problem(model, belief, q0, object_id, T, params, margin_m, end)
+        return lying_reach_problem(model, belief, q0, object_id, T, params, margin_m, end,
+                                   upright_rho)
     phase = PhaseSpace(params)
     x0 = np.r_[np.asarray(q0, float), np.zeros(DOF)]
     centre, _ = Configuration(model, belief, q0).object_pose(object_id)
@@ -182,11 +183,12 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
 
 def lying_reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
                         T: int = HORIZON, params: ControlParameters | None = None,
-                        margin_m: float = COLLISION_MARGIN_M, end: int = 0) -> Problem:
+                        margin_m: float = COLLISION_MARGIN_M, end: int = 0,
+                        upright_rho: float = UPRIGHT_RHO) -> Problem:
     """Reach and pre-grasp a cylinder lying on its side, across (module docstring): ``end``
     +1 or -1 picks the end the hand holds along the object's axis a (0: the end nearer the
-    robot's base axis). COL, LIM, zero final velocity, the vertical hand and the knuckle as in
-    the top grasp; EFF at the grip point raised by :data:`LYING_TIP_DROP_M` plus
+    robot's base axis). COL, LIM, zero final velocity, the vertical hand (``upright_rho``) and
+    the knuckle as in the top grasp; EFF at the grip point raised by :data:`LYING_TIP_DROP_M` plus
     :data:`LYING_GRIP_DZ_M`; each fingertip at its place around the grip point (the thumb along
     the held end's direction, the fingers at 120 degrees from it), :data:`LYING_TIP_RADIUS_M`
     out."""
@@ -215,8 +217,8 @@ def lying_reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, o
                         rho=final_only(1e7, T)).task
     prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
-    prob.schedule(up1(), rho=final_only(UPRIGHT_RHO, T))
-    prob.schedule(up2(), rho=final_only(UPRIGHT_RHO, T))
+    prob.schedule(up1(), rho=final_only(upright_rho, T))
+    prob.schedule(up2(), rho=final_only(upright_rho, T))
     prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
                   rho=final_only(1e4, T))
     r = LYING_TIP_RADIUS_M
