@@ -7,9 +7,8 @@ world), never on the agent's software: the agent meets the fault only through it
 - ``push``: after the state was perceived and before action k, a pile (the objects stacked at
   one place) is pushed 2–4 cm in a random direction.
 - ``topple``: before action k, a pile of two or more objects topples: its upper objects come
-  to stand on the table beside it (upright: a cylinder lying on its side cannot be grasped by
-  pbi's top grasp at all, so a real topple of that kind ends a run; this fault tests the
-  belief, not the hand).
+  to stand on the table beside it (upright: this fault tests the belief; a slip tests what
+  the hand does with an object on its side).
 - ``slip``: during the first puton at or after action k, after a random 0.5–2.5 s of its
   motion (counted from the action's first arm command: a look before the place does not move
   the arm), the fingers' friction drops to ``slip_friction`` for 0.4 s: the object slips out
