@@ -252,15 +252,17 @@ class RobotExecutor:
             # a hypothesised object (a support the camera did not see): nothing to move to
             why = f"{target} is not an object the robot knows"
         check: dict | None = None
+        checked: State | None = None  # the state the check observed
         if why is None and action.name == "puton" and target != TABLE and self.look_before_place:
-            check, why = self._check_target(target)
+            check, why, checked = self._check_target(target)
             place = self._place_of(target)
         if why is not None:
             t0 = time.perf_counter()
-            state = self._observe()
+            state = self._observe() if checked is None else checked
             self.report = {"executor": self.name, "action": str(action), "success": False,
                            "reason": None, "not_attempted": why, "compute_s": 0.0,
-                           "execution_s": 0.0, "perceive_s": time.perf_counter() - t0,
+                           "execution_s": 0.0,
+                           "perceive_s": time.perf_counter() - t0 if check is None else check["s"],
                            "sim_s": self.robot.time_s() - t_sim0, "view": self.view,
                            **({"check": check} if check else {}), **self._belief_report()}
             return state
@@ -317,9 +319,9 @@ class RobotExecutor:
         return Configuration(self.model, self.belief, self.measured_q)
 
     # ------------------------------------------------------------------ helpers
-    def _check_target(self, target: str) -> tuple[dict, str | None]:
+    def _check_target(self, target: str) -> tuple[dict, str | None, State]:
         """Observe ``target``'s place before a puton onto it (module docstring): the check's
-        report and why the puton is not attempted (None: it is)."""
+        report, why the puton is not attempted (None: it is) and the state observed."""
         t0, sim0 = time.perf_counter(), self.robot.time_s()
         before = self._place_of(target)
         self._turn_to(self._best_view(before))
@@ -333,10 +335,10 @@ class RobotExecutor:
         on_it = sorted(str(a.args[0]) for a in state.facts
                        if a.name == "on" and a.args[1] == target and a.args[0] != held)
         if after is None:
-            return check, f"{target} is not where it was seen, and not seen elsewhere"
+            return check, f"{target} is not where it was seen, and not seen elsewhere", state
         if on_it:
-            return check, f"{', '.join(on_it)} now stands on {target}"
-        return check, None
+            return check, f"{', '.join(on_it)} now stands on {target}", state
+        return check, None, state
 
     def _place_of(self, object_id: str) -> np.ndarray | None:
         """Where an action happens: the believed position of its object (None: unknown)."""

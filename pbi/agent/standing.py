@@ -16,12 +16,12 @@ loop's rule), and then the planner decides as before.
 
 from __future__ import annotations
 
-import math
 from typing import Protocol
 
 from pbi.motion.problems import LYING_TILT_RAD
 from pbi.perception.memory import ObjectMemory
 from pbi.robot.description import TABLE
+from pbi.robot.objects import axis_tilt
 from pbi.symbols.belief_state import RelationalBelief
 from pbi.symbols.state import State
 
@@ -42,7 +42,7 @@ def _lying(memory: ObjectMemory, object_id: str) -> bool:
     track = memory.track(object_id)
     if track.axis is None:
         return False
-    return math.acos(min(1.0, abs(float(track.axis[2])))) > LYING_TILT_RAD
+    return axis_tilt(track.axis) > LYING_TILT_RAD
 
 
 def stand_up_action(executor: StandingExecutor, state: State) -> tuple[str, str] | None:

@@ -338,11 +338,10 @@ def _table_spots(model: KinematicModel, belief: Belief, q0: np.ndarray, held: st
     return spots
 
 
-def free_table_spot(belief: Belief, held_id: str, prefer: tuple[float, float] = (0.55, 0.0),
-                    gap_m: float = MIN_PILE_GAP_M) -> tuple[float, float] | None:
+def free_table_spot(belief: Belief, held_id: str,
+                    prefer: tuple[float, float] = (0.55, 0.0)) -> tuple[float, float] | None:
     """A free place on the table for ``held_id``: in the scene region where piles may stand,
-    ``gap_m`` from every other object (by default the gap a scene file requires), nearest to
-    ``prefer``."""
+    with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
     r = belief.shape(held_id).radius_m
     others = [(belief.object_pose(o.id)[0][:2], o.radius_m) for o in belief.objects
               if o.id != held_id]
@@ -351,7 +350,7 @@ def free_table_spot(belief: Belief, held_id: str, prefer: tuple[float, float] = 
     for x in np.arange(x0, x1 + 1e-9, 0.02):
         for y in np.arange(y0, y1 + 1e-9, 0.02):
             if in_pile_region((x, y)) and all(
-                    np.hypot(x - c[0], y - c[1]) >= r + ro + gap_m for c, ro in others):
+                    np.hypot(x - c[0], y - c[1]) >= r + ro + MIN_PILE_GAP_M for c, ro in others):
                 d = np.hypot(x - prefer[0], y - prefer[1])
                 if d < best_d - 1e-12:
                     best, best_d = (float(x), float(y)), d

@@ -76,6 +76,7 @@ from pbi.robot.description import (
     TABLE,
     RobotParameters,
 )
+from pbi.robot.objects import axis_tilt
 
 HORIZON = 400
 #: how far above its support a place sets the object down (the last part is lowered by Eq. 8)
@@ -138,8 +139,7 @@ def _check_object(belief: Belief, object_id: str, what: str) -> None:
 
 def tilt_of(configuration: Configuration, object_id: str) -> float:
     """The angle of an object's axis from the vertical at a configuration, rad (0..pi/2)."""
-    axis = configuration.object_pose(object_id)[1][:, 2]
-    return float(np.arccos(min(1.0, abs(float(axis[2])))))
+    return axis_tilt(configuration.object_pose(object_id)[1][:, 2])
 
 
 def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
@@ -167,10 +167,7 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
     prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
-    prob.schedule(up1(), rho=final_only(upright_rho, T))
-    prob.schedule(up2(), rho=final_only(upright_rho, T))
-    prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
-                  rho=final_only(1e4, T))
+    _vertical_hand_centric_grip(prob, upright_rho)
     radius = belief.shape(object_id).radius_m
     half = RobotParameters().finger_half_thickness_m
     for f in FINGERS:
@@ -179,6 +176,16 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
                                            GRIP_ABOVE_CENTRE_M)),
                       rho=final_only(1e5, T))
     return prob
+
+
+def _vertical_hand_centric_grip(prob: Problem, upright_rho: float) -> None:
+    """A reach's last slice: the hand axis vertical (UP1 = UP2 = 0 at ``upright_rho``) and the
+    knuckle at the centric grip."""
+    T = prob.T
+    prob.schedule(up1(), rho=final_only(upright_rho, T))
+    prob.schedule(up2(), rho=final_only(upright_rho, T))
+    prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
+                  rho=final_only(1e4, T))
 
 
 def lying_reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
@@ -217,10 +224,7 @@ def lying_reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, o
                         rho=final_only(1e7, T)).task
     prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
-    prob.schedule(up1(), rho=final_only(upright_rho, T))
-    prob.schedule(up2(), rho=final_only(upright_rho, T))
-    prob.schedule(JointVector([ARM_DOF], target=[GRIP_KNUCKLE_RAD], name="knuckle"),
-                  rho=final_only(1e4, T))
+    _vertical_hand_centric_grip(prob, upright_rho)
     r = LYING_TIP_RADIUS_M
     s3 = np.sqrt(3.0) / 2
     tips = {"f2": a, "f1": -0.5 * a + s3 * side, "f3": -0.5 * a - s3 * side}

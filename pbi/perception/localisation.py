@@ -73,6 +73,7 @@ from pbi.perception.features import Keypoints
 from pbi.perception.matching import ImageMatches
 from pbi.perception.models import ModelDatabase
 from pbi.robot.interface import StereoCalibration
+from pbi.robot.objects import axis_tilt
 
 
 @dataclass(frozen=True)
@@ -484,7 +485,7 @@ class StereoLocaliser:
             return None
         X = self.triangulate(uv_l, uv_r)
         mask, R, c = self.ransac_rigid(X, P, uv_l, uv_r)
-        tilt = math.acos(min(1.0, abs(float(R[2, 2]))))
+        tilt = axis_tilt(R[:, 2])
         k, k_up = int(mask.sum()), int(good.sum())
         if tilt < p.lying_min_tilt_rad or k < p.min_inliers or k < k_up:
             return None

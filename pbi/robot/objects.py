@@ -53,6 +53,13 @@ class ObjectSpec:
         return OBJECT_MASS_KG[self.size] * scale
 
 
+def axis_tilt(axis: np.ndarray | tuple[float, float, float]) -> float:
+    """The angle between a cylinder's axis (any length, either sign) and the vertical, rad
+    (0..pi/2)."""
+    a = np.asarray(axis, float)
+    return float(math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a)))))
+
+
 def object_texture(spec: ObjectSpec) -> np.ndarray:
     """The object's texture, (H, W, 3) uint8 RGB, deterministic in ``texture_seed``.
 

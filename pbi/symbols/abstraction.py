@@ -33,6 +33,7 @@ from typing import Protocol
 import numpy as np
 
 from pbi.robot.description import TABLE
+from pbi.robot.objects import axis_tilt
 
 FINGERTIP_SITES = ("f1_tip", "f2_tip", "f3_tip")
 
@@ -65,8 +66,7 @@ class ObjectBelief:
 
     @property
     def tilt_rad(self) -> float:
-        a = np.asarray(self.axis, float)
-        return float(math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a)))))
+        return axis_tilt(self.axis)
 
     def half_extent_z(self) -> float:
         th = self.tilt_rad

@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike
 from scipy.stats import ncx2, norm
 
 from pbi.robot.description import TABLE
+from pbi.robot.objects import axis_tilt
 from pbi.robot.workcell import MAX_PILE_HEIGHT_M
 from pbi.symbols.abstraction import AbstractionParameters
 
@@ -134,14 +135,8 @@ def _rice_cdf(radius: float, offset: float, sigma: float) -> float:
 
 
 def _half_extent(height: float, radius: float, axis: ArrayLike) -> float:
-    a = np.asarray(axis, float)
-    tilt = math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a))))
+    tilt = axis_tilt(np.asarray(axis, float))
     return height / 2 * math.cos(tilt) + radius * math.sin(tilt)
-
-
-def _tilt(axis: ArrayLike) -> float:
-    a = np.asarray(axis, float)
-    return math.acos(min(1.0, abs(float(a[2])) / float(np.linalg.norm(a))))
 
 
 # C901 kept, docs/architecture.md (Code checks): one pass over the objects with shared tallies
@@ -177,7 +172,7 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
         add(f"inhand({held})", min(pressed / ab.inhand_min_segments, 1.0) if pressed else 0.0)
         if held in tracks and tracks[held].axis is not None:
             t = tracks[held]
-            add(f"upright({held})", _rice_cdf(ab.upright_tilt_rad, _tilt(t.axis),
+            add(f"upright({held})", _rice_cdf(ab.upright_tilt_rad, axis_tilt(t.axis),
                                                 max(t.tilt_std_rad, 1e-6)))
 
     tau2 = (ab.on_gap_m / 2) ** 2
@@ -189,7 +184,7 @@ def belief_state(specs: Sequence, tracks: Mapping, held: str | None = None,  # n
     for a in order:
         ta, sa = located[a], spec[a]
         add(f"upright({a})", ta.presence * _rice_cdf(
-            ab.upright_tilt_rad, _tilt(ta.axis), max(ta.tilt_std_rad, 1e-6)))
+            ab.upright_tilt_rad, axis_tilt(ta.axis), max(ta.tilt_std_rad, 1e-6)))
         bottom = float(ta.position[2]) - _half_extent(sa.height_m, sa.radius_m, ta.axis)
         var_a = float(ta.position_cov[2, 2])
         options: list[tuple[str, float, tuple]] = []
