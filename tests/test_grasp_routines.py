@@ -9,6 +9,7 @@ import pbi.grasp.routines as routines
 from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.errors import InputError
 from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, let_go_if_lost, puton
+from pbi.grasp.tactile import TactileParameters
 from pbi.robot.description import ARM_DOF, FINGERTIPS, HOME_Q
 from pbi.robot.objects import SIZES, ObjectSpec
 from pbi.sim.scene_belief import belief_from_scene
@@ -32,7 +33,9 @@ def test_grab_and_puton_on_the_paper_scene():
     assert g.success and g.reason is None, g.details
     assert g.details["plan"]["anytime"]["fallback"] is None, g.details
     tips = g.tactile.fingertips
-    assert np.all(tips[-1] >= 0.9 * 0.2), tips[-1]  # the three fingertips reached y* = 0.2
+    # the three fingertips reached y* = 0.2 as the closing defines it (the overshoot backing off)
+    tp = TactileParameters()
+    assert np.all(tips[-1] >= tp.reached_fraction * np.array(tp.tip_target)), tips[-1]
     assert belief.held_object == "r1"
     assert g.execution_s > 0 and g.compute_s > 0
     u = puton(robot, model, belief, "r2")

@@ -90,7 +90,10 @@ def world_mjcf(scene: Scene | None, rig: StereoRig | None = None,
     ET.SubElement(opt, "flag", multiccd="enable")
     add_visual_settings(root, rig)
     obj_def = ET.SubElement(cell.default, "default", {"class": "object"})
-    ET.SubElement(obj_def, "geom", condim="4", friction="1.0 0.02 0.001", solref="0.004 1",
+    # condim 6: sliding, torsional and rolling friction (1 mm). With condim 4 the rolling
+    # coefficient is ignored and a cylinder lying on its side, once pushed, rolls on at
+    # constant speed until it leaves the table
+    ET.SubElement(obj_def, "geom", condim="6", friction="1.0 0.02 0.001", solref="0.004 1",
                   solimp="0.95 0.99 0.001")
     assets: dict[str, bytes] = {}
     objects: tuple[ObjectSpec, ...] = scene.objects if scene else ()
