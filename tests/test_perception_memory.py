@@ -92,3 +92,16 @@ def test_an_object_on_one_that_moved_is_lost_and_one_the_hand_missed_too():
     mem.update([det("b", [0.6, 0.2, 0.05])], CAL, 2.0)
     mem.felt_nothing("b", 3.0)
     assert mem.track("b").status == "lost"
+
+
+def test_a_remembered_object_whose_place_a_seen_one_takes_is_lost():
+    mem = ObjectMemory([A, B], MemoryParameters(drift_m_per_sqrt_s=0.0))
+    mem.update([det("a", [0.5, 0.0, 0.15]), det("b", [0.5, 0.2, 0.05])], CAL, 0.0)
+    mem.update([det("b", [0.5, 0.2, 0.05])], CAL, 1.0)  # a hidden from this view: kept
+    assert mem.track("a").status in ("remembered", "seen")
+    mem.update([det("b", [0.503, 0.004, 0.148])], CAL, 2.0)  # b is where a was
+    assert mem.track("b").status == "seen" and mem.track("a").status == "lost"
+    # beside it, touching (centres 2 r apart), the other keeps its place
+    mem.update([det("a", [0.5, 0.0, 0.05]), det("b", [0.5, 0.0, 0.15])], CAL, 3.0)
+    mem.update([det("b", [0.5, 0.068, 0.05])], CAL, 4.0)
+    assert mem.track("a").status == "remembered"

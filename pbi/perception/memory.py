@@ -20,6 +20,8 @@ is at x) and a status. The memory is updated from the fused estimates of one vie
   uncertainty: P <- P + q^2 dt I between updates (``drift_m_per_sqrt_s`` = q). But an object
   believed to stand on one that has moved (its track restarted) and not seen since did not
   stay where it was: it is ``lost``.
+- **Displaced.** A track not seen now whose place a seen object takes (their centres closer
+  than the sum of the cylinders' inscribed-sphere radii) is ``lost``: the seen object is there.
 - **Felt nothing.** When the hand closed where the track says the object is and felt nothing,
   the presence odds multiply by ``touch_miss_likelihood_ratio`` (usually down to ``lost``).
 - **Moved by the hand.** While held the track follows the hand (the internal model's held
@@ -196,6 +198,24 @@ class ObjectMemory:
                 self._tracks[oid] = t
         for oid in sorted(self.moved):
             self._lose_above(oid, now_s, skip | set(detected))
+        self._lose_displaced(set(detected), now_s)
+
+    def _lose_displaced(self, detected: set[str], now_s: float) -> None:
+        """Tracks not seen now whose place a seen object takes are lost: two solids cannot
+        share space, and the seen one is there. Their centres are closer than the sum of the
+        two cylinders' inscribed-sphere radii, min(r, h/2), whatever their axes."""
+        def inner(oid: str) -> float:
+            spec = self.specs[oid]
+            return min(spec.radius_m, spec.height_m / 2)
+
+        for oid, t in list(self._tracks.items()):
+            if oid in detected or t.status not in ("remembered", "placed"):
+                continue
+            for other in detected:
+                gap = np.linalg.norm(self._tracks[other].pose[0] - t.pose[0])
+                if gap < inner(oid) + inner(other):
+                    self._tracks[oid] = t.lost(now_s)
+                    break
 
     def _lose_above(self, moved: str, now_s: float, keep: set[str]) -> None:
         """Tracks believed above an object that moved, not seen now, are lost (recursively)."""
