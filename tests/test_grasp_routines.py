@@ -1,5 +1,6 @@
 """grab and puton in simulation (judged from simulator ground truth, in tests only)."""
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -8,7 +9,14 @@ import pytest
 import pbi.grasp.routines as routines
 from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
 from pbi.errors import InputError
-from pbi.grasp.routines import FAILURE_REASONS, free_table_spot, grab, let_go_if_lost, puton
+from pbi.grasp.routines import (
+    FAILURE_REASONS,
+    MotorParameters,
+    free_table_spot,
+    grab,
+    let_go_if_lost,
+    puton,
+)
 from pbi.grasp.tactile import TactileParameters
 from pbi.robot.description import ARM_DOF, FINGERTIPS, HOME_Q
 from pbi.robot.objects import SIZES, ObjectSpec
@@ -227,3 +235,37 @@ def test_puton_sets_down_an_object_one_fingertip_still_feels(monkeypatch, tips_p
     u = puton(Robot(), model, belief, "b")
     assert u.reason == reason and u.success == (reason is None)
     assert u.details["contacts_placed"] == (1 if reason is None else 0)
+
+
+@pytest.mark.physics
+def test_a_place_whose_motion_ends_short_of_its_goal_keeps_the_object(monkeypatch):
+    """The place motion is followed, and then the arm is raised 4 cm (as if an obstacle the
+    internal model does not know had stopped it above the goal): puton does not let go of r1
+    there (in the agent's campaigns such objects fell beside their supports), but keeps it
+    and reports ``unreachable``."""
+    scene = load_scene(PAPER)
+    robot = SimRobot(scene)
+    belief = belief_from_scene(scene)
+    model = KinematicModel(belief.objects)
+    assert grab(robot, model, belief, "r1").success
+    real_execute = routines.execute
+
+    def stopped_short(robot_, problem, plan, **kwargs):
+        ex = real_execute(robot_, problem, plan, **kwargs)
+        hold = robot_.read_joints().q[list(routines.HAND_JOINT_INDICES)]
+        routines._move_hand_centre(robot_, model, belief, (0.0, 0.0, 0.04), MotorParameters(),
+                                   hold)
+        goal = problem.info["goal_task"]
+        measured = Configuration(model, belief, robot_.read_joints().q)
+        error = float(np.linalg.norm(goal.target - goal.compute(measured)[0]))
+        return replace(ex, final_error_m=error)
+
+    monkeypatch.setattr(routines, "execute", stopped_short)
+    u = puton(robot, model, belief, "r2")
+    assert not u.success and u.reason == "unreachable", u.details
+    assert u.details["place_error_m"] > 0.03
+    assert belief.held_object == "r1"
+    assert routines._fingertips_in_contact(robot, MotorParameters()) >= 2
+    (p1, _), (p2, _) = (robot.debug_ground_truth_poses()[o] for o in ("r1", "r2"))
+    assert p1[2] - p2[2] > 0.13  # in the hand above r2, not set down
+    robot.close()

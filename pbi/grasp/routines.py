@@ -13,14 +13,16 @@ table) → feedback execution → release (TAC → 0, then COL → 0) → retrac
 Each returns a :class:`MotorResult`. Success is judged from the robot's own sensors: after a
 grab at least two fingertips still feel the object once it is lifted; after a puton no array
 feels pressure and the fingers clear the object by the margin. A failure names one reason of a
-fixed set: ``unreachable`` (AICO did not converge, or the plan breaks the margin), ``no_contact``
+fixed set: ``unreachable`` (AICO did not converge, or the plan breaks the margin, or the arm
+ended a place more than the plans' goal tolerance from its goal), ``no_contact``
 (the fingers closed on nothing), ``slip`` (pressure lost while lifting or carrying: fewer than
 two fingertips feel the object before the place, none at its end, where the support may already
 carry an object that slid down in the grasp),
 ``collision`` (an array felt contact before the hand closed, or while moving without an object),
 ``timeout`` (the fingers touched but did not reach their target pressure in time). After any
 failure the hand is opened and the arm raised: a safe posture (a puton whose place cannot be
-planned keeps holding its object rather than drop it).
+planned, or whose motion ends away from its goal, keeps holding its object rather than drop
+it).
 
 The belief follows: grab holds x where the fingers found it (its pose in the palm), puton
 releases it where the palm put it (the agent perceives again afterwards). The routines compute
@@ -65,6 +67,7 @@ from pbi.grasp.tactile import (
     open_hand,
 )
 from pbi.motion.anytime import AnytimePlan, AnytimeSettings
+from pbi.motion.assessment import GOAL_TOLERANCE_M
 from pbi.motion.execution import ExecutionResult, execute
 from pbi.motion.plan_data import plan_figure_data
 from pbi.motion.planner import Plan, plan_place, plan_reach
@@ -474,6 +477,11 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
         return fail("unreachable")
     details["place_error_m"] = round(ex.final_error_m, 4)
     details["contacts_placed"] = _fingertips_in_contact(robot, p)
+    if ex.final_error_m > GOAL_TOLERANCE_M:
+        # the arm did not follow the plan to its end (in the agent's campaigns, every such
+        # place, 3-8 cm off, let the object fall beside its support): keep it, if the hand
+        # still holds it
+        return fail("unreachable" if details["contacts_placed"] >= p.min_contacts else "slip")
     if details["contacts_placed"] < p.min_contacts_placed:
         return fail("slip")
     # set it down: the plan ends PLACE_GAP_M above the support; lower the rest of the way
