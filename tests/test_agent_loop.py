@@ -252,3 +252,51 @@ def test_an_action_that_was_not_attempted_is_not_chosen_again_in_the_same_state(
     assert ex.acted == 1 and summary.steps == 1
     assert summary.outcome == "no_plan"
     assert "puton(a) was not attempted" in summary.reason
+
+
+class _HoldingExecutor:
+    """A robot holding b whose place on a finds no motion plan; puton(t) sets b down."""
+
+    name = "holding-stub"
+
+    def __init__(self):
+        self.report: dict = {}
+        self.actions: list[str] = []
+        self.state = self._state(["inhand(b)"])
+
+    @staticmethod
+    def _state(facts):
+        return State.from_json({"objects": ["t", "a", "b"], "values": {},
+                                "facts": ["table(t)", "block(a)", "block(b)", "on(a,t)"]
+                                + facts})
+
+    def reset(self, world):
+        return self.state
+
+    def act(self, action):
+        self.actions.append(str(action))
+        if str(action) == "puton(t)":
+            self.state = self._state(["on(b,t)"])
+            self.report = {"action": str(action), "success": True, "reason": None}
+        else:
+            self.report = {"action": str(action), "success": False, "reason": "unreachable"}
+        return self.state
+
+
+def test_with_an_object_in_hand_and_no_plan_the_agent_sets_it_down(tmp_path):
+    """puton(a) finds no motion plan while the hand holds b; chosen again in the same state it
+    is no plan, and the agent puts b on the table instead of stopping with it in the hand; with
+    the hand empty the planner (which has nothing more to offer) ends the run."""
+    def decide(state: State) -> dict:
+        if any(str(f) == "inhand(b)" for f in state.facts):
+            return {"action": "puton(a)", "plan": ["puton(a)"], "value": 0.0, "time_s": 0.0}
+        return {"action": None, "plan": [], "value": 0.0, "time_s": 0.0, "reason": "no plan"}
+
+    ex = _HoldingExecutor()
+    goal = goal_from_json({"literals": ["on(b,a)"]}, "goal")
+    summary = run_agent(ex, None, goal, decide, tmp_path, 10)
+    assert ex.actions == ["puton(a)", "puton(t)"]
+    assert summary.outcome == "no_plan"
+    steps = [json.loads(line) for line in (tmp_path / "steps.jsonl").open()]
+    set_down = [s for s in steps if s.get("action") == "puton(t)"]
+    assert "set down: the hand holds b" in set_down[0]["decision"]["set_down"]

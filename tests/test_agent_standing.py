@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from pbi.agent.loop import _standing_up
 from pbi.agent.standing import stand_up_action
 from pbi.perception.memory import ObjectTrack
 from pbi.robot.objects import ObjectSpec
@@ -53,3 +54,14 @@ def test_nothing_is_stood_up_that_stands_carries_or_leans_or_with_a_full_hand():
                              "b": track("b", [0.4, 0.0, 0.3], UP, status="held")}, held="b")
     assert "inhand(b)" in {str(f) for f in state.facts}
     assert stand_up_action(ex, state) is None
+
+
+def test_what_the_reflex_lifted_it_puts_on_the_table_next():
+    ex, state = executor_of({"a": track("a", [0.4, 0.0, 0.3], SIDE, status="held"),
+                             "b": track("b", [0.6, 0.2, 0.0425], UP)}, held="a")
+    facts = frozenset(str(f) for f in state.facts)
+    assert "inhand(a)" in facts
+    assert _standing_up(ex, state, facts, "a") == ("puton(t)",
+                                                    "stand up: a upright on the table")
+    assert _standing_up(ex, state, facts, None) is None  # held, but not lifted by the reflex
+    assert _standing_up(ex, state, facts, "b") is None  # the reflex's grab did not hold b

@@ -8,12 +8,14 @@ One run, for a scene, a goal and a rule set:
             s_k = executor.look(view)                (another view of the stereo rig)
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
         d_k = planner(rules, goal, b_k)              (PRADA by default: DESIGN.md §7)
-        (before planning, an object lying on the table is grabbed to stand it up:
-         pbi.agent.standing)
+        (before planning, an object lying on the table is grabbed, and then put on the
+         table, to stand it up: pbi.agent.standing)
         if d_k's action was not attempted, or found no usable motion plan, in a state with
            the same facts before: d_k has no action  (it would end the same way again)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
+            with an object in the hand, put it on the table (puton(t): a new grasp and a
+            new state to plan from), else
             take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
             else stop — "no_plan": nothing can change the belief
         s_{k+1} = executor.act(d_k.action)           (grab/puton, then perception again)
@@ -68,6 +70,7 @@ from pbi.reasoning.planner import (
     plan_state,
     with_time_limit,
 )
+from pbi.robot.description import TABLE
 from pbi.symbols.literal import parse_atom
 from pbi.symbols.rules import RuleSet
 from pbi.symbols.state import State, write_atomically
@@ -196,6 +199,32 @@ def _unless_futile(decision: dict, facts: frozenset[str], futile: Futile) -> dic
             "reason": f"{action} {futile[facts, action]} the last time in this state"}
 
 
+def _standing_up(executor: LookingExecutor, state: State, facts: frozenset[str],
+                 lifted: str | None) -> tuple[str, str] | None:
+    """The stand-up reflex's action (:mod:`pbi.agent.standing`) with its reason: puton(t)
+    when it has just lifted ``lifted`` and the hand holds it, else its grab, if any."""
+    if lifted is not None and f"inhand({lifted})" in facts:
+        return f"puton({TABLE})", f"stand up: {lifted} upright on the table"
+    return stand_up_action(executor, state)
+
+
+def _lifted(decision: dict, action: str) -> str | None:
+    """The object of the stand-up reflex's grab ``action``, else None."""
+    return action[len("grab("):-1] if "stand_up" in decision and action.startswith("grab(") \
+        else None
+
+
+def _set_down(state: State, facts: frozenset[str], futile: Futile) -> tuple[str, str] | None:
+    """puton(t) with its reason when the hand holds an object and no plan goes on from here
+    (a place that found no usable motion plan keeps the object in the hand); None when the
+    hand is empty or puton(t) ended as it would again in this state."""
+    held = sorted(f[len("inhand("):-1] for f in facts if f.startswith("inhand("))
+    action = f"puton({TABLE})"
+    if not held or (facts, action) in futile:
+        return None
+    return action, f"set down: the hand holds {held[0]} and no plan goes on from here"
+
+
 def _note_futile(futile: Futile, facts: frozenset[str], action: str, report: dict) -> None:
     """Remember an action the robot did not attempt (a grab with a full hand, a puton with an
     empty one) or found no usable motion plan for: chosen again in a state with the same facts
@@ -223,6 +252,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     looks = reveals = 0
     revealed: set[str] = set()
     futile: Futile = {}  # (a state's facts, an action) -> how the action ended there
+    lifted: str | None = None  # an object the stand-up reflex has just grabbed
     outcome, reason, why, diag = "step_budget", None, "", None
     can_look = callable(getattr(executor, "look", None))
     # read only when can_look: an executor that looks has what looking reads
@@ -263,7 +293,8 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 break
             t0 = time.perf_counter()
             facts = frozenset(str(a) for a in state.facts)
-            stand = stand_up_action(looker, state) if can_look else None
+            stand = _standing_up(looker, state, facts, lifted) if can_look else None
+            lifted = None
             decision: dict
             if stand is not None and (facts, stand[0]) not in futile:
                 decision = {"action": stand[0], "plan": [stand[0]], "value": 0.0,
@@ -285,8 +316,9 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 if remaining:  # looking again may change the belief: then replan
                     state = look(f, remaining[0], "no plan: " + decision.get("reason", ""))
                     continue
-                reveal = (reveal_action(looker, state, done=frozenset(revealed))
-                          if can_look else None)
+                set_down = _set_down(state, facts, futile)
+                reveal = set_down or (reveal_action(looker, state, done=frozenset(revealed))
+                                      if can_look else None)
                 if reveal is None:
                     outcome, reason = "no_plan", decision.get("reason", "no plan")
                     why = ("no plan, and nothing can change the belief: every view was taken"
@@ -294,16 +326,18 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                            if can_look else "no plan")
                     break
                 action, why_reveal = reveal
-                revealed.add(action[action.index("(") + 1:-1])
+                if set_down is None:
+                    revealed.add(action[action.index("(") + 1:-1])
+                    reveals += 1
                 decision = {"action": action, "plan": [action], "value": 0.0, "time_s": 0.0,
-                            "reveal": why_reveal, "diagnosis": diag}
-                reveals += 1
+                            "set_down" if set_down else "reveal": why_reveal, "diagnosis": diag}
             t1 = time.perf_counter()
             nxt = executor.act(parse_atom(action, "planner answer: action"))
             act_s = time.perf_counter() - t1
             totals["act"] += act_s
             totals["act_sim"] += float(executor.report.get("sim_s", 0.0))
             _note_futile(futile, facts, action, executor.report)
+            lifted = _lifted(decision, action)  # set down on the table next
             rec = StepRecord(k, state, decision, dict(executor.report), nxt, plan_s, act_s)
             write(f, rec.to_json(), sync=True)
             log.info("step %d: %s -> %s", k, action, executor.report.get("success", ""))

@@ -6,8 +6,10 @@ left lying on the table is not something PRADA plans for: it plans around it, or
 object on it, and that object falls. So before planning, when the hand is empty and the belief
 has an object that most probably lies on the table (``upright(x)`` below 1/2, ``on(x,t)`` at
 least 1/2) with nothing on it, the agent grabs it: the robot's grab reaches a lying cylinder
-across (:func:`pbi.motion.problems.lying_reach_problem`) and the place that follows, whatever
-the planner chooses, stands it up (:func:`pbi.motion.problems.place_problem`); its track's
+across (:func:`pbi.motion.problems.lying_reach_problem`), and the agent's next action puts
+it on the table, where the place stands it up (:func:`pbi.motion.problems.place_problem`; put
+where the planner chose, mostly on piles, it stood upright there after 3 of 11 places in a
+campaign with faults); its track's
 axis must lie more than :data:`~pbi.motion.problems.LYING_TILT_RAD` from the vertical, as the
 grab's across grasp needs (an object leaning on another is not lying). A grab the robot
 did not attempt or found no motion for is not retaken in a state with the same facts (the
