@@ -15,7 +15,13 @@ from pbi.errors import InputError
 from pbi.motion import warm_start
 from pbi.motion.aico import START_PRECISION, AicoParameters, AicoSolver, solve
 from pbi.motion.assessment import DESCENT_TOLERANCE_M
-from pbi.motion.planner import grasp_posture, plan_place, plan_posture, plan_reach
+from pbi.motion.planner import (
+    FIRST_START_SWEEPS,
+    grasp_posture,
+    plan_place,
+    plan_posture,
+    plan_reach,
+)
 from pbi.motion.problems import (
     PLACE_DESCENT_AT,
     PLACE_DESCENT_M,
@@ -26,7 +32,7 @@ from pbi.motion.trajectory_problem import Problem, final_only
 from pbi.motion.warm_start import initial_trajectory
 from pbi.robot.description import ARM_DOF, DOF, HOME_Q
 from pbi.sim.scene_belief import belief_from_scene
-from pbi.world.scene import PAPER_SCENE, load_scene
+from pbi.world.scene import PAPER_SCENE, load_scene, random_scene
 
 PAPER = PAPER_SCENE
 n = DOF
@@ -569,3 +575,20 @@ def test_a_lying_cylinder_is_reached_across_and_its_place_stands_it_up(scene):
     lift = int(PLACE_LIFT_AT * T)
     for name in ("held end up", "UP1", "UP2"):
         assert np.all(by_name[name].rho[:lift + 1] == 0.0) and by_name[name].rho[-1] > 0
+
+
+def test_a_one_shot_reach_starts_over_from_eq8_where_its_first_warm_start_fails():
+    """The reach's Levenberg-Marquardt warm start leads AICO nowhere for g3 in
+    random_scene(6, 2) (50 sweeps end at 2.3 cm clearance); after FIRST_START_SWEEPS the plan
+    starts over from Eq. 8's and converges. The paper scene's r2 needs no second start."""
+    model, belief = scene_model(random_scene(6, 2))
+    first = warm_start.initial_trajectory(reach_problem(model, belief, HOME_Q, "g3"))
+    res = solve(reach_problem(model, belief, HOME_Q, "g3"),
+                AicoParameters(schedule="parallel", damping=1e3, max_sweeps=FIRST_START_SWEEPS),
+                init=first)
+    assert not res.converged
+    plan = plan_reach(model, belief, HOME_Q, "g3")
+    assert plan.restarted and plan.report.converged and plan.report.min_clearance_m >= 0.025
+    model, belief = scene_model(load_scene(PAPER))
+    plan = plan_reach(model, belief, HOME_Q, "r2")
+    assert not plan.restarted and plan.report.converged

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,6 +49,8 @@ class Plan:
     result: AicoResult
     report: PlanReport
     time_s: float
+    #: AICO started over from the problem's second warm start (:func:`_solve_one_shot`)
+    restarted: bool = False
 
 
 def _solve(prob: Problem, params: AicoParameters | None,
@@ -58,12 +60,26 @@ def _solve(prob: Problem, params: AicoParameters | None,
     return _solve_one_shot(prob, params)
 
 
+#: a one-shot plan whose problem names a second warm start (``info["second_warm_start_ik"]``)
+#: gives its first one this many sweeps to converge, then starts over from the second
+FIRST_START_SWEEPS = 6
+
+
 def _solve_one_shot(prob: Problem, params: AicoParameters | None) -> Plan:
+    """Warm start and AICO; when the problem names a second warm start and AICO has not
+    converged from the first within :data:`FIRST_START_SWEEPS`, AICO again from the second
+    (the time counts both)."""
     t0 = time.perf_counter()
-    init = initial_trajectory(prob)
-    res = solve(prob, params or PLAN_PARAMETERS, init=init)
+    p = params or PLAN_PARAMETERS
+    second = prob.info.get("second_warm_start_ik")
+    first_sweeps = p.max_sweeps if second is None else min(p.max_sweeps, FIRST_START_SWEEPS)
+    res = solve(prob, replace(p, max_sweeps=first_sweeps), init=initial_trajectory(prob))
+    restarted = second is not None and not res.converged
+    if restarted:
+        again = replace(prob, info={**prob.info, "warm_start_ik": second})
+        res = solve(prob, p, init=initial_trajectory(again))
     elapsed = time.perf_counter() - t0
-    return Plan(prob, res, assess(prob, res), elapsed)
+    return Plan(prob, res, assess(prob, res), elapsed, restarted)
 
 
 def plan_reach(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,

@@ -164,7 +164,10 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
     prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
     grip = centre + np.array([0.0, 0.0, GRIP_ABOVE_CENTRE_M])
     eff = prob.schedule(EndEffectorPosition(target=grip), rho=final_only(1e7, T)).task
-    prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE)
+    # the cheap warm start first, Eq. 8's where AICO does not converge from it
+    # (pbi.motion.planner.FIRST_START_SWEEPS)
+    prob.info.update(goal_task=eff, approach_m=0.12, approach_at=0.6, preshape=PRESHAPE,
+                     warm_start_ik="levenberg-marquardt", second_warm_start_ik="eq8")
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     prob.schedule(FingerAlignment(), rho=final_only(1e5, T))
     _vertical_hand_centric_grip(prob, upright_rho)

@@ -141,15 +141,16 @@ def initial_trajectory(problem: Problem, steps: int | None = None,
     by a C1 cubic path that passes the interior ones without stopping (:func:`_through`).
     Each waypoint's inverse kinematics starts where the previous one ended and runs ``steps``
     steps, the final one ``final_steps`` (defaults: :data:`WARM_START_IK`), by the method
-    ``info["warm_start_ik"]`` names: Eq. 8 iterated (:func:`_ik_eq8`, the default: the reach's
-    and the posture move's), "gauss-newton" (:func:`_ik_gauss_newton`, the place's, and every
-    anytime plan's: far cheaper, for the same number of sweeps) or "levenberg-marquardt"
-    (:func:`_ik_levenberg_marquardt`, with 2 steps toward the approach posture: an interior
-    waypoint is passed, not reached). On the paper scene's reaches at T = 400 Levenberg-Marquardt
-    takes a tenth of Eq. 8's time and AICO's plans from it cost less (506 and 513 against 512
-    and 531), but as the anytime reach's warm start, the five scenes a 50-scene campaign
-    failed with it were all cleared with Gauss-Newton's (objects pushed or toppled at the
-    grasp): it is not the default of anything.
+    ``info["warm_start_ik"]`` names: Eq. 8 iterated (:func:`_ik_eq8`, the default: the posture
+    move's, and the one-shot reach's second start), "gauss-newton" (:func:`_ik_gauss_newton`,
+    the place's, and every anytime plan's: far cheaper, for the same number of sweeps) or
+    "levenberg-marquardt" (:func:`_ik_levenberg_marquardt`, the one-shot reach's first start,
+    with 2 steps toward the approach posture: an interior waypoint is passed, not reached). On
+    the paper scene's reaches at T = 400 Levenberg-Marquardt takes a fifth of Eq. 8's time and
+    AICO's plans from it cost less (506 and 513 against 512 and 531), but not every reach
+    converges from it (:data:`pbi.motion.planner.FIRST_START_SWEEPS`), and as the anytime
+    reach's warm start, the five scenes a 50-scene campaign failed with it were all cleared
+    with Gauss-Newton's (objects pushed or toppled at the grasp).
     """
     T = problem.T
     configuration = Configuration(problem.model, problem.belief)
