@@ -73,8 +73,8 @@ from pbi.motion.plan_data import plan_figure_data
 from pbi.motion.planner import Plan, plan_place, plan_reach
 from pbi.motion.problems import (
     LYING_TILT_RAD,
-    PLACE_GAP_M,
     TILTED_UPRIGHT_RHO,
+    place_gap_m,
     support_below,
     tilt_of,
 )
@@ -484,9 +484,10 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
         return fail("unreachable" if details["contacts_placed"] >= p.min_contacts else "slip")
     if details["contacts_placed"] < p.min_contacts_placed:
         return fail("slip")
-    # set it down: the plan ends PLACE_GAP_M above the support; lower the rest of the way
+    # set it down: the plan ends the place's gap above the support; lower the rest of the way
     hold = _hold_posture(robot.read_joints().q[list(HAND_JOINT_INDICES)], p)
-    _move_hand_centre(robot, model, belief, (0.0, 0.0, -(PLACE_GAP_M + p.set_down_extra_m)), p,
+    gap = place_gap_m(Configuration(model, belief, q0), held)
+    _move_hand_centre(robot, model, belief, (0.0, 0.0, -(gap + p.set_down_extra_m)), p,
                       hold, support=target_id if target_id != TABLE else "table",
                       speed_m_s=0.03, margin_m=p.holding_margin_m)
     _release(robot, model, belief)

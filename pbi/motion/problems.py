@@ -81,6 +81,11 @@ from pbi.robot.objects import axis_tilt
 HORIZON = 400
 #: how far above its support a place sets the object down (the last part is lowered by Eq. 8)
 PLACE_GAP_M = 0.005
+#: the same for a place that stands up an object held across: the hand lies on its side
+#: there, and at PLACE_GAP_M its lower rim (the thumb's proximal segment) ends 1.6 cm from the
+#: table, inside COL's margin, where no plan is usable; the set-down's straight move, with
+#: the holding margin, lowers the rest
+STAND_UP_GAP_M = 0.025
 #: a place lowers the object vertically by this much over the last part of its horizon,
 #: from this fraction on (until then the object keeps the margin from its support)
 PLACE_DESCENT_M = 0.04
@@ -140,6 +145,12 @@ def _check_object(belief: Belief, object_id: str, what: str) -> None:
 def tilt_of(configuration: Configuration, object_id: str) -> float:
     """The angle of an object's axis from the vertical at a configuration, rad (0..pi/2)."""
     return axis_tilt(configuration.object_pose(object_id)[1][:, 2])
+
+
+def place_gap_m(configuration: Configuration, held_id: str) -> float:
+    """How far above its support a place of ``held_id`` from ``configuration`` ends:
+    :data:`STAND_UP_GAP_M` when it stands the object up, else :data:`PLACE_GAP_M`."""
+    return STAND_UP_GAP_M if tilt_of(configuration, held_id) > LYING_TILT_RAD else PLACE_GAP_M
 
 
 def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
@@ -311,7 +322,7 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
         pile_pos, _ = start.object_pose(onto_id)
         top = pile_pos[2] + belief.shape(onto_id).height_m / 2
     target = np.array([pile_pos[0], pile_pos[1],
-                       top + belief.shape(held_id).height_m / 2 + PLACE_GAP_M])
+                       top + belief.shape(held_id).height_m / 2 + place_gap_m(start, held_id)])
     prob = Problem(model, belief, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
     gh, gp = model.object_geom(held_id), support_geom(model, onto_id)
