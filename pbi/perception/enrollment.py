@@ -4,7 +4,9 @@ This is prior knowledge, like photographing every object beforehand: a :class:`S
 simulation :class:`pbi.world.studio.PhotoStudio`) shows one object standing on a table through a
 camera with the stereo rig's intrinsics. The object turns about its axis in ``yaw_steps`` steps
 and the camera looks at it from each elevation and distance, from the rig's side of the table
-(:func:`view_poses`).
+(:func:`view_poses`); with ``upside_down`` the same views again of the object standing on its
+head (an object stood up from its side may end so: its texture then shows upside down and
+seen from the other elevation, and SIFT matched a third of the pairs an upright view gives).
 
 For a keypoint at pixel (u, v) of a view with calibration (K, R, t), the viewing ray is
 x(s) = c + s d with c = -R^T t and d = R^T K^-1 (u, v, 1). In the object's frame (yaw psi,
@@ -42,12 +44,18 @@ class EnrollmentSettings:
     #: direction (azimuth, deg) from the objects toward the camera; the rig's side of the table
     azimuth_deg: float = 123.0
     min_incidence: float = 0.3
+    #: also the views of the object standing on its head, from these elevations and
+    #: distances (none: no such views)
+    upside_down_elevations_deg: tuple[float, ...] = (45.0,)
+    upside_down_distances_m: tuple[float, ...] = (1.0,)
     sift: SiftParameters = SiftParameters()
 
     def to_json(self) -> dict:
         d = asdict(self)
         d["elevations_deg"] = list(self.elevations_deg)
         d["distances_m"] = list(self.distances_m)
+        d["upside_down_elevations_deg"] = list(self.upside_down_elevations_deg)
+        d["upside_down_distances_m"] = list(self.upside_down_distances_m)
         return d
 
 
@@ -88,31 +96,46 @@ def ray_cylinder(origin: np.ndarray, direction: np.ndarray, radius: float,
     return hit, point, normal
 
 
-class Studio(Protocol):
-    """What takes the sample views: for each ``(yaw_rad, camera_position (3,), target (3,))``,
-    the object turned by ``yaw_rad`` about its axis (standing on the origin), a camera at
-    ``camera_position`` looking at ``target``; yields the image (H, W, 3) uint8 and the
-    camera's calibration. :class:`pbi.world.studio.PhotoStudio` renders them."""
+#: a sample view: (yaw_rad, camera_position (3,), target (3,), upside_down)
+ViewPose = tuple[float, np.ndarray, np.ndarray, bool]
 
-    def views(self, spec: ObjectSpec, poses: Sequence[tuple[float, np.ndarray, np.ndarray]]
+#: the object frame of a view of the object standing on its head: turned by pi about x
+UPSIDE_DOWN = np.diag([1.0, -1.0, -1.0])
+
+
+class Studio(Protocol):
+    """What takes the sample views: for each ``(yaw_rad, camera_position (3,), target (3,),
+    upside_down)``, the object turned by ``yaw_rad`` about its axis (standing on the origin),
+    then, if ``upside_down``, by pi about its x axis, a camera at ``camera_position`` looking
+    at ``target``; yields the image (H, W, 3) uint8 and the camera's calibration.
+    :class:`pbi.world.studio.PhotoStudio` renders them."""
+
+    def views(self, spec: ObjectSpec, poses: Sequence[ViewPose]
               ) -> Iterable[tuple[np.ndarray, CameraCalibration]]: ...
 
 
-def view_poses(spec: ObjectSpec, settings: EnrollmentSettings
-               ) -> list[tuple[float, np.ndarray, np.ndarray]]:
+def view_poses(spec: ObjectSpec, settings: EnrollmentSettings) -> list[ViewPose]:
     """The sample views of ``settings``: every yaw step, from each elevation and distance,
-    from the rig's side of the table, looking at the object's centre."""
+    from the rig's side of the table, looking at the object's centre; then the same, from
+    ``upside_down_distances_m``, of the object standing on its head."""
     centre = np.array([0.0, 0.0, spec.height_m / 2])
+    return (_around(centre, settings, settings.elevations_deg, settings.distances_m, False)
+            + _around(centre, settings, settings.upside_down_elevations_deg,
+                      settings.upside_down_distances_m, True))
+
+
+def _around(centre: np.ndarray, settings: EnrollmentSettings, elevations_deg: Sequence[float],
+            distances_m: Sequence[float], upside_down: bool) -> list[ViewPose]:
     az = math.radians(settings.azimuth_deg)
     poses = []
     for k in range(settings.yaw_steps):
         yaw = 2 * math.pi * k / settings.yaw_steps
-        for elev in settings.elevations_deg:
+        for elev in elevations_deg:
             el = math.radians(elev)
-            for dist in settings.distances_m:
+            for dist in distances_m:
                 pos = centre + dist * np.array([math.cos(el) * math.cos(az),
                                                 math.cos(el) * math.sin(az), math.sin(el)])
-                poses.append((yaw, pos, centre))
+                poses.append((yaw, pos, centre, upside_down))
     return poses
 
 
@@ -124,10 +147,13 @@ def enroll_object(spec: ObjectSpec, studio: Studio, settings: EnrollmentSettings
     detector = detector or FeatureDetector(settings.sift)
     poses = view_poses(spec, settings)
     uvs, descs, scales, points, views, images = [], [], [], [], [], []
-    for view, ((yaw, _, centre), (img, cal)) in enumerate(
+    for view, ((yaw, _, centre, upside_down), (img, cal)) in enumerate(
             zip(poses, studio.views(spec, poses), strict=True)):
+        # the object's rotation in the studio; x @ rz maps studio directions into its frame
         rz = np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
                        [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+        if upside_down:
+            rz = rz @ UPSIDE_DOWN
         roi = _silhouette(cal, spec, centre)
         kp = detector.detect(img, roi)
         if len(kp):

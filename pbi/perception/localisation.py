@@ -35,11 +35,13 @@ correction):
    not get there from one. So when the upright consensus holds fewer than ``lying_check``
    of the pairs, rigid poses are drawn from three pairs each (Kabsch's rotation between their
    model points and their triangulated points, up to ``rigid_hypotheses`` triples): a pose
-   tilted by more than ``lying_min_tilt_rad`` starts the refinement instead when its consensus
-   holds at least ``lying_extra_inliers`` more pairs than the upright one, or as many while it
-   rests on the table (its lowest point within ``rest_tolerance_m`` of the table's height) and
-   the upright pose does not (a few pairs on one patch of a lying cylinder fit an upright pose
-   floating above the table as well).
+   whose model frame is turned by more than ``lying_min_tilt_rad`` from upright (lying, or
+   standing on its head, as an object stood up from its side may) starts the refinement
+   instead when it rests on the table (its lowest point within ``rest_tolerance_m`` of the
+   table's height: with a dozen pairs a 6-DoF pose can gather a consensus of wrong matches in
+   the air, 6 cm from the object) and its consensus holds at least ``lying_extra_inliers`` more
+   pairs than the upright one, or as many while the upright pose does not rest (a few pairs on
+   one patch of a lying cylinder fit an upright pose floating above the table as well).
 5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
    with an RMS reprojection error below ``max_rms_px``; its confidence is
    (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
@@ -486,15 +488,18 @@ class StereoLocaliser:
         X = self.triangulate(uv_l, uv_r)
         mask, R, c = self.ransac_rigid(X, P, uv_l, uv_r)
         tilt = axis_tilt(R[:, 2])
+        # the model frame's angle from upright: an object standing on its head (pi) is as far
+        # from every upright hypothesis R_z(psi) as a lying one
+        turned = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
         k, k_up = int(mask.sum()), int(good.sum())
-        if tilt < p.lying_min_tilt_rad or k < p.min_inliers or k < k_up:
+        if turned < p.lying_min_tilt_rad or k < p.min_inliers or k < k_up:
+            return None
+        o = self.db.objects[owner]
+        r, half = o.radius_m, o.height_m / 2
+        lowest = float(c[2]) - half * abs(float(R[2, 2])) - r * math.sin(tilt)
+        if abs(lowest) > p.rest_tolerance_m:  # it must rest on the table
             return None
         if k < k_up + p.lying_extra_inliers:  # as many pairs: the pose that rests wins
-            o = self.db.objects[owner]
-            r, half = o.radius_m, o.height_m / 2
-            lowest = float(c[2]) - half * abs(float(R[2, 2])) - r * math.sin(tilt)
-            if abs(lowest) > p.rest_tolerance_m:
-                return None
             if k_up >= 2:
                 _, c_up = self.fit_upright(X[good], P[good])
                 if abs(float(c_up[2]) - half) <= p.rest_tolerance_m:

@@ -72,10 +72,12 @@ class PhotoStudio:
 
     rig: StereoRig = field(default_factory=StereoRig)
 
-    def views(self, spec: ObjectSpec, poses: Sequence[tuple[float, np.ndarray, np.ndarray]]
+    def views(self, spec: ObjectSpec,
+              poses: Sequence[tuple[float, np.ndarray, np.ndarray, bool]]
               ) -> Iterator[tuple[np.ndarray, CameraCalibration]]:
-        """For each ``(yaw_rad, camera_position (3,), target (3,))`` of ``poses``: the object
-        turned by ``yaw_rad`` about its axis (which stands on the origin), the camera at
+        """For each ``(yaw_rad, camera_position (3,), target (3,), upside_down)`` of ``poses``:
+        the object turned by ``yaw_rad`` about its axis (which stands on the origin), and then,
+        if ``upside_down``, by pi about its x axis (standing on its head), the camera at
         ``camera_position`` looking at ``target`` (m, the object's base frame); yields the
         (H, W, 3) uint8 image and the camera's calibration."""
         rig = self.rig
@@ -85,8 +87,11 @@ class PhotoStudio:
         cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "studio")
         renderer = mujoco.Renderer(model, rig.height, rig.width)
         try:
-            for yaw, pos, target in poses:
-                data.mocap_quat[0] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            for yaw, pos, target, upside_down in poses:
+                turn = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+                if upside_down:
+                    mujoco.mju_mulQuat(turn, turn.copy(), np.array([0.0, 1.0, 0.0, 0.0]))
+                data.mocap_quat[0] = turn
                 model.cam_pos[cam] = pos
                 model.cam_quat[cam] = _look_at_quat(np.asarray(pos, float),
                                                     np.asarray(target, float))
