@@ -102,7 +102,7 @@ def _ik_eq8(configuration: Configuration, phase: PhaseSpace, x: np.ndarray, task
 #: the warm start's inverse kinematics by name (``problem.info["warm_start_ik"]``) with its
 #: default numbers of steps for the interior and the final waypoints
 WARM_START_IK = {"eq8": (_ik_eq8, 120, 200), "gauss-newton": (_ik_gauss_newton, 20, 40),
-                 "levenberg-marquardt": (_ik_levenberg_marquardt, 2, 40)}
+                 "levenberg-marquardt": (_ik_levenberg_marquardt, 2, 20)}
 
 
 def _final_tasks(problem: Problem) -> Weighted:
