@@ -72,11 +72,10 @@ from pbi.motion.execution import ExecutionResult, execute
 from pbi.motion.plan_data import plan_figure_data
 from pbi.motion.planner import Plan, plan_place, plan_reach
 from pbi.motion.problems import (
-    LYING_TILT_RAD,
     TILTED_UPRIGHT_RHO,
+    lies_on_its_side,
     place_gap_m,
     support_below,
-    tilt_of,
 )
 from pbi.robot.description import (
     FINGERTIPS,
@@ -327,12 +326,11 @@ def _fingertips_in_contact(robot: Robot, p: MotorParameters) -> int:
 STAND_UP_PLACES = ((0.55, 0.0), (0.45, -0.2), (0.45, 0.2), (0.62, -0.2), (0.62, 0.2))
 
 
-def _table_spots(model: KinematicModel, belief: Belief, q0: np.ndarray, held: str
+def _table_spots(belief: Belief, held: str, standing: bool
                  ) -> list[tuple[float, float] | None]:
     """The free table places a puton(t) tries, in order: one, or, when it stands up an object
-    held across, one near each of :data:`STAND_UP_PLACES` (the horizontal hand and the arm
-    need room, and where they find it depends on the place)."""
-    standing = tilt_of(Configuration(model, belief, q0), held) > LYING_TILT_RAD
+    held across (``standing``), one near each of :data:`STAND_UP_PLACES` (the horizontal hand
+    and the arm need room, and where they find it depends on the place)."""
     spots: list[tuple[float, float] | None] = []
     for prefer in (STAND_UP_PLACES if standing else STAND_UP_PLACES[:1]):
         spot = free_table_spot(belief, held, prefer)
@@ -406,7 +404,7 @@ def grab(robot: Robot, model: KinematicModel, belief: Belief, object_id: str,
         return MotorResult(action, False, reason, clock.compute, clock.executed, trace, details)
 
     q0 = robot.read_joints().q
-    lying = tilt_of(Configuration(model, belief, q0), object_id) > LYING_TILT_RAD
+    lying = lies_on_its_side(Configuration(model, belief, q0), object_id)
     details["lying"] = lying
     ex = _reach(robot, clock, details, model, belief, q0, object_id, lying, p)
     if ex is None:
@@ -459,7 +457,9 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
     if _fingertips_in_contact(robot, p) < p.min_contacts:
         return fail("slip")
     q0 = robot.read_joints().q
-    spots = _table_spots(model, belief, q0, held) if target_id == TABLE else [None]
+    start = Configuration(model, belief, q0)
+    spots = (_table_spots(belief, held, lies_on_its_side(start, held)) if target_id == TABLE
+             else [None])
     if not spots:
         return fail("unreachable")
     ex = None
@@ -486,7 +486,7 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
         return fail("slip")
     # set it down: the plan ends the place's gap above the support; lower the rest of the way
     hold = _hold_posture(robot.read_joints().q[list(HAND_JOINT_INDICES)], p)
-    gap = place_gap_m(Configuration(model, belief, q0), held)
+    gap = place_gap_m(start, held)
     _move_hand_centre(robot, model, belief, (0.0, 0.0, -(gap + p.set_down_extra_m)), p,
                       hold, support=target_id if target_id != TABLE else "table",
                       speed_m_s=0.03, margin_m=p.holding_margin_m)

@@ -147,10 +147,16 @@ def tilt_of(configuration: Configuration, object_id: str) -> float:
     return axis_tilt(configuration.object_pose(object_id)[1][:, 2])
 
 
+def lies_on_its_side(configuration: Configuration, object_id: str) -> bool:
+    """Whether the object's axis is more than :data:`LYING_TILT_RAD` from the vertical at a
+    configuration: reached across, and, held so, stood up by its place."""
+    return tilt_of(configuration, object_id) > LYING_TILT_RAD
+
+
 def place_gap_m(configuration: Configuration, held_id: str) -> float:
     """How far above its support a place of ``held_id`` from ``configuration`` ends:
     :data:`STAND_UP_GAP_M` when it stands the object up, else :data:`PLACE_GAP_M`."""
-    return STAND_UP_GAP_M if tilt_of(configuration, held_id) > LYING_TILT_RAD else PLACE_GAP_M
+    return STAND_UP_GAP_M if lies_on_its_side(configuration, held_id) else PLACE_GAP_M
 
 
 def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_id: str,
@@ -162,7 +168,7 @@ def reach_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, object_
     the robot's base axis). ``upright_rho``: the precision of the vertical hand (lower: a
     tilted top grasp, :data:`TILTED_UPRIGHT_RHO`)."""
     _check_object(belief, object_id, "object_id")
-    if tilt_of(Configuration(model, belief, q0), object_id) > LYING_TILT_RAD:
+    if lies_on_its_side(Configuration(model, belief, q0), object_id):
         return lying_reach_problem(model, belief, q0, object_id, T, params, margin_m, end,
                                    upright_rho)
     phase = PhaseSpace(params)
@@ -360,7 +366,7 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
                      start_support=support_below(start, held_id))
     upright = np.full(T + 1, 1e5)
     upright[-1] = 1e6
-    if tilt_of(start, held_id) > LYING_TILT_RAD:  # held across: stood up once it is lifted
+    if lies_on_its_side(start, held_id):  # held across: stood up once it is lifted
         ramp = np.clip((np.arange(T + 1) / T - PLACE_LIFT_AT) / LYING_UPRIGHT_RAMP, 0.0, 1.0)
         upright *= ramp
         centre, rot = start.object_pose(held_id)

@@ -4,9 +4,10 @@ This is prior knowledge, like photographing every object beforehand: a :class:`S
 simulation :class:`pbi.world.studio.PhotoStudio`) shows one object standing on a table through a
 camera with the stereo rig's intrinsics. The object turns about its axis in ``yaw_steps`` steps
 and the camera looks at it from each elevation and distance, from the rig's side of the table
-(:func:`view_poses`); with ``upside_down`` the same views again of the object standing on its
-head (an object stood up from its side may end so: its texture then shows upside down and
-seen from the other elevation, and SIFT matched a third of the pairs an upright view gives).
+(:func:`view_poses`), and, from ``upside_down_elevations_deg`` and ``upside_down_distances_m``,
+of the object standing on its head (an object stood up from its side may end so: its texture
+then shows upside down and seen as from the other elevation, and SIFT matched a third of the
+pairs an upright view gives).
 
 For a keypoint at pixel (u, v) of a view with calibration (K, R, t), the viewing ray is
 x(s) = c + s d with c = -R^T t and d = R^T K^-1 (u, v, 1). In the object's frame (yaw psi,
@@ -116,8 +117,8 @@ class Studio(Protocol):
 
 def view_poses(spec: ObjectSpec, settings: EnrollmentSettings) -> list[ViewPose]:
     """The sample views of ``settings``: every yaw step, from each elevation and distance,
-    from the rig's side of the table, looking at the object's centre; then the same, from
-    ``upside_down_distances_m``, of the object standing on its head."""
+    from the rig's side of the table, looking at the object's centre; then, from the
+    upside-down elevations and distances, the object standing on its head."""
     centre = np.array([0.0, 0.0, spec.height_m / 2])
     return (_around(centre, settings, settings.elevations_deg, settings.distances_m, False)
             + _around(centre, settings, settings.upside_down_elevations_deg,

@@ -417,6 +417,13 @@ class StereoLocaliser:
         # every pair under every hypothesis, coordinate by coordinate: (H, n) each
         W = (cs * P[:, 0] - sn * P[:, 1] + c[:, :1], sn * P[:, 0] + cs * P[:, 1] + c[:, 1:2],
              P[:, 2] + c[:, 2:3])
+        inl = self._consensus(W, uv_l, uv_r)
+        return inl[int(np.argmax(inl.sum(1)))]
+
+    def _consensus(self, W: tuple[np.ndarray, np.ndarray, np.ndarray], uv_l: np.ndarray,
+                   uv_r: np.ndarray) -> np.ndarray:
+        """(H, n) bool: whether pair k, at the world point (W[0], W[1], W[2])[h, k] under
+        hypothesis h, reprojects within ``outlier_px`` of its pixels in both eyes."""
         limit = self.params.outlier_px ** 2
         if self._shared_rows:  # the same v and depth in both eyes: computed once
             (M, ml), (_, mr) = self._pixel_maps
@@ -425,13 +432,13 @@ class StereoLocaliser:
             v = (base[1] + ml[1]) / z
             inl = ((base[0] + ml[0]) / z - uv_l[:, 0]) ** 2 + (v - uv_l[:, 1]) ** 2 <= limit
             inl &= ((base[0] + mr[0]) / z - uv_r[:, 0]) ** 2 + (v - uv_r[:, 1]) ** 2 <= limit
-            return inl[int(np.argmax(inl.sum(1)))]
-        inl = np.ones((len(psi), n), bool)
+            return inl
+        inl = np.ones(W[0].shape, bool)
         for (M, m), uv in ((self._pixel_maps[0], uv_l), (self._pixel_maps[1], uv_r)):
             h = [M[k, 0] * W[0] + M[k, 1] * W[1] + M[k, 2] * W[2] + m[k] for k in range(3)]
             z = np.maximum(h[2], 1e-9)
             inl &= (h[0] / z - uv[:, 0]) ** 2 + (h[1] / z - uv[:, 1]) ** 2 <= limit
-        return inl[int(np.argmax(inl.sum(1)))]
+        return inl
 
     def _triple_indices(self, n: int) -> np.ndarray:
         """(k, 3) the triples of n pairs that :meth:`ransac_rigid` tries: all of them, or
@@ -466,12 +473,7 @@ class StereoLocaliser:
         R = np.einsum("hji,hj,hkj->hik", Vt, D, U)  # V diag(1, 1, d) U^T
         c = mX - np.einsum("hij,hj->hi", R, mP)
         W = np.einsum("hij,nj->hni", R, P) + c[:, None, :]  # (H, n, 3)
-        inl = np.ones(W.shape[:2], bool)
-        limit = self.params.outlier_px ** 2
-        for (M, m), uv in zip(self._pixel_maps, (uv_l, uv_r), strict=True):
-            h = W @ M.T + m
-            z = np.maximum(h[..., 2], 1e-9)
-            inl &= (h[..., 0] / z - uv[:, 0]) ** 2 + (h[..., 1] / z - uv[:, 1]) ** 2 <= limit
+        inl = self._consensus((W[..., 0], W[..., 1], W[..., 2]), uv_l, uv_r)
         best = int(np.argmax(inl.sum(1)))
         return inl[best], R[best], c[best]
 
