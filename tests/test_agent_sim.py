@@ -184,13 +184,16 @@ def test_a_cylinder_lying_on_the_table_is_seen_lying_grasped_across_and_stood_up
 
 @pytest.mark.physics
 @pytest.mark.render
-def test_a_cylinder_near_the_base_is_grasped_with_the_hand_tilted():
+@pytest.mark.parametrize("xy", [(0.25, 0.0), (0.2, 0.05)])
+def test_a_cylinder_near_the_base_is_grasped_with_the_hand_tilted(xy):
     """r2 standing at x = 0.25 m, nearer the base than any pile may stand: the vertical top
     grasp ends 2 cm short of its target, the tilted one reaches it, and r2 is put on the table
-    upright (judged on the simulator's truth)."""
+    upright (judged on the simulator's truth). At x = 0.2 m, by the table's near edge, the
+    tilted hand's lowest fingertip ends 2.3 cm from the table: usable with the fingers'
+    allowance against the table (FIXED_GEOMETRY_ALLOWANCE_M), not without it."""
     executor, sim = _paper_scene_to_move_objects_in()
     try:
-        sim.move_object("r2", (0.25, 0.0, 0.0501), 0.0)
+        sim.move_object("r2", (*xy, 0.0501), 0.0)
         for _ in range(50):
             sim.step()
         executor.look("near")

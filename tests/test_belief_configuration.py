@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pbi.belief import Belief, Configuration, KinematicModel, ObjectShape
+from pbi.belief.kinematic_model import FIXED_GEOMETRY_ALLOWANCE_M
 from pbi.errors import InputError
 from pbi.robot.description import HOME_Q
 from pbi.world.sim_robot import SimRobot
@@ -226,7 +227,8 @@ def test_bounds_are_below_the_distances_and_the_capsules_tighten_them(model):
         c.update(q)
         exact = np.array([mujoco.mj_geomDistance(m, c.data, a, b, 10.0, fromto)
                           for a, b in pairs])
-        assert np.all(bounds <= np.maximum(exact, 0.0) + 1e-9)
+        counted = exact + pairs.allowance  # the fingers' pairs with the table and the base
+        assert np.all(bounds <= np.maximum(counted, 0.0) + 1e-9)
         assert np.all(bounds[exact < 0.0] < 0.0)
 
 
@@ -240,5 +242,45 @@ def test_min_distance_is_the_minimum_over_every_pair(model):
     m, fromto = model.mj_model, np.zeros(6)
     for q in np.array(HOME_Q) + rng.normal(0, 0.6, (12, 14)):
         c.update(q)
-        exact = [mujoco.mj_geomDistance(m, c.data, a, b, 0.2, fromto) for a, b in pairs]
+        exact = [mujoco.mj_geomDistance(m, c.data, a, b, 0.2, fromto) + pairs.allowance_of(k)
+                 for k, (a, b) in enumerate(pairs)]
         assert c.min_distance(pairs, 0.2) == pytest.approx(min(min(exact), 0.2), abs=1e-12)
+
+
+def test_the_fingers_may_come_nearer_the_table_and_the_base(model):
+    """The fingers' pairs with the table and the base column, and only those, count their
+    distance plus FIXED_GEOMETRY_ALLOWANCE_M: in the proximities (the collision cost) and in
+    the minimum (a plan's clearance); a pair set built without them has none."""
+    pairs = model.collision_pairs(None)
+    names = [(model.geom_name(a), model.geom_name(b)) for a, b in pairs]
+    allowed = {n for n, a in zip(names, pairs.allowance, strict=True) if a > 0}
+    assert np.all(pairs.allowance[pairs.allowance > 0] == FIXED_GEOMETRY_ALLOWANCE_M)
+    fingers = {f"f{k}_{s}_geom" for k in (1, 2, 3) for s in ("knuckle", "prox", "dist")}
+    assert allowed == {n for n in names if {*n} & fingers and {*n} & {"table", "base_column"}}
+    assert len(allowed) == 18
+    # the hand lowered until a fingertip is 1 cm above the table: inside the 3 cm margin
+    # geometrically, 2.5 cm as counted
+    c = Configuration(model, _belief(), HOME_Q)
+    table = model.geom_id("table")
+    tip = model.geom_id("f1_dist_geom")
+    only = model.pairs([(tip, table)])
+    fromto = np.zeros(6)
+    lo, hi = 0.0, 0.6  # the elbow opened by lo: the tip 11 cm above the table, by hi 2.9 cm in it
+
+    def gap_at(elbow: float) -> float:
+        q = np.array(HOME_Q)
+        q[1] += 1.3
+        q[3] -= elbow
+        c.update(q)
+        return mujoco.mj_geomDistance(model.mj_model, c.data, tip, table, 1.0, fromto)
+
+    for _ in range(30):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if gap_at(mid) > 0.01 else (lo, mid)
+    gap = gap_at(lo)
+    assert gap == pytest.approx(0.01, abs=1e-4)
+    (p,) = c.proximities(only, 0.03)
+    assert p.d == pytest.approx(gap + FIXED_GEOMETRY_ALLOWANCE_M, abs=1e-9)
+    assert c.min_distance(only, 0.2) == pytest.approx(p.d, abs=1e-9)
+    assert c.proximities(only, 0.02) == []
+    assert model.pairs([(tip, model.object_geom("a"))]).allowance is None

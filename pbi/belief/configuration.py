@@ -212,7 +212,8 @@ class Configuration:
 
     def proximities(self, pairs: CollisionPairs, margin_m: float, with_jacobians: bool = True,
                     active: np.ndarray | None = None) -> list[Proximity]:
-        """The pairs closer than ``margin_m``, with witness points and (``with_jacobians``) the
+        """The pairs closer than ``margin_m`` (each distance with its pair's allowance,
+        :mod:`pbi.belief.distances`), with witness points and (``with_jacobians``) the
         gradients of their distances; ``active`` (K,) bool: only these of ``pairs`` count.
         The same query again before the next update returns the same list."""
         key = (id(pairs), float(margin_m), bool(with_jacobians),
@@ -237,8 +238,9 @@ class Configuration:
         out: list[Proximity] = []
         fromto = np.zeros(6)
         distance = mujoco.mj_geomDistance
-        for g1, g2 in idx[near].tolist():
-            dist = distance(m, d, g1, g2, margin_m, fromto)
+        for k in np.flatnonzero(near).tolist():
+            g1, g2 = int(idx[k, 0]), int(idx[k, 1])
+            dist = distance(m, d, g1, g2, margin_m, fromto) + pairs.allowance_of(k)
             if dist >= margin_m:
                 continue
             p1, p2 = fromto[:3].copy(), fromto[3:].copy()
@@ -262,7 +264,8 @@ class Configuration:
         return out
 
     def min_distance(self, pairs: CollisionPairs, horizon_m: float = 1.0) -> float:
-        """Smallest distance over ``pairs`` (capped at ``horizon_m``).
+        """Smallest distance over ``pairs`` (capped at ``horizon_m``; each with its pair's
+        allowance).
 
         Branch and bound on the pairs' lower bounds: exact distances in the order of the
         bounds, until the next bound is no smaller than the best distance so far. A bound is
@@ -280,7 +283,7 @@ class Configuration:
             if bounds[k] >= max(best, 0.0):
                 break
             dist = mujoco.mj_geomDistance(m, d, int(idx[k, 0]), int(idx[k, 1]), horizon_m,
-                                          fromto)
+                                          fromto) + pairs.allowance_of(k)
             if dist < best:
                 best = dist
         return float(best)

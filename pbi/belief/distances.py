@@ -14,7 +14,14 @@ half sizes of the segment along its longest one, so d_j >= dist(segment_a, segme
 r_b; for the elongated finger segments and links this is far tighter than their spheres.
 
 Bounds are for separated shapes: a negative value does not bound a penetration depth, but
-penetrating shapes always have a negative bound. They are compiled loops, in one configuration
+penetrating shapes always have a negative bound.
+
+A pair may carry an *allowance* a_j >= 0: its distance counts as d_j + a_j in every query (the
+collision cost, a plan's clearance, the controller's COL), so it may come a_j nearer than a
+margin. The robot's model gives it to the fingers against the fixed, calibrated geometry (the
+table, the robot's own base column; :data:`~pbi.belief.kinematic_model.FIXED_GEOMETRY_ALLOWANCE_M`).
+A bound b_j >= 0 becomes b_j + a_j; a negative one stays as it is, so that penetrating shapes
+keep a negative bound. They are compiled loops, in one configuration
 (:meth:`CollisionPairs.lower_bounds`: the controller screens every pair at every step) and in
 many stored ones at once (:meth:`CollisionPairs.lower_bounds_many`: AICO screens its slices),
 where the numpy expressions' dispatch cost more than the arithmetic: a query computes exact
@@ -66,8 +73,9 @@ class CollisionPairs:
     ``box`` (B,) the pairs whose second geom is a box, with that box's geom ``box_geom`` (B,),
     half sizes ``box_size`` (B, 3) and the first geom's bounding radius ``box_first_radius``
     (B,); ``capsule_axis``, ``capsule_half``, ``capsule_radius`` (K, 2) each geom's enclosing
-    capsule (its local axis, half length and radius). Build them with
-    :meth:`~pbi.belief.kinematic_model.KinematicModel.pairs`.
+    capsule (its local axis, half length and radius); ``allowance`` (K,) what each pair's
+    distance counts above its geometric value (module docstring), or None when every pair's is
+    0. Build them with :meth:`~pbi.belief.kinematic_model.KinematicModel.pairs`.
     """
 
     index: np.ndarray
@@ -81,18 +89,36 @@ class CollisionPairs:
     capsule_axis: np.ndarray
     capsule_half: np.ndarray
     capsule_radius: np.ndarray
+    allowance: np.ndarray | None = None
 
     @classmethod
-    def of(cls, m: mujoco.MjModel, pairs: Sequence[tuple[int, int]] | np.ndarray
-           ) -> CollisionPairs:
+    def of(cls, m: mujoco.MjModel, pairs: Sequence[tuple[int, int]] | np.ndarray,
+           allowance: Sequence[float] | np.ndarray | None = None) -> CollisionPairs:
         idx = np.array(pairs, dtype=int).reshape(-1, 2)
         idx.setflags(write=False)
         first, second = idx[:, 0].copy(), idx[:, 1].copy()
         rb = m.geom_rbound
         box = np.flatnonzero(m.geom_type[second] == _BOX)
         axis, half, radius = _enclosing_capsules(m)
+        extra = None
+        if allowance is not None:
+            extra = np.asarray(allowance, float).reshape(-1)
+            if extra.shape != (len(idx),) or np.any(extra < 0):
+                raise ValueError(f"allowance: expected {len(idx)} values >= 0, got "
+                                 f"{np.shape(allowance)}")
+            extra = extra if np.any(extra > 0) else None
         return cls(idx, first, second, rb[first] + rb[second], box, second[box],
-                   m.geom_size[second[box]], rb[first[box]], axis[idx], half[idx], radius[idx])
+                   m.geom_size[second[box]], rb[first[box]], axis[idx], half[idx], radius[idx],
+                   extra)
+
+    def allowance_of(self, k: int) -> float:
+        """Pair k's allowance, m."""
+        return 0.0 if self.allowance is None else float(self.allowance[k])
+
+    def _allow(self, bounds: np.ndarray) -> np.ndarray:
+        if self.allowance is not None:
+            bounds += np.where(bounds >= 0.0, self.allowance, 0.0)
+        return bounds
 
     def __len__(self) -> int:
         return len(self.index)
@@ -111,7 +137,7 @@ class CollisionPairs:
                       self.box, self.box_geom, self.box_size, self.box_first_radius,
                       self.capsule_axis, self.capsule_half, self.capsule_radius,
                       tighten_below, out)
-        return out
+        return self._allow(out)
 
     def lower_bounds_many(self, geom_xpos: np.ndarray, geom_xmat: np.ndarray,
                           tighten_below: float = math.inf) -> np.ndarray:
@@ -124,7 +150,7 @@ class CollisionPairs:
                            self.box_geom, self.box_size, self.box_first_radius,
                            self.capsule_axis, self.capsule_half, self.capsule_radius,
                            tighten_below, out)
-        return out
+        return self._allow(out)
 
 
 def _enclosing_capsules(m: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

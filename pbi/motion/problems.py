@@ -111,7 +111,8 @@ UPRIGHT_RHO = 3e5
 #: the vertical hand's precision of a tilted top grasp, which a grab tries when the vertical
 #: one cannot reach its target: near the robot's base (a cylinder at x = 0.25 m, 0.33 m) the
 #: vertical hand ends 1-2.4 cm short; with this it reaches, tilted by about 25 degrees, and
-#: the grasp and the place that follows work (tests/test_agent_sim.py)
+#: the grasp and the place that follows work (tests/test_agent_sim.py; at x = 0.2 m with the
+#: fingers' allowance against the table, FIXED_GEOMETRY_ALLOWANCE_M)
 TILTED_UPRIGHT_RHO = 1e4
 #: the pre-grasp's fingertips stand this much beyond the margin from the object's surface
 PREGRASP_SLACK_M = 0.003
