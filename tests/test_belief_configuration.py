@@ -201,10 +201,11 @@ def test_bounds_are_below_the_distances_and_the_capsules_tighten_them(model):
     the enclosing capsules raise the spheres' and boxes' bounds (tighten_below=-inf leaves
     them out) by a millimetre or more for most of the proximal finger segments' pairs; every
     bound is below the exact distance of its (separated) pair, and negative where the shapes
-    penetrate."""
+    penetrate; so with the fingers' allowances against the table and the base, below the
+    counted distance."""
     rng = np.random.default_rng(5)
     belief = _belief()
-    pairs = model.collision_pairs(None)
+    pairs = model.with_allowance(model.collision_pairs(None))
     qs = np.array(HOME_Q) + rng.normal(0, 0.4, (6, 14))
     c = Configuration(model, belief)
     xpos, xmat, single = [], [], []
@@ -234,10 +235,11 @@ def test_bounds_are_below_the_distances_and_the_capsules_tighten_them(model):
 
 def test_min_distance_is_the_minimum_over_every_pair(model):
     """The branch and bound over the pairs' lower bounds gives the exhaustive minimum of the
-    exact distances (capped at the horizon), also where shapes penetrate."""
+    exact distances (capped at the horizon), also where shapes penetrate, and with the
+    fingers' allowances."""
     rng = np.random.default_rng(11)
     belief = _belief()
-    pairs = model.collision_pairs(None)
+    pairs = model.with_allowance(model.collision_pairs(None))
     c = Configuration(model, belief)
     m, fromto = model.mj_model, np.zeros(6)
     for q in np.array(HOME_Q) + rng.normal(0, 0.6, (12, 14)):
@@ -248,10 +250,11 @@ def test_min_distance_is_the_minimum_over_every_pair(model):
 
 
 def test_the_fingers_may_come_nearer_the_table_and_the_base(model):
-    """The fingers' pairs with the table and the base column, and only those, count their
-    distance plus FIXED_GEOMETRY_ALLOWANCE_M: in the proximities (the collision cost) and in
-    the minimum (a plan's clearance); a pair set built without them has none."""
-    pairs = model.collision_pairs(None)
+    """With the allowance (a plan's check), the fingers' pairs with the table and the base
+    column, and only those, count their distance plus FIXED_GEOMETRY_ALLOWANCE_M, in the
+    proximities and in the minimum; the collision cost's pairs carry none."""
+    assert model.collision_pairs(None).allowance is None
+    pairs = model.with_allowance(model.collision_pairs(None))
     names = [(model.geom_name(a), model.geom_name(b)) for a, b in pairs]
     allowed = {n for n, a in zip(names, pairs.allowance, strict=True) if a > 0}
     assert np.all(pairs.allowance[pairs.allowance > 0] == FIXED_GEOMETRY_ALLOWANCE_M)
@@ -263,7 +266,7 @@ def test_the_fingers_may_come_nearer_the_table_and_the_base(model):
     c = Configuration(model, _belief(), HOME_Q)
     table = model.geom_id("table")
     tip = model.geom_id("f1_dist_geom")
-    only = model.pairs([(tip, table)])
+    only = model.pairs([(tip, table)], allowance=True)
     fromto = np.zeros(6)
     lo, hi = 0.0, 0.6  # the elbow opened by lo: the tip 11 cm above the table, by hi 2.9 cm in it
 
@@ -283,4 +286,5 @@ def test_the_fingers_may_come_nearer_the_table_and_the_base(model):
     assert p.d == pytest.approx(gap + FIXED_GEOMETRY_ALLOWANCE_M, abs=1e-9)
     assert c.min_distance(only, 0.2) == pytest.approx(p.d, abs=1e-9)
     assert c.proximities(only, 0.02) == []
-    assert model.pairs([(tip, model.object_geom("a"))]).allowance is None
+    assert model.pairs([(tip, model.object_geom("a"))], allowance=True).allowance is None
+    assert model.pairs([(tip, table)]).allowance is None

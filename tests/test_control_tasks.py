@@ -167,10 +167,9 @@ def test_axis_alignment_stacked_equals_one_by_one(model):
 
 
 def hand_near_table(model: Configuration) -> np.ndarray:
-    """A configuration with the fingertips below 1.5 cm above the table, inside the margin with
-    their allowance against it (Eq. 8 as plain IK)."""
+    """A configuration with the fingertips about 1-2 cm above the table (Eq. 8 as plain IK)."""
     phase = PhaseSpace()
-    tasks = [T.EndEffectorPosition(3e5, (0.45, 0.05, 0.065)), T.JointVector(nu=100.0)]
+    tasks = [T.EndEffectorPosition(3e5, (0.45, 0.05, 0.075)), T.JointVector(nu=100.0)]
     x = np.r_[HOME_Q, np.zeros(DOF)]
     for _ in range(300):
         x = eq8_step(phase, tasks, model, x)

@@ -16,10 +16,10 @@ r_b; for the elongated finger segments and links this is far tighter than their 
 Bounds are for separated shapes: a negative value does not bound a penetration depth, but
 penetrating shapes always have a negative bound.
 
-A pair may carry an *allowance* a_j >= 0: its distance counts as d_j + a_j in every query (the
-collision cost, a plan's clearance, the controller's COL), so it may come a_j nearer than a
-margin. The robot's model gives it to the fingers against the fixed, calibrated geometry (the
-table, the robot's own base column; :data:`~pbi.belief.kinematic_model.FIXED_GEOMETRY_ALLOWANCE_M`).
+A pair may carry an *allowance* a_j >= 0: its distance counts as d_j + a_j in every query on
+those pairs, so it may come a_j nearer than a margin. A plan's check gives it to the fingers
+against the fixed, calibrated geometry (the table, the robot's own base column;
+:data:`~pbi.belief.kinematic_model.FIXED_GEOMETRY_ALLOWANCE_M`).
 A bound b_j >= 0 becomes b_j + a_j; a negative one stays as it is, so that penetrating shapes
 keep a negative bound. They are compiled loops, in one configuration
 (:meth:`CollisionPairs.lower_bounds`: the controller screens every pair at every step) and in

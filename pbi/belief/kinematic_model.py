@@ -13,7 +13,7 @@ Collision pairs (:meth:`KinematicModel.collision_pairs`): robot-table, robot-obj
 self-pairs that can meet (segments of different fingers, the hand against the base and the
 arm's first links, arm links at least four bodies apart), and, when an object is held, held
 object-table and held object-other objects (never the held object against the robot).
-The fingers' pairs with the table and the base column carry an allowance
+In a plan's check the fingers' pairs with the table and the base column carry an allowance
 (:data:`FIXED_GEOMETRY_ALLOWANCE_M`, :mod:`pbi.belief.distances`).
 """
 
@@ -44,13 +44,16 @@ from pbi.robot.mjcf import RobotModelOptions, workcell_mjcf
 ARENA = "1M"
 #: the robot geoms that never meet an object (the base column stands on the pedestal)
 _NO_OBJECT_CONTACT = ("base_column",)
-#: how much nearer than a collision margin a finger may come to the fixed geometry of the cell,
-#: the table and the robot's base column, m. The margin (3 cm) covers the believed objects'
-#: pose errors (about 1 cm from stereo) and the arm's tracking; the table and the base are
-#: calibrated, so only the tracking (a few mm at the hand) is left. Without it a grasp near
-#: the table's near edge found no plan: the tilted top grasp of an upright cylinder at
-#: x = 0.2 m, and the across grasp of one lying there, keep their lowest fingertip 2.3-2.5 cm
-#: from the table (tests/test_agent_sim.py)
+#: how much nearer than a collision margin a plan may bring a finger to the fixed geometry of
+#: the cell, the table and the robot's base column, m: a plan's check (not COL's cost, which
+#: keeps pushing the fingers out to the margin) counts their distance this much more. The
+#: margin (3 cm) covers the believed objects' pose errors (about 1 cm from stereo) and the
+#: arm's tracking; the table and the base are calibrated, so only the tracking (a few mm at the
+#: hand) is left. Without it a grasp near the table's near edge found no plan: the tilted top
+#: grasp of an upright cylinder at x = 0.2 m keeps its lowest fingertip 2.3 cm from the table
+#: (tests/test_agent_sim.py). In COL itself it weakened the fingers' barrier: an across reach
+#: of a cylinder lying at x = 0.23 m, which converges with it, ended with a fingertip in the
+#: table.
 FIXED_GEOMETRY_ALLOWANCE_M = 0.015
 _FIXED_GEOMETRY = ("table", "base_column")
 _FINGER_GEOMS = tuple(f"f{k}_{seg}_geom" for k in (1, 2, 3) for seg in ("knuckle", "prox", "dist"))
@@ -209,11 +212,20 @@ class KinematicModel:
             pairs += [(r, g) for r in self._object_contact_geoms]
         return self.pairs(pairs)
 
-    def pairs(self, pairs: Sequence[tuple[int, int]] | np.ndarray) -> CollisionPairs:
-        """Any geom pairs (K, 2), with what their distance bounds need of the model and their
-        allowances (:data:`FIXED_GEOMETRY_ALLOWANCE_M`)."""
+    def pairs(self, pairs: Sequence[tuple[int, int]] | np.ndarray, allowance: bool = False
+              ) -> CollisionPairs:
+        """Any geom pairs (K, 2), with what their distance bounds need of the model; with
+        ``allowance``, the fingers' pairs with the fixed geometry carry
+        :data:`FIXED_GEOMETRY_ALLOWANCE_M` (a plan's check)."""
         idx = np.array(pairs, dtype=int).reshape(-1, 2)
-        allowance = np.where(self._allowed[idx[:, 0]] & self._fixed[idx[:, 1]]
-                             | self._allowed[idx[:, 1]] & self._fixed[idx[:, 0]],
-                             FIXED_GEOMETRY_ALLOWANCE_M, 0.0)
-        return CollisionPairs.of(self.mj_model, idx, allowance)
+        if not allowance:
+            return CollisionPairs.of(self.mj_model, idx)
+        allowed = np.where(self._allowed[idx[:, 0]] & self._fixed[idx[:, 1]]
+                           | self._allowed[idx[:, 1]] & self._fixed[idx[:, 0]],
+                           FIXED_GEOMETRY_ALLOWANCE_M, 0.0)
+        return CollisionPairs.of(self.mj_model, idx, allowed)
+
+    def with_allowance(self, pairs: CollisionPairs) -> CollisionPairs:
+        """The same pairs, the fingers' pairs with the fixed geometry carrying their
+        allowance."""
+        return self.pairs(pairs.index, allowance=True)

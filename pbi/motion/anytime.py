@@ -176,7 +176,8 @@ def stitch(head: AicoResult, tail: AicoResult, switch: int) -> AicoResult:
 def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
     """The smallest distance, over slices 0..``last`` of the beliefs b, among the pairs each
     collision task of ``problem`` counts at that slice and finds inside its margin (its margin
-    when none is): whether the executed part of a window keeps the margin. The pairs' distance
+    when none is; the fingers' pairs with the fixed geometry with their allowance, as a plan's
+    check counts them): whether the executed part of a window keeps the margin. The pairs' distance
     bounds are screened over all the slices at once; exact distances only where a counted
     pair's bound is inside the margin."""
     configuration = Configuration(problem.model, problem.belief)
@@ -195,11 +196,13 @@ def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
         near = st.task.pairs.lower_bounds_many(xpos, xmat, margin) < margin
         if st.pair_masks is not None:
             near &= st.pair_masks[:last + 1]
+        allowed = problem.model.with_allowance(st.task.pairs)  # as a plan's check counts
         for k in np.flatnonzero(near.any(axis=1) & (st.rho[:last + 1] > 0)):
             configuration.update(b[k, :n])
             task = st.task_at(int(k))
             assert isinstance(task, CollisionCost)  # a collision task's variant per slice
-            best = min(best, task.clearance(configuration))
+            best = min(best, min((p.d for p in configuration.proximities(
+                allowed, margin, with_jacobians=False, active=task.pair_mask)), default=margin))
     return float(best)
 
 

@@ -119,7 +119,7 @@ def assess(problem: Problem, result: SolvedPath, tolerance_m: float = GOAL_TOLER
             now = steady + list(key[0])
             if key[1]:
                 now = [p for p in now if frozenset(p) not in start_contacts]
-            counted[key] = model.pairs(now)
+            counted[key] = model.pairs(now, allowance=True)
         return counted[key]
 
     clearance = np.inf
