@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pbi.perception.fusion import FusedEstimate
-from pbi.perception.memory import MemoryParameters, ObjectMemory
+from pbi.perception.memory import MemoryParameters, ObjectMemory, Occluder
 from pbi.robot.objects import ObjectSpec
 from pbi.robot.workcell import VIEWS, PanTiltUnit, StereoRig
 
@@ -32,6 +32,26 @@ def test_consistent_detections_are_fused_and_inconsistent_ones_restart_the_track
     t = mem.track("a")
     assert t.position[0] == pytest.approx(0.53) and mem.moved == {"a"}
     assert t.position_cov[0, 0] == pytest.approx(0.002 ** 2)
+
+
+def test_an_object_that_toppled_where_it_stood_moved_and_what_stood_on_it_is_lost():
+    """a toppled in place: its centre 1.6 cm lower, inside the position gate, its axis turned
+    by 90 degrees: it moved (the track restarts), and b, set down on it and not seen since,
+    did not stay there. An axis 10 degrees off (a tilt the estimates disagree on) is fused."""
+    mem = ObjectMemory([A, B], MemoryParameters(drift_m_per_sqrt_s=0.0))
+    mem.update([det("a", [0.5, 0.0, 0.05], std=0.006)], CAL, 0.0)
+    tilted = np.array([np.sin(np.radians(10)), 0.0, np.cos(np.radians(10))])
+    mem.update([FusedEstimate("a", np.array([0.5, 0.0, 0.05]), tilted, 0.9, 1, 1.0,
+                              np.eye(3) * 0.006 ** 2, 0.05, 0.99)], CAL, 1.0)
+    assert mem.moved == set() and mem.track("a").axis[0] > 0.0  # fused
+    mem.placed("b", [0.5, 0.0, 0.15], UP, 2.0)
+    lying = FusedEstimate("a", np.array([0.505, 0.0, 0.034]), np.array([1.0, 0.0, 0.0]), 0.9, 1,
+                          3.0, np.eye(3) * 0.006 ** 2, 0.05, 0.99)
+    mem.update([lying], CAL, 3.0)
+    assert mem.moved == {"a"}
+    assert mem.track("a").axis == pytest.approx([1.0, 0.0, 0.0])
+    assert mem.track("a").position == pytest.approx([0.505, 0.0, 0.034])
+    assert mem.track("b").status == "lost"
 
 
 def test_unseen_objects_keep_their_pose_with_growing_uncertainty():
@@ -69,6 +89,20 @@ def test_no_miss_evidence_for_an_object_hidden_behind_another():
     mem.update([det("b", behind)], CAL, 2.0)
     mem.update([], CAL, 3.0)  # both gone from view although both would be shown
     assert mem.track("a").presence < 0.99
+
+
+def test_no_miss_evidence_for_an_object_the_arm_hides():
+    """A part of the robot between the camera and a track (an Occluder, the wrist waiting in
+    view with an object) hides it as an object would: not seen, it is not missed; the same
+    view without the occluder misses it."""
+    eye = CAL.left.position
+    place = np.array([0.5, 0.0, 0.05])
+    wrist = eye + 0.6 * (place - eye)  # on the line of sight, nearer to the camera
+    for occluders, missed in (([(Occluder(0.06, 0.12), wrist)], False), ((), True)):
+        mem = ObjectMemory([A])
+        mem.update([det("a", place)], CAL, 0.0)
+        mem.update([], CAL, 1.0, occluders=occluders)
+        assert (mem.track("a").presence < 0.99) == missed
 
 
 def test_the_hand_moves_the_track():

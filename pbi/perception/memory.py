@@ -7,12 +7,18 @@ is at x) and a status. The memory is updated from the fused estimates of one vie
 
 - **Seen.** A detection z with covariance S that is consistent with the track (Mahalanobis
   distance d^2 = (z - x)^T (P + S)^-1 (z - x) below ``gate_chi2``) is a Kalman update:
-  K = P (P + S)^-1, x <- x + K (z - x), P <- (I - K) P. An inconsistent one means the object
-  moved (pushed, toppled, put down elsewhere): the track restarts from the detection. The
-  presence odds multiply by the detection's own odds (independent evidence).
+  K = P (P + S)^-1, x <- x + K (z - x), P <- (I - K) P, and the axes are averaged by their
+  tilts' precisions. An inconsistent one means the object moved (pushed, toppled, put down
+  elsewhere): the track restarts from the detection. Inconsistent is a centre outside the gate,
+  or an axis turned by an angle a (axes without sign: a = acos |a_t . a_z|) with
+  a^2 / (s_t^2 + s_z^2) above ``axis_gate_chi2`` and a above ``axis_gate_min_rad`` (s the two
+  tilts' standard deviations): a cylinder that toppled where it stood moves its centre by less
+  than the gate, and its axis by about 90 degrees. The presence odds multiply by the
+  detection's own odds (independent evidence).
 - **Not seen although in view.** When a view shows the track's place (both eyes' silhouette
   fractions at least ``min_view_fraction``, :mod:`pbi.perception.visibility`) and no other
-  track nearer to the camera hides it, a missing detection multiplies the presence odds by
+  track nearer to the camera hides it, nor a part of the robot (an :class:`Occluder`: the arm
+  holding an object waits in view), a missing detection multiplies the presence odds by
   ``miss_likelihood_ratio`` = P(missed | there) / P(missed | not there). A track whose presence
   falls below ``lost_presence`` is no longer believed where it was: its status becomes
   ``lost`` and the robot searches for it.
@@ -55,6 +61,8 @@ STATUSES = LOCATED + ("lost", "unseen")
 class MemoryParameters:
     drift_m_per_sqrt_s: float = 5e-4
     gate_chi2: float = 16.0  # 3 degrees of freedom, p ~ 0.001
+    axis_gate_chi2: float = 10.8  # 1 degree of freedom, p ~ 0.001
+    axis_gate_min_rad: float = 0.35
     miss_likelihood_ratio: float = 0.1
     lost_presence: float = 0.5
     min_view_fraction: float = 0.98
@@ -110,7 +118,16 @@ def _prob(odds: float) -> float:
     return odds / (1 + odds)
 
 
-def _box(cal_eye: CameraCalibration, spec: ObjectSpec,
+@dataclass(frozen=True)
+class Occluder:
+    """Something that is not an object but may hide one: a part of the robot in view, as an
+    upright cylinder of ``radius_m`` and ``height_m`` (its bounding sphere's, for a link)."""
+
+    radius_m: float
+    height_m: float
+
+
+def _box(cal_eye: CameraCalibration, spec: ObjectSpec | Occluder,
          pos: ArrayLike) -> tuple[np.ndarray, float] | None:
     pts = rim_points(spec.radius_m, spec.height_m, pos)
     pc = pts @ cal_eye.R.T + cal_eye.t
@@ -121,7 +138,8 @@ def _box(cal_eye: CameraCalibration, spec: ObjectSpec,
 
 
 def hidden_by_others(cal: StereoCalibration, spec: ObjectSpec, pos: ArrayLike,
-                     others: Iterable[tuple[ObjectSpec, np.ndarray]], overlap: float) -> bool:
+                     others: Iterable[tuple[ObjectSpec | Occluder, np.ndarray]],
+                     overlap: float) -> bool:
     """Whether another object nearer to an eye covers more than ``overlap`` of this one's
     silhouette box in that eye."""
     for eye in (cal.left, cal.right):
@@ -151,6 +169,7 @@ class ObjectMemory:
         self._tracks: dict[str, ObjectTrack] = {s.id: ObjectTrack(s.id, "unseen")
                                                 for s in specs}
         self.moved: set[str] = set()  # objects whose tracks restarted in the newest update
+        self._occluders: list[tuple[Occluder, np.ndarray]] = []  # the newest update's
         self._previous: dict[str, np.ndarray] = {}  # where a moved object was before
 
     def track(self, object_id: str) -> ObjectTrack:
@@ -170,10 +189,13 @@ class ObjectMemory:
                                             updated_s=now_s)
 
     def update(self, fused: Sequence[FusedEstimate], cal: StereoCalibration, now_s: float,
-               exclude: Iterable[str] = ()) -> None:
+               exclude: Iterable[str] = (),
+               occluders: Sequence[tuple[Occluder, np.ndarray]] = ()) -> None:
         """Take the fused estimates of one view with calibration ``cal`` at ``now_s``;
-        objects in ``exclude`` (the one in hand) are left alone."""
+        objects in ``exclude`` (the one in hand) are left alone; ``occluders`` (with their
+        centres) hide tracks as other objects do (the robot's arm)."""
         p = self.params
+        self._occluders = list(occluders)
         self.predict(now_s)
         skip = set(exclude)
         detected = {f.id: f for f in fused if f.id not in skip}
@@ -250,7 +272,8 @@ class ObjectMemory:
             position, cov, track_axis = t.pose
             C = cov + S
             d = z - position
-            if float(d @ np.linalg.solve(C, d)) < self.params.gate_chi2:
+            if (float(d @ np.linalg.solve(C, d)) < self.params.gate_chi2
+                    and self._axis_consistent(t, f)):
                 K = cov @ np.linalg.inv(C)
                 x = position + K @ d
                 P = (np.eye(3) - K) @ cov
@@ -267,12 +290,22 @@ class ObjectMemory:
         return ObjectTrack(t.id, "seen", z.copy(), S.copy(), np.asarray(f.axis, float).copy(),
                            float(f.tilt_std_rad), float(f.presence), now_s, now_s)
 
+    def _axis_consistent(self, t: ObjectTrack, f: FusedEstimate) -> bool:
+        """Whether a detection's axis is the track's, within the axis gate (module
+        docstring)."""
+        cos = abs(float(np.dot(t.pose[2], f.axis)))
+        angle = math.acos(min(1.0, cos / float(np.linalg.norm(f.axis))))
+        var = t.tilt_std_rad ** 2 + float(f.tilt_std_rad) ** 2
+        p = self.params
+        return angle < p.axis_gate_min_rad or angle ** 2 < p.axis_gate_chi2 * var
+
     def _shows(self, cal: StereoCalibration, oid: str, pos: ArrayLike) -> bool:
         spec = self.specs[oid]
         if stereo_fraction(cal, spec.radius_m, spec.height_m, pos) < self.params.min_view_fraction:
             return False
-        others = [(self.specs[o], t.pose[0]) for o, t in self._tracks.items()
-                  if o != oid and t.located]
+        others: list[tuple[ObjectSpec | Occluder, np.ndarray]] = [
+            (self.specs[o], t.pose[0]) for o, t in self._tracks.items() if o != oid and t.located]
+        others += self._occluders
         return not hidden_by_others(cal, spec, pos, others, self.params.hidden_overlap)
 
     # ------------------------------------------------------------------ the hand
