@@ -217,6 +217,37 @@ def _paper_scene_to_move_objects_in():
     return executor, sim
 
 
+@pytest.mark.physics
+@pytest.mark.render
+def test_an_object_that_cannot_be_stood_up_where_it_was_grasped_is_laid_down_farther_out():
+    """r2 lying by the table's near edge, its axis toward the base: the across grasp lifts it,
+    and no stand-up place has a usable plan from that grasp; puton(t) lays it down on its side
+    out on the table instead (on the simulator's truth), where the next grasp and stand-up
+    work."""
+    from pbi.sim.judge import truth_state
+
+    executor, sim = _paper_scene_to_move_objects_in()
+    try:
+        sim.lay_down("r2", (0.23, 0.1), 0.0)
+        for _ in range(50):
+            sim.step()
+        executor.look("centre")
+        executor.look("near")
+        executor.act(parse_atom("grab(r2)"))
+        assert executor.report["success"] and executor.report["details"]["lying"]
+        executor.act(parse_atom("puton(t)"))
+        report = executor.report
+        assert report["success"] and report["details"]["laid_down"], report
+        pos, rot = sim.debug_ground_truth_poses()["r2"]
+        assert pos[0] > 0.4 and abs(rot[2, 2]) < 0.2  # out on the table, on its side
+        assert "upright(r2)" not in {str(a) for a in truth_state(sim).facts}
+        executor.act(parse_atom("grab(r2)"))
+        assert executor.report["success"], executor.report
+        _put_on_the_table_upright(executor, "r2")
+    finally:
+        executor.close()
+
+
 def _put_on_the_table_upright(executor, object_id):
     """puton(t) succeeds and the simulator's truth has the object upright on the table."""
     from pbi.sim.judge import truth_state

@@ -11,7 +11,7 @@ from pbi.belief import Belief, Configuration, KinematicModel
 from pbi.control.eq8 import PhaseSpace
 from pbi.control.tasks import CollisionCost
 from pbi.control.tasks.base import TaskVariable
-from pbi.errors import InputError
+from pbi.errors import InputError, SettingError
 from pbi.motion import warm_start
 from pbi.motion.aico import START_PRECISION, AicoParameters, AicoSolver, solve
 from pbi.motion.assessment import DESCENT_TOLERANCE_M
@@ -529,6 +529,7 @@ def test_a_lying_cylinder_is_reached_across_and_its_place_stands_it_up(scene):
         LYING_GRIP_DZ_M,
         LYING_TIP_RADIUS_M,
         PLACE_LIFT_AT,
+        STAND_UP_GAP_M,
     )
 
     model, belief = scene_model(scene)
@@ -575,6 +576,21 @@ def test_a_lying_cylinder_is_reached_across_and_its_place_stands_it_up(scene):
     lift = int(PLACE_LIFT_AT * T)
     for name in ("held end up", "UP1", "UP2"):
         assert np.all(by_name[name].rho[:lift + 1] == 0.0) and by_name[name].rho[-1] > 0
+    # laid down instead: its axis horizontal all along, its centre ends one radius (and the
+    # gap) above the table, and the plan keeps it so
+    flat = plan_place(model, belief, q, "r2", "t", table_xy=(0.5, 0.0), lay_down=True)
+    assert flat.problem.info["lay_down"] and "stand_up" not in flat.problem.info
+    names = {st.task.name for st in flat.problem.tasks}
+    assert "on its side" in names and not names & {"UP1", "UP2", "held end up"}
+    assert flat.report.usable, flat.report.reason
+    target = np.array(flat.problem.info["target"])
+    assert target[2] == pytest.approx(0.034 + STAND_UP_GAP_M)
+    for t in range(0, T + 1, 40):
+        pose = Configuration(model, belief, flat.result.b[t, :n]).object_pose("r2")
+        assert abs(pose[1][2, 2]) < 0.2, t  # the axis within 12 degrees of horizontal
+    assert np.linalg.norm(pose[0] - target) < 0.01
+    with pytest.raises(SettingError, match="lay_down"):
+        place_problem(model, belief, q, "r2", "g1", lay_down=True)
 
 
 def test_a_one_shot_reach_starts_over_from_eq8_where_its_first_warm_start_fails():

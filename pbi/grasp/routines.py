@@ -339,11 +339,32 @@ def _table_spots(belief: Belief, held: str, standing: bool
     return spots
 
 
+#: where a puton(t) that cannot stand an object up looks for places to lay it down on its
+#: side: out on the table, away from the base, where an across grasp and a stand-up work
+LAY_DOWN_PLACES = ((0.5, 0.0), (0.45, -0.2), (0.45, 0.2))
+
+
+def _lay_down_spots(belief: Belief, held: str) -> list[tuple[float, float]]:
+    """The free table places near :data:`LAY_DOWN_PLACES` for ``held`` on its side (half its
+    length from its centre in every direction)."""
+    shape = belief.shape(held)
+    spots: list[tuple[float, float]] = []
+    for prefer in LAY_DOWN_PLACES:
+        spot = free_table_spot(belief, held, prefer,
+                               footprint_m=max(shape.radius_m, shape.height_m / 2))
+        if spot is not None and spot not in spots:
+            spots.append(spot)
+    return spots
+
+
 def free_table_spot(belief: Belief, held_id: str,
-                    prefer: tuple[float, float] = (0.55, 0.0)) -> tuple[float, float] | None:
+                    prefer: tuple[float, float] = (0.55, 0.0),
+                    footprint_m: float | None = None) -> tuple[float, float] | None:
     """A free place on the table for ``held_id``: in the scene region where piles may stand,
-    with the same gap to every other object as a scene file requires, nearest to ``prefer``."""
-    r = belief.shape(held_id).radius_m
+    with the same gap to every other object as a scene file requires, nearest to ``prefer``;
+    ``footprint_m``: the object's reach from its centre on the table (its radius by
+    default)."""
+    r = belief.shape(held_id).radius_m if footprint_m is None else footprint_m
     others = [(belief.object_pose(o.id)[0][:2], o.radius_m) for o in belief.objects
               if o.id != held_id]
     (x0, x1), (y0, y1) = PILE_REGION
@@ -458,20 +479,26 @@ def puton(robot: Robot, model: KinematicModel, belief: Belief, target_id: str,
         return fail("slip")
     q0 = robot.read_joints().q
     start = Configuration(model, belief, q0)
-    spots = (_table_spots(belief, held, lies_on_its_side(start, held)) if target_id == TABLE
-             else [None])
-    if not spots:
+    standing = lies_on_its_side(start, held)
+    spots = _table_spots(belief, held, standing) if target_id == TABLE else [None]
+    attempts = [(spot, False) for spot in spots]
+    if target_id == TABLE and standing:
+        # no stand-up place found: put it down on its side, farther out, where the next
+        # across grasp and stand-up find room
+        attempts += [(spot, True) for spot in _lay_down_spots(belief, held)]
+    if not attempts:
         return fail("unreachable")
     ex = None
-    for spot in spots:
+    for spot, lay_down in attempts:
         if spot is not None:
             details["table_xy"] = [round(v, 3) for v in spot]
         # planned at the measured grip; executed with the carrying squeeze on the hand's
         # reference
         ex = _plan_and_execute(robot, clock, details, plan_place, model, belief, q0, held,
                                target_id, p.horizon, None, spot, p=p,
-                               hand_offset=carrying_squeeze(p))
+                               hand_offset=carrying_squeeze(p), lay_down=lay_down)
         if ex is not None:
+            details["laid_down"] = lay_down
             break
     if ex is None:
         return fail("unreachable")

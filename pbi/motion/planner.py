@@ -104,14 +104,16 @@ def grasp_posture(q: np.ndarray, close_rad: float = 0.45) -> np.ndarray:
 def plan_place(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
                onto_id: str, T: int = 400, params: AicoParameters | None = None,
                table_xy: Sequence[float] | None = None,
-               anytime: AnytimeSettings | None = None) -> Plan | AnytimePlan:
+               anytime: AnytimeSettings | None = None, lay_down: bool = False
+               ) -> Plan | AnytimePlan:
     """Place ``held_id`` onto ``onto_id`` (an object, or "t": the table at ``table_xy``); if
     the belief does not hold it yet, it is grasped where it is at q0. With ``anytime``, an
-    anytime plan (:mod:`pbi.motion.anytime`)."""
+    anytime plan (:mod:`pbi.motion.anytime`); ``lay_down``: an object held across is put down
+    on its side (:func:`~pbi.motion.problems.place_problem`)."""
     if belief.held_object != held_id:
         belief.hold(Configuration(model, belief, q0).grasp(held_id))
-    return _solve(place_problem(model, belief, q0, held_id, onto_id, T, table_xy=table_xy),
-                  params, anytime)
+    return _solve(place_problem(model, belief, q0, held_id, onto_id, T, table_xy=table_xy,
+                                lay_down=lay_down), params, anytime)
 
 
 def plan_posture(model: KinematicModel, belief: Belief, q0: np.ndarray, q_target: np.ndarray,

@@ -305,9 +305,11 @@ def support_geom(model: KinematicModel, support: str) -> int:
 def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id: str,
                   onto_id: str, T: int = HORIZON, params: ControlParameters | None = None,
                   margin_m: float = COLLISION_MARGIN_M,
-                  table_xy: Sequence[float] | None = None) -> Problem:
+                  table_xy: Sequence[float] | None = None, lay_down: bool = False) -> Problem:
     """Place the held object ``held_id`` (the belief must hold it) onto ``onto_id``: an object,
-    or ``"t"``, the table, at ``table_xy`` (x, y)."""
+    or ``"t"``, the table, at ``table_xy`` (x, y). ``lay_down``: an object held across is put
+    down on its side, as it is held (its axis horizontal all along, its centre one radius above
+    the table at the end), instead of being stood up."""
     _check_object(belief, held_id, "held object")
     if onto_id == TABLE:
         if table_xy is None:
@@ -318,6 +320,8 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
         raise InputError("held object", f"the internal model does not hold {held_id!r}")
     if onto_id == held_id:
         raise SettingError("onto_id", "cannot place an object onto itself")
+    if lay_down and onto_id != TABLE:
+        raise SettingError("lay_down", "an object is laid down on the table only")
     phase = PhaseSpace(params)
     q0 = np.asarray(q0, float)
     x0 = np.r_[q0, np.zeros(DOF)]
@@ -328,8 +332,11 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
     else:
         pile_pos, _ = start.object_pose(onto_id)
         top = pile_pos[2] + belief.shape(onto_id).height_m / 2
-    target = np.array([pile_pos[0], pile_pos[1],
-                       top + belief.shape(held_id).height_m / 2 + place_gap_m(start, held_id)])
+    if lay_down and not lies_on_its_side(start, held_id):
+        raise SettingError("lay_down", f"{held_id} is not held across (it does not lie on its "
+                           "side in the hand)")
+    half = belief.shape(held_id).radius_m if lay_down else belief.shape(held_id).height_m / 2
+    target = np.array([pile_pos[0], pile_pos[1], top + half + place_gap_m(start, held_id)])
     prob = Problem(model, belief, x0, T, [], phase, name=f"place {held_id} on {onto_id}",
                    info={"object": held_id, "onto": onto_id, "target": target.tolist()})
     gh, gp = model.object_geom(held_id), support_geom(model, onto_id)
@@ -367,6 +374,12 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
                      start_support=support_below(start, held_id))
     upright = np.full(T + 1, 1e5)
     upright[-1] = 1e6
+    if lay_down:  # its axis kept horizontal: phi = e_z . a = 0
+        prob.schedule(AxisAlignment(f"object:{held_id}", "z", (0.0, 0.0, 1.0), 0.0, [0.0],
+                                    name="on its side"), rho=upright)
+        prob.info["lay_down"] = True
+        prob.schedule(JointVector(), nu=final_only(1e5, T))
+        return prob
     if lies_on_its_side(start, held_id):  # held across: stood up once it is lifted
         ramp = np.clip((np.arange(T + 1) / T - PLACE_LIFT_AT) / LYING_UPRIGHT_RAMP, 0.0, 1.0)
         upright *= ramp
