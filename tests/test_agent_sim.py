@@ -248,6 +248,37 @@ def test_an_object_that_cannot_be_stood_up_where_it_was_grasped_is_laid_down_far
         executor.close()
 
 
+@pytest.mark.physics
+@pytest.mark.render
+def test_an_object_in_the_hand_waits_over_the_table_and_a_slip_drops_it_there():
+    """After grab(r1) the arm waits at the home posture, over the table, and the state seen
+    from there is the simulator's true one (the arm's parts occlude, nothing is missed). A slip
+    0.67 s into the puton (the fault's clock: the first arm command) drops r1 on the table;
+    from the view posture behind the base, the arm swung it over the floor, where it fell."""
+    from pbi.robot.description import HOME_Q
+    from pbi.sim.faults import FaultPlan, FaultyExecutor
+    from pbi.sim.judge import truth_state
+
+    plan = FaultPlan("slip", 1, 3)  # the slip's delay from seed 3: 0.67 s
+    assert np.random.default_rng(plan.seed).uniform(0.5, 2.5) == pytest.approx(0.67, abs=0.01)
+    executor = FaultyExecutor(plan, seed=0)
+    try:
+        executor.reset(load_scene(PAPER_SCENE))
+        state = executor.act(parse_atom("grab(r1)"))
+        assert executor.report["success"], executor.report
+        q = executor.robot.read_joints().q[:7]
+        assert np.max(np.abs(q - HOME_Q[:7])) < 0.02
+        relations = ("on(", "upright(", "inhand(")
+        assert {str(a) for a in state.facts if str(a).startswith(relations)} == {
+            str(a) for a in truth_state(executor.robot).facts if str(a).startswith(relations)}
+        executor.act(parse_atom("puton(r2)"))
+        assert executor.report["reason"] == "slip" and executor.applied
+        facts = {str(a) for a in truth_state(executor.robot).facts}
+        assert "on(r1,t)" in facts and "out(r1)" not in facts, facts
+    finally:
+        executor.close()
+
+
 def _put_on_the_table_upright(executor, object_id):
     """puton(t) succeeds and the simulator's truth has the object upright on the table."""
     from pbi.sim.judge import truth_state

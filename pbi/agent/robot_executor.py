@@ -4,7 +4,8 @@
 real driver). ``observe()`` perceives the table; ``act(grab(x) | puton(y))`` moves the arm to
 the home posture, runs the motor routine (:func:`pbi.grasp.routines.grab` /
 :func:`~pbi.grasp.routines.puton`) with the robot's internal model as belief, returns to the
-view posture and observes again.
+view posture — with an object in the hand to the home posture, which keeps it over the table —
+and observes again.
 
 Observing: the stereo rig's pan-tilt unit turns to a view (:data:`pbi.robot.workcell.VIEWS`)
 and waits for a frame taken after it stopped; ``frames`` stereo frames at the camera's rate are
@@ -18,12 +19,13 @@ hypothesised hidden support, formats.md's ``beliefs``/``presence``. The state an
 returns is that belief's most probable state (:func:`~pbi.symbols.belief_state.map_state`);
 the whole belief is ``relational`` and is in the report (``belief``). ``look(view)`` observes
 from another view without moving the arm (the arm stays in the view posture, out of every
-view); after an action the state is observed from the view that shows the action's place
-best. A lost object that no view has shown since it was lost is ``out`` (off the table as far
-as the robot knows). Only the robot interface is used — joints, tactile, pan-tilt readings,
-stereo images. Where the object estimates come from is an :class:`ObjectSource`:
-:class:`StereoObjects` by default; the simulation harness can put the simulator's truth there,
-for debugging only (:mod:`pbi.sim.executor`).
+view, or, holding an object, at the home posture, where the memory counts the arm's parts as
+occluders: a track they hide is not missed); after an action the state is observed from
+the view that shows the action's place best. A lost object that no view has shown since it
+was lost is ``out`` (off the table as far as the robot knows). Only the robot interface is
+used — joints, tactile, pan-tilt readings, stereo images. Where the object estimates come
+from is an :class:`ObjectSource`: :class:`StereoObjects` by default; the simulation harness
+can put the simulator's truth there, for debugging only (:mod:`pbi.sim.executor`).
 
 An action the hand cannot begin — grab while the internal model holds an object, puton with
 an empty hand — is not attempted: the robot stays still, the report says ``not_attempted`` and
@@ -71,7 +73,7 @@ from pbi.motion.assessment import PlanReport
 from pbi.motion.execution import execute
 from pbi.motion.planner import plan_posture
 from pbi.perception.fusion import FusedEstimate, fuse
-from pbi.perception.memory import ObjectMemory
+from pbi.perception.memory import ObjectMemory, Occluder
 from pbi.perception.perceiver import StereoPerception
 from pbi.perception.visibility import views_showing
 from pbi.robot.description import HOME_Q, TABLE, VIEW_POSTURE_Q
@@ -87,6 +89,11 @@ log = logging.getLogger(__name__)
 #: the least clearance (on the internal model, every collision pair) of a posture plan that is
 #: followed although it misses the margin; below it the arm moves in joint space
 POSTURE_CLEARANCE_FLOOR_M = 0.01
+#: the arm is at a posture when every joint is within this of it, rad: a move to it is not
+#: made (the routines plan from the joints read). The feedback ends a move to the home posture
+#: a few milliradians off, and a 2 s move back to it held a grabbed object still above the
+#: table's near edge before its place
+POSTURE_TOLERANCE_RAD = 0.02
 
 
 def _quat_z_to(axis: np.ndarray) -> tuple[float, ...]:
@@ -186,6 +193,10 @@ class RobotExecutor:
         self.view_q = np.array(VIEW_POSTURE_Q, float)
         shapes = [ObjectShape(o.id, o.radius_m, o.height_m) for o in self.specs]
         self.model = KinematicModel(shapes)
+        m = self.model.mj_model
+        #: the geoms that move with the robot's joints (not the believed objects)
+        self._arm_geoms = [g for g in range(m.ngeom) if int(m.body_weldid[m.geom_bodyid[g]]) != 0
+                           and int(m.body_mocapid[m.geom_bodyid[g]]) < 0]
         self.belief = Belief(shapes)
         #: the joints read at the last observation (the home posture before any)
         self.measured_q = np.array(HOME_Q, float)
@@ -293,11 +304,14 @@ class RobotExecutor:
             self.memory.placed(held, pos, mat[:, 2], now)
             place = pos
         self.looked = set()
-        self._move_to(self.view_q)
+        # an object in the hand waits over the table, at the home posture: behind the base, at
+        # the view posture, the arm would carry it over the floor twice (a slip on the way
+        # back to the place dropped it off the table or by the table's near edge)
+        self._move_to(self.view_q if self.belief.held_object is None else np.array(HOME_Q))
         lost = let_go_if_lost(self.robot, self.model, self.belief)
         if lost is not None:
             # it left the hand after the routine: searched for, as after a slip
-            log.warning("%s: %s left the hand on the way to the view posture", action, lost)
+            log.warning("%s: %s left the hand on the way to the posture", action, lost)
             motor["lost_after"] = lost
             self.memory.lose(lost, self.robot.time_s())
             self.searching[lost] = set()
@@ -395,7 +409,7 @@ class RobotExecutor:
         robot = self.robot
         q = robot.read_joints().q
         q1 = np.asarray(q_target, float)[:7]
-        if np.max(np.abs(q1 - q[:7])) < 1e-3:
+        if np.max(np.abs(q1 - q[:7])) < POSTURE_TOLERANCE_RAD:
             return
         plan = plan_posture(self.model, self.belief, q, q1,
                             max(int(round(self.move_s / 0.01)), 1))
@@ -434,10 +448,11 @@ class RobotExecutor:
         held = self.belief.held_object
         fused, cal = self.source.observe(robot)
         now = robot.time_s()
-        self.memory.update(fused, cal, now, exclude=() if held is None else (held,))
-        if held is not None:
-            pos, mat = self.measured().object_pose(held)  # it follows the hand
+        if held is not None:  # it follows the hand (and hides what is behind it)
+            pos, mat = self.measured().object_pose(held)
             self.memory.held(held, pos, mat[:, 2], now)
+        self.memory.update(fused, cal, now, exclude=() if held is None else (held,),
+                           occluders=self._robot_occluders())
         self.looked.add(self.view)
         for oid in list(self.searching):
             if self.memory.track(oid).located:
@@ -454,6 +469,14 @@ class RobotExecutor:
         self.relational = rel
         self._sync_internal_model(rel, held)
         return State.from_json(map_state(rel.json), "perceived state")
+
+    def _robot_occluders(self) -> list[tuple[Occluder, np.ndarray]]:
+        """The robot's moving parts at the measured joints, each as the upright cylinder
+        around its bounding sphere: what of the arm may hide an object from the camera."""
+        c = self.measured()
+        m = self.model.mj_model
+        return [(Occluder(float(m.geom_rbound[g]), 2.0 * float(m.geom_rbound[g])),
+                 c.data.geom_xpos[g].copy()) for g in self._arm_geoms]
 
     def _sync_internal_model(self, rel: RelationalBelief, held: str | None) -> None:
         """The internal model takes every located track (not the held object, which follows
