@@ -164,11 +164,8 @@ def test_a_cylinder_lying_on_the_table_is_seen_lying_grasped_across_and_stood_up
     """r2 of the paper scene laid on its side: stereo perception sees it lying (its axis
     within 10 degrees of the true one), grab(r2) reaches it across and lifts it, and puton(t)
     stands it up on the table (judged on the simulator's truth)."""
-    executor, sim = _paper_scene_to_move_objects_in()
+    executor, sim = _paper_scene_with_r2_lying((0.5, 0.02), 2.0)
     try:
-        sim.lay_down("r2", (0.5, 0.02), 2.0)
-        for _ in range(50):
-            sim.step()
         executor.look("centre")
         track = executor.executor.memory.track("r2")
         true_axis = sim.debug_ground_truth_poses()["r2"][1][:, 2]
@@ -205,6 +202,16 @@ def test_a_cylinder_near_the_base_is_grasped_with_the_hand_tilted(xy):
         executor.close()
 
 
+def _paper_scene_with_r2_lying(xy, yaw):
+    """The paper scene's robot with r2 laid on its side at ``xy``, its axis at ``yaw``, come
+    to rest."""
+    executor, sim = _paper_scene_to_move_objects_in()
+    sim.lay_down("r2", xy, yaw)
+    for _ in range(50):
+        sim.step()
+    return executor, sim
+
+
 def _paper_scene_to_move_objects_in():
     """A simulated robot on the paper scene whose objects a test may move (a test's shortcut
     into the simulator, as the faults use)."""
@@ -226,11 +233,8 @@ def test_an_object_that_cannot_be_stood_up_where_it_was_grasped_is_laid_down_far
     work."""
     from pbi.sim.judge import truth_state
 
-    executor, sim = _paper_scene_to_move_objects_in()
+    executor, sim = _paper_scene_with_r2_lying((0.23, 0.1), 0.0)
     try:
-        sim.lay_down("r2", (0.23, 0.1), 0.0)
-        for _ in range(50):
-            sim.step()
         executor.look("centre")
         executor.look("near")
         executor.act(parse_atom("grab(r2)"))
