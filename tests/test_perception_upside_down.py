@@ -2,8 +2,7 @@
 
 Judged against the simulator's ground truth. Its texture shows upside down and seen from the
 other elevation: without the enrollment's upside-down views it was seen in none of three
-views; with them in two (the far view's ten pairs give no pose that rests on the table), and
-where it is seen, it is seen where it stands.
+views; with them in two, and where it is seen, it is seen where it stands.
 """
 
 import math
@@ -19,12 +18,17 @@ from pbi.world.scene import PAPER_SCENE, load_scene
 pytestmark = pytest.mark.physics
 
 
-def test_an_object_standing_on_its_head_is_seen_upright_where_it_stands():
+@pytest.mark.parametrize("where", ["table", "pile"])
+def test_an_object_standing_on_its_head_is_seen_upright_where_it_stands(where):
+    """On the table, and on the paper scene's g1-r1 pile (stacked so after a stand-up that
+    held its bottom end: the pose search had required a turned pose to rest on the table, and
+    r2 was seen in no view)."""
     executor = SimExecutor(seed=0, make_robot=FaultySimRobot)
     executor.reset(load_scene(PAPER_SCENE))
     sim = executor.robot
     spec = {o.id: o for o in sim.world.require_scene().objects}["r2"]
-    sim.move_object("r2", (0.4, 0.2, spec.height_m / 2 + 0.001), 1.0)
+    xy, base, support = ((0.4, 0.2), 0.0, "t") if where == "table" else ((0.55, -0.24), 0.2, "r1")
+    sim.move_object("r2", (*xy, base + spec.height_m / 2 + 0.001), 1.0)
     adr = sim.world.object_qpos["r2"]
     turned = np.zeros(4)
     mujoco.mju_mulQuat(turned, sim.data.qpos[adr + 3:adr + 7].copy(), np.array([0.0, 1, 0, 0]))
@@ -44,6 +48,6 @@ def test_an_object_standing_on_its_head_is_seen_upright_where_it_stands():
                 assert np.linalg.norm(track.position - pos) < 0.01, view
                 assert math.acos(min(1.0, abs(float(track.axis[2])))) < 0.1, view
         assert len(seen) >= 2, seen
-        assert {"on(r2,t)", "upright(r2)"} <= {str(f) for f in state.facts}
+        assert {f"on(r2,{support})", "upright(r2)"} <= {str(f) for f in state.facts}
     finally:
         sim.close()

@@ -41,7 +41,11 @@ correction):
    table's height: with a dozen pairs a 6-DoF pose can gather a consensus of wrong matches in
    the air, 6 cm from the object) and its consensus holds at least ``lying_extra_inliers`` more
    pairs than the upright one, or as many while the upright pose does not rest (a few pairs on
-   one patch of a lying cylinder fit an upright pose floating above the table as well).
+   one patch of a lying cylinder fit an upright pose floating above the table as well). A pose
+   on its head (turned by more than pi / 2, its axis within ``head_max_tilt_rad`` of the
+   vertical) may stand on a pile (its lowest point at least the lowest object's height up),
+   with those extra pairs: a cylinder stood up from its side by its bottom end and stacked was
+   seen in no view.
 5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
    with an RMS reprojection error below ``max_rms_px``; its confidence is
    (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
@@ -107,6 +111,7 @@ class LocalisationParameters:
     lying_min_tilt_rad: float = 0.5
     lying_extra_inliers: int = 3
     rest_tolerance_m: float = 0.01
+    head_max_tilt_rad: float = 0.35
 
 
 @dataclass(frozen=True)
@@ -499,6 +504,14 @@ class StereoLocaliser:
         o = self.db.objects[owner]
         r, half = o.radius_m, o.height_m / 2
         lowest = float(c[2]) - half * abs(float(R[2, 2])) - r * math.sin(tilt)
+        if turned > math.pi / 2 and tilt < p.head_max_tilt_rad:
+            # on its head: it stands on the table or on a pile (at least the lowest object's
+            # height up), when its consensus clearly beats the upright one
+            lowest_pile = min(ob.height_m for ob in self.db.objects) - p.rest_tolerance_m
+            if ((abs(lowest) > p.rest_tolerance_m and lowest < lowest_pile)
+                    or k < k_up + p.lying_extra_inliers):
+                return None
+            return mask, R, c
         if abs(lowest) > p.rest_tolerance_m:  # it must rest on the table
             return None
         if k < k_up + p.lying_extra_inliers:  # as many pairs: the pose that rests wins
