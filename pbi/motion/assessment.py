@@ -37,7 +37,9 @@ class PlanReport:
     centre for a place); ``min_clearance_m``: the smallest distance over all collision pairs
     along the trajectory, excluding the reach's target object, for a place the held object's
     pairs with its support at the start (while lifting off) and at the end (where it is set
-    down), and during the first quarter the pairs already inside the margin at the start;
+    down), and during the first quarter the pairs already inside the margin at the start (each
+    distance as the check counts it: the fingers' pairs with the table and the base column
+    with their allowance, :data:`~pbi.belief.kinematic_model.FIXED_GEOMETRY_ALLOWANCE_M`);
     ``max_tilt_rad``: the held object's largest tilt (place only, else 0);
     ``descent_offset_m``: a place's largest horizontal offset of the object from right above its
     place during the descent (else 0);
