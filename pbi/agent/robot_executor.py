@@ -448,11 +448,12 @@ class RobotExecutor:
         held = self.belief.held_object
         fused, cal = self.source.observe(robot)
         now = robot.time_s()
+        measured = self.measured()
         if held is not None:  # it follows the hand (and hides what is behind it)
-            pos, mat = self.measured().object_pose(held)
+            pos, mat = measured.object_pose(held)
             self.memory.held(held, pos, mat[:, 2], now)
         self.memory.update(fused, cal, now, exclude=() if held is None else (held,),
-                           occluders=self._robot_occluders())
+                           occluders=self._robot_occluders(measured))
         self.looked.add(self.view)
         for oid in list(self.searching):
             if self.memory.track(oid).located:
@@ -470,10 +471,9 @@ class RobotExecutor:
         self._sync_internal_model(rel, held)
         return State.from_json(map_state(rel.json), "perceived state")
 
-    def _robot_occluders(self) -> list[tuple[Occluder, np.ndarray]]:
-        """The robot's moving parts at the measured joints, each as the upright cylinder
+    def _robot_occluders(self, c: Configuration) -> list[tuple[Occluder, np.ndarray]]:
+        """The robot's moving parts at configuration ``c``, each as the upright cylinder
         around its bounding sphere: what of the arm may hide an object from the camera."""
-        c = self.measured()
         m = self.model.mj_model
         return [(Occluder(float(m.geom_rbound[g]), 2.0 * float(m.geom_rbound[g])),
                  c.data.geom_xpos[g].copy()) for g in self._arm_geoms]

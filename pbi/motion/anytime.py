@@ -201,8 +201,7 @@ def window_clearance(problem: Problem, b: np.ndarray, last: int) -> float:
             configuration.update(b[k, :n])
             task = st.task_at(int(k))
             assert isinstance(task, CollisionCost)  # a collision task's variant per slice
-            best = min(best, min((p.d for p in configuration.proximities(
-                allowed, margin, with_jacobians=False, active=task.pair_mask)), default=margin))
+            best = min(best, task.clearance(configuration, allowed))
     return float(best)
 
 

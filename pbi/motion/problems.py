@@ -378,18 +378,18 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
         prob.schedule(AxisAlignment(f"object:{held_id}", "z", (0.0, 0.0, 1.0), 0.0, [0.0],
                                     name="on its side"), rho=upright)
         prob.info["lay_down"] = True
-        prob.schedule(JointVector(), nu=final_only(1e5, T))
-        return prob
-    if lies_on_its_side(start, held_id):  # held across: stood up once it is lifted
-        ramp = np.clip((np.arange(T + 1) / T - PLACE_LIFT_AT) / LYING_UPRIGHT_RAMP, 0.0, 1.0)
-        upright *= ramp
-        centre, rot = start.object_pose(held_id)
-        held_end = 1.0 if float((start.site_position("hand_centre") - centre) @ rot[:, 2]) >= 0 \
-            else -1.0
-        prob.schedule(AxisAlignment(f"object:{held_id}", "z", (0.0, 0.0, 1.0), 0.0, [held_end],
-                                    name="held end up"), rho=LYING_END_UP_RHO * ramp)
-        prob.info["stand_up"] = True
-    prob.schedule(up1(f"object:{held_id}"), rho=upright)
-    prob.schedule(up2(f"object:{held_id}"), rho=upright)
+    else:
+        if lies_on_its_side(start, held_id):  # held across: stood up once it is lifted
+            ramp = np.clip((np.arange(T + 1) / T - PLACE_LIFT_AT) / LYING_UPRIGHT_RAMP, 0.0,
+                           1.0)
+            upright *= ramp
+            centre, rot = start.object_pose(held_id)
+            up = float((start.site_position("hand_centre") - centre) @ rot[:, 2]) >= 0
+            prob.schedule(AxisAlignment(f"object:{held_id}", "z", (0.0, 0.0, 1.0), 0.0,
+                                        [1.0 if up else -1.0], name="held end up"),
+                          rho=LYING_END_UP_RHO * ramp)
+            prob.info["stand_up"] = True
+        prob.schedule(up1(f"object:{held_id}"), rho=upright)
+        prob.schedule(up2(f"object:{held_id}"), rho=upright)
     prob.schedule(JointVector(), nu=final_only(1e5, T))
     return prob

@@ -81,7 +81,14 @@ class CollisionCost(TaskVariable):
         root = np.sqrt(phi)
         return np.array([root]), J / (2.0 * root)
 
-    def clearance(self, configuration: Configuration) -> float:
+    def clearance(self, configuration: Configuration, pairs: CollisionPairs | None = None
+                  ) -> float:
         """Smallest distance among the counted pairs inside the margin (the margin when none
-        is)."""
-        return min((p.d for p in self.proximities(configuration)), default=self.margin_m)
+        is); ``pairs``: the task's pairs as another query counts them (with allowances,
+        :meth:`~pbi.belief.kinematic_model.KinematicModel.with_allowance`)."""
+        if pairs is None:
+            prox = self.proximities(configuration)
+        else:
+            prox = configuration.proximities(pairs, self.margin_m, with_jacobians=False,
+                                             active=self.pair_mask)
+        return min((p.d for p in prox), default=self.margin_m)
