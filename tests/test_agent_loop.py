@@ -202,7 +202,7 @@ class _BeliefExecutor:
 def test_the_planner_gets_the_belief_with_its_marginals(tmp_path, from_beliefs):
     seen: list[State] = []
 
-    def decide(state: State) -> dict:
+    def decide(state: State, exclude=()) -> dict:
         seen.append(state)
         return {"action": None, "plan": [], "value": 0.0, "time_s": 0.0, "reason": "stub"}
 
@@ -243,7 +243,7 @@ def test_an_action_that_was_not_attempted_is_not_chosen_again_in_the_same_state(
     """The planner answers puton(a) in a state where the hand is empty, every time: the robot
     does not attempt it once, and the second answer in the same state counts as no plan (the
     loop stops instead of spending its budget)."""
-    def decide(state: State) -> dict:
+    def decide(state: State, exclude=()) -> dict:
         return {"action": "puton(a)", "plan": ["puton(a)"], "value": 0.0, "time_s": 0.0}
 
     ex = _RefusingExecutor()
@@ -287,7 +287,7 @@ def test_with_an_object_in_hand_and_no_plan_the_agent_sets_it_down(tmp_path):
     """puton(a) finds no motion plan while the hand holds b; chosen again in the same state it
     is no plan, and the agent puts b on the table instead of stopping with it in the hand; with
     the hand empty the planner (which has nothing more to offer) ends the run."""
-    def decide(state: State) -> dict:
+    def decide(state: State, exclude=()) -> dict:
         if any(str(f) == "inhand(b)" for f in state.facts):
             return {"action": "puton(a)", "plan": ["puton(a)"], "value": 0.0, "time_s": 0.0}
         return {"action": None, "plan": [], "value": 0.0, "time_s": 0.0, "reason": "no plan"}

@@ -9,9 +9,12 @@ One run, for a scene, a goal and a rule set:
         if goal(s_k): stop — "goal_reached"          (after the views a goal check asks for)
         d_k = planner(rules, goal, b_k)              (PRADA by default: DESIGN.md §7)
         (before planning, an object lying on the table is grabbed, and then put on the
-         table, to stand it up: pbi.agent.standing)
-        if d_k's action was not attempted, or found no usable motion plan, in a state with
-           the same facts before: d_k has no action  (it would end the same way again)
+         table, to stand it up: pbi.agent.standing; after a grab that found no usable motion
+         plan because of a neighbour, the top of the neighbour's pile is put on the table, to
+         make room: pbi.agent.room)
+        (the planner is asked for a plan that does not start with an action that was not
+         attempted, or found no usable motion plan, in a state with the same facts before:
+         it would end the same way again; if it answers one anyway, d_k has no action)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
             with an object in the hand, put it on the table (puton(t): a new grasp and a
@@ -50,7 +53,7 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO, cast
@@ -59,6 +62,7 @@ import numpy as np
 
 from pbi.agent.executor import Executor
 from pbi.agent.looking import LookingExecutor, diagnosis, next_look, reveal_action
+from pbi.agent.room import make_room_action
 from pbi.agent.standing import stand_up_action
 from pbi.errors import PbiError, SettingError
 from pbi.reasoning.goals import Goal
@@ -167,8 +171,8 @@ class InProcessPlanner:
                                     with_time_limit(settings.planner, settings.planning),
                                     seed=seed)
 
-    def decide(self, state: State) -> dict:
-        return plan_state(self.planner, self.rules, self.goal, state).to_json()
+    def decide(self, state: State, exclude: Sequence[str] = ()) -> dict:
+        return plan_state(self.planner, self.rules, self.goal, state, exclude).to_json()
 
 
 def agent_seeds(seed: int) -> tuple[int, int]:
@@ -187,6 +191,25 @@ def planning_state(executor: Executor, state: State) -> State:
 
 
 Futile = dict[tuple[frozenset[str], str], str]
+UNREACHABLE = "had no usable motion plan"
+
+
+def _about(facts: frozenset[str], obj: str) -> frozenset[str]:
+    """The facts that name ``obj``."""
+    return frozenset(f for f in facts if obj in parse_atom(f).args)
+
+
+def _exclusions(facts: frozenset[str], futile: Futile) -> tuple[list[str], list[str]]:
+    """The actions the planner is asked to plan without, in a state with ``facts``: those that
+    ended, in a state with the same facts, in a way they would end again (``here``), and the
+    grabs that found no usable motion plan in another state, of an object whose own facts
+    are those of then (``carried``: nothing was put on it, it was not moved; the planner
+    then builds around it). A plan without ``carried`` is asked for first."""
+    here = sorted({a for f, a in futile if f == facts})
+    carried = sorted({a for (f, a), how in futile.items()
+                      if a not in here and a.startswith("grab(") and how == UNREACHABLE
+                      and _about(f, a[len("grab("):-1]) == _about(facts, a[len("grab("):-1])})
+    return here, carried
 
 
 def _unless_futile(decision: dict, facts: frozenset[str], futile: Futile) -> dict:
@@ -197,21 +220,6 @@ def _unless_futile(decision: dict, facts: frozenset[str], futile: Futile) -> dic
         return decision
     return {**decision, "action": None,
             "reason": f"{action} {futile[facts, action]} the last time in this state"}
-
-
-def _standing_up(executor: LookingExecutor, state: State, facts: frozenset[str],
-                 lifted: str | None) -> tuple[str, str] | None:
-    """The stand-up reflex's action (:mod:`pbi.agent.standing`) with its reason: puton(t)
-    when it has just lifted ``lifted`` and the hand holds it, else its grab, if any."""
-    if lifted is not None and f"inhand({lifted})" in facts:
-        return f"puton({TABLE})", f"stand up: {lifted} upright on the table"
-    return stand_up_action(executor, state)
-
-
-def _lifted(decision: dict, action: str) -> str | None:
-    """The object of the stand-up reflex's grab ``action``, else None."""
-    return action[len("grab("):-1] if "stand_up" in decision and action.startswith("grab(") \
-        else None
 
 
 def _set_down(state: State, facts: frozenset[str], futile: Futile) -> tuple[str, str] | None:
@@ -225,23 +233,94 @@ def _set_down(state: State, facts: frozenset[str], futile: Futile) -> tuple[str,
     return action, f"set down: the hand holds {held[0]} and no plan goes on from here"
 
 
-def _note_futile(futile: Futile, facts: frozenset[str], action: str, report: dict) -> None:
-    """Remember an action the robot did not attempt (a grab with a full hand, a puton with an
-    empty one) or found no usable motion plan for: chosen again in a state with the same facts
-    it would end the same way."""
-    if report.get("not_attempted"):
-        futile[facts, action] = f"was not attempted ({report['not_attempted']})"
-    elif report.get("reason") == "unreachable":
-        futile[facts, action] = "had no usable motion plan"
+def _decide_excluding(decide: Callable[[State, Sequence[str]], dict], state: State,
+                      facts: frozenset[str], futile: Futile) -> dict:
+    """The planner's answer for ``state`` with the loop's exclusions (:func:`_exclusions`):
+    without the carried ones too when that gives a plan, else without those of this state
+    only."""
+    here, carried = _exclusions(facts, futile)
+    excluded = here + carried
+    decision = decide(state, excluded)
+    if carried and decision.get("action") is None:  # no plan around them
+        excluded = here
+        decision = decide(state, excluded)
+    return {**decision, "excluded": excluded} if excluded else decision
+
+
+#: the reflexes whose grab is followed by puton(t): the decision's key -> what the puton does
+LIFTING = {"stand_up": "stand up: {} upright on the table",
+           "make_room": "make room: {} on the table, away from the others"}
+
+
+class _Reflexes:
+    """What the loop remembers of its actions, and the reflexes below planning: standing up
+    what lies on its side (:mod:`pbi.agent.standing`) and making room for a grab
+    (:mod:`pbi.agent.room`)."""
+
+    def __init__(self) -> None:
+        self.futile: Futile = {}  # (a state's facts, an action) -> how it ended there
+        self.obstacles: Futile = {}  # (facts, action) -> the object its plan came closest to
+        self.lifted: tuple[str, str] | None = None  # an object a reflex grabbed, its key
+        self.roomed: set[str] = set()  # objects moved to make room
+        self.unblocked: str | None = None  # the grab that room is being made for
+        self.room_made = False  # the last action put an object on the table to make room
+
+    def choose(self, executor: LookingExecutor, state: State, facts: frozenset[str]
+               ) -> tuple[str, str, str] | None:
+        """A reflex's action with its decision key and reason, else None (then the planner
+        decides): puton(t) when a reflex has just lifted an object and the hand holds it; the
+        grab that room was just made for; the stand-up reflex's grab; a grab that makes
+        room. None too when the action ended, in a state with these facts, as it would
+        again."""
+        lifted, self.lifted = self.lifted, None
+        empty = not any(f.startswith("inhand(") for f in facts)
+        reflex: tuple[str, str, str] | None = None
+        if lifted is not None and f"inhand({lifted[0]})" in facts:
+            reflex = f"puton({TABLE})", lifted[1], LIFTING[lifted[1]].format(lifted[0])
+        elif self.unblocked is not None and self.room_made and empty:
+            # the room is made: the grab it was made for, before the planner can undo it
+            reflex = self.unblocked, "retry", f"{self.unblocked} again, now that there is room"
+            self.unblocked = None
+        elif (stand := stand_up_action(executor, state)) is not None:
+            reflex = stand[0], "stand_up", stand[1]
+        if reflex is None or (facts, reflex[0]) in self.futile:
+            blocked = {a: o for (f, a), o in self.obstacles.items() if f == facts}
+            room = make_room_action(state, blocked, self.roomed)
+            if room is None:
+                return None
+            reflex, self.unblocked = (room[0], "make_room", room[1]), room[2]
+            self.roomed.add(room[0][len("grab("):-1])
+            for done in [fa for fa in self.futile if fa[1] == self.unblocked]:
+                del self.futile[done]  # tried again once the room is made
+        return reflex
+
+    def after(self, facts: frozenset[str], decision: dict, action: str, report: dict) -> None:
+        """Note how ``action``, taken in a state with ``facts``, ended: an action the robot did
+        not attempt (a grab with a full hand, a puton with an empty one) or found no usable
+        motion plan for would end the same way in a state with the same facts (with the
+        object its plan came closest to, when the robot names one); a reflex's grab is
+        followed by puton(t)."""
+        if report.get("not_attempted"):
+            self.futile[facts, action] = f"was not attempted ({report['not_attempted']})"
+        elif report.get("reason") == "unreachable":
+            self.futile[facts, action] = UNREACHABLE
+            if report.get("obstacle"):
+                self.obstacles[facts, action] = str(report["obstacle"])
+        if action.startswith("grab("):
+            self.lifted = next(((action[len("grab("):-1], key) for key in LIFTING
+                                if key in decision), None)
+        self.room_made = "make_room" in decision and action.startswith("puton(")
 
 
 def run_agent(executor: Executor, world: object, goal: Goal,
-              decide: Callable[[State], dict], out_dir: Path, max_steps: int,
+              decide: Callable[[State, Sequence[str]], dict], out_dir: Path, max_steps: int,
               on_step: Callable[[StepRecord], None] | None = None,
               plan_from_beliefs: bool = True) -> RunSummary:
     """Run the loop (module docstring); writes ``steps.jsonl`` and ``summary.json`` in
     ``out_dir``. ``decide(state)`` returns a planner answer as in formats.md ("Planner
-    service"); it gets the belief (:func:`planning_state`) if ``plan_from_beliefs``."""
+    service"); it gets the belief (:func:`planning_state`) if ``plan_from_beliefs``, and the
+    actions its answer must not start with (those that ended, in a state with the same facts,
+    in a way they would end again)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     steps_path = out_dir / "steps.jsonl"
     t_start = time.perf_counter()
@@ -251,8 +330,8 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     totals = {"plan": 0.0, "act": 0.0, "act_sim": 0.0, "look": 0.0, "look_sim": 0.0}
     looks = reveals = 0
     revealed: set[str] = set()
-    futile: Futile = {}  # (a state's facts, an action) -> how the action ended there
-    lifted: str | None = None  # an object the stand-up reflex has just grabbed
+    reflexes = _Reflexes()
+    futile = reflexes.futile  # (a state's facts, an action) -> how the action ended there
     outcome, reason, why, diag = "step_budget", None, "", None
     can_look = callable(getattr(executor, "look", None))
     # read only when can_look: an executor that looks has what looking reads
@@ -293,15 +372,15 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                 break
             t0 = time.perf_counter()
             facts = frozenset(str(a) for a in state.facts)
-            stand = _standing_up(looker, state, facts, lifted) if can_look else None
-            lifted = None
+            reflex = reflexes.choose(looker, state, facts) if can_look else None
             decision: dict
-            if stand is not None and (facts, stand[0]) not in futile:
-                decision = {"action": stand[0], "plan": [stand[0]], "value": 0.0,
-                            "time_s": 0.0, "stand_up": stand[1]}
+            if reflex is not None:
+                decision = {"action": reflex[0], "plan": [reflex[0]], "value": 0.0,
+                            "time_s": 0.0, reflex[1]: reflex[2]}
             else:
-                decision = decide(planning_state(executor, state) if plan_from_beliefs
-                                  else state)
+                decision = _decide_excluding(
+                    decide, planning_state(executor, state) if plan_from_beliefs else state,
+                    facts, futile)
             plan_s = time.perf_counter() - t0
             totals["plan"] += plan_s
             decision = _unless_futile(decision, facts, futile)
@@ -336,8 +415,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
             act_s = time.perf_counter() - t1
             totals["act"] += act_s
             totals["act_sim"] += float(executor.report.get("sim_s", 0.0))
-            _note_futile(futile, facts, action, executor.report)
-            lifted = _lifted(decision, action)  # set down on the table next
+            reflexes.after(facts, decision, action, executor.report)
             rec = StepRecord(k, state, decision, dict(executor.report), nxt, plan_s, act_s)
             write(f, rec.to_json(), sync=True)
             log.info("step %d: %s -> %s", k, action, executor.report.get("success", ""))
@@ -376,9 +454,12 @@ class ServicePlanner:
         self.process = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                         text=True, bufsize=1)
 
-    def decide(self, state: State) -> dict:
+    def decide(self, state: State, exclude: Sequence[str] = ()) -> dict:
         assert self.process.stdin is not None and self.process.stdout is not None
-        self.process.stdin.write(json.dumps({"state": state.to_json()}) + "\n")
+        request: dict = {"state": state.to_json()}
+        if exclude:
+            request["exclude"] = list(exclude)
+        self.process.stdin.write(json.dumps(request) + "\n")
         self.process.stdin.flush()
         line = self.process.stdout.readline()
         if not line:

@@ -290,6 +290,9 @@ class RobotExecutor:
             log.warning("%s: the robot refused a command: %s", action, exc)
             motor = {"action": str(action), "success": False, "reason": "collision",
                      "compute_s": 0.0, "execution_s": 0.0, "error": str(exc)}
+        obstacle = self._obstacle(motor, {action.args[0], held})
+        if obstacle is not None:
+            motor["obstacle"] = obstacle
         now = self.robot.time_s()
         moved = held if held is not None else action.args[0]
         if action.name == "grab" and motor.get("reason") == "no_contact":
@@ -326,6 +329,17 @@ class RobotExecutor:
                        "turn_s": t0 - t_look0, "perceive_s": time.perf_counter() - t0,
                        "sim_s": self.robot.time_s() - t_sim0, **self._belief_report()}
         return state
+
+    def _obstacle(self, motor: dict, involved: set[str | None]) -> str | None:
+        """The object a routine's plan, rejected for coming within the collision margin, came
+        closest to (the pair at its smallest clearance, named in its report), other than the
+        ones ``involved`` (the target, the held object), else None."""
+        plan = motor.get("details", {}).get("plan", {})
+        if motor.get("reason") != "unreachable" or "margin violated" not in plan.get("reason",
+                                                                                      ""):
+            return None
+        names = [self.model.object_of_geom(n) for n in plan.get("closest", ())]
+        return next((o for o in names if o is not None and o not in involved), None)
 
     def measured(self) -> Configuration:
         """The internal model at the joints of the last observation, with the belief as it is

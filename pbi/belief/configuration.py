@@ -265,7 +265,13 @@ class Configuration:
 
     def min_distance(self, pairs: CollisionPairs, horizon_m: float = 1.0) -> float:
         """Smallest distance over ``pairs`` (capped at ``horizon_m``; each with its pair's
-        allowance).
+        allowance): :meth:`closest`'s distance."""
+        return self.closest(pairs, horizon_m)[0]
+
+    def closest(self, pairs: CollisionPairs, horizon_m: float = 1.0) -> tuple[float, int | None]:
+        """The smallest distance over ``pairs`` (capped at ``horizon_m``; each with its pair's
+        allowance) and the position in ``pairs`` of the pair it is for (None when no pair is
+        within ``horizon_m``).
 
         Branch and bound on the pairs' lower bounds: exact distances in the order of the
         bounds, until the next bound is no smaller than the best distance so far. A bound is
@@ -273,20 +279,20 @@ class Configuration:
         so every pair with a negative bound is computed: the result is the exhaustive
         minimum, from a few exact queries instead of every pair within the horizon."""
         if len(pairs) == 0:
-            return horizon_m
+            return horizon_m, None
         bounds = self.lower_bounds(pairs, horizon_m)
         order = np.argsort(bounds)
         m, d, idx = self.model.mj_model, self.data, pairs.index
         fromto = np.zeros(6)
-        best = horizon_m
+        best, which = horizon_m, None
         for k in order.tolist():
             if bounds[k] >= max(best, 0.0):
                 break
             dist = mujoco.mj_geomDistance(m, d, int(idx[k, 0]), int(idx[k, 1]), horizon_m,
                                           fromto) + pairs.allowance_of(k)
             if dist < best:
-                best = dist
-        return float(best)
+                best, which = dist, k
+        return float(best), which
 
 
 @njit(cache=True)

@@ -137,6 +137,11 @@ class KinematicModel:
     def geom_name(self, g: int) -> str:
         return self._geom_names[g]
 
+    def object_of_geom(self, name: str) -> str | None:
+        """The believed object whose geom is called ``name``, else None."""
+        return next((o for o, g in self._object_geom.items() if self._geom_names[g] == name),
+                    None)
+
     def object_geom(self, object_id: str) -> int:
         """The geom of a believed object (an :class:`InputError` naming the known ids)."""
         g = self._object_geom.get(object_id)

@@ -1,7 +1,8 @@
 """``pbi plan``: the next action for a relational state, as a one-shot answer or as a service.
 
 - ``pbi plan --rules R --goal G --serve [--planner P] [--seed N]``: JSON Lines on stdin/stdout
-  (formats.md, "Planner service"): one request ``{"state": STATE}`` a line, one answer a
+  (formats.md, "Planner service"): one request ``{"state": STATE}`` (with an optional
+  ``"exclude": [ACTION, ...]``, actions the answer must not start with) a line, one answer a
   line, flushed; a malformed request is answered with ``{"error": "..."}`` and the service keeps
   serving; end of input ends it with status 0.
 - ``pbi plan --rules R --goal G --state S``: one answer for the state in file S.
@@ -30,6 +31,7 @@ from pbi.reasoning.registry import (
     plan_state,
     planner_names,
 )
+from pbi.symbols.literal import parse_atom
 from pbi.symbols.rules import RuleSet, load_rules
 from pbi.symbols.state import State, load_state
 
@@ -136,12 +138,30 @@ def answer(planner: Planner, rules: RuleSet, goal: Goal, line: str, number: int)
         if not isinstance(obj, dict) or "state" not in obj:
             raise InputError(where, 'expected an object {"state": STATE}')
         state = State.from_json(obj["state"], f"{where}: state")
-        return plan_state(planner, rules, goal, state).to_json()
+        exclude = excluded_actions(obj.get("exclude", []), state, f"{where}: exclude")
+        return plan_state(planner, rules, goal, state, exclude).to_json()
     except PbiError as exc:
         return {"error": str(exc)}
     except Exception as exc:  # keep serving; the traceback goes to the log
         log.exception("%s: planning failed", where)
         return {"error": f"{where}: planning failed: {type(exc).__name__}: {exc}"}
+
+
+def excluded_actions(value: object, state: State, where: str) -> list[str]:
+    """A request's optional ``exclude``: ground actions on the state's objects the answer must
+    not start with (formats.md, "The planner service")."""
+    if not isinstance(value, list):
+        raise InputError(where, f'expected a list of ground actions such as ["grab(a)"], got '
+                                f"{value!r}")
+    known = set(state.objects)
+    out = []
+    for i, text in enumerate(value):
+        atom = parse_atom(text, f"{where}[{i}]")
+        if not atom.is_ground() or not set(atom.args) <= known:
+            raise InputError(f"{where}[{i}]", f"expected a ground action on the state's "
+                                              f"objects, got {text!r}")
+        out.append(str(atom))
+    return out
 
 
 def serve(planner: Planner, rules: RuleSet, goal: Goal, stdin: TextIO, stdout: TextIO) -> None:

@@ -42,7 +42,8 @@ class PlanReport:
     with their allowance, :data:`~pbi.belief.kinematic_model.FIXED_GEOMETRY_ALLOWANCE_M`);
     ``max_tilt_rad``: the held object's largest tilt (place only, else 0);
     ``descent_offset_m``: a place's largest horizontal offset of the object from right above its
-    place during the descent (else 0);
+    place during the descent (else 0); ``closest``: the names of the two geoms of the pair at
+    ``min_clearance_m`` (empty when no pair came within 0.2 m);
     ``converged`` and ``reason``: AICO's convergence and the checks of :func:`assess`.
     """
     converged: bool
@@ -51,6 +52,7 @@ class PlanReport:
     min_clearance_m: float
     max_tilt_rad: float
     descent_offset_m: float = 0.0
+    closest: tuple[str, ...] = ()
 
     @property
     def usable(self) -> bool:
@@ -124,7 +126,7 @@ def assess(problem: Problem, result: SolvedPath, tolerance_m: float = GOAL_TOLER
             counted[key] = model.pairs(now, allowance=True)
         return counted[key]
 
-    clearance = np.inf
+    closest = []  # per slice: (the smallest distance, the position of its pair, the pairs)
     tilt = 0.0
     sideways = 0.0  # a place's largest horizontal offset from its place during the descent
     descent = land if "support" in problem.info else T + 1
@@ -132,10 +134,13 @@ def assess(problem: Problem, result: SolvedPath, tolerance_m: float = GOAL_TOLER
         c.update(b[t, :DOF])
         if t >= descent:
             sideways = max(sideways, float(np.hypot(*(goal.compute(c)[0] - goal.target)[:2])))
-        clearance = min(clearance, c.min_distance(pairs_at(t), 0.2))
+        now = pairs_at(t)
+        closest.append((*c.closest(now, 0.2), now))
         if held is not None:
             _, R = c.object_pose(held)
             tilt = max(tilt, float(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
+    clearance, k, now = min(closest, key=lambda x: x[0])
+    names = () if k is None else tuple(model.geom_name(int(g)) for g in now.index[k])
     reasons = []
     if not result.converged:
         reasons.append(f"AICO stopped: {result.stop_reason}")
@@ -147,4 +152,4 @@ def assess(problem: Problem, result: SolvedPath, tolerance_m: float = GOAL_TOLER
         reasons.append(f"not lowered vertically: {sideways:.3f} m sideways during the descent")
     ok = not reasons
     return PlanReport(ok, "converged" if ok else "; ".join(reasons), err, float(clearance), tilt,
-                      sideways)
+                      sideways, names)

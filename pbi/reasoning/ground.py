@@ -47,8 +47,8 @@ uses P(r applies) = φ_r instead of φ_r·Π_{r'≠r}(1 − φ_r').
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Collection, Iterable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Generic, TypeVar
 
 import numpy as np
@@ -209,6 +209,15 @@ class GroundModel:
 
     def action_index(self, name: str) -> int | None:
         return self._action_index.get(name)
+
+    def without(self, actions: Collection[str]) -> GroundModel:
+        """The model in which the actions ``actions`` names have no rule, so no planner takes
+        them (the same atoms and actions; this model when none of them is one of its
+        actions)."""
+        out = {i for i, a in enumerate(self.actions) if a in set(actions)}
+        if not out:
+            return self
+        return replace(self, rules=tuple(r for r in self.rules if r.action not in out))
 
     def rules_of(self, action: int) -> tuple[int, ...]:
         """Indices of the ground rules of ``action``."""

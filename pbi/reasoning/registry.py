@@ -10,7 +10,7 @@ and the planner service.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import replace
 
 from pbi.errors import SettingError
@@ -92,12 +92,16 @@ def make_planner(name: str, settings: PlannerSettings | None = None, seed: int =
     return factory(settings or PlannerSettings(), seed)
 
 
-def plan_state(planner: Planner, rules: RuleSet, goal: Goal, state: State) -> Decision:
+def plan_state(planner: Planner, rules: RuleSet, goal: Goal, state: State,
+               exclude: Collection[str] = ()) -> Decision:
     """Ground ``rules`` over a relational ``state``, compile ``goal`` and decide; a state with
     beliefs is planned from its marginals (:mod:`pbi.reasoning.beliefs`). No action while the
-    goal does not hold comes with a diagnosis."""
+    goal does not hold comes with a diagnosis. ``exclude`` names ground actions the plan must
+    not contain (the agent's actions that the robot cannot carry out here): every planner
+    plans in the model without their rules (:meth:`GroundModel.without`)."""
     model, bits = planner.grounding.ground(rules, state, goal_literals(goal, state))
     compiled = planner.grounding.compile_goal(goal, model, state)
+    model = model.without(exclude)
     if state.uncertain:
         decision = decide_from_belief(planner, model, compiled, state)
     else:
