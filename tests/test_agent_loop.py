@@ -300,3 +300,116 @@ def test_with_an_object_in_hand_and_no_plan_the_agent_sets_it_down(tmp_path):
     steps = [json.loads(line) for line in (tmp_path / "steps.jsonl").open()]
     set_down = [s for s in steps if s.get("action") == "puton(t)"]
     assert "set down: the hand holds b" in set_down[0]["decision"]["set_down"]
+
+
+class _CrampedExecutor:
+    """A robot whose grab of a has no usable motion plan while b stands on c beside it (the
+    plan comes closest to b); with b on the table, a can be grabbed. It can look (from no
+    view), so the loop's reflexes run."""
+
+    name = "cramped-stub"
+    relational = None
+    views: tuple[str, ...] = ()
+
+    def __init__(self):
+        self.report: dict = {}
+        self.looked: set[str] = set()
+        self.actions: list[str] = []
+        self.facts = {"on(a,t)", "on(b,c)", "on(c,t)"}
+
+    def state(self):
+        return State.from_json({"objects": ["t", "a", "b", "c"], "values": {},
+                                "facts": ["table(t)", "block(a)", "block(b)", "block(c)"]
+                                + sorted(self.facts)})
+
+    def reset(self, world):
+        return self.state()
+
+    def look(self, view):
+        raise AssertionError("no view to look from")
+
+    def act(self, action):
+        a = str(action)
+        self.actions.append(a)
+        x = action.args[0]
+        self.report = {"action": a, "success": True, "reason": None}
+        held = next((f[7:-1] for f in self.facts if f.startswith("inhand(")), None)
+        if a == "grab(a)" and "on(b,c)" in self.facts:
+            self.report = {"action": a, "success": False, "reason": "unreachable",
+                           "obstacle": "b"}
+        elif action.name == "grab" and held is None:
+            self.facts = {f for f in self.facts if not f.startswith(f"on({x},")} | \
+                {f"inhand({x})"}
+        elif action.name == "puton" and held is not None:
+            self.facts = (self.facts - {f"inhand({held})"}) | {f"on({held},{x})"}
+        else:
+            self.report = {"action": a, "success": False, "reason": None,
+                           "not_attempted": "stub"}
+        return self.state()
+
+
+def test_a_grab_blocked_by_a_neighbour_makes_room_and_is_taken_again(tmp_path):
+    """The planner wants a on c; grab(a) has no motion plan because of b (on c): the agent
+    puts b on the table, grabs a again without asking the planner, and the planner's next
+    answer gets a on c. The planner is never asked to plan around grab(a): room was made
+    first."""
+    asked: list[list[str]] = []
+
+    def decide(state: State, exclude=()) -> dict:
+        asked.append(list(exclude))
+        facts = {str(f) for f in state.facts}
+        action = "puton(c)" if "inhand(a)" in facts else "grab(a)"
+        if action in exclude:
+            return {"action": None, "plan": [], "value": 0.0, "time_s": 0.0,
+                    "reason": "no plan"}
+        return {"action": action, "plan": [action], "value": 1.0, "time_s": 0.0}
+
+    ex = _CrampedExecutor()
+    goal = goal_from_json({"literals": ["on(a,c)"]}, "goal")
+    summary = run_agent(ex, None, goal, decide, tmp_path, 10)
+    assert ex.actions == ["grab(a)", "grab(b)", "puton(t)", "grab(a)", "puton(c)"]
+    assert summary.outcome == "goal_reached"
+    assert asked == [[], []]
+    steps = [json.loads(line) for line in (tmp_path / "steps.jsonl").open()][1:]
+    assert "closest to b" in steps[1]["decision"]["make_room"]
+    assert "make_room" in steps[2]["decision"] and "retry" in steps[3]["decision"]
+
+
+def test_the_planner_plans_without_an_action_that_had_no_motion_plan(tmp_path):
+    """Without an obstacle to move, the planner is asked again without grab(a), in the state
+    where it had no motion plan (here it then has nothing to offer, and the run ends)."""
+    asked: list[list[str]] = []
+
+    def decide(state: State, exclude=()) -> dict:
+        asked.append(list(exclude))
+        if "grab(a)" in exclude:
+            return {"action": None, "plan": [], "value": 0.0, "time_s": 0.0,
+                    "reason": "no plan"}
+        return {"action": "grab(a)", "plan": ["grab(a)"], "value": 1.0, "time_s": 0.0}
+
+    ex = _CrampedExecutor()
+    original = ex.act
+
+    def act(action):  # the robot names no obstacle
+        state = original(action)
+        ex.report.pop("obstacle", None)
+        return state
+
+    ex.act = act
+    summary = run_agent(ex, None, goal_from_json({"literals": ["on(a,c)"]}, "goal"), decide,
+                        tmp_path, 10)
+    assert ex.actions == ["grab(a)"] and summary.outcome == "no_plan"
+    assert asked == [[], ["grab(a)"]]
+
+
+def test_making_room_takes_the_top_of_the_obstacles_pile_once():
+    from pbi.agent.room import make_room_action, pile_top
+    state = State.from_json({"objects": ["t", "a", "b", "c", "d"], "values": {},
+                             "facts": ["table(t)", "on(a,t)", "on(c,t)", "on(b,c)", "on(d,b)"]})
+    facts = {str(f) for f in state.facts}
+    assert pile_top(facts, "c") == "d" and pile_top(facts, "a") == "a"
+    room = make_room_action(state, {"grab(a)": "c"})
+    assert room is not None and room[0] == "grab(d)" and room[2] == "grab(a)"
+    assert make_room_action(state, {"grab(a)": "c"}, done={"d"}) is None
+    held = State.from_json({**state.to_json(), "facts": sorted(facts | {"inhand(a)"})})
+    assert make_room_action(held, {"grab(c)": "b"}) is None

@@ -206,6 +206,9 @@ def test_a_covered_object_ends_unconverged_with_a_reason(scene):
                       params=AicoParameters(max_sweeps=6))
     assert not plan.report.converged
     assert "margin violated" in plan.report.reason or "not reached" in plan.report.reason
+    model = plan.problem.model
+    assert len(plan.report.closest) == 2 and "obj_r1_col" in plan.report.closest
+    assert model.object_of_geom("obj_r1_col") == "r1" and model.object_of_geom("palm") is None
 
 
 def test_place_warm_start_lifts_the_object_before_carrying_it(reach_plan):

@@ -115,3 +115,35 @@ def test_derived_none_literal_exact():
     assert m.covering(0b00, 0) == 0
     assert m.covering(0b01, 0) is None
     assert m.outcomes(0b00, 0) == [(1.0, 0b01)]
+
+
+def test_a_model_without_actions_has_no_rule_for_them_and_no_planner_takes_them(example):
+    """GroundModel.without: the excluded actions keep their place but no rule covers them, the
+    others keep theirs. From the paper's scene every planner plans without puton(r2) (the
+    reds' tower then starts from another red) and without grab(r1) when that leaves no
+    way to the goal: LRTDP, which searches for one, finds none; PRADA moves r3 instead."""
+    from pbi.reasoning.goals import goal_from_json
+    from pbi.reasoning.registry import default_settings, make_planner, plan_state, planner_names
+    rules, state = example
+    model, bits = ground_rules(rules, state)
+    out = model.without(["grab(r1)", "grab(nothing)"])
+    r1 = model.action_index("grab(r1)")
+    assert out.actions == model.actions and out.atoms == model.atoms
+    assert out.rules_of(r1) == () and model.rules_of(r1)
+    assert r1 not in out.applicable(bits) and r1 in model.applicable(bits)
+    assert [model.actions[a] for a in out.applicable(bits)] == \
+        [model.actions[a] for a in model.applicable(bits) if a != r1]
+    assert model.without([]) is model
+    goal = goal_from_json({"builtin": "clearance"}, "goal")
+    for name in planner_names():
+        def planner(name=name):
+            return make_planner(name, default_settings(name, time_limit_s=None, samples=200),
+                                seed=1)
+        decision = plan_state(planner(), rules, goal, state, exclude=["puton(r2)"])
+        assert decision.action in ("grab(r1)", "grab(r3)"), name
+        assert "puton(r2)" not in decision.plan, name
+        stuck = plan_state(planner(), rules, goal, state, exclude=["grab(r1)"])
+        assert "grab(r1)" not in stuck.plan, name
+    assert plan_state(make_planner("lrtdp"), rules, goal, state, ["grab(r1)"]).action is None
+    assert plan_state(make_planner("prada"), rules, goal, state, ["grab(r1)"]).action \
+        == "grab(r3)"

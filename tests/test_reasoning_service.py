@@ -128,3 +128,32 @@ def test_one_shot_ppddl_plan_from_a_file_holding_domain_and_problem():
     out = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout.strip().splitlines()[-1])["action"] == "toss()"
+
+
+def test_the_service_plans_without_the_actions_a_request_excludes(ex):
+    """The paper's scene: r1 and r3 stand on greens, so grab(r1) or grab(r3) starts every good
+    plan. With grab(r1) excluded the plan starts with grab(r3) and never grabs r1; with both
+    excluded nothing reaches the goal; a bad exclusion gets an error naming it, and the
+    service keeps serving."""
+    cmd, env = pbi("plan", "--rules", str(ex / "rules_upright.json"), "--goal",
+                   str(ex / "goal_clearance.json"), "--serve", "--planner", "prada",
+                   "--seed", "1")
+    state = json.loads((ex / "state_paper.json").read_text())
+    lines = [json.dumps({"state": state, "exclude": ["grab(r1)"]}),
+             json.dumps({"state": state, "exclude": ["grab(r1)", "grab(r3)"]}),
+             json.dumps({"state": state, "exclude": ["grab(X)"]}),
+             json.dumps({"state": state, "exclude": ["grab(z9)"]}),
+             json.dumps({"state": state, "exclude": "grab(r1)"}),
+             json.dumps({"state": state, "exclude": []})]
+    out = subprocess.run(cmd, env=env, input="\n".join(lines) + "\n", capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    around, stuck, variable, unknown, not_list, none = (json.loads(x) for x in
+                                                        out.stdout.splitlines())
+    assert around["action"] == "grab(r3)" and "grab(r1)" not in around["plan"]
+    assert stuck["action"] is None and stuck["diagnosis"]["unreached"] == ["clearance"]
+    assert set(variable) == {"error"} and "request 3: exclude[0]" in variable["error"]
+    assert set(unknown) == {"error"} and "request 4: exclude[0]" in unknown["error"] \
+        and "grab(z9)" in unknown["error"]
+    assert set(not_list) == {"error"} and "request 5: exclude" in not_list["error"]
+    assert none["action"] in ("grab(r1)", "grab(r3)")  # nothing excluded: as without it
