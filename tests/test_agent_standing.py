@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from pbi.agent.loop import _standing_up
+from pbi.agent.loop import _Reflexes
 from pbi.agent.standing import stand_up_action
 from pbi.perception.memory import ObjectTrack
 from pbi.robot.objects import ObjectSpec
@@ -61,7 +61,12 @@ def test_what_the_reflex_lifted_it_puts_on_the_table_next():
                              "b": track("b", [0.6, 0.2, 0.0425], UP)}, held="a")
     facts = frozenset(str(f) for f in state.facts)
     assert "inhand(a)" in facts
-    assert _standing_up(ex, state, facts, "a") == ("puton(t)",
-                                                    "stand up: a upright on the table")
-    assert _standing_up(ex, state, facts, None) is None  # held, but not lifted by the reflex
-    assert _standing_up(ex, state, facts, "b") is None  # the reflex's grab did not hold b
+
+    def lifted(obj):
+        reflexes = _Reflexes()
+        reflexes.lifted = None if obj is None else (obj, "stand_up")
+        return reflexes.choose(ex, state, facts)
+
+    assert lifted("a") == ("puton(t)", "stand_up", "stand up: a upright on the table")
+    assert lifted(None) is None  # held, but not lifted by the reflex
+    assert lifted("b") is None  # the reflex's grab did not hold b
