@@ -7,10 +7,7 @@ and the camera looks at it from each elevation and distance, from the rig's side
 (:func:`view_poses`), and, from ``upside_down_elevations_deg`` and ``upside_down_distances_m``,
 of the object standing on its head (an object stood up from its side may end so: its texture
 then shows upside down and seen as from the other elevation, and SIFT matched a third of the
-pairs an upright view gives), and of the object lying on its side (``lying_axis_angles_deg``):
-a lying cylinder shows its texture turned by a quarter and seen along another direction, and
-with the upright views alone a cylinder that a slip left lying was found in no view at two of
-eight turns about its axis).
+pairs an upright view gives).
 
 For a keypoint at pixel (u, v) of a view with calibration (K, R, t), the viewing ray is
 x(s) = c + s d with c = -R^T t and d = R^T K^-1 (u, v, 1). In the object's frame (yaw psi,
@@ -52,19 +49,14 @@ class EnrollmentSettings:
     #: distances (none: no such views)
     upside_down_elevations_deg: tuple[float, ...] = (45.0,)
     upside_down_distances_m: tuple[float, ...] = (1.0,)
-    #: and of the object lying on its side, turned about its axis in ``yaw_steps`` steps, seen
-    #: from ``lying_elevation_deg`` at ``lying_distance_m`` and at each of these angles between
-    #: its axis and the direction to the camera (none: no such views)
-    lying_axis_angles_deg: tuple[float, ...] = (70.0,)
-    lying_elevation_deg: float = 45.0
-    lying_distance_m: float = 1.0
     sift: SiftParameters = SiftParameters()
 
     def to_json(self) -> dict:
         d = asdict(self)
-        for name in ("elevations_deg", "distances_m", "upside_down_elevations_deg",
-                     "upside_down_distances_m", "lying_axis_angles_deg"):
-            d[name] = list(getattr(self, name))
+        d["elevations_deg"] = list(self.elevations_deg)
+        d["distances_m"] = list(self.distances_m)
+        d["upside_down_elevations_deg"] = list(self.upside_down_elevations_deg)
+        d["upside_down_distances_m"] = list(self.upside_down_distances_m)
         return d
 
 
@@ -105,65 +97,46 @@ def ray_cylinder(origin: np.ndarray, direction: np.ndarray, radius: float,
     return hit, point, normal
 
 
-#: a sample view: (the object's rotation R (3, 3), camera_position (3,), the object's centre
-#: (3,)), in the studio's frame (the table's top at z = 0); a point p of the object's frame is
-#: at centre + R p
-ViewPose = tuple[np.ndarray, np.ndarray, np.ndarray]
+#: a sample view: (yaw_rad, camera_position (3,), target (3,), upside_down)
+ViewPose = tuple[float, np.ndarray, np.ndarray, bool]
 
-#: the object standing on its head: turned by pi about x
+#: the object frame of a view of the object standing on its head: turned by pi about x
 UPSIDE_DOWN = np.diag([1.0, -1.0, -1.0])
-#: the object lying on its side: turned by pi/2 about x (its axis along -y)
-ON_ITS_SIDE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
 class Studio(Protocol):
-    """What takes the sample views: for each ``(R, camera_position (3,), centre (3,))``, the
-    object turned by R with its centre at ``centre``, a camera at ``camera_position`` looking
-    at the centre; yields the image (H, W, 3) uint8 and the camera's calibration.
+    """What takes the sample views: for each ``(yaw_rad, camera_position (3,), target (3,),
+    upside_down)``, the object turned by ``yaw_rad`` about its axis (standing on the origin),
+    then, if ``upside_down``, by pi about its x axis, a camera at ``camera_position`` looking
+    at ``target``; yields the image (H, W, 3) uint8 and the camera's calibration.
     :class:`pbi.world.studio.PhotoStudio` renders them."""
 
     def views(self, spec: ObjectSpec, poses: Sequence[ViewPose]
               ) -> Iterable[tuple[np.ndarray, CameraCalibration]]: ...
 
 
-def _rz(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _direction(azimuth_rad: float, elevation_rad: float) -> np.ndarray:
-    ce = math.cos(elevation_rad)
-    return np.array([ce * math.cos(azimuth_rad), ce * math.sin(azimuth_rad),
-                     math.sin(elevation_rad)])
-
-
 def view_poses(spec: ObjectSpec, settings: EnrollmentSettings) -> list[ViewPose]:
     """The sample views of ``settings``: every yaw step, from each elevation and distance,
     from the rig's side of the table, looking at the object's centre; then, from the
-    upside-down elevations and distances, the object standing on its head; then the object
-    lying on its side, turned about its axis by every yaw step, from each lying axis angle."""
-    yaws = [2 * math.pi * k / settings.yaw_steps for k in range(settings.yaw_steps)]
+    upside-down elevations and distances, the object standing on its head."""
+    centre = np.array([0.0, 0.0, spec.height_m / 2])
+    return (_around(centre, settings, settings.elevations_deg, settings.distances_m, False)
+            + _around(centre, settings, settings.upside_down_elevations_deg,
+                      settings.upside_down_distances_m, True))
+
+
+def _around(centre: np.ndarray, settings: EnrollmentSettings, elevations_deg: Sequence[float],
+            distances_m: Sequence[float], upside_down: bool) -> list[ViewPose]:
     az = math.radians(settings.azimuth_deg)
-    standing = np.array([0.0, 0.0, spec.height_m / 2])
-    poses: list[ViewPose] = []
-    for turn, elevations, distances in ((np.eye(3), settings.elevations_deg,
-                                         settings.distances_m),
-                                        (UPSIDE_DOWN, settings.upside_down_elevations_deg,
-                                         settings.upside_down_distances_m)):
-        for yaw in yaws:
-            for elev in elevations:
-                for dist in distances:
-                    poses.append((_rz(yaw) @ turn, standing + dist * _direction(
-                        az, math.radians(elev)), standing))
-    lying = np.array([0.0, 0.0, spec.radius_m])
-    el = math.radians(settings.lying_elevation_deg)
-    for yaw in yaws:
-        for angle in settings.lying_axis_angles_deg:
-            # the axis lies along -y: the camera at ``angle`` from it, toward +x
-            a = math.radians(angle)
-            d = np.array([math.cos(el) * math.sin(a), -math.cos(el) * math.cos(a),
-                          math.sin(el)])
-            poses.append((ON_ITS_SIDE @ _rz(yaw), lying + settings.lying_distance_m * d, lying))
+    poses = []
+    for k in range(settings.yaw_steps):
+        yaw = 2 * math.pi * k / settings.yaw_steps
+        for elev in elevations_deg:
+            el = math.radians(elev)
+            for dist in distances_m:
+                pos = centre + dist * np.array([math.cos(el) * math.cos(az),
+                                                math.cos(el) * math.sin(az), math.sin(el)])
+                poses.append((yaw, pos, centre, upside_down))
     return poses
 
 
@@ -175,10 +148,14 @@ def enroll_object(spec: ObjectSpec, studio: Studio, settings: EnrollmentSettings
     detector = detector or FeatureDetector(settings.sift)
     poses = view_poses(spec, settings)
     uvs, descs, scales, points, views, images = [], [], [], [], [], []
-    for view, ((rz, _, centre), (img, cal)) in enumerate(
+    for view, ((yaw, _, centre, upside_down), (img, cal)) in enumerate(
             zip(poses, studio.views(spec, poses), strict=True)):
-        # rz: the object's rotation in the studio; x @ rz maps studio directions into its frame
-        roi = _silhouette(cal, spec, centre, rz)
+        # the object's rotation in the studio; x @ rz maps studio directions into its frame
+        rz = np.array([[math.cos(yaw), -math.sin(yaw), 0.0],
+                       [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+        if upside_down:
+            rz = rz @ UPSIDE_DOWN
+        roi = _silhouette(cal, spec, centre)
         kp = detector.detect(img, roi)
         if len(kp):
             ray = np.c_[kp.uv, np.ones(len(kp))] @ np.linalg.inv(cal.K).T @ cal.R
@@ -198,14 +175,13 @@ def enroll_object(spec: ObjectSpec, studio: Studio, settings: EnrollmentSettings
     return kp_all, np.concatenate(points), np.concatenate(views), images
 
 
-def _silhouette(cal: CameraCalibration, spec: ObjectSpec, centre: np.ndarray,
-                rotation: np.ndarray) -> np.ndarray:
-    """(H, W) bool: the projected bounding box of the object (turned by ``rotation``, its
-    centre at ``centre``), grown by 12 px."""
+def _silhouette(cal: CameraCalibration, spec: ObjectSpec, centre: np.ndarray) -> np.ndarray:
+    """(H, W) bool: the object's projected bounding box, grown by 12 px."""
     a = np.linspace(0, 2 * math.pi, 24, endpoint=False)
     ring = np.c_[spec.radius_m * np.cos(a), spec.radius_m * np.sin(a), np.zeros_like(a)]
-    pts = np.concatenate([ring + (0, 0, -spec.height_m / 2), ring + (0, 0, spec.height_m / 2)])
-    uv = cal.project(pts @ rotation.T + centre)
+    pts = np.concatenate([ring + centre + (0, 0, -spec.height_m / 2),
+                          ring + centre + (0, 0, spec.height_m / 2)])
+    uv = cal.project(pts)
     mask = np.zeros((cal.height, cal.width), bool)
     x0, y0 = np.floor(uv.min(0) - 12).astype(int)
     x1, y1 = np.ceil(uv.max(0) + 12).astype(int)

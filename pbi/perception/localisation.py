@@ -45,10 +45,7 @@ correction):
    on its head (turned by more than pi / 2, its axis within ``head_max_tilt_rad`` of the
    vertical) may stand on a pile (its lowest point at least the lowest object's height up),
    with those extra pairs: a cylinder stood up from its side by its bottom end and stacked was
-   seen in no view. The refined pose from such a start must be at rest in the same way, or
-   the object counts as not seen in this view (with the enrollment's lying views, six pairs
-   of a cylinder on its head seen from afar gave a consensus that refined to a pose 4 cm in
-   the air, 6 cm from the object).
+   seen in no view.
 5. **Decision.** The object is reported as seen when at least ``min_inliers`` pairs remain
    with an RMS reprojection error below ``max_rms_px``; its confidence is
    (1 - exp(-n / 8)) exp(-rms^2 / 2), n pairs, rms in pixels. Two estimates whose cylinders
@@ -497,43 +494,32 @@ class StereoLocaliser:
             return None
         X = self.triangulate(uv_l, uv_r)
         mask, R, c = self.ransac_rigid(X, P, uv_l, uv_r)
+        tilt = axis_tilt(R[:, 2])
         # the model frame's angle from upright: an object standing on its head (pi) is as far
         # from every upright hypothesis R_z(psi) as a lying one
         turned = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
         k, k_up = int(mask.sum()), int(good.sum())
         if turned < p.lying_min_tilt_rad or k < p.min_inliers or k < k_up:
             return None
-        if not self.resting(R, c, owner):
+        o = self.db.objects[owner]
+        r, half = o.radius_m, o.height_m / 2
+        lowest = float(c[2]) - half * abs(float(R[2, 2])) - r * math.sin(tilt)
+        if turned > math.pi / 2 and tilt < p.head_max_tilt_rad:
+            # on its head: it stands on the table or on a pile (at least the lowest object's
+            # height up), when its consensus clearly beats the upright one
+            lowest_pile = min(ob.height_m for ob in self.db.objects) - p.rest_tolerance_m
+            if ((abs(lowest) > p.rest_tolerance_m and lowest < lowest_pile)
+                    or k < k_up + p.lying_extra_inliers):
+                return None
+            return mask, R, c
+        if abs(lowest) > p.rest_tolerance_m:  # it must rest on the table
             return None
-        if self._on_its_head(R):
-            # on its head: it stands on the table or on a pile, when its consensus clearly
-            # beats the upright one
-            return (mask, R, c) if k >= k_up + p.lying_extra_inliers else None
         if k < k_up + p.lying_extra_inliers:  # as many pairs: the pose that rests wins
             if k_up >= 2:
                 _, c_up = self.fit_upright(X[good], P[good])
-                half = self.db.objects[owner].height_m / 2
                 if abs(float(c_up[2]) - half) <= p.rest_tolerance_m:
                     return None
         return mask, R, c
-
-    def _on_its_head(self, R: np.ndarray) -> bool:
-        """Whether the model frame is turned by more than pi/2 with its axis within
-        ``head_max_tilt_rad`` of the vertical."""
-        return float(R[2, 2]) < 0.0 and axis_tilt(R[:, 2]) < self.params.head_max_tilt_rad
-
-    def resting(self, R: np.ndarray, c: np.ndarray, owner: int) -> bool:
-        """Whether a turned pose (R, c) of object ``owner`` can be at rest: its lowest point
-        within ``rest_tolerance_m`` of the table, or, on its head, at least the lowest
-        object's height up (on a pile)."""
-        p = self.params
-        o = self.db.objects[owner]
-        tilt = axis_tilt(R[:, 2])
-        lowest = float(c[2]) - o.height_m / 2 * abs(float(R[2, 2])) - o.radius_m * math.sin(tilt)
-        if abs(lowest) <= p.rest_tolerance_m:
-            return True
-        lowest_pile = min(ob.height_m for ob in self.db.objects) - p.rest_tolerance_m
-        return self._on_its_head(R) and lowest >= lowest_pile
 
     def _residuals(self, R: np.ndarray, c: np.ndarray, P: np.ndarray, uv_l: np.ndarray,
                    uv_r: np.ndarray) -> np.ndarray:
@@ -709,8 +695,6 @@ class StereoLocaliser:
         n = len(P)
         if n < p.min_inliers or rms > p.max_rms_px:
             return None
-        if lying is not None and not self.resting(R, c, owner):
-            return None  # refined from a turned start into a pose that cannot be at rest
         axis = R[:, 2]
         if axis[2] < 0:  # a cylinder's axis has no sign; report it pointing up
             axis = -axis

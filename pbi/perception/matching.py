@@ -33,7 +33,7 @@ class MatchParameters:
     k: int = 8
     same_point_m: float = 0.008
     trees: int = 4
-    checks: int = 64
+    checks: int = 32
     seed: int = 0
 
 

@@ -10,6 +10,7 @@ and what to learn from them is perception's business
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
@@ -72,12 +73,13 @@ class PhotoStudio:
     rig: StereoRig = field(default_factory=StereoRig)
 
     def views(self, spec: ObjectSpec,
-              poses: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]
+              poses: Sequence[tuple[float, np.ndarray, np.ndarray, bool]]
               ) -> Iterator[tuple[np.ndarray, CameraCalibration]]:
-        """For each ``(R (3, 3), camera_position (3,), centre (3,))`` of ``poses``: the object
-        turned by R with its centre at ``centre``, the camera at ``camera_position`` looking
-        at the centre (m; the table's top at z = 0); yields the (H, W, 3) uint8 image and the
-        camera's calibration."""
+        """For each ``(yaw_rad, camera_position (3,), target (3,), upside_down)`` of ``poses``:
+        the object turned by ``yaw_rad`` about its axis (which stands on the origin), and then,
+        if ``upside_down``, by pi about its x axis (standing on its head), the camera at
+        ``camera_position`` looking at ``target`` (m, the object's base frame); yields the
+        (H, W, 3) uint8 image and the camera's calibration."""
         rig = self.rig
         xml, assets = studio_mjcf(spec, rig)
         model = mujoco.MjModel.from_xml_string(xml, assets)
@@ -85,14 +87,14 @@ class PhotoStudio:
         cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "studio")
         renderer = mujoco.Renderer(model, rig.height, rig.width)
         try:
-            for rotation, pos, centre in poses:
-                turn = np.zeros(4)
-                mujoco.mju_mat2Quat(turn, np.asarray(rotation, float).ravel())
+            for yaw, pos, target, upside_down in poses:
+                turn = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+                if upside_down:
+                    mujoco.mju_mulQuat(turn, turn.copy(), np.array([0.0, 1.0, 0.0, 0.0]))
                 data.mocap_quat[0] = turn
-                data.mocap_pos[0] = centre
                 model.cam_pos[cam] = pos
                 model.cam_quat[cam] = _look_at_quat(np.asarray(pos, float),
-                                                    np.asarray(centre, float))
+                                                    np.asarray(target, float))
                 mujoco.mj_forward(model, data)
                 renderer.update_scene(data, camera="studio")
                 img = renderer.render().copy()
