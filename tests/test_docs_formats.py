@@ -54,7 +54,7 @@ def test_every_example_of_the_page_is_read_as_its_format():
             assert obj["action"] is None or obj["action"] == obj["plan"][0]
             kinds.setdefault("answer", []).append(obj)
     assert {k: len(v) for k, v in kinds.items()} == {
-        "state": 1, "beliefs": 1, "experience": 1, "rules": 1, "goal": 2, "answer": 3, "error": 2}
+        "state": 1, "beliefs": 1, "experience": 1, "rules": 1, "goal": 2, "answer": 3, "error": 3}
     assert kinds["state"][0] == load_state(FORMATS / "state_paper.json")
     assert kinds["rules"][0] == load_rules(FORMATS / "rules_blocks.json")
     assert kinds["beliefs"][0] == json.loads((FORMATS / "state_paper_beliefs.json").read_text())
