@@ -168,7 +168,7 @@ def test_the_routines_plan_anytime_by_default_and_one_shot_when_asked(monkeypatc
     def planner(*args, anytime=None):
         asked["anytime"] = anytime
         report = SimpleNamespace(converged=False, reason="stub", min_clearance_m=0.0,
-                                 usable=False, closest=())
+                                 usable=False, keeps_margin=False, closest=())
         return SimpleNamespace(report=report, result=SimpleNamespace(sweeps=()), time_s=0.0,
                                problem=SimpleNamespace(info={}))
 

@@ -39,6 +39,7 @@ from typing import Protocol
 
 import numpy as np
 
+from pbi.agent.room import pile_top
 from pbi.belief.belief import Belief
 from pbi.perception.memory import ObjectMemory, hidden_by_others
 from pbi.perception.visibility import stereo_fraction, views_showing
@@ -174,20 +175,7 @@ def diagnosis(decision: Mapping, rel: RelationalBelief | None) -> dict:
 
 def _tops(state_facts: set[str], located: Mapping[str, np.ndarray]) -> dict[str, str]:
     """Located object -> the top object of its pile (by the state's on facts)."""
-    on = {}
-    for f in state_facts:
-        m = re.match(r"^on\((\w+),(\w+)\)$", f)
-        if m:
-            on[m.group(2)] = m.group(1)
-    out = {}
-    for o in located:
-        top = o
-        seen = {o}
-        while top in on and on[top] not in seen:
-            top = on[top]
-            seen.add(top)
-        out[o] = top
-    return out
+    return {o: pile_top(state_facts, o) for o in located}
 
 
 def reveal_action(executor: LookingExecutor, state: State, settings: LookSettings | None = None,

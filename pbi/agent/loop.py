@@ -12,9 +12,9 @@ One run, for a scene, a goal and a rule set:
          table, to stand it up: pbi.agent.standing; after a grab that found no usable motion
          plan because of a neighbour, the top of the neighbour's pile is put on the table, to
          make room: pbi.agent.room)
-        (the planner is asked for a plan that does not start with an action that was not
-         attempted, or found no usable motion plan, in a state with the same facts before:
-         it would end the same way again; if it answers one anyway, d_k has no action)
+        (the planner is asked for a plan without the actions that were not attempted, or
+         found no usable motion plan, in a state with the same facts before: they would end
+         the same way again; if it answers one anyway, d_k has no action)
         if d_k has no action:                        (a diagnosis, not an end)
             look from a view not taken since the last action, else
             with an object in the hand, put it on the table (puton(t): a new grasp and a
@@ -319,8 +319,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     """Run the loop (module docstring); writes ``steps.jsonl`` and ``summary.json`` in
     ``out_dir``. ``decide(state)`` returns a planner answer as in formats.md ("Planner
     service"); it gets the belief (:func:`planning_state`) if ``plan_from_beliefs``, and the
-    actions its answer must not start with (those that ended, in a state with the same facts,
-    in a way they would end again)."""
+    actions its plan must not contain (:func:`_exclusions`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     steps_path = out_dir / "steps.jsonl"
     t_start = time.perf_counter()

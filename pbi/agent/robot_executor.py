@@ -335,8 +335,7 @@ class RobotExecutor:
         closest to (the pair at its smallest clearance, named in its report), other than the
         ones ``involved`` (the target, the held object), else None."""
         plan = motor.get("details", {}).get("plan", {})
-        if motor.get("reason") != "unreachable" or "margin violated" not in plan.get("reason",
-                                                                                      ""):
+        if motor.get("reason") != "unreachable" or plan.get("keeps_margin", True):
             return None
         names = [self.model.object_of_geom(n) for n in plan.get("closest", ())]
         return next((o for o in names if o is not None and o not in involved), None)

@@ -18,16 +18,18 @@ from __future__ import annotations
 from collections.abc import Collection, Mapping
 
 from pbi.robot.description import TABLE
+from pbi.symbols.literal import parse_atom
 from pbi.symbols.state import State
 
 
 def pile_top(facts: Collection[str], obj: str) -> str:
-    """The object at the top of ``obj``'s pile (``obj`` when nothing is on it)."""
+    """The object at the top of ``obj``'s pile (``obj`` when nothing is on it), by the
+    ``on`` facts among ``facts``."""
     above = {}
     for f in facts:
-        if f.startswith("on("):
-            upper, lower = f[len("on("):-1].split(",")
-            above[lower] = upper
+        atom = parse_atom(f)
+        if atom.name == "on" and len(atom.args) == 2:
+            above[atom.args[1]] = atom.args[0]
     seen = {obj}
     while obj in above and above[obj] not in seen:
         obj = above[obj]

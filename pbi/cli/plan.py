@@ -2,7 +2,7 @@
 
 - ``pbi plan --rules R --goal G --serve [--planner P] [--seed N]``: JSON Lines on stdin/stdout
   (formats.md, "Planner service"): one request ``{"state": STATE}`` (with an optional
-  ``"exclude": [ACTION, ...]``, actions the answer must not start with) a line, one answer a
+  ``"exclude": [ACTION, ...]``, actions the plan must not contain) a line, one answer a
   line, flushed; a malformed request is answered with ``{"error": "..."}`` and the service keeps
   serving; end of input ends it with status 0.
 - ``pbi plan --rules R --goal G --state S``: one answer for the state in file S.
@@ -148,8 +148,8 @@ def answer(planner: Planner, rules: RuleSet, goal: Goal, line: str, number: int)
 
 
 def excluded_actions(value: object, state: State, where: str) -> list[str]:
-    """A request's optional ``exclude``: ground actions on the state's objects the answer must
-    not start with (formats.md, "The planner service")."""
+    """A request's optional ``exclude``: ground actions on the state's objects the plan must
+    not contain (formats.md, "The planner service")."""
     if not isinstance(value, list):
         raise InputError(where, f'expected a list of ground actions such as ["grab(a)"], got '
                                 f"{value!r}")

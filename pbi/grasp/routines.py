@@ -253,6 +253,7 @@ def _plan_and_execute(robot: Robot, clock: _Clock, details: dict,
     details["plan"] = {"converged": plan.report.converged, "reason": plan.report.reason,
                        "sweeps": len(plan.result.sweeps), "time_s": round(plan.time_s, 3),
                        "min_clearance_m": round(plan.report.min_clearance_m, 4),
+                       "keeps_margin": plan.report.keeps_margin,
                        "closest": list(plan.report.closest),
                        **plan_figure_data(plan)}  # the run report's Fig. 3 and 4
     if "end" in plan.problem.info:  # the end of an object lying on its side held across

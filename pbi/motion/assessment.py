@@ -55,12 +55,16 @@ class PlanReport:
     closest: tuple[str, ...] = ()
 
     @property
+    def keeps_margin(self) -> bool:
+        """Whether every pair kept the collision margin, less 5 mm of slack."""
+        return self.min_clearance_m >= COLLISION_MARGIN_M - MARGIN_SLACK_M
+
+    @property
     def usable(self) -> bool:
         """Whether the plan can be executed: converged, or it reaches its goal within 1 cm,
         keeps the margin (less 5 mm of slack) and (a place) lowers the object vertically even
         though AICO used all its sweeps before its change fell below tolerance."""
-        return self.converged or (self.final_error_m <= GOAL_TOLERANCE_M
-                                  and self.min_clearance_m >= COLLISION_MARGIN_M - MARGIN_SLACK_M
+        return self.converged or (self.final_error_m <= GOAL_TOLERANCE_M and self.keeps_margin
                                   and self.descent_offset_m <= DESCENT_TOLERANCE_M)
 
 

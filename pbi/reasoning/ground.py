@@ -214,7 +214,8 @@ class GroundModel:
         """The model in which the actions ``actions`` names have no rule, so no planner takes
         them (the same atoms and actions; this model when none of them is one of its
         actions)."""
-        out = {i for i, a in enumerate(self.actions) if a in set(actions)}
+        names = set(actions)
+        out = {i for i, a in enumerate(self.actions) if a in names}
         if not out:
             return self
         return replace(self, rules=tuple(r for r in self.rules if r.action not in out))
