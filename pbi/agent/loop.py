@@ -19,7 +19,9 @@ One run, for a scene, a goal and a rule set:
             look from a view not taken since the last action, else
             with an object in the hand, put it on the table (puton(t): a new grasp and a
             new state to plan from), else
-            take an action that reveals a hidden object (pbi.agent.looking.reveal_action),
+            take an action that reveals a hidden object (pbi.agent.looking.reveal_action:
+            a pile's top is grabbed; while the object is still not seen, it is set aside on
+            the table and the next top revealed, before the planner would build again),
             else stop — "no_plan": nothing can change the belief
         s_{k+1} = executor.act(d_k.action)           (grab/puton, then perception again)
     at the end: "goal_reached" if goal(s_K) else "step_budget"
@@ -248,8 +250,10 @@ def _decide_excluding(decide: Callable[[State, Sequence[str]], dict], state: Sta
 
 
 #: the reflexes whose grab is followed by puton(t): the decision's key -> what the puton does
+#: (a reveal's only while an object is still not located: the rest of the pile may hide it)
 LIFTING = {"stand_up": "stand up: {} upright on the table",
-           "make_room": "make room: {} on the table, away from the others"}
+           "make_room": "make room: {} on the table, away from the others",
+           "reveal": "reveal: {} set aside on the table, as {} is still not seen"}
 
 
 class _Reflexes:
@@ -262,21 +266,33 @@ class _Reflexes:
         self.obstacles: Futile = {}  # (facts, action) -> the object its plan came closest to
         self.lifted: tuple[str, str] | None = None  # an object a reflex grabbed, its key
         self.roomed: set[str] = set()  # objects moved to make room
+        self.revealed: set[str] = set()  # objects grabbed to reveal a hidden one
+        self.revealing = False  # the last action set aside an object a reveal lifted
         self.unblocked: str | None = None  # the grab that room is being made for
         self.room_made = False  # the last action put an object on the table to make room
 
     def choose(self, executor: LookingExecutor, state: State, facts: frozenset[str]
                ) -> tuple[str, str, str] | None:
         """A reflex's action with its decision key and reason, else None (then the planner
-        decides): puton(t) when a reflex has just lifted an object and the hand holds it; the
-        grab that room was just made for; the stand-up reflex's grab; a grab that makes
-        room. None too when the action ended, in a state with these facts, as it would
-        again."""
+        decides): puton(t) when a reflex has just lifted an object and the hand holds it (after
+        a reveal, while an object is still not located); the next reveal after such a
+        set-aside, while an object is still not located (the rest of the pile may hide it,
+        and the planner would put the lifted object back where it hid it); the grab that
+        room was just made for; the stand-up reflex's grab; a grab that makes room. None
+        too when the action ended, in a state with these facts, as it would again."""
         lifted, self.lifted = self.lifted, None
+        revealing, self.revealing = self.revealing, False
         empty = not any(f.startswith("inhand(") for f in facts)
+        rel = getattr(executor, "relational", None)
+        unseen = ", ".join(rel.unsupported) if rel is not None else ""
         reflex: tuple[str, str, str] | None = None
-        if lifted is not None and f"inhand({lifted[0]})" in facts:
-            reflex = f"puton({TABLE})", lifted[1], LIFTING[lifted[1]].format(lifted[0])
+        if lifted is not None and f"inhand({lifted[0]})" in facts and (
+                lifted[1] != "reveal" or unseen):
+            reflex = (f"puton({TABLE})", lifted[1],
+                      LIFTING[lifted[1]].format(lifted[0], unseen))
+        elif revealing and unseen and empty and (
+                reveal := reveal_action(executor, state, done=frozenset(self.revealed))):
+            reflex = reveal[0], "reveal", reveal[1]
         elif self.unblocked is not None and self.room_made and empty:
             # the room is made: the grab it was made for, before the planner can undo it
             reflex = self.unblocked, "retry", f"{self.unblocked} again, now that there is room"
@@ -309,7 +325,10 @@ class _Reflexes:
         if action.startswith("grab("):
             self.lifted = next(((action[len("grab("):-1], key) for key in LIFTING
                                 if key in decision), None)
+            if "reveal" in decision:
+                self.revealed.add(action[len("grab("):-1])
         self.room_made = "make_room" in decision and action.startswith("puton(")
+        self.revealing = "reveal" in decision and action.startswith("puton(")
 
 
 def run_agent(executor: Executor, world: object, goal: Goal,
@@ -327,8 +346,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     log.info("initial state: %s", sorted(str(a) for a in state.facts))
     actions: list[str] = []
     totals = {"plan": 0.0, "act": 0.0, "act_sim": 0.0, "look": 0.0, "look_sim": 0.0}
-    looks = reveals = 0
-    revealed: set[str] = set()
+    looks = 0
     reflexes = _Reflexes()
     futile = reflexes.futile  # (a state's facts, an action) -> how the action ended there
     outcome, reason, why, diag = "step_budget", None, "", None
@@ -395,7 +413,8 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                     state = look(f, remaining[0], "no plan: " + decision.get("reason", ""))
                     continue
                 set_down = _set_down(state, facts, futile)
-                reveal = set_down or (reveal_action(looker, state, done=frozenset(revealed))
+                reveal = set_down or (reveal_action(looker, state,
+                                                    done=frozenset(reflexes.revealed))
                                       if can_look else None)
                 if reveal is None:
                     outcome, reason = "no_plan", decision.get("reason", "no plan")
@@ -404,9 +423,6 @@ def run_agent(executor: Executor, world: object, goal: Goal,
                            if can_look else "no plan")
                     break
                 action, why_reveal = reveal
-                if set_down is None:
-                    revealed.add(action[action.index("(") + 1:-1])
-                    reveals += 1
                 decision = {"action": action, "plan": [action], "value": 0.0, "time_s": 0.0,
                             "set_down" if set_down else "reveal": why_reveal, "diagnosis": diag}
             t1 = time.perf_counter()
@@ -426,7 +442,7 @@ def run_agent(executor: Executor, world: object, goal: Goal,
     summary = RunSummary(outcome, goal.satisfied(state), len(actions), tuple(actions), state,
                          reason, time.perf_counter() - t_start, totals["plan"], totals["act"],
                          {"steps": steps_path.name}, why, diag, looks, totals["look"],
-                         totals["look_sim"], totals["act_sim"], reveals)
+                         totals["look_sim"], totals["act_sim"], len(reflexes.revealed))
     return summary
 
 
