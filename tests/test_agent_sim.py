@@ -132,6 +132,38 @@ def test_a_pile_cut_off_by_the_first_view_is_cleared_judged_on_the_truth(tmp_pat
 
 @pytest.mark.physics
 @pytest.mark.render
+def test_an_object_behind_a_tall_pile_is_found_by_setting_the_pile_aside(tmp_path):
+    """r1 stands behind a pile of three from the camera's side, hidden in every view, and
+    with the pile's top in the hand still hidden: the agent sets that top aside on the table
+    before it plans (the planner would put it back), finds r1, and clears the table (judged
+    on the simulator's truth)."""
+    from pbi.data import find_file
+    from pbi.sim.judge import truth_state
+
+    scene = load_scene(Path(__file__).resolve().parent / "data" / "agent" /
+                       "behind_tall_pile.yaml")
+    rules = load_rules(find_file("rules", "blocksworld", "rules"))
+    goal = goal_from_json({"builtin": "clearance"})
+    settings = AgentSettings(max_steps=10, planning=PlannerSettings(samples=200))
+    planner = InProcessPlanner(rules, goal, settings, seed=0)
+    executor = SimExecutor(seed=0)
+    try:
+        summary = run_agent(executor, scene, goal, planner.decide, tmp_path, settings.max_steps)
+        lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
+        acts = [x for x in lines if x.get("action")]
+        assert "r1" in lines[0]["result"]["unsupported"]  # not seen from the first view
+        assert [x["action"] for x in acts[:2]] == ["grab(g2)", "puton(t)"]
+        assert all("reveal" in x["decision"] for x in acts[:2])
+        assert "r1 is still not seen" in acts[1]["decision"]["reveal"]
+        assert summary.goal_reached and summary.reveals == 1
+        truth = truth_state(executor.robot)
+        assert goal.satisfied(truth)
+    finally:
+        executor.close()
+
+
+@pytest.mark.physics
+@pytest.mark.render
 def test_a_pile_pushed_after_the_last_look_is_placed_on_where_it_stands_now():
     """After grab(r2) the g1-r1 pile is pushed 4 cm (in the simulator, unseen): the look
     before the place finds r1 where it stands now, and r2 comes to stand on it (judged on the
