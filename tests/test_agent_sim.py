@@ -100,34 +100,41 @@ def test_one_agent_step_in_simulation_with_perception(tmp_path, request):
 
 
 
+def _clear_on_truth(scene_file: str, tmp_path: Path, max_steps: int):
+    """Run the agent (clearance, the packaged rules, seed 0) in simulation on a scene of
+    ``tests/data/agent``: the summary, the lines of steps.jsonl and the simulator's true state
+    at the end."""
+    from pbi.data import find_file
+    from pbi.sim.judge import truth_state
+
+    scene = load_scene(Path(__file__).resolve().parent / "data" / "agent" / scene_file)
+    rules = load_rules(find_file("rules", "blocksworld", "rules"))
+    goal = goal_from_json({"builtin": "clearance"})
+    settings = AgentSettings(max_steps=max_steps, planning=PlannerSettings(samples=200))
+    planner = InProcessPlanner(rules, goal, settings, seed=0)
+    executor = SimExecutor(seed=0)
+    try:
+        summary = run_agent(executor, scene, goal, planner.decide, tmp_path, max_steps)
+        lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
+        return summary, lines, truth_state(executor.robot), goal
+    finally:
+        executor.close()
+
+
 @pytest.mark.physics
 @pytest.mark.render
 def test_a_pile_cut_off_by_the_first_view_is_cleared_judged_on_the_truth(tmp_path):
     """The neutral view shows g1 over nothing (its support r1 lies below the image): the agent
     looks from the view that shows the place, finds r1, moves g1 onto g2 and declares the
     goal only after checking from the other views; the simulator's truth agrees."""
-    from pbi.data import find_file
-    from pbi.sim.judge import truth_state
-
-    scene = load_scene(Path(__file__).resolve().parent / "data" / "agent" / "cut_off_pile.yaml")
-    rules = load_rules(find_file("rules", "blocksworld", "rules"))
-    goal = goal_from_json({"builtin": "clearance"})
-    settings = AgentSettings(max_steps=6, planning=PlannerSettings(samples=200))
-    planner = InProcessPlanner(rules, goal, settings, seed=0)
-    executor = SimExecutor(seed=0)
-    try:
-        summary = run_agent(executor, scene, goal, planner.decide, tmp_path, settings.max_steps)
-        lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
-        assert "r1" in lines[0]["result"]["unsupported"]  # not seen from the first view
-        first_look = next(x for x in lines if x["step"] == "look")
-        assert first_look["view"] == "near" and "support of g1" in first_look["why"]
-        assert summary.goal_reached and summary.outcome == "goal_reached"
-        assert lines[-1]["step"] == "look"  # the goal was checked from another view
-        truth = truth_state(executor.robot)
-        assert goal.satisfied(truth)
-        assert {"on(g1,g2)", "on(r1,t)"} <= {str(a) for a in truth.facts}
-    finally:
-        executor.close()
+    summary, lines, truth, goal = _clear_on_truth("cut_off_pile.yaml", tmp_path, 6)
+    assert "r1" in lines[0]["result"]["unsupported"]  # not seen from the first view
+    first_look = next(x for x in lines if x["step"] == "look")
+    assert first_look["view"] == "near" and "support of g1" in first_look["why"]
+    assert summary.goal_reached and summary.outcome == "goal_reached"
+    assert lines[-1]["step"] == "look"  # the goal was checked from another view
+    assert goal.satisfied(truth)
+    assert {"on(g1,g2)", "on(r1,t)"} <= {str(a) for a in truth.facts}
 
 
 @pytest.mark.physics
@@ -137,29 +144,14 @@ def test_an_object_behind_a_tall_pile_is_found_by_setting_the_pile_aside(tmp_pat
     with the pile's top in the hand still hidden: the agent sets that top aside on the table
     before it plans (the planner would put it back), finds r1, and clears the table (judged
     on the simulator's truth)."""
-    from pbi.data import find_file
-    from pbi.sim.judge import truth_state
-
-    scene = load_scene(Path(__file__).resolve().parent / "data" / "agent" /
-                       "behind_tall_pile.yaml")
-    rules = load_rules(find_file("rules", "blocksworld", "rules"))
-    goal = goal_from_json({"builtin": "clearance"})
-    settings = AgentSettings(max_steps=10, planning=PlannerSettings(samples=200))
-    planner = InProcessPlanner(rules, goal, settings, seed=0)
-    executor = SimExecutor(seed=0)
-    try:
-        summary = run_agent(executor, scene, goal, planner.decide, tmp_path, settings.max_steps)
-        lines = [json.loads(x) for x in (tmp_path / "steps.jsonl").read_text().splitlines()]
-        acts = [x for x in lines if x.get("action")]
-        assert "r1" in lines[0]["result"]["unsupported"]  # not seen from the first view
-        assert [x["action"] for x in acts[:2]] == ["grab(g2)", "puton(t)"]
-        assert all("reveal" in x["decision"] for x in acts[:2])
-        assert "r1 is still not seen" in acts[1]["decision"]["reveal"]
-        assert summary.goal_reached and summary.reveals == 1
-        truth = truth_state(executor.robot)
-        assert goal.satisfied(truth)
-    finally:
-        executor.close()
+    summary, lines, truth, goal = _clear_on_truth("behind_tall_pile.yaml", tmp_path, 10)
+    acts = [x for x in lines if x.get("action")]
+    assert "r1" in lines[0]["result"]["unsupported"]  # not seen from the first view
+    assert [x["action"] for x in acts[:2]] == ["grab(g2)", "puton(t)"]
+    assert all("reveal" in x["decision"] for x in acts[:2])
+    assert "r1 is still not seen" in acts[1]["decision"]["reveal"]
+    assert summary.goal_reached and summary.reveals == 1
+    assert goal.satisfied(truth)
 
 
 @pytest.mark.physics
