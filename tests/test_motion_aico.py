@@ -195,6 +195,31 @@ def test_place_keeps_the_held_object_upright(reach_plan):
     assert abs(above[2] - target[2] - PLACE_DESCENT_M) < 0.01
 
 
+def test_a_place_with_the_fingers_closed_near_their_limits_converges_holding_them():
+    """The demo's puton(r3): r1, a small cylinder, held with the distal finger joints 0.07 rad
+    from their limits (inside LIM's 0.1 rad margin). The place holds the hand at its grasp
+    posture all along and converges. With LIM on the held fingers too, the two tasks pulled
+    them apart (they opened by about 0.03 rad), the cost stayed near 10^4 and AICO stopped at
+    its sweep limit."""
+    import json
+    from pathlib import Path
+
+    from pbi.control.tasks.limits import JointLimitCost
+
+    case = json.loads((Path(__file__).resolve().parent / "data" / "motion" /
+                       "place_small_held.json").read_text())
+    model, belief = scene_model(load_scene(PAPER))
+    for obj, (pos, quat) in case["poses"].items():
+        belief.set_object_pose(obj, np.array(pos), np.array(quat))
+    q = np.array(case["q0"])
+    assert (JointLimitCost(model.limits).distances(q)[[9, 11, 13]] < 0.08).all()
+    place = plan_place(model, belief, q, case["held"], case["onto"])
+    assert place.report.converged, place.report.reason
+    assert place.report.keeps_margin
+    hand = place.result.b[:, ARM_DOF:n]
+    assert np.abs(hand - q[ARM_DOF:]).max() < 0.005  # the grasp is held
+
+
 def test_unknown_object_is_an_input_error(scene):
     with pytest.raises(InputError, match="'zz'"):
         reach_problem(*scene_model(scene), HOME_Q, "zz")

@@ -17,7 +17,8 @@ Place of the held object h onto pile top object p (heights h_h, h_p):
 - COL over all pairs with h's pairs against the world (table, other objects), all along, but
   h against p only during the first 80 % (at the end h stands on p), and the pairs inside the
   margin at the start (h on its support, the fingers near it) only after the first 25 %;
-- LIM all along; the hand's joints kept at their posture at the start (the grasp);
+- LIM all along on the arm's joints; the hand's joints kept at their posture at the start (the
+  grasp);
 - at the end: h's centre at p's top + h_h/2 + 5 mm above p's axis, h upright (its axis
   vertical: UP1 = UP2 = 0 on the object's frame), zero joint velocity;
 - at 80 % of the horizon: h's centre 4 cm right above its final place, and from then on right
@@ -136,6 +137,14 @@ LYING_UPRIGHT_RAMP = 0.35
 #: end down in two of four test poses, and the hand ended at the table)
 LYING_END_UP_RHO = 1e5
 
+
+
+#: the joints LIM keeps from their limits where the hand is held at its start posture (the
+#: place, the posture moves): the arm's only. A grasp can close the fingers within LIM's margin
+#: (a small cylinder: the distal joints 0.07 rad from their limits, the margin 0.1 rad); with
+#: LIM on them too, it and the hand's task pulled those joints apart all along, the cost
+#: stayed near 10^4 and AICO did not converge (the demo's places on piles)
+HELD_HAND_LIMITED = tuple(k for k in LIMITED_JOINTS if k < ARM_DOF)
 
 def _check_object(belief: Belief, object_id: str, what: str) -> None:
     if object_id not in {o.id for o in belief.objects}:
@@ -259,8 +268,9 @@ def posture_problem(model: KinematicModel, belief: Belief, q0: np.ndarray,
                     q_target: np.ndarray, T: int = 200, params: ControlParameters | None = None,
                     margin_m: float = COLLISION_MARGIN_M) -> Problem:
     """Move the arm from rest at q0 (14,) to the arm posture ``q_target[:7]`` at rest, the hand
-    held as it is: COL (all pairs, a held object included) and LIM all along, the arm's joints
-    at the target at T (the agent's moves between the home and the view posture)."""
+    held as it is: COL (all pairs, a held object included) and LIM (the arm's joints) all along,
+    the arm's joints at the target at T (the agent's moves between the home and the view
+    posture)."""
     phase = PhaseSpace(params)
     q0 = np.asarray(q0, float)
     x0 = np.r_[q0, np.zeros(DOF)]
@@ -269,7 +279,7 @@ def posture_problem(model: KinematicModel, belief: Belief, q0: np.ndarray,
                    info={"target": target.tolist()})
     prob.schedule(CollisionCost(model.collision_pairs(belief.held_object), margin_m), rho=1e6,
                   live=True)
-    prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
+    prob.schedule(JointLimitCost(model.limits, indices=HELD_HAND_LIMITED), rho=1e5, live=True)
     arm = tuple(range(ARM_DOF))
     goal = prob.schedule(JointVector(arm, target=target, name="posture"),
                          rho=final_only(1e5, T)).task
@@ -353,7 +363,7 @@ def place_problem(model: KinematicModel, belief: Belief, q0: np.ndarray, held_id
         elif frozenset(pair) in touching:
             masks[: int(PLACE_LIFT_AT * T), j] = False
     prob.schedule(CollisionCost(pairs, margin_m), rho=1e7, live=True, pair_masks=masks)
-    prob.schedule(JointLimitCost(model.limits, indices=LIMITED_JOINTS), rho=1e5, live=True)
+    prob.schedule(JointLimitCost(model.limits, indices=HELD_HAND_LIMITED), rho=1e5, live=True)
     prob.schedule(JointVector(HAND_JOINT_INDICES, target=q0[list(HAND_JOINT_INDICES)],
                               name="hand"), rho=1e4)
     goal = prob.schedule(HeldObjectPosition(held_id, target=target), rho=final_only(1e8, T)).task
