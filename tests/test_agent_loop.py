@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
-from pbi.agent.loop import AgentSettings, InProcessPlanner, agent_seeds, run_agent
+from pbi.agent.loop import AgentSettings, InProcessPlanner, _Reflexes, agent_seeds, run_agent
 from pbi.cli.main import main
 from pbi.reasoning.goals import Goal, goal_from_json
 from pbi.reasoning.planner import PlannerSettings
@@ -419,10 +420,6 @@ def test_a_reveal_sets_the_pile_top_aside_while_the_hidden_object_is_not_seen():
     """After a reveal's grab of c (the top of the pile that may hide d), the next action is
     puton(t) while d is still not located, so that the pile's next object can be revealed
     (the planner would put c back on its pile); once d is seen the planner decides."""
-    from types import SimpleNamespace
-
-    from pbi.agent.loop import _Reflexes
-
     def state(facts):
         return State.from_json({"objects": ["t", "a", "b", "c", "d"], "values": {},
                                 "facts": ["table(t)"] + sorted(facts)})
@@ -446,24 +443,20 @@ def test_after_a_set_aside_the_next_reveal_comes_before_the_planner(monkeypatch)
     """c, lifted to reveal d and set aside, left d unseen: the next action reveals again (the
     top of the pile that may still hide d), not what the planner would do; c is not grabbed
     for it twice."""
-    from types import SimpleNamespace
-
-    import pbi.agent.loop as loop
-
     calls = []
 
     def reveal(executor, state, done=frozenset()):
         calls.append(set(done))
         return None if "b" in done else ("grab(b)", "reveal: the pile of a may hide d")
 
-    reflexes = loop._Reflexes()
+    reflexes = _Reflexes()
     executor = SimpleNamespace(relational=SimpleNamespace(unsupported=("d",)))
     before = frozenset({"on(a,t)", "on(b,a)", "on(c,b)"})
     reflexes.after(before, {"reveal": "..."}, "grab(c)", {"success": True})
     aside = frozenset({"on(a,t)", "on(b,a)", "on(c,t)"})
     reflexes.after(frozenset({"on(a,t)", "on(b,a)", "inhand(c)"}), {"reveal": "..."},
                    "puton(t)", {"success": True})
-    monkeypatch.setattr(loop, "reveal_action", reveal)
+    monkeypatch.setattr("pbi.agent.loop.reveal_action", reveal)
     chosen = reflexes.choose(executor, State.from_json(
         {"objects": ["t", "a", "b", "c", "d"], "values": {}, "facts": sorted(aside)}), aside)
     assert chosen == ("grab(b)", "reveal", "reveal: the pile of a may hide d")

@@ -4,6 +4,9 @@ needed)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -201,9 +204,6 @@ def test_a_place_with_the_fingers_closed_near_their_limits_converges_holding_the
     posture all along and converges. With LIM on the held fingers too, the two tasks pulled
     them apart (they opened by about 0.03 rad), the cost stayed near 10^4 and AICO stopped at
     its sweep limit."""
-    import json
-    from pathlib import Path
-
     from pbi.control.tasks.limits import JointLimitCost
 
     case = json.loads((Path(__file__).resolve().parent / "data" / "motion" /

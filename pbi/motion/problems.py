@@ -137,14 +137,13 @@ LYING_UPRIGHT_RAMP = 0.35
 #: end down in two of four test poses, and the hand ended at the table)
 LYING_END_UP_RHO = 1e5
 
-
-
 #: the joints LIM keeps from their limits where the hand is held at its start posture (the
 #: place, the posture moves): the arm's only. A grasp can close the fingers within LIM's margin
 #: (a small cylinder: the distal joints 0.07 rad from their limits, the margin 0.1 rad); with
 #: LIM on them too, it and the hand's task pulled those joints apart all along, the cost
 #: stayed near 10^4 and AICO did not converge (the demo's places on piles)
 HELD_HAND_LIMITED = tuple(k for k in LIMITED_JOINTS if k < ARM_DOF)
+
 
 def _check_object(belief: Belief, object_id: str, what: str) -> None:
     if object_id not in {o.id for o in belief.objects}:
