@@ -74,6 +74,33 @@ def test_bench_save_writes_figures_with_machine_commit_command_and_date(tmp_path
     assert commit is None or (len(commit) == 40 and isinstance(saved["uncommitted_changes"], bool))
 
 
+def test_bench_times_the_yardstick_just_before_and_just_after_the_benchmark(monkeypatch, capsys):
+    import argparse
+    import json
+    import types
+
+    from pbi.bench import yardstick
+    from pbi.cli import bench
+
+    events = []
+
+    def measure():
+        events.append("yardstick")
+        return yardstick.Yardstick(float(len(events)), 1, 0.0)
+
+    def run(args):
+        events.append("benchmark")
+        return {"n": 1}
+
+    monkeypatch.setattr(yardstick, "measure", measure)
+    args = argparse.Namespace(json=True, save=None, argv=["bench", "demo"])
+    assert bench._run("demo", types.SimpleNamespace(run=run), args) == 0
+    printed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert events == ["yardstick", "benchmark", "yardstick"]
+    assert printed["machine"]["yardstick_ms"] == {"before": 1.0, "after": 3.0}
+    assert printed["machine"]["cpu"] and printed["n"] == 1
+
+
 def test_every_benchmark_takes_save_with_its_default_file():
     from pbi.cli import bench
 

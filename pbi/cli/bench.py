@@ -6,10 +6,12 @@ Benchmarks live in :mod:`pbi.bench`, one module per name, each exposing
 ``SETTING_FLAGS`` (optional: setting name -> flag, so that an invalid setting is reported with
 the flag that set it).
 
-With ``--save`` the run is also written, atomically, as one JSON document to
-``benchmarks/results/NAME.json`` (or FILE): the figures with what they were measured on and by
-(:func:`record`): the machine (CPU model, cores), the git commit of pbi's source when it is a
-checkout, the command line and the date. docs/benchmarks.md quotes these files.
+The figures' ``machine`` names the CPU model and cores, and ``yardstick_ms`` the time of a
+fixed reference workload just before and just after the benchmark (:mod:`pbi.bench.yardstick`):
+how fast the machine was at the time. With ``--save`` the run is also written, atomically, as
+one JSON document to ``benchmarks/results/NAME.json`` (or FILE): the figures with what they
+were measured on and by (:func:`record`): the machine, the git commit of pbi's source when it
+is a checkout, the command line and the date. docs/benchmarks.md quotes these files.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+from pbi.bench import yardstick
 from pbi.cli.flags import add_engine_flags, engine_from_flags, naming_flags
 from pbi.files import write_json_atomic
 
@@ -131,9 +134,12 @@ def _run(name: str, mod: ModuleType, args: argparse.Namespace) -> int:
     if getattr(mod, "USES_ENGINE", False):
         with naming_flags({"workers": "--workers"}):
             args.engine = engine_from_flags(args)
+    before = yardstick.measure()
     with naming_flags(getattr(mod, "SETTING_FLAGS", {})):
         figures = mod.run(args)
-    figures.setdefault("machine", machine())
+    after = yardstick.measure()
+    figures["machine"] = {**figures.get("machine", machine()),
+                          "yardstick_ms": {"before": before.ms, "after": after.ms}}
     if not args.json:
         for key, value in figures.items():
             print(f"{key:>28}: {value}")
