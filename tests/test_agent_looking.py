@@ -5,7 +5,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from pbi.agent.looking import diagnosis, next_look, reveal_action
+from pbi.agent.looking import diagnosis, next_look, reveal_action, unlocated
 from pbi.agent.robot_executor import joint_path_clear, min_jerk_path, posture_plan_followable
 from pbi.belief import Belief, KinematicModel, ObjectShape
 from pbi.belief.configuration import Configuration
@@ -111,6 +111,23 @@ def test_reveal_grabs_the_top_of_the_pile_that_hides_a_place_in_every_view():
     assert reveal_action(ex_full, state) is None  # the hand is full
     ex_all, rel_all = executor(ALL, looked=set(VIEWS))
     assert reveal_action(ex_all, State.from_json(map_state(rel_all.json))) is None
+
+
+def test_an_object_a_slip_dropped_and_no_view_shows_is_looked_for_behind_a_pile():
+    """d was dropped by a slip and no view has shown it since: the belief has it off the table
+    (out(d), its support not unknown), yet the pile near the camera may hide it where it lies,
+    so the pile's top is grabbed to uncover the places behind it."""
+    pile = {"a": (0.45, 0.15, 0.05), "b": (0.45, 0.15, 0.15), "c": (0.45, 0.15, 0.25)}
+    ex, _ = executor(pile, looked=set(VIEWS))
+    ex.relational = belief_state(SPECS, {t.id: t for t in ex.memory.tracks}, None,
+                                 gone={"d"})
+    state = State.from_json(map_state(ex.relational.json))
+    assert ex.relational.unsupported == () and "out(d)" in {str(f) for f in state.facts}
+    assert unlocated(ex) == [] and reveal_action(ex, state) is None  # as if it had fallen off
+    ex.gone = {"d"}
+    assert unlocated(ex) == ["d"]
+    action, why = reveal_action(ex, state)
+    assert action == "grab(c)" and "d" in why
 
 
 def test_diagnosis_merges_the_planners_and_the_beliefs():

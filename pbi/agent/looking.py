@@ -25,8 +25,9 @@ the belief any more.
 the answer is a diagnosis (:func:`diagnosis`): the goal literals no sampled plan reached, as
 the planner says, and the objects whose support is unknown, as the belief says. The agent then
 looks again (above); when every view has been taken, it takes an action that reveals a hidden
-object (:func:`reveal_action`): a known object that no view shows may stand where, in every
-view, a pile nearer to the camera hides it; grabbing that pile's top object (the hand empty)
+object (:func:`reveal_action`): a known object that no view shows (its support unknown, or
+dropped by a slip and seen in no view since) may stand where, in every view, a pile nearer to
+the camera hides it; grabbing that pile's top object (the hand empty)
 uncovers the place. When neither can change the belief, the agent stops and says why.
 """
 
@@ -178,10 +179,21 @@ def _tops(state_facts: set[str], located: Mapping[str, np.ndarray]) -> dict[str,
     return {o: pile_top(state_facts, o) for o in located}
 
 
+def unlocated(executor: LookingExecutor) -> list[str]:
+    """The known objects no view shows: those whose support the belief does not know, then
+    those a slip dropped that no view has shown since (the executor's ``gone``, as
+    :class:`~pbi.agent.robot_executor.RobotExecutor` keeps it: believed off the table, yet a
+    pile may hide one that lies behind it)."""
+    rel: RelationalBelief | None = getattr(executor, "relational", None)
+    out = [] if rel is None else list(rel.unsupported)
+    return out + [o for o in sorted(getattr(executor, "gone", ())) if o not in out]
+
+
 def reveal_action(executor: LookingExecutor, state: State, settings: LookSettings | None = None,
                   done: frozenset[str] = frozenset()) -> tuple[str, str] | None:
-    """A grab that uncovers a place where an object no view shows may stand, with the
-    reason; None when the hand is full, nothing is unsupported, or no pile hides a place.
+    """A grab that uncovers a place where an object no view shows (:func:`unlocated`) may
+    stand, with the reason; None when the hand is full, every object is located, or no pile
+    hides a place.
     Objects in ``done`` (grabbed to reveal before) are not grabbed for it again: moving one
     object back and forth would reveal nothing new."""
     s = settings or LookSettings()
@@ -189,7 +201,7 @@ def reveal_action(executor: LookingExecutor, state: State, settings: LookSetting
     if rel is None or executor.belief.held_object is not None:
         return None
     memory = executor.memory
-    missing = [o for o in rel.unsupported if o in memory.specs]
+    missing = [o for o in unlocated(executor) if o in memory.specs]
     if not missing:
         return None
     located = {t.id: np.asarray(t.position, float) for t in memory.tracks

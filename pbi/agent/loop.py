@@ -63,7 +63,7 @@ from typing import TextIO, cast
 import numpy as np
 
 from pbi.agent.executor import Executor
-from pbi.agent.looking import LookingExecutor, diagnosis, next_look, reveal_action
+from pbi.agent.looking import LookingExecutor, diagnosis, next_look, reveal_action, unlocated
 from pbi.agent.room import make_room_action
 from pbi.agent.standing import stand_up_action
 from pbi.errors import PbiError, SettingError
@@ -283,8 +283,7 @@ class _Reflexes:
         lifted, self.lifted = self.lifted, None
         revealing, self.revealing = self.revealing, False
         empty = not any(f.startswith("inhand(") for f in facts)
-        rel = getattr(executor, "relational", None)
-        unseen = ", ".join(rel.unsupported) if rel is not None else ""
+        unseen = ", ".join(unlocated(executor))
         reflex: tuple[str, str, str] | None = None
         if lifted is not None and f"inhand({lifted[0]})" in facts and (
                 lifted[1] != "reveal" or unseen):

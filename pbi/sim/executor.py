@@ -139,6 +139,11 @@ class SimExecutor:
         return self.executor.looked if self.executor is not None else set()
 
     @property
+    def gone(self) -> set[str]:
+        """Objects a slip dropped that no view has shown since."""
+        return self.executor.gone if self.executor is not None else set()
+
+    @property
     def memory(self) -> ObjectMemory:
         if self.executor is None:
             raise RuntimeError("no memory before reset()")
