@@ -419,15 +419,17 @@ def test_making_room_takes_the_top_of_the_obstacles_pile_once():
 def test_a_reveal_sets_the_pile_top_aside_while_the_hidden_object_is_not_seen():
     """After a reveal's grab of c (the top of the pile that may hide d), the next action is
     puton(t) while d is still not located, so that the pile's next object can be revealed
-    (the planner would put c back on its pile); once d is seen the planner decides."""
+    (the planner would put c back on its pile), d's support unknown or d dropped by a slip
+    and seen in no view since (believed off the table); once d is seen the planner decides."""
     def state(facts):
         return State.from_json({"objects": ["t", "a", "b", "c", "d"], "values": {},
                                 "facts": ["table(t)"] + sorted(facts)})
 
     pile = {"on(a,t)", "on(b,a)"}
-    for unseen, expected in ((("d",), "puton(t)"), ((), None)):
+    for unseen, gone, expected in ((("d",), set(), "puton(t)"), ((), {"d"}, "puton(t)"),
+                                   ((), set(), None)):
         reflexes = _Reflexes()
-        executor = SimpleNamespace(relational=SimpleNamespace(unsupported=unseen))
+        executor = SimpleNamespace(relational=SimpleNamespace(unsupported=unseen), gone=gone)
         reflexes.after(frozenset(pile | {"on(c,b)"}), {"reveal": "reveal: ..."}, "grab(c)",
                        {"success": True})
         held = state(pile | {"inhand(c)"})
