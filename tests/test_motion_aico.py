@@ -14,6 +14,7 @@ from pbi.belief import Belief, Configuration, KinematicModel
 from pbi.control.eq8 import PhaseSpace
 from pbi.control.tasks import CollisionCost
 from pbi.control.tasks.base import TaskVariable
+from pbi.control.tasks.limits import JointLimitCost
 from pbi.errors import InputError, SettingError
 from pbi.motion import warm_start
 from pbi.motion.aico import START_PRECISION, AicoParameters, AicoSolver, solve
@@ -204,8 +205,6 @@ def test_a_place_with_the_fingers_closed_near_their_limits_converges_holding_the
     posture all along and converges. With LIM on the held fingers too, the two tasks pulled
     them apart (they opened by about 0.03 rad), the cost stayed near 10^4 and AICO stopped at
     its sweep limit."""
-    from pbi.control.tasks.limits import JointLimitCost
-
     case = json.loads((Path(__file__).resolve().parent / "data" / "motion" /
                        "place_small_held.json").read_text())
     model, belief = scene_model(load_scene(PAPER))

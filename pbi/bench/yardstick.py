@@ -4,8 +4,8 @@ pbi's timings are bound by many small calls (MuJoCo kinematics, NumPy on 14-vect
 matrices, Python loops), and a virtual machine's speed at such work changes from hour to hour
 by factors of two or three with nothing else running. ``pbi bench NAME`` times this workload
 just before and just after the benchmark (``machine.yardstick_ms``), so that a figure can be
-read against the speed of the machine at the time: two runs of one benchmark whose yardsticks
-differ by a factor differ by about that factor for that reason alone.
+read against the speed of the machine at those moments (the start and the end of the run: a
+slow spell can also begin and end inside a run).
 
 The workload is pbi's kind of work but none of pbi's code: a 7-joint arm defined here, forward
 kinematics and a site Jacobian, a damped least-squares step solved by a 28 x 28 Cholesky, and a
@@ -45,7 +45,7 @@ _ARM_XML = """
 </mujoco>
 """
 
-#: steps per timed repetition (about 10-30 ms on the machines pbi has run on)
+#: steps per timed repetition (6-25 ms on the AMD EPYC of 2026-12-24)
 STEPS = 300
 
 
