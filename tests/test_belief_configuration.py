@@ -163,6 +163,28 @@ def test_the_held_object_has_the_frames_forward_kinematics_gives_it(model):
                                        atol=1e-12)
 
 
+@pytest.mark.parametrize("holding", [False, True])
+def test_geom_poses_of_many_configurations_are_those_of_one_at_a_time(model, holding):
+    belief = _belief()
+    c = Configuration(model, belief)
+    if holding:
+        belief.set_object_pose("a", c.site_position("hand_centre") + [0.0, 0.01, -0.02])
+        c.update(c.q)
+        belief.hold(c.grasp("a"))
+    qs = np.array(HOME_Q) + np.random.default_rng(1).normal(size=(5, len(HOME_Q))) * 0.3
+    xpos, xmat = c.geom_poses_many(qs)
+    one = Configuration(model, belief)
+    for i, q in enumerate(qs):
+        one.update(q)
+        np.testing.assert_array_equal(xpos[i], one.geom_poses()[0])
+        np.testing.assert_array_equal(xmat[i], one.geom_poses()[1])
+    # left at the last q, Jacobians included
+    np.testing.assert_array_equal(c.q, qs[-1])
+    np.testing.assert_array_equal(c.site_jacobian("hand_centre"),
+                                  one.site_jacobian("hand_centre"))
+    assert c.geom_poses_many(qs[:0])[0].shape == (0, model.mj_model.ngeom, 3)
+
+
 def test_a_configuration_reads_the_belief_again_at_its_next_update(model):
     belief = _belief()
     c = Configuration(model, belief)

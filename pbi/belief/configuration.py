@@ -204,6 +204,28 @@ class Configuration:
         """Copies of the geoms' world positions (ngeom, 3) and rotations (ngeom, 9)."""
         return self.data.geom_xpos.copy(), self.data.geom_xmat.copy()
 
+    def geom_poses_many(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The geoms' world positions (S, ngeom, 3) and rotations (S, ngeom, 9) at each of the
+        robot joints qs (S, 14), as :meth:`update` then :meth:`geom_poses` would give them one
+        by one (forward kinematics only); the configuration is left at qs[-1]."""
+        qs = np.asarray(qs, float)
+        if self.belief.revision != self._revision:
+            self._read_belief()
+        m, d, km = self.model.mj_model, self.data, self.model
+        xpos = np.empty((len(qs), m.ngeom, 3))
+        xmat = np.empty((len(qs), m.ngeom, 9))
+        address = km.qpos_address
+        for i, qpos in enumerate(qs[:, km.qpos_joint]):
+            d.qpos[address] = qpos
+            mujoco.mj_kinematics(m, d)
+            if self._carried is not None:
+                self._carry()
+            xpos[i] = d.geom_xpos
+            xmat[i] = d.geom_xmat
+        if len(qs):
+            self.update(qs[-1])
+        return xpos, xmat
+
     def lower_bounds(self, pairs: CollisionPairs, tighten_below: float = math.inf
                      ) -> np.ndarray:
         """(K,) lower bounds of the pairs' distances (:mod:`pbi.belief.distances`), tightened

@@ -20,7 +20,9 @@ and Jacobians are computed stacked where a task has a stacked form: joint-space 
 (:class:`~pbi.control.tasks.base.JointSpaceTask`) at all the slices' q at once, an axis
 alignment from the slices' axes and rotation Jacobians at once, and a collision task screened
 over all slices by the pairs' distance lower bounds
-(:meth:`~pbi.belief.distances.CollisionPairs.lower_bounds_many`): a slice with no counted pair
+(:meth:`~pbi.belief.distances.CollisionPairs.lower_bounds_many`, on the geoms' poses from one
+pass of forward kinematics over the slices, :meth:`~pbi.belief.configuration.Configuration.
+geom_poses_many`, where no other task needs the slice's configuration): a slice with no counted pair
 bounded inside the margin has phi = 0, J = 0, the others are computed exactly. Slices with the
 same tasks and precisions then get their linearisations stacked (one matrix product per block
 for all of them).
@@ -47,20 +49,58 @@ Values = dict[tuple[int, int], Item]
 class Linearisation:
     """The tasks active at a slice linearised at q0 (see the module docstring): ``q`` (n,),
     ``items`` [(k, phi, J)], the task message ``Ra`` = [R r] (2n, 2n+1) and the quadratic
-    model's ``Hq``, ``gq``, ``cq``, ``Hv``, ``gv``, ``cv``."""
+    model's ``Hq``, ``gq``, ``cq``, ``Hv``, ``gv``, ``cv``.
 
-    __slots__ = ("q", "items", "Ra", "R", "r", "Hq", "gq", "cq", "Hv", "gv", "cv")
-    q: np.ndarray
+    The figures are one row of arrays stacked over the slices linearised together
+    (:meth:`arrays`); the attributes are views of that row, made when read."""
+
+    __slots__ = ("_stack", "_i", "items")
+    #: (qs, Ra, gq, cq, gv, cv) of the slices linearised together, and this slice's row
+    _stack: tuple[np.ndarray, ...]
+    _i: int
     items: list[Item]
-    Ra: np.ndarray
-    R: np.ndarray
-    r: np.ndarray
-    Hq: np.ndarray
-    gq: np.ndarray
-    cq: float
-    Hv: np.ndarray
-    gv: np.ndarray
-    cv: float
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._stack[0][self._i]
+
+    @property
+    def Ra(self) -> np.ndarray:
+        return self._stack[1][self._i]
+
+    @property
+    def R(self) -> np.ndarray:
+        return self._stack[1][self._i, :, :-1]
+
+    @property
+    def r(self) -> np.ndarray:
+        return self._stack[1][self._i, :, -1]
+
+    @property
+    def Hq(self) -> np.ndarray:
+        n = self._stack[0].shape[1]
+        return self._stack[1][self._i, :n, :n]
+
+    @property
+    def Hv(self) -> np.ndarray:
+        n = self._stack[0].shape[1]
+        return self._stack[1][self._i, n:, n:-1]
+
+    @property
+    def gq(self) -> np.ndarray:
+        return self._stack[2][self._i]
+
+    @property
+    def cq(self) -> float:
+        return float(self._stack[3][self._i])
+
+    @property
+    def gv(self) -> np.ndarray:
+        return self._stack[4][self._i]
+
+    @property
+    def cv(self) -> float:
+        return float(self._stack[5][self._i])
 
     @classmethod
     def at(cls, q: np.ndarray, items: list[Item], tasks: list[ScheduledTask], t: int
@@ -74,6 +114,14 @@ class Linearisation:
         """The linearisations of several slices ``ts`` at qs (S, n) with items [(k, phi, J)]
         each, whose tasks and precisions agree (the same k, rho and nu in the same order),
         computed stacked over the slices."""
+        return cls.from_arrays(qs, items, *cls.arrays(qs, items, tasks, ts))
+
+    @staticmethod
+    def arrays(qs: np.ndarray, items: list[list[Item]], tasks: list[ScheduledTask],
+               ts: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray]:
+        """What :meth:`many` computes, stacked: the task messages ``Ra`` (S, 2n, 2n+1) and
+        ``gq``, ``cq``, ``gv``, ``cv`` (S, n), (S,), (S, n), (S,)."""
         S, n = qs.shape
         t0 = ts[0]
         Ra = np.zeros((S, 2 * n, 2 * n + 1))
@@ -104,13 +152,20 @@ class Linearisation:
         gv, cv = parts["v"]
         Ra[:, :n, -1] = gq + np.einsum("sij,sj->si", Ra[:, :n, :n], qs)
         Ra[:, n:, -1] = gv
+        return Ra, gq, cq, gv, cv
+
+    @classmethod
+    def from_arrays(cls, qs: np.ndarray, items: list[list[Item]], Ra: np.ndarray,
+                    gq: np.ndarray, cq: np.ndarray, gv: np.ndarray, cv: np.ndarray
+                    ) -> list[Linearisation]:
+        """One linearisation per slice from :meth:`arrays`' stacked figures (their rows; the
+        q of each is copied)."""
+        stack = (np.array(qs, float), Ra, gq, cq, gv, cv)
         out = []
-        for i in range(S):
-            lin = cls.__new__(cls)
-            lin.q, lin.items, lin.Ra = qs[i].copy(), items[i], Ra[i]
-            lin.R, lin.r = Ra[i, :, :-1], Ra[i, :, -1]
-            lin.Hq, lin.Hv = lin.R[:n, :n], lin.R[n:, n:]
-            lin.gq, lin.cq, lin.gv, lin.cv = gq[i], float(cq[i]), gv[i], float(cv[i])
+        new = cls.__new__
+        for i, it in enumerate(items):
+            lin = new(cls)
+            lin._stack, lin._i, lin.items = stack, i, it
             out.append(lin)
         return out
 
@@ -147,16 +202,32 @@ class TrajectoryLinearisation:
         self.n = problem.phase.n
         self.lin: list[Linearisation | None] = [None] * (T + 1)
         self._stack: dict | None = None
-        #: per slice, the indices of the scheduled tasks active there
-        self.active = [[k for k, st in enumerate(tasks) if st.active(t)] for t in range(T + 1)]
+        rho = np.array([st.rho for st in tasks]).reshape(len(tasks), T + 1).T
+        nu = np.array([st.nu for st in tasks]).reshape(len(tasks), T + 1).T
         #: per task, how linearise_many evaluates it: stacked over the slices as a joint-space
         #: task or an axis alignment, screened as a collision task, or slice by slice (a
         #: scheduled task's class is the same at every slice)
-        self._kind = [_kind_of(st.task) for st in tasks]
+        kind = self._kind = [_kind_of(st.task) for st in tasks]
+        # the slices' precisions take few distinct values: each row computed once
+        distinct, which = np.unique(np.concatenate([rho, nu], axis=1), axis=0,
+                                    return_inverse=True)
+        # per distinct row: its layout, its active tasks, whether it needs a configuration
+        rows = []
+        for row in distinct.tolist():
+            r, v = row[:len(tasks)], row[len(tasks):]
+            layout = tuple((k, r[k], v[k]) for k in range(len(tasks))
+                           if r[k] > 0.0 or v[k] > 0.0)
+            active = [k for k, _, _ in layout]
+            rows.append((layout, active, any(kind[k] in (_AXIS, _SINGLE) for k in active)))
+        per_slice = [rows[i] for i in np.ravel(which).tolist()]
         #: per slice, its tasks with their precisions (slices that agree are linearised
         #: together by linearise_many)
-        self._layout = [tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k in self.active[t])
-                        for t in range(T + 1)]
+        self._layout = [row[0] for row in per_slice]
+        #: per slice, the indices of the scheduled tasks active there (ScheduledTask.active)
+        self.active = [row[1] for row in per_slice]
+        #: per slice, whether a task there is computed on the slice's configuration (an axis
+        #: alignment or a task without a stacked form)
+        self._per_slice = [row[2] for row in per_slice]
 
     def linearise(self, xhat: np.ndarray, t: int) -> Linearisation:
         """Slice t's linearisation at xhat_t, reused while xhat_t moved less than
@@ -181,11 +252,19 @@ class TrajectoryLinearisation:
         groups: dict[tuple, list[int]] = {}
         for t in ts:
             groups.setdefault(self._layout[t], []).append(t)
+        st = self._stacked_arrays()
         for group in groups.values():
             items = [[values[t, k] for k in self.active[t]] for t in group]
-            for t, lin in zip(group, Linearisation.many(xhat[group, :self.n], items, tasks,
-                                                        group), strict=True):
-                self.lin[t] = lin
+            qs = xhat[group, :self.n]
+            Ra, gq, cq, gv, cv = Linearisation.arrays(qs, items, tasks, group)
+            # the stacked rows at once, as _stacked would copy them one by one
+            st["q"][group], st["Ra"][group], st["gq"][group], st["gv"][group] = qs, Ra, gq, gv
+            st["Hq"][group], st["Hv"][group] = Ra[:, :self.n, :self.n], Ra[:, self.n:, self.n:-1]
+            st["c"][group] = cq + cv
+            held = st["lin"]
+            for t, lin in zip(group, Linearisation.from_arrays(qs, items, Ra, gq, cq, gv, cv),
+                              strict=True):
+                self.lin[t] = held[t] = lin
 
     def _values(self, xhat: np.ndarray, ts: list[int]) -> Values:
         """The item (k, phi, J) of every active task k at every slice t in ``ts``, keyed (t, k)."""
@@ -195,10 +274,15 @@ class TrajectoryLinearisation:
         axes: dict[int, list[tuple]] = {}
         screened: dict[int, list[tuple]] = {}
         kind = self._kind
+        #: the geoms' poses of the slices a collision task screens, by slice
+        poses: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for t in ts:
-            c.update(xhat[t, :n])
+            active = self.active[t]
+            updated = self._per_slice[t]
+            if updated:
+                c.update(xhat[t, :n])
             frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # UP1 and UP2 share theirs
-            for k in self.active[t]:
+            for k in active:
                 how = kind[k]
                 if how == _JOINT:
                     joint.setdefault(k, []).append(t)
@@ -211,7 +295,9 @@ class TrajectoryLinearisation:
                     axes.setdefault(k, []).append((t, frame[0][:, task.axis], frame[1]))
                 elif how == _SCREENED:
                     screened.setdefault(k, []).append(
-                        (t, *c.geom_poses(), cast(CollisionCost, tasks[k].task_at(t)).pair_mask))
+                        (t, cast(CollisionCost, tasks[k].task_at(t)).pair_mask))
+                    if updated and t not in poses:
+                        poses[t] = c.geom_poses()
                 else:
                     values[t, k] = (k, *tasks[k].task_at(t).compute(c))
         # grouped by the task's class above; only a collision task differs between slices
@@ -224,20 +310,42 @@ class TrajectoryLinearisation:
                 np.array([e[1] for e in entries]), np.array([e[2] for e in entries]))
             for i, (t, _, _) in enumerate(entries):
                 values[t, k] = (k, phi[i], J[i])
-        for k, entries in screened.items():
-            values.update(self._screened(xhat, tasks[k], k, entries))
+        if screened:
+            values.update(self._screened_all(xhat, screened, poses))
         return values
 
-    def _screened(self, xhat: np.ndarray, st: ScheduledTask, k: int, entries: list[tuple]
-                  ) -> Values:
-        """A collision task at many slices [(t, geom_xpos, geom_xmat, pair mask)]: the
-        slices with a counted pair bounded inside the margin computed exactly, phi = 0 and
-        J = 0 (what the task gives) at the others."""
+    def _screened_all(self, xhat: np.ndarray, screened: dict[int, list[tuple]],
+                      poses: dict[int, tuple[np.ndarray, np.ndarray]]) -> Values:
+        """The collision tasks k at their slices ``screened`` [k] [(t, pair mask)]
+        (:meth:`_screened`), with the geoms' poses of the slices in ``poses``; the others'
+        from one pass of forward kinematics."""
+        tasks, values = self.problem.tasks, {}
+        rest = sorted({t for entries in screened.values() for t, _ in entries} - set(poses))
+        xpos_rest, xmat_rest = self.configuration.geom_poses_many(xhat[rest, :self.n])
+        row = {t: i for i, t in enumerate(rest)}
+        for k, entries in screened.items():
+            if not poses:  # every slice's poses from the one pass
+                at = [row[t] for t, _ in entries]
+                same = at == list(range(len(rest)))
+                xpos = xpos_rest if same else xpos_rest[at]
+                xmat = xmat_rest if same else xmat_rest[at]
+            else:
+                xpos = np.array([poses[t][0] if t in poses else xpos_rest[row[t]]
+                                 for t, _ in entries])
+                xmat = np.array([poses[t][1] if t in poses else xmat_rest[row[t]]
+                                 for t, _ in entries])
+            values.update(self._screened(xhat, tasks[k], k, entries, xpos, xmat))
+        return values
+
+    def _screened(self, xhat: np.ndarray, st: ScheduledTask, k: int, entries: list[tuple],
+                  xpos: np.ndarray, xmat: np.ndarray) -> Values:
+        """A collision task at many slices [(t, pair mask)] whose geoms are at xpos (S, ngeom,
+        3), xmat (S, ngeom, 9): the slices with a counted pair bounded inside the margin
+        computed exactly, phi = 0 and J = 0 (what the task gives) at the others."""
         task = cast(CollisionCost, st.task)  # the caller's entries are a collision task's
-        bounds = task.pairs.lower_bounds_many(np.array([e[1] for e in entries]),
-                                              np.array([e[2] for e in entries]), task.margin_m)
+        bounds = task.pairs.lower_bounds_many(xpos, xmat, task.margin_m)
         near = bounds < task.margin_m
-        masks = [e[3] for e in entries]
+        masks = [e[1] for e in entries]
         if all(m is not None for m in masks):
             near &= np.array(masks)
         elif any(m is not None for m in masks):
@@ -246,7 +354,7 @@ class TrajectoryLinearisation:
         c = self.configuration
         out = {}
         rows_near = cast(np.ndarray, near.any(axis=1))  # (S,); numpy's stubs allow a scalar
-        for (t, *_), any_near in zip(entries, rows_near, strict=True):
+        for (t, _), any_near in zip(entries, rows_near, strict=True):
             if any_near:
                 c.update(xhat[t, :self.n])
                 out[t, k] = (k, *st.task_at(t).compute(c))
@@ -263,21 +371,25 @@ class TrajectoryLinearisation:
         far = np.abs(st["q"][1:] - xhat[1:, :n]).max(axis=1) > self.relinearise_rad
         moved = [t for t in range(1, T + 1) if self.lin[t] is None or far[t - 1]]
         if moved:
-            self.linearise_many(xhat, moved)
-            st = self._stacked(moved)
+            self.linearise_many(xhat, moved)  # which refreshes their stacked rows
         return st
+
+    def _stacked_arrays(self) -> dict:
+        """The stacked arrays (allocated at the first call): row t holds the linearisation
+        ``lin`` [t] (None, and q = inf, until it is computed)."""
+        if self._stack is None:
+            T, n = self.problem.T, self.n
+            self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
+                           "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
+                           "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
+                           "c": np.zeros(T + 1), "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
+        return self._stack
 
     def _stacked(self, rows: list[int] | None = None) -> dict:
         """The stacked arrays; a row is refreshed when its slice's linearisation is another
         object than the one it holds (checked for ``rows`` only, if given)."""
-        T, n = self.problem.T, self.n
-        st = self._stack
-        if st is None:
-            st = self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
-                                "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
-                                "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
-                                "c": np.zeros(T + 1),
-                                "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
+        T = self.problem.T
+        st = self._stacked_arrays()
         held = st["lin"]
         for t in range(1, T + 1) if rows is None else rows:
             lin = self.lin[t]
