@@ -381,7 +381,7 @@ class AicoSolver:
         task_cost`). Slice 0 is fixed and not counted."""
         task = self.linearisation.task_cost(x)
         d = x[1:] - x[:-1] @ self.A.T
-        control = float(np.einsum("ti,ij,tj->", d, self.W_inv, d))
+        control = float(((d @ self.W_inv) * d).sum())
         return task, control
 
     # ---------------------------------------------------------------- damping

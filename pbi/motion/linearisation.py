@@ -407,11 +407,11 @@ class TrajectoryLinearisation:
         st = self.stacked(xhat)
         dq = xhat[1:, :n] - st["q"][1:]
         qd = xhat[1:, n:]
-        return float(st["c"][1:].sum()
-                     - 2.0 * (np.einsum("ti,ti->", st["gq"][1:], dq)
-                              + np.einsum("ti,ti->", st["gv"][1:], qd))
-                     + np.einsum("ti,tij,tj->", dq, st["Hq"][1:], dq)
-                     + np.einsum("ti,tij,tj->", qd, st["Hv"][1:], qd))
+        quadratic = (np.matmul(st["Hq"][1:], dq[:, :, None])[:, :, 0] * dq
+                     + np.matmul(st["Hv"][1:], qd[:, :, None])[:, :, 0] * qd)
+        return float(st["c"][1:].sum() - 2.0 * ((st["gq"][1:] * dq).sum()
+                                                 + (st["gv"][1:] * qd).sum())
+                     + quadratic.sum())
 
     def task_message(self, xhat: np.ndarray, t: int, which: str = "all"
                      ) -> tuple[np.ndarray, np.ndarray, float]:
@@ -433,25 +433,30 @@ class TrajectoryLinearisation:
         and precisions stacked."""
         T, n, tasks = self.problem.T, self.n, self.problem.tasks
         Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
-        self.linearise_many(xhat, [t for t in range(T + 1) if self._stale(xhat, t)])
+        self.linearise_many(xhat, self._stale_slices(xhat))
         lins = self._every_slice()
-        groups: dict[tuple, list[int]] = {}
-        planned: dict[int, list] = {}
+        # slices with the same tasks and precisions have the same planned ones
+        by_layout: dict[tuple, list[int]] = {}
         for t in range(T + 1):
-            planned[t] = [it for it in lins[t].items if not tasks[it[0]].live]
-            if planned[t]:
-                key = tuple((k, tasks[k].rho[t], tasks[k].nu[t]) for k, _, _ in planned[t])
-                groups.setdefault(key, []).append(t)
-        for group in groups.values():
+            by_layout.setdefault(self._layout[t], []).append(t)
+        for layout, group in by_layout.items():
+            keep = [j for j, (k, _, _) in enumerate(layout) if not tasks[k].live]
+            if not keep:
+                continue
+            planned = [[lins[t].items[j] for j in keep] for t in group]
             qs = np.array([lins[t].q for t in group])
-            plan = Linearisation.many(qs, [planned[t] for t in group], tasks, group)
-            Ra[group] = [lin.Ra for lin in plan]
-        return Ra[:, :, :-1].copy(), Ra[:, :, -1].copy()
+            Ra[group] = Linearisation.arrays(qs, planned, tasks, group)[0]
+        return Ra[:, :, :-1], Ra[:, :, -1]  # views of the one array
 
-    def _stale(self, xhat: np.ndarray, t: int) -> bool:
-        """Whether slice t has no linearisation or moved more than ``relinearise_rad`` since."""
-        lin = self.lin[t]
-        return lin is None or bool(np.abs(lin.q - xhat[t, :self.n]).max() > self.relinearise_rad)
+    def _stale_slices(self, xhat: np.ndarray) -> list[int]:
+        """The slices 0..T that have no linearisation or moved more than ``relinearise_rad``
+        since."""
+        T, n = self.problem.T, self.n
+        q = self._stacked()["q"].copy()  # rows 1..T: those of ``lin``
+        lin0 = self.lin[0]
+        q[0] = np.inf if lin0 is None else lin0.q
+        moved = (np.abs(q - xhat[:, :n]).max(axis=1) > self.relinearise_rad).tolist()
+        return [t for t in range(T + 1) if moved[t] or self.lin[t] is None]
 
     def _every_slice(self) -> list[Linearisation]:
         """``lin`` once every slice is linearised."""
