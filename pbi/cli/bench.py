@@ -97,8 +97,9 @@ def machine() -> dict:
 
 
 def git_commit() -> dict | None:
-    """The commit of pbi's source and whether the checkout had changes, or None when pbi does
-    not run from a git checkout (an installed package)."""
+    """The commit of pbi's source and whether the checkout had changes (to tracked files
+    outside :data:`RESULTS_DIR`: an earlier run's saved figures change nothing measured), or None
+    when pbi does not run from a git checkout (an installed package)."""
     source = Path(__file__).resolve().parents[2]
 
     def git(*args: str) -> str | None:
@@ -112,7 +113,8 @@ def git_commit() -> dict | None:
     commit = git("rev-parse", "HEAD")
     if commit is None or git("rev-parse", "--show-toplevel") != str(source):
         return None
-    status = git("status", "--porcelain", "--untracked-files=no")
+    status = git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                 f":(exclude){RESULTS_DIR.as_posix()}")
     return {"commit": commit, "dirty": bool(status)}
 
 
