@@ -50,6 +50,20 @@ def test_model_has_14_dof_and_limits(empty_robot):
 
 
 @pytest.mark.physics
+def test_joint_readings_are_each_joints_mean_over_its_hinges(empty_robot):
+    """robot_q/robot_qdot: a knuckle is the mean of its two hinges, every other joint its one."""
+    world, data = empty_robot.world, mujoco.MjData(empty_robot.model)
+    rng = np.random.default_rng(0)
+    data.qpos[:] = rng.normal(size=data.qpos.shape)
+    data.qvel[:] = rng.normal(size=data.qvel.shape)
+    assert any(len(a) == 2 for a in world.joint_qpos)
+    np.testing.assert_array_equal(world.robot_q(data),
+                                  [np.mean(data.qpos[a]) for a in world.joint_qpos])
+    np.testing.assert_array_equal(world.robot_qdot(data),
+                                  [np.mean(data.qvel[a]) for a in world.joint_dof])
+
+
+@pytest.mark.physics
 def test_tactile_zero_in_free_space(empty_robot):
     t = empty_robot.read_tactile()
     assert t.cells.shape == (6, 6, 14) and t.scalars.shape == (6,)

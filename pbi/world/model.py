@@ -161,6 +161,8 @@ class WorldModel:
                            for n in JOINTS]
         self.joint_dof = [[int(m.jnt_dofadr[jid(j)]) for j in JOINT_MAP[n]]
                           for n in JOINTS]
+        self._qpos_means = _means_of(self.joint_qpos)
+        self._qvel_means = _means_of(self.joint_dof)
         #: (14, nq) matrix E with qpos_robot = E q for the robot's joints (knuckle duplicated)
         self.expand = np.zeros((m.nv, DOF))
         for k, dofs in enumerate(self.joint_dof):
@@ -212,10 +214,24 @@ class WorldModel:
 
     def robot_q(self, data: mujoco.MjData) -> np.ndarray:
         """The robot joint vector q (14,) from ``data.qpos`` (the knuckle: mean of its hinges)."""
-        return np.array([np.mean(data.qpos[a]) for a in self.joint_qpos])
+        return _joint_means(data.qpos, *self._qpos_means)
 
     def robot_qdot(self, data: mujoco.MjData) -> np.ndarray:
-        return np.array([np.mean(data.qvel[a]) for a in self.joint_dof])
+        return _joint_means(data.qvel, *self._qvel_means)
+
+
+def _means_of(addresses: list[list[int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For :func:`_joint_means`: the addresses flattened, where each joint's start, and how
+    many it has."""
+    flat = np.array([a for adrs in addresses for a in adrs], int)
+    counts = np.array([len(adrs) for adrs in addresses], int)
+    return flat, np.r_[0, np.cumsum(counts)[:-1]], counts.astype(float)
+
+
+def _joint_means(values: np.ndarray, flat: np.ndarray, starts: np.ndarray,
+                 counts: np.ndarray) -> np.ndarray:
+    """Per joint, the mean of ``values`` at its addresses (as np.mean of each joint's)."""
+    return np.add.reduceat(values[flat], starts) / counts
 
 
 def yaw_quat(yaw: float) -> np.ndarray:

@@ -213,6 +213,9 @@ class SimRobot:
         now = float(self.data.time)
         while self._ptu_commands and self._ptu_commands[0][0] <= now + 1e-9:
             self._ptu_target = self._ptu_commands.popleft()[1]
+        if (not self._ptu_velocity.any()
+                and np.array_equal(self._ptu_target, self._ptu_angles)):
+            return  # at rest on its target: the period below would leave everything as it is
         dt, u = CONTROL_PERIOD_S, self.ptu
         err = self._ptu_target - self._ptu_angles
         dv = u.acceleration_rad_s2 * dt
