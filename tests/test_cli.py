@@ -74,6 +74,25 @@ def test_bench_save_writes_figures_with_machine_commit_command_and_date(tmp_path
     assert commit is None or (len(commit) == 40 and isinstance(saved["uncommitted_changes"], bool))
 
 
+def test_a_saved_run_counts_changes_to_the_code_not_to_earlier_results(tmp_path):
+    from pbi.cli import bench
+
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    results = tmp_path / bench.RESULTS_DIR
+    results.mkdir(parents=True)
+    (results / "world.json").write_text("{}")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-qm", "first"], check=True)
+    assert bench.git_commit(tmp_path)["dirty"] is False
+    (results / "world.json").write_text('{"figures": {}}')  # an earlier run's saved figures
+    assert bench.git_commit(tmp_path)["dirty"] is False
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert bench.git_commit(tmp_path)["dirty"] is True
+    assert bench.git_commit(tmp_path / bench.RESULTS_DIR) is None  # not a checkout's root
+
+
 def test_bench_times_the_yardstick_just_before_and_just_after_the_benchmark(monkeypatch, capsys):
     import argparse
     import json

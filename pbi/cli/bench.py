@@ -96,11 +96,12 @@ def machine() -> dict:
     }
 
 
-def git_commit() -> dict | None:
-    """The commit of pbi's source and whether the checkout had changes (to tracked files
-    outside :data:`RESULTS_DIR`: an earlier run's saved figures change nothing measured), or None
-    when pbi does not run from a git checkout (an installed package)."""
-    source = Path(__file__).resolve().parents[2]
+def git_commit(source: Path | None = None) -> dict | None:
+    """The commit of pbi's source (or of the checkout at ``source``) and whether the checkout
+    had changes (to tracked files outside :data:`RESULTS_DIR`: an earlier run's saved figures
+    change nothing measured), or None when pbi does not run from a git checkout (an installed
+    package)."""
+    source = Path(__file__).resolve().parents[2] if source is None else source.resolve()
 
     def git(*args: str) -> str | None:
         try:
