@@ -258,8 +258,7 @@ class TrajectoryLinearisation:
             qs = xhat[group, :self.n]
             Ra, gq, cq, gv, cv = Linearisation.arrays(qs, items, tasks, group)
             # the stacked rows at once, as _stacked would copy them one by one
-            st["q"][group], st["Ra"][group], st["gq"][group], st["gv"][group] = qs, Ra, gq, gv
-            st["Hq"][group], st["Hv"][group] = Ra[:, :self.n, :self.n], Ra[:, self.n:, self.n:-1]
+            st["q"][group], st["Ra"][group], st["gq"][group] = qs, Ra, gq
             st["c"][group] = cq + cv
             held = st["lin"]
             for t, lin in zip(group, Linearisation.from_arrays(qs, items, Ra, gq, cq, gv, cv),
@@ -376,27 +375,27 @@ class TrajectoryLinearisation:
 
     def _stacked_arrays(self) -> dict:
         """The stacked arrays (allocated at the first call): row t holds the linearisation
-        ``lin`` [t] (None, and q = inf, until it is computed)."""
+        ``lin`` [t] (None, and q = inf, until it is computed); Hq, Hv and gv are views of the
+        task messages Ra."""
         if self._stack is None:
             T, n = self.problem.T, self.n
+            Ra = np.zeros((T + 1, 2 * n, 2 * n + 1))
             self._stack = {"lin": [None] * (T + 1), "q": np.full((T + 1, n), np.inf),
-                           "Hq": np.zeros((T + 1, n, n)), "Hv": np.zeros((T + 1, n, n)),
-                           "gq": np.zeros((T + 1, n)), "gv": np.zeros((T + 1, n)),
-                           "c": np.zeros(T + 1), "Ra": np.zeros((T + 1, 2 * n, 2 * n + 1))}
+                           "Ra": Ra, "Hq": Ra[:, :n, :n], "Hv": Ra[:, n:, n:-1],
+                           "gq": np.zeros((T + 1, n)), "gv": Ra[:, n:, -1],
+                           "c": np.zeros(T + 1)}
         return self._stack
 
-    def _stacked(self, rows: list[int] | None = None) -> dict:
-        """The stacked arrays; a row is refreshed when its slice's linearisation is another
-        object than the one it holds (checked for ``rows`` only, if given)."""
-        T = self.problem.T
+    def _stacked(self) -> dict:
+        """The stacked arrays, rows 1..T refreshed where a slice's linearisation is another
+        object than the one its row holds (after :meth:`pbi.motion.aico.AicoSolver.restore`)."""
         st = self._stacked_arrays()
         held = st["lin"]
-        for t in range(1, T + 1) if rows is None else rows:
+        for t in range(1, self.problem.T + 1):
             lin = self.lin[t]
             if lin is not held[t] and lin is not None:
                 held[t] = lin
-                st["q"][t], st["Hq"][t], st["Hv"][t] = lin.q, lin.Hq, lin.Hv
-                st["gq"][t], st["gv"][t], st["c"][t] = lin.gq, lin.gv, lin.cq + lin.cv
+                st["q"][t], st["gq"][t], st["c"][t] = lin.q, lin.gq, lin.cq + lin.cv
                 st["Ra"][t] = lin.Ra
         return st
 
